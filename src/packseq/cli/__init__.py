@@ -1,0 +1,1 @@
+"""The command line: ``packseq`` (see :mod:`packseq.cli.main`)."""

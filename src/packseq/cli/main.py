@@ -1,0 +1,75 @@
+"""``packseq``: the entry point. Sub-commands live one group per module in this package.
+
+This is the only module that turns errors into exit codes: a :class:`~packseq.errors.PackseqError` becomes
+one line on stderr and exit code 1; anything unexpected becomes one line and exit code 2 (set
+``PACKSEQ_DEBUG=1`` to see the traceback). Usage errors are reported by typer itself (exit code 2).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import typer
+
+from packseq import __version__
+from packseq.cli import data, evaluate, planning, plot, serve, stats, study
+from packseq.errors import PackseqError
+
+app = typer.Typer(
+    name="packseq",
+    help="Learn the order in which people pack groceries into a box, and predict it.",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+)
+
+
+def _version(value: bool) -> None:
+    if value:
+        print(f"packseq {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(False, "--version", callback=_version, is_eager=True, help="Print the version."),
+) -> None:
+    """Learn the order in which people pack groceries into a box, and predict it."""
+
+
+for _module in (data, planning, serve, evaluate, stats, study, plot):
+    _module.register(app)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the CLI and return its exit code; never lets a traceback reach the user."""
+    try:
+        app(args=argv, prog_name="packseq")
+    except SystemExit as exc:
+        if exc.code is None:
+            return 0
+        return exc.code if isinstance(exc.code, int) else 1
+    except PackseqError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+    except Exception as exc:  # the CLI never prints a traceback
+        if os.environ.get("PACKSEQ_DEBUG"):
+            raise
+        print(f"internal error: {type(exc).__name__}: {exc} (PACKSEQ_DEBUG=1 shows details)", file=sys.stderr)
+        return 2
+    return 0
+
+
+def run() -> None:
+    """Console-script entry point."""
+    sys.exit(main())
+
+
+if __name__ == "__main__":
+    run()
