@@ -1,0 +1,203 @@
+"""The dataset: every scene folder under a root, opened, checked and indexed by (participant, scene).
+
+Opening reads only the small metadata files (``PickPlace_dataset.json``, ``initial_objects.json``);
+trajectories are read on first access, or all at once with :meth:`Dataset.load_trajectories`.
+Every entry of the root is either loaded or listed in :attr:`Dataset.skipped` with its reason.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from packseq.data import layout
+from packseq.data.reader import read_scene
+from packseq.data.scene import Anomaly, Participant, Scene
+from packseq.errors import DataError
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+
+@dataclass(frozen=True, slots=True)
+class SkippedScene:
+    """An entry of the dataset root that was not loaded, and why."""
+
+    scene: str
+    """Folder (or file) name under the root."""
+    reason: str
+
+
+def default_workers() -> int:
+    """Threads for reading trajectories: file reads overlap even though parsing holds the GIL."""
+    return min(8, (os.cpu_count() or 1) + 2)
+
+
+class Dataset:
+    """BoxED scenes under one root, in (participant, scene) order.
+
+    >>> ds = Dataset.open("Dataset")                         # doctest: +SKIP
+    >>> ds[(10, 1)].order[:2]                                # doctest: +SKIP
+    ('004 sugar box', '004 sugar box')
+    """
+
+    __slots__ = ("_index", "_participants", "_scenes", "root", "skipped")
+
+    def __init__(self, root: Path, scenes: Iterable[Scene], skipped: Iterable[SkippedScene] = ()) -> None:
+        self.root = root
+        self._scenes = tuple(sorted(scenes, key=lambda s: s.key))
+        self._index = {s.key: s for s in self._scenes}
+        self.skipped: tuple[SkippedScene, ...] = tuple(skipped)
+        by_participant: dict[int, list[Scene]] = {}
+        for s in self._scenes:
+            by_participant.setdefault(s.participant, []).append(s)
+        self._participants = tuple(Participant(p, tuple(ss)) for p, ss in by_participant.items())
+
+    @classmethod
+    def open(cls, root: str | os.PathLike[str], *, skip_invalid: bool = False) -> Dataset:
+        """Open a BoxED root. Invalid scenes raise :class:`DataError`, or are skipped and listed if asked."""
+        root = Path(root)
+        if not root.is_dir():
+            raise DataError("not a folder (expected a BoxED root with p<P>_s<S> scene folders)", path=root)
+        scenes: list[Scene] = []
+        skipped: list[SkippedScene] = []
+        seen: dict[tuple[int, int], str] = {}
+        for entry in sorted(os.scandir(root), key=lambda e: e.name):
+            key = layout.parse_scene_name(entry.name)
+            if key is None:
+                what = "folder" if entry.is_dir() else "file"
+                skipped.append(SkippedScene(entry.name, f"{what} name does not match p<P>_s<S>; not a scene"))
+                continue
+            if not entry.is_dir():
+                skipped.append(SkippedScene(entry.name, "is a file, not a scene folder"))
+                continue
+            if key in seen:
+                skipped.append(SkippedScene(entry.name, f"same participant and scene as {seen[key]!r}"))
+                continue
+            seen[key] = entry.name
+            try:
+                scenes.append(read_scene(Path(entry.path), *key))
+            except DataError as exc:
+                if not skip_invalid:
+                    raise
+                skipped.append(SkippedScene(entry.name, str(exc)))
+        if not scenes and not skipped:
+            raise DataError("no scene folders (expected p<P>_s<S> folders)", path=root)
+        return cls(root, scenes, skipped)
+
+    # --- container protocol -------------------------------------------------------------------------
+    def __len__(self) -> int:
+        return len(self._scenes)
+
+    def __iter__(self) -> Iterator[Scene]:
+        return iter(self._scenes)
+
+    def __contains__(self, key: object) -> bool:
+        try:
+            self[key]  # type: ignore[index]
+        except KeyError:
+            return False
+        return True
+
+    def __getitem__(self, key: tuple[int, int] | str) -> Scene:
+        """A scene by ``(participant, scene)`` or by folder name ``"p10_s1"``."""
+        lookup = layout.parse_scene_name(key) if isinstance(key, str) else key
+        try:
+            return self._index[lookup]  # type: ignore[index]
+        except (KeyError, TypeError):
+            raise KeyError(f"no scene {key!r} in {self.root}") from None
+
+    def __repr__(self) -> str:
+        skipped = f", {len(self.skipped)} skipped" if self.skipped else ""
+        return f"Dataset({str(self.root)!r}, {len(self)} scenes, {len(self._participants)} participants{skipped})"
+
+    # --- views --------------------------------------------------------------------------------------
+    @property
+    def scenes(self) -> tuple[Scene, ...]:
+        """All scenes, in (participant, scene) order."""
+        return self._scenes
+
+    @property
+    def participants(self) -> tuple[Participant, ...]:
+        """Participant sessions in number order, each with its scenes."""
+        return self._participants
+
+    def participant(self, number: int) -> Participant:
+        """One participant session by number."""
+        for p in self._participants:
+            if p.participant == number:
+                return p
+        raise KeyError(f"no participant {number} in {self.root}")
+
+    def orders(self) -> list[tuple[str, ...]]:
+        """Cleaned packing orders (canonical keys), one per scene, in (participant, scene) order."""
+        return [s.order for s in self._scenes]
+
+    @property
+    def anomalies(self) -> tuple[Anomaly, ...]:
+        """Everything odd the loader found in the loaded scenes (kept, not changed)."""
+        return tuple(a for s in self._scenes for a in s.anomalies)
+
+    def filter(self, predicate: Callable[[Scene], bool]) -> Dataset:
+        """A dataset of the scenes for which ``predicate`` is true (shares the loaded caches)."""
+        return Dataset(self.root, [s for s in self._scenes if predicate(s)], self.skipped)
+
+    # --- trajectories -------------------------------------------------------------------------------
+    def load_trajectories(
+        self,
+        *,
+        skip_invalid: bool = False,
+        workers: int | None = None,
+        progress: Callable[[int], None] | None = None,
+    ) -> Dataset:
+        """Read every object trajectory now (in a thread pool) and return the dataset.
+
+        ``progress(n)`` is called after each scene with the number of trajectories it read. With
+        ``skip_invalid``, scenes with a broken trajectory are dropped and listed in ``skipped`` of the
+        returned dataset; otherwise the first :class:`DataError` is raised.
+        """
+        workers = workers or default_workers()
+
+        def load(scene: Scene) -> DataError | None:
+            try:
+                for p in scene.placements:
+                    p.trajectory  # noqa: B018 - reading fills the cache
+            except DataError as exc:
+                return exc
+            return None
+
+        failed: list[tuple[Scene, DataError]] = []
+        if workers <= 1:
+            results: Iterable[DataError | None] = map(load, self._scenes)
+            for scene, error in zip(self._scenes, results, strict=True):
+                _note(scene, error, failed, progress)
+        else:
+            with ThreadPoolExecutor(max_workers=workers) as pool:
+                for scene, error in zip(self._scenes, pool.map(load, self._scenes), strict=True):
+                    _note(scene, error, failed, progress)
+        if not failed:
+            return self
+        if not skip_invalid:
+            raise failed[0][1]
+        bad = {s.key for s, _ in failed}
+        skipped = [*self.skipped, *(SkippedScene(s.name, str(e)) for s, e in failed)]
+        return Dataset(self.root, [s for s in self._scenes if s.key not in bad], skipped)
+
+    def to_frame(self) -> pd.DataFrame:
+        """One row per cleaned placement (reads trajectories for the ``traj_*`` columns)."""
+        from packseq.data.frame import to_frame
+
+        return to_frame(self)
+
+
+def _note(
+    scene: Scene, error: DataError | None, failed: list[tuple[Scene, DataError]], progress: Callable[[int], None] | None
+) -> None:
+    if error is not None:
+        failed.append((scene, error))
+    if progress is not None:
+        progress(len(scene.placements))

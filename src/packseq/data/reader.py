@@ -1,0 +1,196 @@
+"""Reading one scene folder into a :class:`~packseq.data.scene.Scene` (metadata only, no trajectories).
+
+This is also where the cleaning rule lives: a unique id placed more than once is kept once in the
+order, at its final placement, and the scene records a :class:`Replacement` (see docs/data.md).
+"""
+
+from __future__ import annotations
+
+import os
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+from packseq.catalogue import resolve
+from packseq.data import layout
+from packseq.data.poses import Pose
+from packseq.data.scene import Anomaly, Event, InitialObject, Placement, Replacement, Scene
+from packseq.data.trajectory import Lazy, lazy_trajectory
+from packseq.data.validate import expect_dict, expect_list, expect_rotation, expect_str, expect_vector, read_json
+from packseq.errors import DataError, UnknownObjectError
+
+EVENT_KEYS = ("id", "pickRotation", "pickTranslation", "placeRotation", "placeTranslation")
+INITIAL_KEYS = ("name", "rotation", "translation")
+ROTATION_TOLERANCE = 0.02
+"""Largest |R Rᵀ - I| entry accepted silently; above it the loader reports an anomaly."""
+
+
+def read_scene(path: Path, participant: int, scene: int) -> Scene:
+    """Read and check one scene folder; raises :class:`DataError` naming the file and field."""
+    name = layout.scene_name(participant, scene)
+    try:
+        files = set(os.listdir(path))
+    except OSError as exc:
+        raise DataError(f"cannot list scene folder ({exc.strerror})", path=path) from None
+    anomalies: list[Anomaly] = []
+
+    events = _read_events(path / layout.PICKPLACE)
+    placements, replacements = clean(events, path)
+    initial = _read_initial(path / layout.INITIAL)
+
+    traj_files = {layout.trajectory_file(e.id) for e in events}
+    for e in events:
+        if layout.trajectory_file(e.id) not in files:
+            raise DataError(
+                f"missing trajectory file for event {e.index} ({e.id!r})",
+                path=path / layout.trajectory_file(e.id),
+            )
+    known = traj_files | {layout.PICKPLACE, layout.INITIAL, layout.HEADSET, layout.IMAGE}
+    for extra in sorted(files - known):
+        kind = "orphan_trajectory" if extra.endswith(layout.TRAJECTORY_SUFFIX) else "unexpected_file"
+        anomalies.append(Anomaly(name, kind, f"{extra!r} is not referenced by {layout.PICKPLACE}"))
+
+    left, surplus = _left_on_table(initial, placements)
+    for key, n in surplus.items():
+        anomalies.append(
+            Anomaly(name, "packed_not_on_table", f"{n} more {key!r} packed than {layout.INITIAL} lists on the table")
+        )
+    anomalies.extend(_pose_anomalies(name, events))
+
+    headset = lazy_trajectory(path / layout.HEADSET) if layout.HEADSET in files else None
+    image = Lazy(lambda: _read_image(path / layout.IMAGE)) if layout.IMAGE in files else None
+    return Scene(
+        participant=participant,
+        scene=scene,
+        path=path,
+        events=events,
+        placements=placements,
+        replacements=replacements,
+        initial=initial,
+        left_on_table=left,
+        anomalies=tuple(anomalies),
+        _headset=headset,
+        _image=image,
+    )
+
+
+def _read_events(file: Path) -> tuple[Event, ...]:
+    data = expect_list(read_json(file), file, None)
+    events = []
+    for i, raw in enumerate(data):
+        where = f"[{i}]"
+        item = expect_dict(raw, file, where, EVENT_KEYS)
+        ident = expect_str(item["id"], file, f"{where}.id")
+        match = layout.EVENT_ID_RE.match(ident)
+        if not match:
+            raise DataError(
+                f"id {ident!r} does not look like '<number> <name>(Clone)-<unique id>'", path=file, field=f"{where}.id"
+            )
+        key = _resolve(match.group("name"), file, f"{where}.id")
+        pick = Pose(
+            expect_rotation(item["pickRotation"], file, f"{where}.pickRotation"),
+            expect_vector(item["pickTranslation"], file, f"{where}.pickTranslation"),
+        )
+        place = Pose(
+            expect_rotation(item["placeRotation"], file, f"{where}.placeRotation"),
+            expect_vector(item["placeTranslation"], file, f"{where}.placeTranslation"),
+        )
+        events.append(Event(i, ident, key, match.group("uid"), pick, place))
+    return tuple(events)
+
+
+def _read_initial(file: Path) -> tuple[InitialObject, ...]:
+    data = expect_list(read_json(file), file, None)
+    out = []
+    for i, raw in enumerate(data):
+        where = f"[{i}]"
+        item = expect_dict(raw, file, where, INITIAL_KEYS)
+        name = expect_str(item["name"], file, f"{where}.name")
+        match = layout.INITIAL_NAME_RE.match(name)
+        key = _resolve(match.group("name") if match else name, file, f"{where}.name")
+        pose = Pose(
+            expect_rotation(item["rotation"], file, f"{where}.rotation"),
+            expect_vector(item["translation"], file, f"{where}.translation"),
+        )
+        out.append(InitialObject(name, key, pose))
+    return tuple(out)
+
+
+def _resolve(name: str, file: Path, field: str) -> str:
+    try:
+        return resolve(name)
+    except UnknownObjectError as exc:
+        raise DataError(str(exc), path=file, field=field) from None
+
+
+def clean(events: tuple[Event, ...], folder: Path) -> tuple[tuple[Placement, ...], tuple[Replacement, ...]]:
+    """The cleaned placements (each unique id once, at its last event, in the order of those events)."""
+    by_id: dict[str, list[int]] = {}
+    for e in events:
+        by_id.setdefault(e.id, []).append(e.index)
+    finals = sorted((indices[-1], ident) for ident, indices in by_id.items())
+    placements = []
+    replacements = []
+    for step, (index, ident) in enumerate(finals):
+        e = events[index]
+        replaced = len(by_id[ident]) > 1
+        placements.append(
+            Placement(
+                step=step,
+                event=index,
+                id=ident,
+                object=e.object,
+                unique_id=e.unique_id,
+                pick=e.pick,
+                place=e.place,
+                replaced=replaced,
+                _trajectory=lazy_trajectory(folder / layout.trajectory_file(ident)),
+            )
+        )
+        if replaced:
+            replacements.append(Replacement(ident, e.object, e.unique_id, tuple(by_id[ident]), step))
+    return tuple(placements), tuple(replacements)
+
+
+def _left_on_table(
+    initial: tuple[InitialObject, ...], placements: tuple[Placement, ...]
+) -> tuple[tuple[str, ...], dict]:
+    """Initial multiset minus packed multiset, and what was packed beyond what was on the table."""
+    remaining = Counter(o.object for o in initial)
+    remaining.subtract(Counter(p.object for p in placements))
+    left = tuple(sorted(Counter({k: n for k, n in remaining.items() if n > 0}).elements()))
+    surplus = {k: -n for k, n in sorted(remaining.items()) if n < 0}
+    return left, surplus
+
+
+def _pose_anomalies(name: str, events: tuple[Event, ...]) -> list[Anomaly]:
+    out = []
+    for e in events:
+        x, y, z = e.place.translation
+        if not (-1.0 <= x <= 1.0 and 0.0 <= y <= 1.0 and -1.0 <= z <= 1.0):
+            out.append(
+                Anomaly(
+                    name,
+                    "place_out_of_range",
+                    f"event {e.index} ({e.id!r}) placeTranslation ({x:.3f}, {y:.3f}, {z:.3f}) is outside the box "
+                    "frame (x, z in [-1, 1], y in [0, 1])",
+                )
+            )
+        for label, pose in (("pickRotation", e.pick), ("placeRotation", e.place)):
+            err = pose.orthonormality_error()
+            if err > ROTATION_TOLERANCE:
+                out.append(
+                    Anomaly(name, "not_a_rotation", f"event {e.index} {label} is not orthonormal (|RRᵀ-I| = {err:.3f})")
+                )
+    return out
+
+
+def _read_image(path: Path) -> Any:
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(path) as img:
+            img.load()
+            return img.copy()
+    except (OSError, UnidentifiedImageError) as exc:
+        raise DataError(f"cannot read image ({exc})", path=path) from None
