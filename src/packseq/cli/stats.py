@@ -1,9 +1,77 @@
-"""CLI commands: stats (placeholder until its issue lands)."""
+"""CLI commands: ``packseq stats`` (two-proportion comparisons for the human-likeness study).
+
+packseq stats compare 15/17 8/16 --alternative greater
+"""
 
 from __future__ import annotations
 
+from enum import StrEnum
+
 import typer
+
+stats_app = typer.Typer(name="stats", help="Statistics for the human-likeness study.", no_args_is_help=True)
+
+
+class AlternativeChoice(StrEnum):
+    two_sided = "two-sided"
+    greater = "greater"
+    less = "less"
+
+
+def _fmt_p(p: float) -> str:
+    return f"{p:.2e}" if p < 1e-4 else f"{p:.4f}"
+
+
+@stats_app.command("compare")
+def compare_command(
+    first: str = typer.Argument(..., metavar="A/N", help="Group 1: successes/trials, e.g. 15/17."),
+    second: str = typer.Argument(..., metavar="B/M", help="Group 2: successes/trials, e.g. 8/16."),
+    alternative: AlternativeChoice = typer.Option(
+        AlternativeChoice.two_sided, "--alternative", help="H1 about p1 versus p2 (greater: p1 > p2)."
+    ),
+    alpha: float = typer.Option(0.05, "--alpha", help="Significance level."),
+    as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+) -> None:
+    """Compare two proportions: z-test, Fisher, Boschloo, Cohen's h, power and the n for 80% power."""
+    from packseq import stats
+    from packseq.cli._output import console, print_json
+
+    k1, n1 = stats.parse_proportion(first)
+    k2, n2 = stats.parse_proportion(second)
+    result = stats.compare(k1, n1, k2, n2, alternative=alternative.value, alpha=alpha)
+    if as_json:
+        print_json(result.to_dict())
+        return
+    console.print(render_comparison(result))
+
+
+def render_comparison(result: object) -> object:
+    """A rich table for one :class:`packseq.stats.Comparison`."""
+    from rich.table import Table
+
+    from packseq.stats import Comparison
+
+    assert isinstance(result, Comparison)
+    relation = {"two-sided": "p1 ≠ p2", "greater": "p1 > p2", "less": "p1 < p2"}[result.alternative]
+    table = Table(title=f"{result.k1}/{result.n1} vs {result.k2}/{result.n2}  (H1: {relation}, α = {result.alpha:g})")
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    table.add_column("note")
+    table.add_row("p1", f"{result.p1:.1%}", f"{result.k1} of {result.n1}")
+    table.add_row("p2", f"{result.p2:.1%}", f"{result.k2} of {result.n2}")
+    z_note = f"z = {result.z:.3f}" + ("; small sample, prefer the exact tests" if result.small_sample else "")
+    table.add_row("two-proportion z-test p", _fmt_p(result.z_p), z_note)
+    table.add_row("Fisher's exact p", _fmt_p(result.fisher_p), "")
+    table.add_row(
+        "Boschloo's exact p", _fmt_p(result.boschloo_p), "reject H0" if result.boschloo_p < result.alpha else ""
+    )
+    table.add_row("Cohen's h", f"{result.cohens_h:+.3f}", f"|h| = {result.abs_h:.3f}, {result.magnitude}")
+    table.add_row("power", f"{result.power:.1%}", f"at n = {result.n1} and {result.n2}")
+    n80 = "—" if result.n_for_80_power is None else str(result.n_for_80_power)
+    table.add_row("n per group for 80% power", n80, "equal groups" if result.n_for_80_power else "no size reaches it")
+    return table
 
 
 def register(app: typer.Typer) -> None:
     """Add this module's commands to the root app."""
+    app.add_typer(stats_app, name="stats")
