@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import math
 import re
-from statistics import NormalDist
 from dataclasses import asdict, dataclass
+from statistics import NormalDist
 from typing import Any, Literal
 
 from packseq.errors import InputError
