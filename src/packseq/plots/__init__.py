@@ -1,0 +1,30 @@
+"""Figures of the dataset and the model as scikit-learn-style Display objects (matplotlib imported lazily).
+
+Each ``XDisplay.from_*`` computes the plotted numbers (trailing-underscore attributes); ``.plot(ax=None)``
+draws them and returns the display with ``figure_`` and ``ax_`` set; ``.save(path)`` writes PNG or SVG by
+extension. :class:`ChainDisplay` is laid out by Graphviz instead. See docs/figures.md.
+"""
+
+from __future__ import annotations
+
+from importlib import import_module
+from typing import Any
+
+_EXPORTS = {
+    "DurationsDisplay": "packseq.plots.durations",
+    "PlacementsDisplay": "packseq.plots.placements",
+    "OrientationsDisplay": "packseq.plots.orientations",
+    "SweepDisplay": "packseq.plots.sweep",
+    "ChainDisplay": "packseq.plots.chain",
+    "StudyDisplay": "packseq.plots.study",
+    "build_report": "packseq.plots.report",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    """Import each display's module on first use, so ``import packseq.plots`` stays cheap."""
+    if name in _EXPORTS:
+        return getattr(import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'packseq.plots' has no attribute {name!r}")

@@ -1,0 +1,125 @@
+"""Scene durations (thesis Figure 4.9): their histogram with a fitted gamma density, and duration against the
+number of objects packed with a least-squares line whose slope is the seconds each object adds."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from packseq.errors import InputError
+from packseq.plots import style
+from packseq.plots._display import Display
+
+
+def fit_gamma(durations_s: Sequence[float]) -> tuple[float, float]:
+    """Maximum-likelihood gamma fit with the location fixed at 0: ``(shape k, scale θ in s)``."""
+    from scipy import stats
+
+    shape, _, scale = stats.gamma.fit(np.asarray(durations_s, dtype=float), floc=0)
+    return float(shape), float(scale)
+
+
+class DurationsDisplay(Display):
+    """Figure 4.9. Attributes: ``durations_s_``, ``n_objects_``, ``scenes_``, ``gamma_shape_``,
+    ``gamma_scale_`` (s), ``mean_s_``, ``std_s_`` (sample SD), ``slope_`` (s per object), ``intercept_`` (s),
+    ``r_`` (Pearson correlation)."""
+
+    panels = (1, 2)
+    figsize = (11.0, 4.2)
+
+    @classmethod
+    def from_durations(
+        cls, durations_s: Sequence[float], n_objects: Sequence[int], *, scenes: Sequence[str] | None = None
+    ) -> DurationsDisplay:
+        """From plain numbers: one duration (s) and one object count per scene."""
+        from scipy import stats
+
+        d = np.asarray(durations_s, dtype=float)
+        n = np.asarray(n_objects, dtype=float)
+        if d.ndim != 1 or d.shape != n.shape:
+            raise InputError(f"durations ({d.shape}) and object counts ({n.shape}) must be equal-length 1-D lists")
+        if len(d) < 2:
+            raise InputError(f"need at least 2 scenes with a positive duration to fit, got {len(d)}")
+        if not np.all(np.isfinite(d)) or np.any(d <= 0):
+            raise InputError("every duration must be a positive number of seconds")
+        self = cls()
+        self.durations_s_ = d
+        self.n_objects_ = n.astype(int)
+        self.scenes_ = list(scenes) if scenes is not None else [str(i) for i in range(len(d))]
+        self.gamma_shape_, self.gamma_scale_ = fit_gamma(d)
+        self.mean_s_ = float(d.mean())
+        self.std_s_ = float(d.std(ddof=1))
+        if np.ptp(n) > 0:
+            fit = stats.linregress(n, d)
+            self.slope_, self.intercept_, self.r_ = float(fit.slope), float(fit.intercept), float(fit.rvalue)
+        else:  # every scene has the same number of objects: no line to fit
+            self.slope_, self.intercept_, self.r_ = float("nan"), float("nan"), float("nan")
+        return self
+
+    @classmethod
+    def from_dataset(
+        cls, dataset: Any, *, skip_invalid: bool = False, progress: Callable[[int], None] | None = None
+    ) -> DurationsDisplay:
+        """From a :class:`packseq.data.Dataset` (reads every trajectory); scenes with no placement are left out."""
+        dataset = dataset.load_trajectories(skip_invalid=skip_invalid, progress=progress)
+        scenes = [s for s in dataset if len(s.placements) > 0]
+        return cls.from_durations(
+            [s.duration_s for s in scenes], [len(s.order) for s in scenes], scenes=[s.name for s in scenes]
+        )
+
+    def _draw(self, axes: np.ndarray, fig: Any) -> None:
+        from scipy import stats
+
+        ax_hist, ax_line = axes.flat
+        d, n = self.durations_s_, self.n_objects_
+        edges = np.histogram_bin_edges(d, bins="auto")
+        counts, _, _ = ax_hist.hist(d, bins=edges, color=style.PRIMARY, alpha=0.75, edgecolor="white", label="scenes")
+        grid = np.linspace(0, edges[-1] * 1.05, 400)
+        expected = stats.gamma.pdf(grid, self.gamma_shape_, scale=self.gamma_scale_) * len(d) * np.diff(edges).mean()
+        ax_hist.plot(
+            grid,
+            expected,
+            color=style.ACCENT,
+            label=f"gamma fit (MLE, loc 0): k = {self.gamma_shape_:.2f}, θ = {self.gamma_scale_:.1f} s",
+        )
+        ax_hist.axvline(self.mean_s_, color=style.MUTED, ls="--", lw=1, label=f"mean {_mmss(self.mean_s_)}")
+        ax_hist.set_xlim(0, grid[-1])
+        ax_hist.set_xlabel("scene duration (s)")
+        ax_hist.set_ylabel("scenes")
+        ax_hist.set_title(f"(a) Scene durations, {len(d)} scenes (SD {self.std_s_:.0f} s)")
+        ax_hist.legend(loc="upper right")
+
+        ax_line.scatter(n, d, s=18, color=style.PRIMARY, alpha=0.55, edgecolor="none", label="scene")
+        if np.isfinite(self.slope_):
+            xs = np.array([n.min() - 0.5, n.max() + 0.5])
+            ax_line.plot(
+                xs,
+                self.intercept_ + self.slope_ * xs,
+                color=style.ACCENT,
+                label=f"least squares: {self.slope_:+.1f} s per object (r = {self.r_:.2f})",
+            )
+        ax_line.set_xlabel("objects packed (count)")
+        ax_line.set_ylabel("scene duration (s)")
+        ax_line.set_title("(b) Duration against objects packed")
+        ax_line.xaxis.get_major_locator().set_params(integer=True)
+        ax_line.set_ylim(bottom=0)
+        ax_line.legend(loc="upper left")
+        fig.suptitle("How long packing a box took")
+
+    def summary(self) -> dict[str, Any]:
+        """The fitted numbers and the per-scene data."""
+        return {
+            "scenes": len(self.durations_s_),
+            "mean_s": self.mean_s_,
+            "std_s": self.std_s_,
+            "gamma": {"shape": self.gamma_shape_, "scale_s": self.gamma_scale_, "loc": 0.0},
+            "regression": {"slope_s_per_object": self.slope_, "intercept_s": self.intercept_, "r": self.r_},
+            "durations_s": dict(zip(self.scenes_, self.durations_s_.tolist(), strict=True)),
+        }
+
+
+def _mmss(seconds: float) -> str:
+    m, s = divmod(round(seconds), 60)
+    return f"{m}:{s:02d} min"

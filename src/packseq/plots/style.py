@@ -1,0 +1,146 @@
+"""The one look every packseq figure shares, and the only place matplotlib is imported.
+
+matplotlib is imported lazily (importing :mod:`packseq.plots` costs nothing) and always with the Agg backend,
+so figures render on machines without a screen. The palette is Okabe and Ito's colour-blind-safe set.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+from collections.abc import Iterator
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from packseq.errors import InputError
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+OKABE_ITO: dict[str, str] = {
+    "orange": "#E69F00",
+    "sky blue": "#56B4E9",
+    "bluish green": "#009E73",
+    "yellow": "#F0E442",
+    "blue": "#0072B2",
+    "vermillion": "#D55E00",
+    "reddish purple": "#CC79A7",
+    "black": "#000000",
+}
+"""Okabe & Ito (2008), distinguishable under the common colour-vision deficiencies."""
+
+PALETTE: tuple[str, ...] = (
+    OKABE_ITO["blue"],
+    OKABE_ITO["orange"],
+    OKABE_ITO["bluish green"],
+    OKABE_ITO["vermillion"],
+    OKABE_ITO["reddish purple"],
+    OKABE_ITO["sky blue"],
+    OKABE_ITO["yellow"],
+    OKABE_ITO["black"],
+)
+"""Cycle order: the darker, most distinct colours first (yellow is weak on white)."""
+
+PRIMARY = OKABE_ITO["blue"]
+"""Data (bars, points, segments)."""
+ACCENT = OKABE_ITO["vermillion"]
+"""Fits, means and marked values (the thesis's pink line)."""
+SECONDARY = OKABE_ITO["orange"]
+MUTED = "#666666"
+"""Outlines and reference lines."""
+
+RC: dict[str, Any] = {
+    "figure.dpi": 100,
+    "savefig.dpi": 150,
+    "savefig.bbox": "tight",
+    "savefig.facecolor": "white",
+    "figure.facecolor": "white",
+    "figure.constrained_layout.use": True,
+    "font.size": 10,
+    "axes.titlesize": 11,
+    "axes.titleweight": "bold",
+    "axes.labelsize": 10,
+    "figure.titlesize": 13,
+    "figure.titleweight": "bold",
+    "legend.fontsize": 9,
+    "legend.frameon": True,
+    "legend.framealpha": 0.85,
+    "legend.edgecolor": "none",
+    "xtick.labelsize": 9,
+    "ytick.labelsize": 9,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "axes.grid": True,
+    "grid.color": "#dddddd",
+    "grid.linewidth": 0.6,
+    "axes.axisbelow": True,
+    "lines.linewidth": 1.8,
+    "svg.fonttype": "path",
+    "svg.hashsalt": "packseq",
+}
+"""rcParams applied while a packseq figure is drawn (never changed globally)."""
+
+FORMATS = (".png", ".svg")
+"""Image formats matplotlib figures are written in, chosen by the output's extension."""
+
+
+def pyplot() -> Any:
+    """matplotlib.pyplot on the Agg backend, imported on first use."""
+    try:
+        import matplotlib
+    except ImportError as exc:  # pragma: no cover - matplotlib is a dependency
+        raise InputError("plotting needs matplotlib: pip install matplotlib") from exc
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+@contextlib.contextmanager
+def style() -> Iterator[None]:
+    """Apply packseq's rcParams (and the palette as the colour cycle) inside the block only."""
+    plt = pyplot()
+    from cycler import cycler
+
+    with plt.rc_context({**RC, "axes.prop_cycle": cycler(color=PALETTE)}):
+        yield
+
+
+def new_figure(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float], **kwargs: Any) -> tuple[Any, Any]:
+    """A figure and an array of axes, drawn in packseq's style; not registered with pyplot's state machine."""
+    from matplotlib.figure import Figure
+
+    with style():
+        fig = Figure(figsize=figsize, layout="constrained")
+        axes = fig.subplots(nrows, ncols, squeeze=False, **kwargs)
+    return fig, axes
+
+
+def image_format(path: str | Path, allowed: tuple[str, ...] = FORMATS) -> str:
+    """The format named by ``path``'s extension (``"png"``/``"svg"``), or a clear error."""
+    suffix = Path(path).suffix.lower()
+    if suffix not in allowed:
+        raise InputError(
+            f"{path}: unknown output extension {suffix or '(none)'!r}; expected one of {', '.join(allowed)}"
+        )
+    return suffix[1:]
+
+
+def save_figure(fig: Figure, path: str | Path, *, dpi: float | None = None) -> Path:
+    """Write ``fig`` as PNG or SVG according to the extension; makes the parent folder."""
+    fmt = image_format(path)
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with style():
+        fig.savefig(out, format=fmt, dpi=dpi or RC["savefig.dpi"])
+    return out
+
+
+def figure_bytes(fig: Figure, fmt: str = "svg", *, dpi: float | None = None) -> bytes:
+    """The figure encoded as ``fmt`` (``"svg"`` or ``"png"``), for embedding in HTML."""
+    if f".{fmt}" not in FORMATS:
+        raise InputError(f"unknown image format {fmt!r}; expected png or svg")
+    buffer = io.BytesIO()
+    with style():
+        fig.savefig(buffer, format=fmt, dpi=dpi or RC["savefig.dpi"])
+    return buffer.getvalue()
