@@ -1,0 +1,77 @@
+"""The app factory. There is no module-level app: each call builds an independent one.
+
+``create_app(model, settings=...)`` is what tests and embedding code use. ``create_app_from_env()`` is what
+``packseq serve`` hands uvicorn (``factory=True``): every worker process calls it and reads its settings
+from ``PACKSEQ_*`` environment variables (see :class:`~packseq.server.settings.Settings`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from pathlib import Path
+from typing import Any
+
+from fastapi import Depends, FastAPI
+
+from packseq import __version__
+from packseq.server import errors
+from packseq.server.deps import require_token
+from packseq.server.routes import health, objects, predict, sessions
+from packseq.server.routes import model as model_info
+from packseq.server.service import Service
+from packseq.server.settings import Settings
+
+DESCRIPTION = """\
+Predicts the order in which to pack objects into a box, learnt from people packing groceries in VR (BoxED).
+
+* `POST /v1/predict`: the next chunk for the objects on the table; `POST /v1/plan`: a whole order.
+* `/v1/sessions`: one packing episode at a time, reporting each placement (with stack detection).
+* Every error is a 4xx `{"error": {"code", "message", ...}}`.
+* When the server has a token, every `/v1` route needs `Authorization: Bearer <token>`; `/healthz` is open.
+"""
+
+
+def create_app(model: Any = None, *, settings: Settings | None = None) -> FastAPI:
+    """A new app serving ``model`` (a loaded model, a model-file path, or None for ``settings.model``)."""
+    settings = settings or Settings()
+    if model is None or isinstance(model, str | Path):
+        from packseq.modelfile import load_model
+
+        model = load_model(model if model is not None else settings.model)
+    service = Service(model, settings)
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        yield
+        service.close()
+
+    app = FastAPI(
+        title="packseq",
+        version=__version__,
+        description=DESCRIPTION,
+        lifespan=lifespan,
+    )
+    app.state.service = service
+    app.state.settings = settings
+    errors.install(app)
+    app.add_middleware(
+        errors.BodyGuardMiddleware,
+        max_bytes=settings.max_body_bytes,
+        json_prefixes=("/v1/predict", "/v1/plan", "/v1/sessions"),
+    )
+
+    app.include_router(health.router)
+    guarded = [Depends(require_token)]
+    for module in (model_info, objects, predict, sessions):
+        app.include_router(module.router, dependencies=guarded)
+    if settings.study_db is not None:
+        from packseq.study.api import create_router
+
+        app.include_router(create_router(settings.study_db), dependencies=guarded)
+    return app
+
+
+def create_app_from_env() -> FastAPI:
+    """The app for one uvicorn worker, configured by ``PACKSEQ_*`` environment variables."""
+    return create_app(settings=Settings.from_env())

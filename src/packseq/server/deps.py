@@ -1,0 +1,36 @@
+"""Route dependencies: the per-app :class:`~packseq.server.service.Service` and bearer-token auth."""
+
+from __future__ import annotations
+
+import hmac
+from typing import Annotated
+
+from fastapi import Depends, Request
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+
+from packseq.server.errors import Unauthorized
+from packseq.server.service import Service
+
+_bearer = HTTPBearer(auto_error=False, description="The server's token (`packseq serve --token` / `PACKSEQ_TOKEN`).")
+
+
+def get_service(request: Request) -> Service:
+    """The service of the app that received the request (no globals: each app has its own)."""
+    return request.app.state.service
+
+
+ServiceDep = Annotated[Service, Depends(get_service)]
+
+
+def require_token(
+    request: Request,
+    credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
+) -> None:
+    """Refuse the request with 401 unless it carries the server's token (no-op when the server has none)."""
+    token = request.app.state.service.settings.token
+    if token is None:
+        return
+    if credentials is None or credentials.scheme.lower() != "bearer":
+        raise Unauthorized("missing bearer token: send the header 'Authorization: Bearer <token>'")
+    if not hmac.compare_digest(credentials.credentials.encode(), token.encode()):
+        raise Unauthorized("wrong bearer token")

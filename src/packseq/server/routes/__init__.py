@@ -1,0 +1,1 @@
+"""One router per resource; :func:`packseq.server.app.create_app` mounts them."""

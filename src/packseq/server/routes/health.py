@@ -1,0 +1,20 @@
+"""``GET /healthz``: liveness, open without a token so load balancers and supervisors can probe it."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+from starlette.responses import Response
+
+from packseq import __version__
+from packseq.server.errors import json_response
+from packseq.server.schemas import Health
+
+router = APIRouter(tags=["health"])
+
+_BODY = {"status": "ok", "version": __version__}
+
+
+@router.get("/healthz", response_model=Health, summary="Liveness")
+async def healthz() -> Response:
+    """`ok` while the process serves requests; says nothing about the model (see `GET /v1/model`)."""
+    return json_response(_BODY)

@@ -1,0 +1,38 @@
+"""``GET /v1/model``: what is served (provenance, vocabulary) and what requests may ask for."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter
+from starlette.responses import Response
+
+from packseq.server.deps import ServiceDep
+from packseq.server.errors import json_response
+from packseq.server.schemas import MAX_NAME_LENGTH, ModelPublic, PredictRequest
+
+router = APIRouter(prefix="/v1", tags=["model"])
+
+
+@router.get("/model", response_model=ModelPublic, summary="The served model")
+async def model(service: ServiceDep) -> Response:
+    """Provenance and vocabulary of the model, the planning methods, request defaults and limits."""
+    settings = service.settings
+    defaults: dict[str, Any] = {
+        name: field.default for name, field in PredictRequest.model_fields.items() if name != "objects"
+    }
+    body = {
+        "provenance": dict(getattr(service.model, "provenance", {}) or {}),
+        "vocabulary": list(service.vocabulary),
+        "methods": service.methods(),
+        "defaults": defaults,
+        "limits": {
+            "max_objects": settings.max_objects,
+            "max_name_length": MAX_NAME_LENGTH,
+            "max_body_bytes": settings.max_body_bytes,
+            "max_sessions": settings.max_sessions,
+            "session_idle_s": settings.session_idle_s,
+        },
+        "auth": settings.token is not None,
+    }
+    return json_response(body)

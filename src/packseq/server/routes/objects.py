@@ -1,0 +1,37 @@
+"""``GET /v1/objects``: the object catalogue, with every spelling a request may use."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+from starlette.responses import Response
+
+from packseq.catalogue import CATALOGUE
+from packseq.server.deps import ServiceDep
+from packseq.server.errors import json_response
+from packseq.server.schemas import ObjectsPublic
+
+router = APIRouter(prefix="/v1", tags=["model"])
+
+
+@router.get("/objects", response_model=ObjectsPublic, summary="The object catalogue")
+async def objects(service: ServiceDep) -> Response:
+    """The 24 BoxED objects with their aliases and whether the model knows each, then any other model objects."""
+    known = set(service.vocabulary)
+    data = [
+        {
+            "key": e.key,
+            "ycb": e.ycb,
+            "name": e.name,
+            "short": e.short,
+            "aliases": list(e.aliases),
+            "in_model": e.key in known,
+        }
+        for e in CATALOGUE
+    ]
+    catalogued = set(CATALOGUE.keys)
+    data += [
+        {"key": v, "ycb": "", "name": v, "short": v, "aliases": [], "in_model": True}
+        for v in service.vocabulary
+        if v not in catalogued
+    ]
+    return json_response({"data": data, "count": len(data)})

@@ -1,0 +1,86 @@
+"""Episodes for a client that packs as it goes: start, report each placement, read, finish.
+
+``POST /v1/sessions`` plans the first chunk; each ``POST /v1/sessions/{id}/placed`` reports one object put
+in the box with its box-normalised height and returns what to pack next (the planner predicts again when
+the chunk is used up, or when the object landed near the top of the box: stack detection).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter, Path
+from starlette.responses import Response
+
+from packseq.server.deps import ServiceDep
+from packseq.server.errors import json_response
+from packseq.server.schemas import ErrorResponse, PlacedRequest, PlacedResponse, SessionCreate, SessionPublic
+from packseq.server.sessions import SessionRecord
+
+router = APIRouter(prefix="/v1/sessions", tags=["sessions"])
+
+SessionId = Path(min_length=1, max_length=64, description="The id returned by `POST /v1/sessions`.")
+
+_AUTH = {401: {"model": ErrorResponse, "description": "Missing or wrong bearer token"}}
+_GONE = {404: {"model": ErrorResponse, "description": "Unknown or expired session"}}
+_BAD = {
+    400: {"model": ErrorResponse, "description": "Malformed JSON"},
+    413: {"model": ErrorResponse, "description": "Request body too large"},
+    422: {"model": ErrorResponse, "description": "Unknown object, object not in the session, bad value"},
+}
+_FULL = {429: {"model": ErrorResponse, "description": "Too many open sessions"}}
+
+
+def _public(record: SessionRecord, session: Any, idle_s: float) -> dict[str, Any]:
+    return {
+        "id": record.id,
+        "next": list(session.next),
+        "remaining": list(session.remaining),
+        "done": bool(session.done),
+        "placed": [{"object": o, "height": h} for o, h in record.placed],
+        "options": record.options,
+        "idle_timeout_s": idle_s,
+    }
+
+
+@router.post(
+    "",
+    response_model=SessionPublic,
+    status_code=201,
+    responses={**_AUTH, **_BAD, **_FULL},
+    summary="Start an episode",
+)
+async def create_session(body: SessionCreate, service: ServiceDep) -> Response:
+    """Plan the first chunk for the objects on the table; highlight `next[0]`."""
+    record, session = service.start_session(body.objects, body.options())
+    return json_response(_public(record, session, service.settings.session_idle_s), 201)
+
+
+@router.post(
+    "/{session_id}/placed",
+    response_model=PlacedResponse,
+    responses={**_AUTH, **_GONE, **_BAD},
+    summary="Report one placement",
+)
+async def placed(service: ServiceDep, body: PlacedRequest, session_id: str = SessionId) -> Response:
+    """Tell the planner an object is in the box (and how high); get what to pack next."""
+    _record, session, before = service.place(session_id, body.object, body.height)
+    after = list(session.next)
+    replanned = after != before[1:] if before and before[0] == service.resolve_one(body.object) else bool(after)
+    return json_response(
+        {"next": after, "remaining": list(session.remaining), "done": bool(session.done), "replanned": replanned}
+    )
+
+
+@router.get("/{session_id}", response_model=SessionPublic, responses={**_AUTH, **_GONE}, summary="Read an episode")
+async def get_session(service: ServiceDep, session_id: str = SessionId) -> Response:
+    """The episode's state (also keeps it from expiring)."""
+    record, session = service.session(session_id)
+    return json_response(_public(record, session, service.settings.session_idle_s))
+
+
+@router.delete("/{session_id}", status_code=204, responses={**_AUTH, **_GONE}, summary="End an episode")
+async def delete_session(service: ServiceDep, session_id: str = SessionId) -> Response:
+    """Forget the episode (do this when done: open sessions count against the server's limit)."""
+    service.delete_session(session_id)
+    return Response(status_code=204)

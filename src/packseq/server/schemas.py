@@ -1,0 +1,184 @@
+"""Request and response bodies of the service (pydantic), the single source of its OpenAPI schema.
+
+Requests are strict (an int field refuses ``"5"`` and ``true``) and refuse unknown fields, so a typo such
+as ``"beamwidth"`` is a 422 instead of being silently ignored. Limits that depend on the server's settings
+(the longest object list) are checked by the routes and reported by ``GET /v1/model``.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from pydantic import BaseModel, ConfigDict, Field, StringConstraints
+
+MAX_NAME_LENGTH = 100
+"""Longest object name accepted (bounds the cost of fuzzy suggestions for a wrong name)."""
+
+ObjectName = Annotated[
+    str,
+    StringConstraints(min_length=1, max_length=MAX_NAME_LENGTH),
+    Field(description="An object name; any spelling the catalogue knows (`003`, `cracker box`, `003 cracker box`)."),
+]
+
+Height = Annotated[
+    float,
+    Field(
+        ge=-1.0,
+        le=5.0,
+        allow_inf_nan=False,
+        description="Box-normalised height of the placed object's origin: 0 = box floor, 1 = box rim "
+        "(BoxED's frame; values a little outside [0, 1] occur for objects resting on the rim).",
+    ),
+]
+
+
+class _Request(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True)
+
+
+class PlanOptions(_Request):
+    """How to order objects; the same options for `/v1/predict`, `/v1/plan` and `/v1/sessions`."""
+
+    method: str = Field(
+        "beam",
+        min_length=1,
+        max_length=64,
+        description="`beam`, `greedy`, `random`, `sample`, or a model family in the model file (see `GET /v1/model`).",
+    )
+    beam_width: int = Field(5, ge=1, le=64, description="Beams kept by `beam`.")
+    max_length: int | None = Field(
+        3, ge=1, le=1000, description="Longest chunk (Beam-3 is 3); null = one chunk as long as the chain allows."
+    )
+    seed: int | None = Field(None, ge=0, le=2**63 - 1, description="Seed for `random` and `sample`.")
+    temperature: float = Field(1.0, gt=0.0, le=100.0, allow_inf_nan=False, description="Temperature for `sample`.")
+
+    def options(self) -> dict[str, Any]:
+        """Keyword arguments for :class:`packseq.planner.Planner`."""
+        return {
+            "method": self.method,
+            "beam_width": self.beam_width,
+            "max_length": self.max_length,
+            "seed": self.seed,
+            "temperature": self.temperature,
+        }
+
+
+class PredictRequest(PlanOptions):
+    """Objects still on the table, and how to order them."""
+
+    objects: list[ObjectName] = Field(
+        min_length=1, description="Objects still to pack (copies allowed); at most the server's `max_objects`."
+    )
+
+
+class PredictResponse(BaseModel):
+    """The next chunk to pack (may be shorter than the input: the chain stops where humans did)."""
+
+    sequence: list[str] = Field(description="Canonical object keys, in packing order.")
+    elapsed_ms: float = Field(description="Time the server spent planning.")
+
+
+class PlanResponse(BaseModel):
+    """A full order: predict, pack the chunk, predict again, until nothing is left."""
+
+    plan: list[str] = Field(description="Every reachable object, in packing order.")
+    chunks: list[list[str]] = Field(description="The predictions the plan is made of.")
+    unreachable: list[str] = Field(description="Objects the model cannot place (left for the caller).")
+    elapsed_ms: float
+
+
+class SessionCreate(PlanOptions):
+    """Start one packing episode."""
+
+    objects: list[ObjectName] = Field(min_length=1, description="Objects on the table at the start (copies allowed).")
+
+
+class Placement(BaseModel):
+    """One object put into the box."""
+
+    object: str
+    height: float
+
+
+class SessionPublic(BaseModel):
+    """State of one episode."""
+
+    id: str = Field(description="Session id; put it in the path of the other session routes.")
+    next: list[str] = Field(description="Objects to pack next, in order; highlight the first.")
+    remaining: list[str] = Field(description="Objects not packed yet.")
+    done: bool = Field(description="True once every object is packed.")
+    placed: list[Placement] = Field(description="Objects packed so far, in order.")
+    options: dict[str, Any] = Field(description="The planning options the session uses.")
+    idle_timeout_s: float = Field(description="The session expires after this long without a request.")
+
+
+class PlacedRequest(_Request):
+    """Report that one object was placed in the box."""
+
+    object: ObjectName
+    height: Height
+
+
+class PlacedResponse(BaseModel):
+    """What to pack next after a placement."""
+
+    next: list[str]
+    remaining: list[str]
+    done: bool
+    replanned: bool = Field(description="Whether a new prediction was made (chunk used up, or stack detected).")
+
+
+class Health(BaseModel):
+    """Liveness."""
+
+    status: str = Field(description="`ok`.")
+    version: str
+
+
+class ModelPublic(BaseModel):
+    """What the server serves and what it accepts."""
+
+    provenance: dict[str, Any]
+    vocabulary: list[str]
+    methods: list[str]
+    defaults: dict[str, Any]
+    limits: dict[str, Any]
+    auth: bool = Field(description="Whether /v1 routes need `Authorization: Bearer <token>`.")
+
+
+class ObjectPublic(BaseModel):
+    """One catalogue entry."""
+
+    key: str = Field(description="Canonical key, as BoxED spells it.")
+    ycb: str
+    name: str
+    short: str
+    aliases: list[str]
+    in_model: bool = Field(description="Whether the served model knows this object.")
+
+
+class ObjectsPublic(BaseModel):
+    """The object catalogue."""
+
+    data: list[ObjectPublic]
+    count: int
+
+
+class ErrorDetail(BaseModel):
+    """Machine-readable code, human-readable message, and code-specific extras."""
+
+    model_config = ConfigDict(extra="allow")
+
+    code: str = Field(
+        description="`unknown_object`, `too_many_objects`, `validation_error`, `malformed_json`, "
+        "`session_not_found`, `too_many_sessions`, `not_in_session`, `unauthorized`, `body_too_large`, ..."
+    )
+    message: str
+    suggestions: list[str] | None = Field(None, description="For `unknown_object`: the closest known names.")
+    fields: list[dict[str, Any]] | None = Field(None, description="For `validation_error`: `loc`, `message`, `type`.")
+
+
+class ErrorResponse(BaseModel):
+    """Every 4xx (and the 5xx that only a packseq bug can cause)."""
+
+    error: ErrorDetail

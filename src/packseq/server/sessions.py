@@ -1,0 +1,247 @@
+"""The bounded session store: planning episodes that survive across requests, connections and workers.
+
+A session is stored as what is needed to rebuild it, not as a Python object: the objects it started with,
+the planning options (with a fixed seed), and the placements reported so far. Any worker process can
+then rebuild the planner's session by replaying the placements, so ``--workers N`` needs no sticky
+connections. The store is one SQLite table: in memory for a single worker, or a WAL-mode file that all
+workers of one server open (``Settings.session_db``). Every read-modify-write runs inside ``BEGIN
+IMMEDIATE``, so two workers cannot both apply a placement to the same version of a session.
+
+Bounds: at most ``max_sessions`` sessions exist at once (creating one more is a 429
+``too_many_sessions``; sessions are never evicted while in use), and a session unused for ``idle_s``
+seconds is expired (a 404 that says so).
+"""
+
+from __future__ import annotations
+
+import secrets
+import sqlite3
+import threading
+import time
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import orjson
+
+from packseq.errors import SessionError
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS sessions (
+    id TEXT PRIMARY KEY,
+    objects TEXT NOT NULL,
+    options TEXT NOT NULL,
+    placed TEXT NOT NULL,
+    created REAL NOT NULL,
+    last_used REAL NOT NULL
+);
+CREATE INDEX IF NOT EXISTS sessions_last_used ON sessions (last_used);
+"""
+
+
+class SessionNotFound(SessionError):
+    """No session with this id: never created, deleted, or expired."""
+
+    status = 404
+    code = "session_not_found"
+
+    def __init__(self, message: str, session_id: str) -> None:
+        self.session_id = session_id
+        super().__init__(message)
+
+
+class SessionLimitError(SessionError):
+    """The store already holds ``max_sessions`` live sessions."""
+
+    status = 429
+    code = "too_many_sessions"
+
+    def __init__(self, message: str, limit: int) -> None:
+        self.limit = limit
+        super().__init__(message)
+
+
+@dataclass(frozen=True, slots=True)
+class SessionRecord:
+    """Everything needed to rebuild one planning session."""
+
+    id: str
+    objects: tuple[str, ...]
+    options: dict[str, Any]
+    placed: tuple[tuple[str, float], ...]
+    created: float
+    last_used: float
+
+    @property
+    def version(self) -> int:
+        """Number of placements so far; changes with every update."""
+        return len(self.placed)
+
+
+class SessionStore:
+    """SQLite-backed, bounded, expiring session records (thread-safe; process-safe with a file)."""
+
+    def __init__(
+        self,
+        path: str | Path | None = None,
+        *,
+        max_sessions: int = 1000,
+        idle_s: float = 900.0,
+        clock: Callable[[], float] = time.time,
+    ) -> None:
+        self.path = Path(path) if path is not None else None
+        self.max_sessions = max_sessions
+        self.idle_s = idle_s
+        self._clock = clock
+        self._lock = threading.Lock()
+        target = str(self.path) if self.path is not None else ":memory:"
+        self._db = sqlite3.connect(target, isolation_level=None, check_same_thread=False, timeout=10.0)
+        self._db.execute("PRAGMA busy_timeout = 10000")
+        if self.path is not None:
+            self._db.execute("PRAGMA journal_mode = WAL")
+            self._db.execute("PRAGMA synchronous = NORMAL")
+        with self._lock:
+            self._db.executescript(_SCHEMA)
+
+    def __repr__(self) -> str:
+        where = self.path or "memory"
+        return f"SessionStore({where}, max_sessions={self.max_sessions}, idle_s={self.idle_s})"
+
+    def close(self) -> None:
+        """Close the database connection."""
+        with self._lock:
+            self._db.close()
+
+    @contextmanager
+    def _transaction(self) -> Iterator[sqlite3.Connection]:
+        with self._lock:
+            self._db.execute("BEGIN IMMEDIATE")
+            try:
+                yield self._db
+            except BaseException:
+                self._db.execute("ROLLBACK")
+                raise
+            else:
+                self._db.execute("COMMIT")
+
+    def _expired_before(self) -> float:
+        return self._clock() - self.idle_s
+
+    def create(self, objects: Sequence[str], options: dict[str, Any]) -> SessionRecord:
+        """Store a new session; raises :class:`SessionLimitError` when the store is full."""
+        now = self._clock()
+        record = SessionRecord(secrets.token_urlsafe(12), tuple(objects), dict(options), (), now, now)
+        with self._transaction() as db:
+            db.execute("DELETE FROM sessions WHERE last_used < ?", (now - self.idle_s,))
+            (count,) = db.execute("SELECT COUNT(*) FROM sessions").fetchone()
+            if count >= self.max_sessions:
+                raise SessionLimitError(
+                    f"too many open sessions (limit {self.max_sessions}); delete finished sessions with "
+                    f"DELETE /v1/sessions/{{id}} or wait: unused sessions expire after {self.idle_s:g} s",
+                    self.max_sessions,
+                )
+            db.execute(
+                "INSERT INTO sessions VALUES (?, ?, ?, ?, ?, ?)",
+                (record.id, orjson.dumps(record.objects), orjson.dumps(record.options), b"[]", now, now),
+            )
+        return record
+
+    def _read(self, db: sqlite3.Connection, session_id: str) -> SessionRecord:
+        row = db.execute(
+            "SELECT objects, options, placed, created, last_used FROM sessions WHERE id = ?", (session_id,)
+        ).fetchone()
+        if row is None:
+            raise SessionNotFound(
+                f"unknown session {session_id!r}: it never existed, was deleted, or expired "
+                f"(sessions expire after {self.idle_s:g} s without a request)",
+                session_id,
+            )
+        objects, options, placed, created, last_used = row
+        now = self._clock()
+        if last_used < now - self.idle_s:  # left in place (the transaction rolls back) until the next purge
+            raise SessionNotFound(
+                f"session {session_id!r} expired: it was unused for {now - last_used:.0f} s "
+                f"(the limit is {self.idle_s:g} s); start a new one",
+                session_id,
+            )
+        return SessionRecord(
+            session_id,
+            tuple(orjson.loads(objects)),
+            orjson.loads(options),
+            tuple((o, float(h)) for o, h in orjson.loads(placed)),
+            created,
+            last_used,
+        )
+
+    def get(self, session_id: str) -> SessionRecord:
+        """The session's record (and mark it used); raises :class:`SessionNotFound`."""
+        with self._transaction() as db:
+            record = self._read(db, session_id)
+            now = self._clock()
+            db.execute("UPDATE sessions SET last_used = ? WHERE id = ?", (now, session_id))
+        return _touched(record, now)
+
+    @contextmanager
+    def update(self, session_id: str) -> Iterator[_Update]:
+        """Read a session, let the caller decide on a new placement, and write it, all under one lock.
+
+        If the block raises, nothing is written (not even the last-used time).
+        """
+        with self._transaction() as db:
+            pending = _Update(self._read(db, session_id))
+            yield pending
+            now = self._clock()
+            placed = list(pending.record.placed) + list(pending.added)
+            db.execute(
+                "UPDATE sessions SET placed = ?, last_used = ? WHERE id = ?",
+                (orjson.dumps(placed), now, session_id),
+            )
+            pending.record = SessionRecord(
+                session_id,
+                pending.record.objects,
+                pending.record.options,
+                tuple((o, float(h)) for o, h in placed),
+                pending.record.created,
+                now,
+            )
+            pending.added = []
+
+    def delete(self, session_id: str) -> None:
+        """Remove a session; raises :class:`SessionNotFound` if there is none (or it had expired)."""
+        with self._transaction() as db:
+            self._read(db, session_id)
+            db.execute("DELETE FROM sessions WHERE id = ?", (session_id,))
+
+    def purge(self) -> int:
+        """Delete expired sessions; returns how many."""
+        with self._transaction() as db:
+            cursor = db.execute("DELETE FROM sessions WHERE last_used < ?", (self._expired_before(),))
+            return cursor.rowcount
+
+    def __len__(self) -> int:
+        """Live (unexpired) sessions."""
+        with self._lock:
+            (count,) = self._db.execute(
+                "SELECT COUNT(*) FROM sessions WHERE last_used >= ?", (self._expired_before(),)
+            ).fetchone()
+        return int(count)
+
+
+def _touched(record: SessionRecord, now: float) -> SessionRecord:
+    return SessionRecord(record.id, record.objects, record.options, record.placed, record.created, now)
+
+
+class _Update:
+    """A session being updated: ``record`` as read, ``added`` placements to append."""
+
+    __slots__ = ("added", "record")
+
+    def __init__(self, record: SessionRecord) -> None:
+        self.record = record
+        self.added: list[tuple[str, float]] = []
+
+    def place(self, obj: str, height: float) -> None:
+        """Append one placement to what will be written."""
+        self.added.append((obj, float(height)))
