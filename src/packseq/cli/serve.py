@@ -1,9 +1,105 @@
-"""CLI commands: serve (placeholder until its issue lands)."""
+"""``packseq serve``: the prediction service under uvicorn.
+
+    packseq serve                                   # default model, http://127.0.0.1:8000
+    packseq serve --model model.json --workers 2 --token "$(openssl rand -hex 16)"
+    PACKSEQ_TOKEN=s3cret packseq serve --host 0.0.0.0 --study study.sqlite
+
+One worker serves the app built in this process. With ``--workers N`` uvicorn starts N processes that each
+build the app from ``PACKSEQ_*`` environment variables, and the planning sessions live in a SQLite file
+that all of them share (a temporary one, removed on exit, unless ``--session-db`` names one).
+"""
 
 from __future__ import annotations
 
+import os
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
 import typer
+
+from packseq.cli._output import err_console
 
 
 def register(app: typer.Typer) -> None:
     """Add this module's commands to the root app."""
+    app.command("serve")(serve)
+
+
+def serve(
+    model: Path | None = typer.Option(None, "--model", "-m", help="Model file to serve (default: the shipped model)."),
+    host: str = typer.Option("127.0.0.1", help="Interface to listen on; 0.0.0.0 exposes the service to the network."),
+    port: int = typer.Option(8000, help="TCP port."),
+    workers: int = typer.Option(1, help="Worker processes (sessions are shared between them)."),
+    token: str | None = typer.Option(
+        None, envvar="PACKSEQ_TOKEN", help="Require 'Authorization: Bearer <token>' on /v1 routes [env PACKSEQ_TOKEN]."
+    ),
+    study: Path | None = typer.Option(None, "--study", help="Study database: also serve the study routes and page."),
+    max_objects: int = typer.Option(200, help="Longest object list a request may carry."),
+    max_sessions: int = typer.Option(1000, help="Open planning sessions at once."),
+    session_idle: float = typer.Option(900.0, "--session-idle", help="Seconds after which an unused session expires."),
+    session_db: Path | None = typer.Option(
+        None, help="SQLite file for sessions (kept across restarts); default: memory, or a temp file with --workers."
+    ),
+    log_level: str = typer.Option("warning", help="uvicorn log level (critical, error, warning, info, debug)."),
+    access_log: bool = typer.Option(False, "--access-log/--no-access-log", help="Log every request."),
+) -> None:
+    """Serve predictions and planning sessions over HTTP (JSON; schema at /openapi.json, docs at /docs)."""
+    import uvicorn
+
+    from packseq.errors import InputError
+    from packseq.modelfile import load_model
+    from packseq.server.app import create_app
+    from packseq.server.settings import Settings
+
+    if study is not None and not study.exists():
+        raise InputError(f"--study {study}: no such study database (create one with 'packseq study')")
+    temp_dir: str | None = None
+    if workers > 1 and session_db is None:
+        temp_dir = tempfile.mkdtemp(prefix="packseq-serve-")
+        session_db = Path(temp_dir) / "sessions.sqlite"
+    try:
+        settings = Settings(
+            model=model,
+            host=host,
+            port=port,
+            workers=workers,
+            token=token,
+            max_objects=max_objects,
+            max_sessions=max_sessions,
+            session_idle_s=session_idle,
+            session_db=session_db,
+            study_db=study,
+        )
+        loaded = load_model(model)  # fail here, once, on a bad model file, not in every worker
+        _announce(settings)
+        common = {"host": host, "port": port, "log_level": log_level, "access_log": access_log}
+        if workers == 1:
+            uvicorn.run(create_app(loaded, settings=settings), **common)
+        else:
+            os.environ.update(settings.to_env())
+            uvicorn.run("packseq.server.app:create_app_from_env", factory=True, workers=workers, **common)
+    finally:
+        if temp_dir is not None:
+            shutil.rmtree(temp_dir, ignore_errors=True)
+
+
+def _announce(settings: object) -> None:
+    from packseq.server.settings import Settings
+
+    assert isinstance(settings, Settings)
+    shown = f"[{settings.host}]" if ":" in settings.host else settings.host
+    auth = "bearer token required" if settings.token else "no authentication"
+    sessions = f"sessions in {settings.session_db}" if settings.session_db else "sessions in memory"
+    err_console.print(
+        f"packseq serving on http://{shown}:{settings.port} ({settings.workers} worker(s), {auth}, {sessions}); "
+        "API docs at /docs",
+        highlight=False,
+    )
+    if not settings.loopback and settings.token is None:
+        print(
+            f"warning: serving on {settings.host}, which other machines can reach, without a token: anyone on the "
+            "network can use this service; pass --token or set PACKSEQ_TOKEN",
+            file=sys.stderr,
+        )

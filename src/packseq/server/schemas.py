@@ -138,8 +138,10 @@ class Health(BaseModel):
 class ModelPublic(BaseModel):
     """What the server serves and what it accepts."""
 
-    provenance: dict[str, Any]
+    provenance: dict[str, Any] = Field(description="Where the model came from (source, sequences, hash, version).")
     vocabulary: list[str]
+    names: str = Field(description="`catalogue` (names resolve through the BoxED catalogue) or `vocabulary`.")
+    training: dict[str, Any] = Field(description="The options the model was trained with.")
     methods: list[str]
     defaults: dict[str, Any]
     limits: dict[str, Any]

@@ -51,6 +51,8 @@ class Service:
         # per-process cache of rebuilt planning sessions: id -> (version, PlanningSession)
         self._live: OrderedDict[str, tuple[int, Any]] = OrderedDict()
         self._resolved: dict[str, str] = {}
+        # the model's own name resolution (catalogue or vocabulary, as it was trained) when it has one
+        self._model_resolve = getattr(model, "resolve", None)
 
     def close(self) -> None:
         """Release the session database."""
@@ -60,6 +62,9 @@ class Service:
 
     def methods(self) -> list[str]:
         """Methods this model can plan with."""
+        methods = getattr(self.model, "methods", None)
+        if methods is not None:
+            return list(methods)
         families = sorted(getattr(self.model, "families", {}) or {})
         return [*CHAIN_METHODS, *(f for f in families if f not in CHAIN_METHODS)]
 
@@ -75,12 +80,14 @@ class Service:
         return out
 
     def resolve_one(self, name: str, *, field: str = "object") -> str:
-        """Canonical name of one object: the catalogue for BoxED models, else the model's vocabulary."""
+        """Canonical name of one object, resolved as the model does (catalogue for BoxED models, else vocabulary)."""
         hit = self._resolved.get(name)
         if hit is not None:
             return hit
         try:
-            if self._boxed or not self.vocabulary:
+            if self._model_resolve is not None:
+                key = self._model_resolve(name)
+            elif self._boxed or not self.vocabulary:
                 key = CATALOGUE.resolve(name)
             else:
                 key = resolve_in_vocabulary(name, self.vocabulary)

@@ -24,6 +24,8 @@ async def model(service: ServiceDep) -> Response:
     body = {
         "provenance": dict(getattr(service.model, "provenance", {}) or {}),
         "vocabulary": list(service.vocabulary),
+        "names": str(getattr(service.model, "names", "catalogue")),
+        "training": dict(getattr(service.model, "options", {}) or {}),
         "methods": service.methods(),
         "defaults": defaults,
         "limits": {

@@ -1,0 +1,285 @@
+"""A Python client for ``packseq serve`` (httpx), one method per route.
+
+    from packseq.client import Client
+
+    with Client("http://127.0.0.1:8000", token="s3cret") as api:
+        session = api.start_session(["cracker box", "banana", "mug"])
+        while not session.done:
+            obj = session.next[0]                     # pack it, measure its height in the box frame
+            session = api.placed(session.id, obj, height=0.2)
+        api.delete_session(session.id)
+
+A 4xx answer is raised as the packseq error it stands for (``UnknownObjectError`` with ``suggestions``,
+``SessionError``, ``InputError``, ...); every raised error also carries ``status``, ``code`` and
+``body`` (the server's ``error`` object). Anything else (5xx, no connection, a body that is not the
+service's) is a :class:`ServiceError`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import httpx
+
+from packseq.errors import (
+    InputError,
+    ModelError,
+    PackseqError,
+    SessionError,
+    StudyError,
+    UnknownObjectError,
+)
+
+__all__ = ["Client", "PlanResult", "Prediction", "ServiceError", "SessionState"]
+
+
+class ServiceError(PackseqError, ConnectionError):
+    """The service could not be reached, refused the token, or answered something unexpected."""
+
+    def __init__(self, message: str, *, status: int | None = None, code: str | None = None) -> None:
+        self.status = status
+        self.code = code
+        super().__init__(message)
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """``POST /v1/predict``."""
+
+    sequence: list[str]
+    elapsed_ms: float
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """``POST /v1/plan``."""
+
+    plan: list[str]
+    chunks: list[list[str]]
+    unreachable: list[str]
+    elapsed_ms: float
+
+
+@dataclass(frozen=True)
+class SessionState:
+    """One episode as the server last described it (``placed`` and ``options`` only from create/get)."""
+
+    id: str
+    next: list[str]
+    remaining: list[str]
+    done: bool
+    placed: list[tuple[str, float]] = field(default_factory=list)
+    options: dict[str, Any] = field(default_factory=dict)
+    replanned: bool = False
+
+
+_INPUT_CODES = frozenset(
+    {
+        "validation_error",
+        "malformed_json",
+        "too_many_objects",
+        "invalid_input",
+        "not_in_session",
+        "body_too_large",
+        "unsupported_media_type",
+    }
+)
+
+
+def _error_from(response: httpx.Response) -> PackseqError:
+    """The packseq error a non-2xx response stands for."""
+    status = response.status_code
+    try:
+        body = response.json()["error"]
+        code, message = str(body["code"]), str(body["message"])
+    except Exception:
+        text = response.text[:200]
+        return ServiceError(f"{response.request.method} {response.request.url}: HTTP {status}: {text}", status=status)
+    exc: PackseqError
+    if status >= 500 or status in (401, 403):
+        exc = ServiceError(f"HTTP {status} {code}: {message}", status=status, code=code)
+    elif code == "unknown_object":
+        exc = UnknownObjectError(str(body.get("name", "?")), body.get("suggestions") or ())
+    elif code in ("session_not_found", "too_many_sessions"):
+        exc = SessionError(message)
+    elif code in _INPUT_CODES:
+        exc = InputError(message)
+    elif code == "model_error":
+        exc = ModelError(message)
+    elif code.startswith(("study", "unknown_study", "unknown_trial")) or response.request.url.path.startswith(
+        ("/v1/studies", "/v1/trials")
+    ):
+        exc = StudyError(message)
+    else:
+        exc = ServiceError(f"HTTP {status} {code}: {message}", status=status, code=code)
+    exc.status = status  # type: ignore[attr-defined]
+    exc.code = code  # type: ignore[attr-defined]
+    exc.body = body  # type: ignore[attr-defined]
+    return exc
+
+
+class Client:
+    """Talks to one packseq server; reuses one connection (use it as a context manager, or call close)."""
+
+    def __init__(
+        self,
+        base_url: str = "http://127.0.0.1:8000",
+        token: str | None = None,
+        *,
+        timeout: float = 5.0,
+        http: httpx.Client | None = None,
+    ) -> None:
+        headers = {"Authorization": f"Bearer {token}"} if token else {}
+        if http is None:
+            self._http = httpx.Client(base_url=base_url, timeout=timeout, headers=headers)
+            self._owned = True
+        else:  # e.g. a starlette TestClient
+            http.headers.update(headers)
+            self._http = http
+            self._owned = False
+        self.base_url = str(self._http.base_url)
+
+    def __repr__(self) -> str:
+        return f"Client({self.base_url!r})"
+
+    def __enter__(self) -> Client:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Close the connection (only if this client opened it)."""
+        if self._owned:
+            self._http.close()
+
+    def _request(self, method: str, path: str, body: dict[str, Any] | None = None) -> Any:
+        try:
+            response = self._http.request(method, path, json=body)
+        except httpx.HTTPError as exc:
+            raise ServiceError(f"{method} {self.base_url.rstrip('/')}{path}: {type(exc).__name__}: {exc}") from exc
+        if response.status_code >= 400:
+            raise _error_from(response)
+        if response.status_code == 204 or not response.content:
+            return None
+        try:
+            return response.json()
+        except ValueError:
+            raise ServiceError(f"{method} {path}: the server answered something that is not JSON") from None
+
+    # --- routes -------------------------------------------------------------------------------------
+
+    def health(self) -> dict[str, Any]:
+        """``GET /healthz``."""
+        return self._request("GET", "/healthz")
+
+    def model(self) -> dict[str, Any]:
+        """``GET /v1/model``: provenance, vocabulary, methods, defaults, limits."""
+        return self._request("GET", "/v1/model")
+
+    def objects(self) -> list[dict[str, Any]]:
+        """``GET /v1/objects``: the catalogue entries."""
+        return self._request("GET", "/v1/objects")["data"]
+
+    def predict(
+        self,
+        objects: Sequence[str],
+        *,
+        method: str = "beam",
+        beam_width: int = 5,
+        max_length: int | None = 3,
+        seed: int | None = None,
+        temperature: float = 1.0,
+    ) -> Prediction:
+        """``POST /v1/predict``: the next chunk."""
+        body = _options(objects, method, beam_width, max_length, seed, temperature)
+        data = self._request("POST", "/v1/predict", body)
+        return Prediction(data["sequence"], data["elapsed_ms"])
+
+    def plan(
+        self,
+        objects: Sequence[str],
+        *,
+        method: str = "beam",
+        beam_width: int = 5,
+        max_length: int | None = 3,
+        seed: int | None = None,
+        temperature: float = 1.0,
+    ) -> PlanResult:
+        """``POST /v1/plan``: a whole order."""
+        body = _options(objects, method, beam_width, max_length, seed, temperature)
+        data = self._request("POST", "/v1/plan", body)
+        return PlanResult(data["plan"], data["chunks"], data["unreachable"], data["elapsed_ms"])
+
+    def start_session(
+        self,
+        objects: Sequence[str],
+        *,
+        method: str = "beam",
+        beam_width: int = 5,
+        max_length: int | None = 3,
+        seed: int | None = None,
+        temperature: float = 1.0,
+    ) -> SessionState:
+        """``POST /v1/sessions``: start an episode."""
+        body = _options(objects, method, beam_width, max_length, seed, temperature)
+        return _session(self._request("POST", "/v1/sessions", body))
+
+    def placed(self, session_id: str, obj: str, height: float) -> SessionState:
+        """``POST /v1/sessions/{id}/placed``: report one placement (box-normalised height)."""
+        data = self._request("POST", f"/v1/sessions/{session_id}/placed", {"object": obj, "height": float(height)})
+        return SessionState(
+            session_id, data["next"], data["remaining"], data["done"], replanned=bool(data.get("replanned"))
+        )
+
+    def get_session(self, session_id: str) -> SessionState:
+        """``GET /v1/sessions/{id}``."""
+        return _session(self._request("GET", f"/v1/sessions/{session_id}"))
+
+    def delete_session(self, session_id: str) -> None:
+        """``DELETE /v1/sessions/{id}``."""
+        self._request("DELETE", f"/v1/sessions/{session_id}")
+
+    # --- study (when the server runs with --study) --------------------------------------------------
+
+    def next_trial(self, study_id: str, **params: Any) -> dict[str, Any]:
+        """``GET /v1/studies/{id}/next``: the next trial to show (query parameters as the study API takes)."""
+        try:
+            response = self._http.get(f"/v1/studies/{study_id}/next", params=params or None)
+        except httpx.HTTPError as exc:
+            raise ServiceError(f"GET /v1/studies/{study_id}/next: {type(exc).__name__}: {exc}") from exc
+        if response.status_code >= 400:
+            raise _error_from(response)
+        return response.json()
+
+    def answer(self, trial_id: str, **body: Any) -> dict[str, Any] | None:
+        """``POST /v1/trials/{id}/answer`` with the fields the study API takes."""
+        return self._request("POST", f"/v1/trials/{trial_id}/answer", body)
+
+
+def _options(
+    objects: Sequence[str], method: str, beam_width: int, max_length: int | None, seed: int | None, temperature: float
+) -> dict[str, Any]:
+    if isinstance(objects, str):
+        raise InputError(f"objects must be a list of names, not the string {objects!r}")
+    return {
+        "objects": list(objects),
+        "method": method,
+        "beam_width": beam_width,
+        "max_length": max_length,
+        "seed": seed,
+        "temperature": temperature,
+    }
+
+
+def _session(data: dict[str, Any]) -> SessionState:
+    return SessionState(
+        data["id"],
+        data["next"],
+        data["remaining"],
+        data["done"],
+        [(p["object"], p["height"]) for p in data.get("placed", [])],
+        data.get("options", {}),
+    )
