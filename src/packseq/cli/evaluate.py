@@ -1,9 +1,148 @@
-"""CLI commands: evaluate (placeholder until its issue lands)."""
+"""CLI command ``packseq evaluate``: how human-like are the planned orders, on people the model never saw.
+
+packseq evaluate Dataset --folds 5 --report evaluation.md
+packseq evaluate Dataset --methods beam-3,position --json
+packseq evaluate --train Dataset --test OtherDataset
+packseq evaluate Dataset --unseen
+"""
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
 import typer
+
+from packseq.errors import InputError
+
+
+@contextmanager
+def _progress(total: int, enabled: bool) -> Iterator[Callable[[str, int], None] | None]:
+    """A rich progress bar on stderr (stdout stays clean for ``--json``)."""
+    if not enabled:
+        yield None
+        return
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from packseq.cli._output import err_console
+
+    with Progress(
+        TextColumn("{task.description:<48}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=err_console,
+        transient=True,
+    ) as bar:
+        task = bar.add_task("evaluating", total=total)
+
+        def advance(description: str, step: int) -> None:
+            bar.update(task, advance=step, description=description)
+
+        yield advance
+
+
+def _write_report(path: Path, text: str) -> None:
+    try:
+        path.write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"--report {path}: cannot write the markdown report ({exc.strerror or exc})") from None
+
+
+def _rich_table(title: str, header: list[str], rows: list[list[str]]) -> object:
+    from rich.table import Table
+
+    table = Table(title=title)
+    for i, column in enumerate(header):
+        table.add_column(column, justify="left" if i == 0 else "right")
+    for row in rows:
+        table.add_row(*row)
+    return table
+
+
+def evaluate_command(
+    dataset: Path | None = typer.Argument(None, help="BoxED root to cross-validate on (omit with --train/--test)."),
+    folds: int = typer.Option(5, "--folds", "-k", help="Participant-grouped folds."),
+    methods: str | None = typer.Option(
+        None, "--methods", "-m", help="Comma-separated methods (default: all baselines and all registered families)."
+    ),
+    seed: int = typer.Option(0, "--seed", help="Seed for folds, random draws and bootstrap."),
+    as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+    report: Path | None = typer.Option(None, "--report", help="Also write a markdown report to this file."),
+    train: Path | None = typer.Option(None, "--train", help="Train on this dataset (with --test) instead of CV."),
+    test: Path | None = typer.Option(None, "--test", help="Test on this dataset (with --train)."),
+    unseen: bool = typer.Option(False, "--unseen", help="Leave-one-object-out: place objects never seen in training."),
+    min_support: float | None = typer.Option(None, "--min-support", help="Chain pruning threshold (default 0.032)."),
+    skip_invalid: bool = typer.Option(False, "--skip-invalid", help="Skip malformed scenes instead of failing."),
+    progress: bool = typer.Option(True, "--progress/--no-progress", help="Show a progress bar on stderr."),
+) -> None:
+    """Score each method's orders against the person's own order, with 95% bootstrap intervals."""
+    from packseq import evaluation
+    from packseq.cli._output import console, print_json
+    from packseq.evaluation import api
+    from packseq.evaluation import report as md
+    from packseq.evaluation.splits import grouped_folds
+
+    if (train is None) != (test is None):
+        raise InputError("--train and --test go together: give both, or neither and a DATASET")
+    if train is not None and dataset is not None:
+        raise InputError(f"give either DATASET ({dataset}) or --train/--test, not both")
+    if train is None and dataset is None:
+        raise InputError("missing DATASET (a BoxED root), or --train A --test B")
+    if unseen and train is not None:
+        raise InputError(
+            "--unseen runs inside cross-validation of one DATASET; it does not combine with --train/--test"
+        )
+    chain_options = {} if min_support is None else {"min_support": min_support}
+    names = evaluation.resolve_methods(methods)
+
+    if train is not None and test is not None:
+        fold = evaluation.train_test_fold(
+            api.load_scenes(train, skip_invalid=skip_invalid), api.load_scenes(test, skip_invalid=skip_invalid)
+        )
+        splits = [fold]
+        label, design = str(test), f"trained on `{train}`"
+    else:
+        assert dataset is not None
+        splits = grouped_folds(api.load_scenes(dataset, skip_invalid=skip_invalid), folds, seed=seed)
+        label, design = str(dataset), ""
+
+    if unseen:
+        n_objects = len({o for f in splits for s in f.test for o in s.order})
+        with _progress(n_objects * len(splits) * len(names), progress) as bar:
+            found = evaluation.evaluate_unseen(splits, names, seed=seed, chain_options=chain_options, progress=bar)
+        if report is not None:
+            _write_report(report, md.unseen_markdown(found, dataset=label))
+        if as_json:
+            print_json(found.to_json())
+            return
+        console.print(
+            _rich_table(
+                f"Objects never seen in training: {len(found.objects)} objects, {found.folds} grouped folds",
+                ["method", *md.UNSEEN_COLUMNS.values()],
+                md.unseen_rows(found),
+            )
+        )
+        console.print(f"{found.seconds:.1f} s; per-object tables with --report FILE.md or --json")
+        return
+
+    with _progress(len(splits) * len(names), progress) as bar:
+        result = evaluation.evaluate(splits, names, seed=seed, chain_options=chain_options, progress=bar)
+    if report is not None:
+        _write_report(report, md.evaluation_markdown(result, dataset=label, design=design))
+    if as_json:
+        print_json(result.to_json())
+        return
+    title = (
+        f"{len(result.scenes)} scenes, {result.folds} participant-grouped folds"
+        if not design
+        else f"{len(result.scenes)} scenes of {label}, {design}"
+    )
+    console.print(_rich_table(title, ["method", *md.COLUMNS.values()], md.evaluation_rows(result)))
+    console.print(f"mean [95% bootstrap interval over scenes]; {result.seconds:.1f} s")
 
 
 def register(app: typer.Typer) -> None:
     """Add this module's commands to the root app."""
+    app.command("evaluate")(evaluate_command)

@@ -1,0 +1,93 @@
+"""Run the evaluation: fit every method per fold, score every test scene, bootstrap the means.
+
+Every test scene is scored exactly once (by models that never saw its participant), so the per-scene
+figures of all folds are pooled and each scene weighs the same in a mean. Randomness (the random
+baseline's draws, a family's sampling decoder) comes from a generator seeded by ``(seed, scene, method)``,
+so a method's figures do not change when other methods are added to the run.
+"""
+
+from __future__ import annotations
+
+import time
+import zlib
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from packseq.evaluation.bootstrap import Interval, bootstrap_indices, summarise
+from packseq.evaluation.methods import METRICS, FitContext, fit_method
+from packseq.evaluation.splits import EvalScene, Fold
+
+__all__ = ["Evaluation", "evaluate", "method_rng"]
+
+Progress = Callable[[str, int], None]
+"""``progress(description, advance)``; the total is ``len(folds) * len(methods)``."""
+
+
+def method_rng(seed: int, scene: str, method: str) -> np.random.Generator:
+    """The generator a method uses on a scene: independent of which other methods run."""
+    return np.random.default_rng([seed, zlib.crc32(scene.encode()), zlib.crc32(method.encode())])
+
+
+@dataclass
+class Evaluation:
+    """Per-scene figures and their bootstrap summaries."""
+
+    methods: list[str]
+    folds: int
+    scenes: list[EvalScene]
+    values: dict[str, dict[str, np.ndarray]]
+    """``values[method][metric][i]`` is the figure of ``scenes[i]`` (NaN where undefined)."""
+    summary: dict[str, dict[str, Interval | None]] = field(default_factory=dict)
+    seconds: float = 0.0
+    seed: int = 0
+
+    def to_json(self) -> dict[str, Any]:
+        """``{"methods": {NAME: {metric: {"mean", "ci95"} | null}}, "folds": n, "scenes": n}``."""
+        return {
+            "methods": {
+                name: {metric: (iv.to_json() if iv is not None else None) for metric, iv in figures.items()}
+                for name, figures in self.summary.items()
+            },
+            "folds": self.folds,
+            "scenes": len(self.scenes),
+        }
+
+
+def evaluate(
+    folds: Sequence[Fold],
+    methods: Sequence[str],
+    *,
+    seed: int = 0,
+    chain_options: dict[str, Any] | None = None,
+    progress: Progress | None = None,
+) -> Evaluation:
+    """Fit each of ``methods`` on each fold's training orders and score the fold's test scenes."""
+    started = time.perf_counter()
+    scenes = [s for fold in folds for s in fold.test]
+    values = {m: {k: np.full(len(scenes), np.nan) for k in METRICS} for m in methods}
+    probabilistic: dict[str, bool] = {}
+    offset = 0
+    for fold in folds:
+        ctx = FitContext(fold.train_orders, seed=seed, chain_options=dict(chain_options or {}))
+        for name in methods:
+            fitted = fit_method(name, ctx)
+            probabilistic[name] = fitted.probabilistic
+            for i, scene in enumerate(fold.test):
+                figures = fitted.score(scene.order, method_rng(seed, scene.name, name))
+                for metric, value in figures.items():
+                    values[name][metric][offset + i] = value
+            if progress is not None:
+                progress(f"fold {fold.index + 1}/{len(folds)}: {name}", 1)
+        offset += len(fold.test)
+    indices = bootstrap_indices(len(scenes), seed=seed)
+    summary = {
+        name: {
+            metric: (summarise(values[name][metric], indices) if metric != "nll" or probabilistic[name] else None)
+            for metric in METRICS
+        }
+        for name in methods
+    }
+    return Evaluation(list(methods), len(folds), scenes, values, summary, time.perf_counter() - started, seed)

@@ -1,0 +1,178 @@
+"""Leave-one-object-out: how well does a method place an object it never saw in training?
+
+For each object ``o`` in turn and each participant-grouped fold, every copy of ``o`` is removed from the
+training orders (the rest of each order is kept, in its order) and the methods are fitted on what is
+left. Each test scene of the fold that contains ``o`` is then ordered in full, ``o`` included, and scored
+by the absolute error of ``o``'s normalised position (``position / (n - 1)``, copies averaged) against the
+person's, and by Kendall's tau of the whole order. Scenes of one object are skipped (no position).
+
+A pair ``(object, scene)`` is one record. "Overall" pools all records of a method; its interval is a
+bootstrap over *scenes* (a resampled scene brings all its records), since the records of one scene are
+not independent.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from packseq.errors import ModelError, PackseqError, UnknownObjectError
+from packseq.evaluation import metrics
+from packseq.evaluation.bootstrap import DEFAULT_RESAMPLES, Interval, bootstrap_indices
+from packseq.evaluation.methods import FitContext, FittedMethod, fit_method
+from packseq.evaluation.runner import method_rng
+from packseq.evaluation.splits import Fold
+
+__all__ = ["UnseenEvaluation", "evaluate_unseen", "without"]
+
+UNSEEN_METRICS = ("position_mae", "kendall_tau")
+
+Progress = Callable[[str, int], None]
+"""``progress(description, advance)``; the total is ``objects * folds * methods``."""
+
+
+def without(order: Sequence[str], obj: str) -> tuple[str, ...]:
+    """``order`` with every copy of ``obj`` removed."""
+    return tuple(o for o in order if o != obj)
+
+
+@dataclass
+class UnseenEvaluation:
+    """Records per method and their summaries."""
+
+    methods: list[str]
+    folds: int
+    scenes: int
+    objects: list[str]
+    records: dict[str, list[tuple[str, str, float, float]]]
+    """``records[method]`` = ``(object, scene name, position error, tau)``."""
+    notes: dict[str, str] = field(default_factory=dict)
+    """Per method: how it coped with the unseen object when its own interface could not."""
+    seconds: float = 0.0
+    seed: int = 0
+
+    def per_object(self) -> dict[str, dict[str, Any]]:
+        """``{object: {"scenes": n, "methods": {name: {metric: Interval}}}}``."""
+        out: dict[str, dict[str, Any]] = {}
+        for obj in self.objects:
+            entry: dict[str, Any] = {"scenes": 0, "methods": {}}
+            for name in self.methods:
+                rows = [r for r in self.records[name] if r[0] == obj]
+                entry["scenes"] = max(entry["scenes"], len(rows))
+                entry["methods"][name] = {
+                    metric: _summary([r[2 + k] for r in rows], [r[1] for r in rows], self.seed)
+                    for k, metric in enumerate(UNSEEN_METRICS)
+                }
+            out[obj] = entry
+        return out
+
+    def overall(self) -> dict[str, dict[str, Interval]]:
+        """``{method: {metric: Interval}}`` over all records, bootstrapped over scenes."""
+        return {
+            name: {
+                metric: _summary([r[2 + k] for r in self.records[name]], [r[1] for r in self.records[name]], self.seed)
+                for k, metric in enumerate(UNSEEN_METRICS)
+            }
+            for name in self.methods
+        }
+
+    def to_json(self) -> dict[str, Any]:
+        """``{"overall": {NAME: {"position_mae", "kendall_tau"}}, "objects": {...}, "folds", "scenes", "records"}``."""
+        per_object = self.per_object()
+        return {
+            "overall": {
+                name: {metric: iv.to_json() for metric, iv in figures.items()}
+                for name, figures in self.overall().items()
+            },
+            "objects": {
+                obj: {
+                    "scenes": entry["scenes"],
+                    "methods": {
+                        name: {metric: iv.to_json() for metric, iv in figures.items()}
+                        for name, figures in entry["methods"].items()
+                    },
+                }
+                for obj, entry in per_object.items()
+            },
+            "notes": self.notes,
+            "folds": self.folds,
+            "scenes": self.scenes,
+            "records": len(self.records[self.methods[0]]) if self.methods else 0,
+        }
+
+
+def _summary(values: list[float], scenes: list[str], seed: int) -> Interval:
+    """Pooled mean of ``values`` and a 95% bootstrap interval over the distinct ``scenes`` they come from."""
+    vals = np.asarray(values, dtype=float)
+    keep = ~np.isnan(vals)
+    vals = vals[keep]
+    names = [s for s, k in zip(scenes, keep.tolist(), strict=True) if k]
+    if not len(vals):
+        return Interval(None, None, None)
+    unique = sorted(set(names))
+    where = {s: i for i, s in enumerate(unique)}
+    cluster = np.array([where[s] for s in names])
+    sums = np.bincount(cluster, weights=vals, minlength=len(unique))
+    counts = np.bincount(cluster, minlength=len(unique)).astype(float)
+    idx = bootstrap_indices(len(unique), resamples=DEFAULT_RESAMPLES, seed=seed)
+    means = sums[idx].sum(axis=1) / counts[idx].sum(axis=1)
+    lo, hi = np.percentile(means, [2.5, 97.5])
+    return Interval(round(float(vals.mean()), 6), round(float(lo), 6), round(float(hi), 6))
+
+
+def _order_with_unseen(fitted: FittedMethod, objects: Sequence[str], obj: str, rng: np.random.Generator) -> tuple:
+    """The method's order of ``objects``; if it refuses the unseen ``obj``, its order of the rest + ``obj`` last."""
+    try:
+        return list(fitted.order(objects, rng)), None
+    except UnknownObjectError:
+        rest = [o for o in objects if o != obj]
+        copies = [o for o in objects if o == obj]
+        return [*fitted.order(rest, rng), *copies], "refuses objects outside its vocabulary: they are appended last"
+
+
+def evaluate_unseen(
+    folds: Sequence[Fold],
+    methods: Sequence[str],
+    *,
+    seed: int = 0,
+    chain_options: dict[str, Any] | None = None,
+    progress: Progress | None = None,
+) -> UnseenEvaluation:
+    """Leave each object out of training in turn and score the test scenes that contain it."""
+    started = time.perf_counter()
+    objects = sorted({o for fold in folds for s in fold.test for o in s.order})
+    records: dict[str, list[tuple[str, str, float, float]]] = {m: [] for m in methods}
+    notes: dict[str, str] = {}
+    for obj in objects:
+        for fold in folds:
+            test = [s for s in fold.test if obj in s.order and len(s.order) >= 2]
+            if not test:
+                if progress is not None:
+                    progress(f"{obj}: fold {fold.index + 1}", len(methods))
+                continue
+            train = [t for t in (without(s.order, obj) for s in fold.train) if t]
+            ctx = FitContext(train, seed=seed, chain_options=dict(chain_options or {}))
+            for name in methods:
+                fitted = fit_method(name, ctx)
+                for scene in test:
+                    rng = method_rng(seed, f"{scene.name}/{obj}", name)
+                    try:
+                        predicted, note = _order_with_unseen(fitted, scene.order, obj, rng)
+                    except PackseqError as exc:
+                        raise ModelError(f"--unseen {obj!r}, method {name!r}, scene {scene.name}: {exc}") from exc
+                    if note:
+                        notes[name] = note
+                    error = abs(
+                        metrics.normalised_position(predicted, obj) - metrics.normalised_position(scene.order, obj)
+                    )
+                    records[name].append((obj, scene.name, error, metrics.kendall_tau(predicted, scene.order)))
+                if progress is not None:
+                    progress(f"{obj}: fold {fold.index + 1}/{len(folds)} {name}", 1)
+    n_scenes = len({s.name for fold in folds for s in fold.test})
+    return UnseenEvaluation(
+        list(methods), len(folds), n_scenes, objects, records, notes, time.perf_counter() - started, seed
+    )
