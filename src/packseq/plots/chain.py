@@ -116,7 +116,7 @@ class ChainDisplay:
             + (f", label={_quote(self.title)}" if self.title else "")
             + "];",
             f'  node [shape=box, style="rounded,filled", fillcolor="#ffffff", color="{style.OKABE_ITO["blue"]}", '
-            'fontname=Helvetica, fontsize=12, penwidth=1.4];',
+            "fontname=Helvetica, fontsize=12, penwidth=1.4];",
             f'  edge [color="{style.MUTED}", fontname=Helvetica, fontsize=10, fontcolor="#333333", arrowsize=0.7];',
         ]
         ids = {s: f"s{i}" for i, s in enumerate(self.states_)}
@@ -131,7 +131,11 @@ class ChainDisplay:
             if layer:
                 lines.append(f"  {{ rank=same; // depth {k}\n    " + "; ".join(ids[s] for s in layer) + "; }")
         if self.unreachable_:
-            lines.append("  { rank=sink; // unreachable from <start>\n    " + "; ".join(ids[s] for s in self.unreachable_) + "; }")
+            lines.append(
+                "  { rank=sink; // unreachable from <start>\n    "
+                + "; ".join(ids[s] for s in self.unreachable_)
+                + "; }"
+            )
         back = {(a, b) for a, b, _ in self.back_edges_}
         for a, b, p in self.edges_:
             attrs = [f"label={_quote(' ' + fmt.format(p))}", f"penwidth={0.6 + 2.6 * p:.2f}"]

@@ -1,0 +1,176 @@
+"""How each object was turned when it was put down (thesis Figure 4.12): one segment per placement, in three
+polar panels, the rotation about X, about Y (up) and about Z.
+
+Convention. ``place.rotation`` is the 3x3 matrix Unity recorded, world frame, mapping object coordinates to
+world coordinates. Unity's world is left-handed with Y up; the matrix is used as recorded (no change of
+handedness), so angles are exactly what Unity's own Euler angles (``transform.eulerAngles``) would show:
+the intrinsic Y-X-Z sequence, ``R = Ry(y) @ Rx(x) @ Rz(z)``, from
+``scipy.spatial.transform.Rotation.from_matrix(R).as_euler("YXZ", degrees=True)``; Y in (-180, 180],
+X in [-90, 90], Z in (-180, 180]. A positive angle turns clockwise seen from the positive end of its axis
+(the left-hand rule), and the polar panels are drawn clockwise from the right to match.
+
+Reference. By default (``reference="initial"``) the rotation is taken relative to the object's pose on the
+table when the scene started (``R_place @ R_initial.T``, a rotation about world axes): in BoxED that start
+pose is the same for every copy of an object in every scene, the object standing as its model was built.
+Without it, most YCB meshes carry Unity's -90 degree X turn from Z-up to Y-up, which puts the Y-X-Z
+decomposition next to gimbal lock (X = -90) and spreads one turn about the vertical arbitrarily over Y and Z.
+Relative to the start pose an object set down upright and turned shows as a clean rotation about Y.
+``reference="world"`` decomposes the recorded matrix itself.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from packseq.errors import InputError
+from packseq.plots import style
+from packseq.plots._display import Display
+from packseq.plots._objects import label, parse_objects, placements_by_object
+
+AXES = ("X", "Y", "Z")
+REFERENCES = ("initial", "world")
+TICKS = (0, 45, 90, 135, 180, -135, -90, -45)
+
+
+def euler_yxz(rotations: np.ndarray) -> np.ndarray:
+    """``(n, 3, 3)`` rotation matrices -> ``(n, 3)`` Unity Euler angles in degrees, columns (X, Y, Z)."""
+    from scipy.spatial.transform import Rotation
+
+    mats = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
+    if len(mats) == 0:
+        return np.zeros((0, 3))
+    with warnings.catch_warnings():  # at gimbal lock scipy sets Z to 0, which is a valid decomposition
+        warnings.simplefilter("ignore", UserWarning)
+        y, x, z = Rotation.from_matrix(mats).as_euler("YXZ", degrees=True).T
+    return np.column_stack([x, y, z])
+
+
+def circular_stats(angles_deg: np.ndarray) -> tuple[float, float]:
+    """Circular mean (degrees) and mean resultant length (0 = spread all round, 1 = all the same angle)."""
+    a = np.radians(np.asarray(angles_deg, dtype=float))
+    if a.size == 0:
+        return float("nan"), float("nan")
+    c, s = np.cos(a).mean(), np.sin(a).mean()
+    return float(np.degrees(np.arctan2(s, c))), float(np.hypot(c, s))
+
+
+def _reference(scene: Any, key: str, fallback: dict[str, np.ndarray]) -> np.ndarray:
+    for initial in getattr(scene, "initial", ()):
+        if initial.object == key:
+            return np.asarray(initial.pose.rotation, dtype=float)
+    return fallback.get(key, np.eye(3))
+
+
+class OrientationsDisplay(Display):
+    """Figure 4.12. Per object key: ``angles_deg_`` (``(n, 3)``, columns X, Y, Z), ``counts_``,
+    ``circular_mean_deg_`` and ``resultant_length_`` (per axis); ``objects_``, ``reference_``."""
+
+    subplot_kw = {"projection": "polar"}
+
+    @classmethod
+    def from_rotations(cls, rotations: dict[str, Any], *, reference: str = "given") -> OrientationsDisplay:
+        """From ``{object key: (n, 3, 3) rotation matrices}`` (already relative to whatever reference)."""
+        if not rotations:
+            raise InputError("no placements to plot")
+        self = cls()
+        self.reference_ = reference
+        self.objects_ = list(rotations)
+        self.angles_deg_ = {k: euler_yxz(v) for k, v in rotations.items()}
+        self.counts_ = {k: len(a) for k, a in self.angles_deg_.items()}
+        stats = {k: [circular_stats(a[:, i]) for i in range(3)] for k, a in self.angles_deg_.items()}
+        self.circular_mean_deg_ = {k: np.array([m for m, _ in v]) for k, v in stats.items()}
+        self.resultant_length_ = {k: np.array([r for _, r in v]) for k, v in stats.items()}
+        return self
+
+    @classmethod
+    def from_dataset(
+        cls, dataset: Any, *, objects: str | Sequence[str] | None = None, reference: str = "initial"
+    ) -> OrientationsDisplay:
+        """Cleaned placements of ``objects`` (all when ``None``); ``reference`` is ``"initial"`` or ``"world"``."""
+        if reference not in REFERENCES:
+            raise InputError(f"unknown rotation reference {reference!r}; expected one of {', '.join(REFERENCES)}")
+        scenes = list(dataset)
+        grouped = placements_by_object(scenes, parse_objects(objects))
+        fallback: dict[str, np.ndarray] = {}
+        if reference == "initial":
+            for scene in scenes:
+                for initial in getattr(scene, "initial", ()):
+                    fallback.setdefault(initial.object, np.asarray(initial.pose.rotation, dtype=float))
+        rotations = {}
+        for key, items in grouped.items():
+            mats = []
+            for scene, placement in items:
+                r = np.asarray(placement.place.rotation, dtype=float)
+                mats.append(r @ _reference(scene, key, fallback).T if reference == "initial" else r)
+            rotations[key] = np.array(mats)
+        return cls.from_rotations(rotations, reference=reference)
+
+    def _per_row(self) -> int:
+        return 1 if len(self.objects_) <= 4 else 2
+
+    def _grid(self) -> tuple[tuple[int, int], tuple[float, float]]:
+        per_row = self._per_row()
+        rows = int(np.ceil(len(self.objects_) / per_row))
+        return (rows, 3 * per_row), (3.0 * 3 * per_row + 0.3, 3.05 * rows + 0.9)
+
+    def _draw(self, axes: np.ndarray, fig: Any) -> None:
+        per_row = self._per_row()
+        colours = (style.PRIMARY, style.SECONDARY, style.OKABE_ITO["bluish green"])
+        used = set()
+        for i, key in enumerate(self.objects_):
+            row, slot = divmod(i, per_row)
+            angles = self.angles_deg_[key]
+            alpha = float(np.clip(12.0 / max(len(angles), 1), 0.12, 0.8))
+            for j, axis_name in enumerate(AXES):
+                ax = axes[row, 3 * slot + j]
+                used.add(id(ax))
+                ax.vlines(np.radians(np.mod(angles[:, j], 360)), 0, 1, color=colours[j], alpha=alpha, lw=1.4)
+                ax.set_theta_zero_location("E")
+                ax.set_theta_direction(-1)
+                ax.set_ylim(0, 1.02)
+                ax.set_yticks([])
+                ax.set_xticks(
+                    np.radians(np.mod(TICKS, 360)), [f"{t:+d}°" if t not in (0, 180) else f"{t}°" for t in TICKS]
+                )
+                ax.tick_params(axis="x", labelsize=8, pad=1)
+                ax.grid(True, color="#dddddd")
+                what = f"about {axis_name}" + (" (up)" if axis_name == "Y" else "")
+                ax.set_title(f"{label(key)}\n{what}" if j == 1 else what, fontsize=10, pad=8)
+        for ax in axes.flat:
+            if id(ax) not in used:
+                ax.set_visible(False)
+        ref = {
+            "initial": "relative to the pose on the table at the start",
+            "world": "as recorded, world frame",
+        }.get(self.reference_, "")
+        fig.suptitle("Placement orientations: the rotation about each axis, one segment per placement")
+        fig.supxlabel(
+            "Unity Euler angles (intrinsic Y-X-Z, left-handed, Y up), degrees, positive = clockwise seen from the "
+            f"axis's positive end{'; ' + ref if ref else ''}",
+            fontsize=9,
+            color=style.MUTED,
+        )
+
+    def summary(self) -> dict[str, Any]:
+        """Per object and axis: count, circular mean (degrees) and mean resultant length."""
+        return {
+            "convention": "Unity Euler angles, intrinsic Y-X-Z (R = Ry Rx Rz), degrees, left-handed Y-up",
+            "reference": self.reference_,
+            "objects": {
+                k: {
+                    "n": self.counts_[k],
+                    **{
+                        a: {
+                            "circular_mean_deg": float(self.circular_mean_deg_[k][i]),
+                            "resultant_length": float(self.resultant_length_[k][i]),
+                        }
+                        for i, a in enumerate(AXES)
+                    },
+                }
+                for k in self.objects_
+            },
+        }

@@ -1,0 +1,142 @@
+"""Where each object was put down, seen from above (thesis Figure 4.11).
+
+Placement translations are normalised to the box: index 0 (x) and index 2 (z) run from -1 to 1 across the box,
+index 1 (y, up) from 0 to 1. They are converted to metres from the box centre with the inner half-sizes: x along
+the box width (0.346 m), z along its length (0.228 m); a fit of the object trajectories' world end points
+against these translations confirms that mapping (1 cm residual). The height is ignored, as in the thesis.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from packseq.errors import InputError
+from packseq.plots import style
+from packseq.plots._display import Display
+from packseq.plots._objects import (
+    BOX_LENGTH_M,
+    BOX_WIDTH_M,
+    grid_shape,
+    label,
+    parse_objects,
+    placements_by_object,
+)
+
+MARGIN = 0.12
+"""Fraction of the box shown beyond each wall, at least."""
+MAX_VIEW = 1.5
+"""The view grows to show placements up to this many half-sizes from the centre; further ones are counted."""
+
+
+def to_metres(translations: np.ndarray) -> np.ndarray:
+    """``(n, 3)`` box-normalised translations -> ``(n, 2)`` top-down (x, z) metres from the box centre."""
+    t = np.asarray(translations, dtype=float).reshape(-1, 3)
+    return np.column_stack([t[:, 0] * BOX_WIDTH_M / 2, t[:, 2] * BOX_LENGTH_M / 2])
+
+
+class PlacementsDisplay(Display):
+    """Figure 4.11, one panel per object. Per object key: ``translations_`` (raw, box-normalised, ``(n, 3)``),
+    ``positions_m_`` (``(n, 2)`` x, z in m), ``means_m_`` and ``stds_m_`` (per axis, sample SD with ddof=1, NaN
+    below 2 placements), ``counts_``; ``objects_`` lists the keys in panel order."""
+
+    max_cols = 4
+
+    @classmethod
+    def from_translations(cls, translations: dict[str, Any]) -> PlacementsDisplay:
+        """From ``{object key: (n, 3) box-normalised place translations}``."""
+        if not translations:
+            raise InputError("no placements to plot")
+        self = cls()
+        self.objects_ = list(translations)
+        self.translations_ = {k: np.asarray(v, dtype=float).reshape(-1, 3) for k, v in translations.items()}
+        self.positions_m_ = {k: to_metres(t) for k, t in self.translations_.items()}
+        self.counts_ = {k: len(p) for k, p in self.positions_m_.items()}
+        self.means_m_ = {k: p.mean(axis=0) for k, p in self.positions_m_.items()}
+        self.stds_m_ = {
+            k: p.std(axis=0, ddof=1) if len(p) > 1 else np.full(2, np.nan) for k, p in self.positions_m_.items()
+        }
+        return self
+
+    @classmethod
+    def from_dataset(cls, dataset: Any, *, objects: str | Sequence[str] | None = None) -> PlacementsDisplay:
+        """Cleaned placements of ``objects`` (names or keys; all objects when ``None``) in a Dataset."""
+        grouped = placements_by_object(dataset, parse_objects(objects))
+        return cls.from_translations(
+            {k: np.array([p.place.translation for _, p in items]) for k, items in grouped.items()}
+        )
+
+    def _grid(self) -> tuple[tuple[int, int], tuple[float, float]]:
+        rows, cols = grid_shape(len(self.objects_), self.max_cols)
+        return (rows, cols), (3.7 * cols + 0.4, 2.75 * rows + 0.7)
+
+    def _limits(self) -> tuple[float, float]:
+        """Half-widths of the view (m), shared by every panel so all boxes are drawn at one scale."""
+        everything = np.abs(np.vstack(list(self.positions_m_.values())))
+        half = np.array([BOX_WIDTH_M / 2, BOX_LENGTH_M / 2])
+        seen = np.where(everything <= half * MAX_VIEW, everything, 0).max(axis=0) / half
+        x, z = np.maximum(1 + MARGIN, np.minimum(seen + MARGIN / 2, MAX_VIEW)) * half
+        return float(x), float(z)
+
+    def _draw(self, axes: np.ndarray, fig: Any) -> None:
+        from matplotlib.lines import Line2D
+        from matplotlib.patches import Rectangle
+
+        hx, hz = BOX_WIDTH_M / 2, BOX_LENGTH_M / 2
+        lim_x, lim_z = self._limits()
+        flat = list(axes.flat)
+        for ax, key in zip(flat, self.objects_, strict=False):
+            pos, mean, sd = self.positions_m_[key], self.means_m_[key], self.stds_m_[key]
+            ax.add_patch(Rectangle((-hx, -hz), 2 * hx, 2 * hz, fill=False, edgecolor=style.MUTED, lw=2, zorder=1))
+            ax.scatter(pos[:, 0], pos[:, 1], s=12, color=style.PRIMARY, alpha=0.55, edgecolor="none", zorder=2)
+            bars = ax.errorbar(
+                mean[0],
+                mean[1],
+                xerr=None if np.isnan(sd[0]) else sd[0],
+                yerr=None if np.isnan(sd[1]) else sd[1],
+                fmt="o",
+                ms=9,
+                color=style.ACCENT,
+                mec="white",
+                capsize=4,
+                elinewidth=1.6,
+                zorder=3,
+            )
+            for line in bars.lines[2]:
+                line.set_linestyle("--")
+            off = int(np.sum((np.abs(pos[:, 0]) > lim_x) | (np.abs(pos[:, 1]) > lim_z)))
+            ax.set_xlim(-lim_x, lim_x)
+            ax.set_ylim(-lim_z, lim_z)
+            ax.set_aspect("equal")
+            ax.grid(False)
+            ax.set_title(f"{label(key)} (n = {self.counts_[key]}" + (f", {off} off view)" if off else ")"))
+            ax.set_xlabel("x, along box width (m)")
+            ax.set_ylabel("z, along length (m)")
+        for ax in flat[len(self.objects_) :]:
+            ax.set_visible(False)
+        if len(flat) > 1:  # every panel has the same limits, so inner tick labels only repeat
+            for ax in flat[: len(self.objects_)]:
+                ax.label_outer()
+        handles = [
+            Line2D([], [], ls="", marker="o", ms=4, color=style.PRIMARY, alpha=0.7, label="one placement"),
+            Line2D([], [], ls="--", marker="o", ms=8, color=style.ACCENT, mec="white", label="mean ± 1 SD per axis"),
+            Rectangle((0, 0), 1, 1, fill=False, edgecolor=style.MUTED, lw=2, label="box inner walls (to scale)"),
+        ]
+        fig.legend(handles=handles, loc="outside lower center", ncols=3)
+        fig.suptitle("Where objects were placed in the box, seen from above (centre = 0 m)")
+
+    def summary(self) -> dict[str, Any]:
+        """Per object: count, mean and SD (m) per axis."""
+        return {
+            "box_m": {"width_x": BOX_WIDTH_M, "length_z": BOX_LENGTH_M},
+            "objects": {
+                k: {
+                    "n": self.counts_[k],
+                    "mean_m": {"x": float(self.means_m_[k][0]), "z": float(self.means_m_[k][1])},
+                    "sd_m": {"x": float(self.stds_m_[k][0]), "z": float(self.stds_m_[k][1])},
+                }
+                for k in self.objects_
+            },
+        }
