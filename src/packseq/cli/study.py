@@ -1,9 +1,301 @@
-"""CLI commands: study (placeholder until its issue lands)."""
+"""CLI commands: ``packseq study`` (the human-likeness study of thesis §4.3.3, run again on any model).
+
+packseq study create turing.db --scenes Dataset --conditions real,random,beam-n,beam-3 --trials 24
+packseq study next turing.db --participant P01
+packseq study answer turing.db 7 human --participant P01
+packseq study report turing.db --pair beam-3:beam-n --alternative greater
+"""
 
 from __future__ import annotations
 
+import csv
+import sys
+from enum import StrEnum
+from pathlib import Path
+from typing import Any
+
 import typer
+
+study_app = typer.Typer(name="study", help="Run the human-likeness (Turing-style) study.", no_args_is_help=True)
+
+DB = typer.Argument(..., help="The study database (SQLite file).", show_default=False)
+PARTICIPANT = typer.Option(None, "--participant", "-p", help="Who judges; their unanswered trial comes back first.")
+JSON = typer.Option(False, "--json", help="Print JSON.")
+
+
+class Judgement(StrEnum):
+    human = "human"
+    computer = "computer"
+
+
+class AlternativeChoice(StrEnum):
+    two_sided = "two-sided"
+    greater = "greater"
+    less = "less"
+
+
+class ExportFormat(StrEnum):
+    csv = "csv"
+    json = "json"
+
+
+@study_app.command("create")
+def create_command(
+    db: Path = DB,
+    scenes: Path = typer.Option(..., "--scenes", help="BoxED dataset folder the scenes come from."),
+    conditions: str = typer.Option(
+        "real,random,beam-n,beam-3", "--conditions", help="Comma-separated: real, random, METHOD, METHOD-n, METHOD-K."
+    ),
+    trials: int = typer.Option(
+        ..., "--trials", help="Trials per condition (see docs/study.md for the power analysis)."
+    ),
+    model: Path | None = typer.Option(
+        None, "--model", help="Model file for generated orders (default model if unset)."
+    ),
+    seed: int | None = typer.Option(None, "--seed", help="Seed for schedule and orders (drawn and recorded if unset)."),
+    name: str | None = typer.Option(None, "--name", help="Study id used in URLs (default: the file name)."),
+    beam_width: int = typer.Option(5, "--beam-width", help="Beam width for beam conditions."),
+    lease: float = typer.Option(30.0, "--lease-minutes", help="After this long unanswered, a trial can go to another."),
+    as_json: bool = JSON,
+) -> None:
+    """Create a study database: a balanced, blocked schedule with every trial's order."""
+    from rich.progress import Progress
+
+    from packseq.cli._output import console, err_console, print_json
+    from packseq.study.create import create_study
+
+    with Progress(console=err_console, transient=True, disable=as_json) as bar:
+        task = bar.add_task("making trial orders", total=None)
+
+        def progress(done: int, total: int) -> None:
+            bar.update(task, completed=done, total=total)
+
+        store = create_study(
+            db,
+            scenes=scenes,
+            conditions=conditions,
+            trials_per_condition=trials,
+            model=model,
+            seed=seed,
+            study_id=name,
+            beam_width=beam_width,
+            lease_minutes=lease,
+            progress=progress,
+        )
+    info, status = store.info, store.status()
+    if as_json:
+        print_json({"study": info.to_dict(), "path": str(store.path), "trials": status["trials"]})
+        return
+    console.print(
+        f"created study [bold]{info.id}[/] in {store.path}: {status['trials']} trials, "
+        f"{info.trials_per_condition} per condition ({', '.join(info.condition_names)}), seed {info.seed}"
+    )
+    if info.model is not None:
+        source = "default model" if info.model.get("default") else info.model.get("file")
+        console.print(f"generated orders from {source}")
+    if not info.config["scene_balanced"]:
+        err_console.print(
+            f"note: {info.trials_per_condition} trials per condition is not a multiple of {len(info.conditions)} "
+            "conditions, so conditions are shown only approximately the same scenes"
+        )
+    if info.config["scenes_reused"]:
+        err_console.print("note: the dataset has fewer usable scenes than the schedule needs; some scenes repeat")
+
+
+@study_app.command("next")
+def next_command(
+    db: Path = DB,
+    participant: str | None = PARTICIPANT,
+    reveal: bool = typer.Option(False, "--reveal", help="Also show the condition and scene (unblinds!)."),
+    lease: float | None = typer.Option(None, "--lease-minutes", help="Override the study's lease for reclaiming."),
+    as_json: bool = JSON,
+) -> None:
+    """Hand out the next trial (the participant's unanswered one first)."""
+    from packseq.cli._output import console, print_json
+    from packseq.study.store import StudyStore
+
+    handout = StudyStore(db).next_trial(participant, lease_minutes=lease)
+    if as_json:
+        print_json(handout.to_dict(reveal=reveal))
+        return
+    if handout.trial_id is None:
+        if handout.done:
+            console.print(f"all {handout.total} trials are answered")
+        else:
+            console.print(f"no free trial: the {handout.remaining} unanswered trials are held by other participants")
+        return
+    answered = handout.total - handout.remaining
+    head = f"[bold]trial {handout.trial_id}[/]" + (" (resumed)" if handout.resumed else "")
+    console.print(f"{head}   {answered} of {handout.total} answered")
+    if reveal:
+        console.print(f"condition: {handout.condition}   scene: {handout.scene}")
+    for step, obj in enumerate(handout.order, start=1):
+        console.print(f"  {step:2d}. {obj}")
+    console.print(f"record with: packseq study answer {db} {handout.trial_id} human|computer")
+
+
+@study_app.command("answer")
+def answer_command(
+    db: Path = DB,
+    trial: int = typer.Argument(..., help="The trial id from 'next'."),
+    judgement: Judgement = typer.Argument(..., help="human or computer."),
+    participant: str | None = PARTICIPANT,
+    amend: bool = typer.Option(False, "--amend", help="Replace an earlier answer (it is kept in the audit table)."),
+    as_json: bool = JSON,
+) -> None:
+    """Record a judgement. "recorded" is printed only after the answer is committed."""
+    from packseq.cli._output import console, print_json
+    from packseq.study.store import StudyStore
+
+    result = StudyStore(db).answer(trial, judgement.value, participant=participant, amend=amend)
+    if as_json:
+        print_json(result.to_dict())
+        return
+    verb = f"amended (revision {result.revision})" if result.amended else "recorded"
+    console.print(f"{verb}: trial {result.trial_id} = {result.judgement} at {result.answered_at}")
+
+
+@study_app.command("release")
+def release_command(db: Path = DB, trial: int = typer.Argument(..., help="An unanswered trial id.")) -> None:
+    """Give a handed-out but unanswered trial back to the pool."""
+    from packseq.cli._output import console
+    from packseq.study.store import StudyStore
+
+    StudyStore(db).release(trial)
+    console.print(f"released trial {trial}")
+
+
+@study_app.command("status")
+def status_command(db: Path = DB, as_json: bool = JSON) -> None:
+    """Progress: answered, in progress and pending trials, overall and per condition."""
+    from rich.table import Table
+
+    from packseq.cli._output import console, print_json
+    from packseq.study.store import StudyStore
+
+    store = StudyStore(db)
+    status = store.status()
+    if as_json:
+        print_json({**status, "study": store.info.to_dict()})
+        return
+    table = Table(title=f"study {status['study_id']}: {status['answered']} of {status['trials']} answered")
+    for column in ("condition", "answered", "in progress", "scheduled"):
+        table.add_column(column, justify="left" if column == "condition" else "right")
+    for name, c in status["conditions"].items():
+        table.add_row(name, str(c["n"]), str(c["in_progress"]), str(c["scheduled"]))
+    console.print(table)
+    console.print(
+        f"pending {status['pending']}, in progress {status['in_progress']}, amendments {status['amendments']}, "
+        f"participants {status['participants']}"
+    )
+
+
+@study_app.command("report")
+def report_command(
+    db: Path = DB,
+    alternative: AlternativeChoice = typer.Option(
+        AlternativeChoice.two_sided, "--alternative", help="H1 for each pair A:B (greater: A judged human more often)."
+    ),
+    alpha: float = typer.Option(0.05, "--alpha", help="Significance level."),
+    pair: list[str] | None = typer.Option(None, "--pair", help="A:B to compare (repeatable; default every pair)."),
+    as_json: bool = JSON,
+) -> None:
+    """Thesis Table 4.2 (judged human / computer per condition) and pairwise tests, h and power."""
+    from packseq.cli._output import console, print_json
+    from packseq.study.report import build_report
+    from packseq.study.store import StudyStore
+
+    report = build_report(StudyStore(db), alternative=alternative.value, alpha=alpha, pairs=pair)
+    if as_json:
+        print_json(report)
+        return
+    for table in _report_tables(report):
+        console.print(table)
+    for skipped in report["not_compared"]:
+        console.print(f"not compared: {skipped['a']} vs {skipped['b']} ({skipped['reason']})")
+
+
+def _report_tables(report: dict[str, Any]) -> list[Any]:
+    from rich.table import Table
+
+    def pct(value: float | None) -> str:
+        return "—" if value is None else f"{value:.0f}%"
+
+    def p(value: float) -> str:
+        return f"{value:.2e}" if value < 1e-4 else f"{value:.4f}"
+
+    main = Table(title=f"study {report['study_id']}: {report['answered']} of {report['trials']} trials answered")
+    for column in ("sequence type", "human generated", "computer generated", "number of evaluations"):
+        main.add_column(column, justify="left" if column == "sequence type" else "right")
+    for name, c in report["conditions"].items():
+        main.add_row(name, pct(c["human_pct"]), pct(c["computer_pct"]), str(c["n"]))
+    tables = [main]
+    if report["comparisons"]:
+        relation = {"two-sided": "≠", "greater": ">", "less": "<"}[report["alternative"]]
+        comp = Table(title=f"P(judged human): H1 A {relation} B, α = {report['alpha']:g}")
+        for column in ("A", "B", "z p", "Fisher p", "Boschloo p", "Holm p", "h", "power", "n for 80%"):
+            comp.add_column(column, justify="left" if column in ("A", "B") else "right")
+        for c in report["comparisons"]:
+            comp.add_row(
+                c["a"],
+                c["b"],
+                p(c["z_p"]),
+                p(c["fisher_p"]),
+                p(c["boschloo_p"]),
+                p(c["boschloo_p_holm"]),
+                f"{c['cohens_h']:+.2f}",
+                f"{c['power']:.0%}",
+                "—" if c["n_for_80_power"] is None else str(c["n_for_80_power"]),
+            )
+        tables.append(comp)
+    return tables
+
+
+@study_app.command("export")
+def export_command(
+    db: Path = DB,
+    fmt: ExportFormat = typer.Option(ExportFormat.csv, "--format", help="csv (one row per trial) or json (all)."),
+    output: Path | None = typer.Option(None, "--output", "-o", help="Write here instead of stdout."),
+    as_json: bool = typer.Option(False, "--json", help="Same as --format json."),
+) -> None:
+    """Every trial with its condition and answer (CSV), or everything incl. audit and hand-outs (JSON)."""
+    from packseq.cli._output import dumps
+    from packseq.study.store import StudyStore
+
+    data = StudyStore(db).export()
+    if as_json or fmt is ExportFormat.json:
+        payload = dumps(data, indent=True) + b"\n"
+        if output is None:
+            sys.stdout.buffer.write(payload)
+            sys.stdout.buffer.flush()
+        else:
+            output.write_bytes(payload)
+        return
+    columns = [
+        "trial_id",
+        "position",
+        "block",
+        "condition",
+        "scene",
+        "judgement",
+        "participant",
+        "answered_at",
+        "revision",
+        "handed_at",
+        "hand_count",
+        "order",
+    ]
+    handle = sys.stdout if output is None else output.open("w", newline="", encoding="utf-8")
+    try:
+        writer = csv.DictWriter(handle, fieldnames=columns, extrasaction="ignore", lineterminator="\n")
+        writer.writeheader()
+        for trial in data["trials"]:
+            writer.writerow({**trial, "order": " > ".join(trial["order"])})
+    finally:
+        if output is not None:
+            handle.close()
 
 
 def register(app: typer.Typer) -> None:
     """Add this module's commands to the root app."""
+    app.add_typer(study_app, name="study")

@@ -1,0 +1,183 @@
+"""Making a study: scenes from a BoxED dataset, a balanced schedule, and every trial's order computed up
+front (so the study is reproducible from the database alone and the model is not needed while it runs)."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import random
+import re
+import secrets
+from collections import Counter
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from packseq.study.errors import StudyConfigError, StudyExistsError
+from packseq.study.schedule import Condition, make_schedule, parse_conditions
+from packseq.study.store import DEFAULT_LEASE_MINUTES, NewTrial, StudyStore
+
+__all__ = ["MIN_OBJECTS", "create_study", "default_study_id", "trial_seed"]
+
+MIN_OBJECTS = 2
+"""A scene needs at least this many packed objects: with one there is no order to judge."""
+_STUDY_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
+
+Progress = Callable[[int, int], None]
+
+
+def default_study_id(path: str | os.PathLike[str]) -> str:
+    """The database file's stem, reduced to URL-safe characters (``turing 2.db`` -> ``turing-2``)."""
+    stem = re.sub(r"[^A-Za-z0-9_.-]+", "-", Path(path).stem).strip("-.") or "study"
+    return stem[:64]
+
+
+def trial_seed(seed: int, position: int) -> int:
+    """A per-trial seed derived from the study seed, stable across Python versions."""
+    return int.from_bytes(hashlib.sha256(f"{seed}:{position}".encode()).digest()[:4], "big")
+
+
+def create_study(
+    db: str | os.PathLike[str],
+    *,
+    scenes: str | os.PathLike[str],
+    conditions: str | Sequence[str],
+    trials_per_condition: int,
+    model: str | os.PathLike[str] | None = None,
+    seed: int | None = None,
+    study_id: str | None = None,
+    beam_width: int = 5,
+    lease_minutes: float = DEFAULT_LEASE_MINUTES,
+    progress: Progress | None = None,
+) -> StudyStore:
+    """Create the study database ``db`` and return its store.
+
+    ``conditions`` as for :func:`packseq.study.schedule.parse_conditions`; ``model`` is a model file
+    (``None`` = the default model) and is loaded only if some condition needs the planner. ``seed`` fixes
+    the schedule, the random orders and any sampling; without one a seed is drawn and recorded.
+    """
+    from packseq import __version__
+    from packseq.data import Dataset
+
+    db = Path(db)
+    if db.exists():
+        raise StudyExistsError(f"{db} already exists; refusing to overwrite a study (choose another path)")
+    parsed = parse_conditions(conditions)
+    study_id = study_id or default_study_id(db)
+    if not _STUDY_ID.match(study_id):
+        raise StudyConfigError(f"study id {study_id!r} must be 1-64 letters, digits, '_', '.' or '-'")
+    if trials_per_condition < 1:
+        raise StudyConfigError(f"trials per condition must be at least 1, got {trials_per_condition}")
+    if beam_width < 1:
+        raise StudyConfigError(f"beam width must be at least 1, got {beam_width}")
+    if seed is None:
+        seed = secrets.randbelow(2**31)
+
+    needs_model = any(c.kind == "planner" for c in parsed)
+    loaded = _load_model(model) if needs_model else None
+    if loaded is not None:
+        methods = [m for m in getattr(loaded, "methods", ()) if m != "random"]
+        if methods:
+            parse_conditions([c.name for c in parsed], methods)  # every method must be one this model has
+
+    dataset = Dataset.open(scenes, skip_invalid=True)
+    eligible = {s.name: s for s in dataset if len(s.order) >= MIN_OBJECTS}
+    if not eligible:
+        raise StudyConfigError(f"{scenes}: no scene has at least {MIN_OBJECTS} packed objects")
+    rng = random.Random(seed)
+    schedule = make_schedule(list(eligible), [c.name for c in parsed], trials_per_condition, rng)
+
+    by_name = {c.name: c for c in parsed}
+    trials: list[NewTrial] = []
+    total = len(schedule.trials)
+    for done, slot in enumerate(schedule.trials, start=1):
+        scene = eligible[slot.scene]
+        objects = sorted(scene.order)
+        order, detail = _order_for(
+            by_name[slot.condition], scene.order, objects, loaded, trial_seed(seed, slot.position), beam_width
+        )
+        trials.append(NewTrial(slot.position, slot.block, slot.condition, slot.scene, objects, order, detail))
+        if progress is not None:
+            progress(done, total)
+
+    config = {
+        "dataset": str(Path(scenes).resolve()),
+        "scenes_in_dataset": len(dataset),
+        "scenes_skipped": [{"scene": s.scene, "reason": s.reason} for s in dataset.skipped],
+        "scenes_eligible": len(eligible),
+        "min_objects": MIN_OBJECTS,
+        "beam_width": beam_width,
+        "schedule": "blocks of every condition, scenes in spread Latin squares (docs/study.md)",
+        "scene_balanced": schedule.scene_balanced,
+        "scenes_reused": schedule.scenes_reused,
+        "packseq_version": __version__,
+    }
+    return StudyStore.create(
+        db,
+        study_id=study_id,
+        seed=seed,
+        conditions=[c.to_dict() for c in parsed],
+        trials_per_condition=trials_per_condition,
+        trials=trials,
+        config=config,
+        model=None if loaded is None else _provenance(loaded, model),
+        lease_minutes=lease_minutes,
+    )
+
+
+def _load_model(path: str | os.PathLike[str] | None) -> Any:
+    from packseq.modelfile import load_model
+
+    return load_model(path)
+
+
+def _provenance(model: Any, path: str | os.PathLike[str] | None) -> dict[str, Any]:
+    """Where the model came from and what it is, so the study says which model its orders came from."""
+    record: dict[str, Any] = {"file": None if path is None else str(Path(path).resolve()), "default": path is None}
+    if path is not None and Path(path).is_file():
+        record["sha256"] = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    record["provenance"] = dict(getattr(model, "provenance", {}) or {})
+    families = getattr(model, "families", None)
+    if families:
+        record["families"] = sorted(families)
+    return record
+
+
+def _order_for(
+    condition: Condition,
+    human_order: Sequence[str],
+    objects: list[str],
+    model: Any,
+    seed: int,
+    beam_width: int,
+) -> tuple[list[str], dict[str, Any]]:
+    """The order a trial shows, and what to record about how it was made."""
+    if condition.kind == "real":
+        return list(human_order), {}
+    if condition.kind == "random":
+        order = objects[:]
+        random.Random(seed).shuffle(order)
+        return order, {"seed": seed}
+    from packseq.planner import Planner
+
+    planner = Planner(model, method=condition.method, beam_width=beam_width, max_length=condition.max_length, seed=seed)
+    plan = planner.plan(objects)
+    order = list(getattr(plan, "plan", plan))
+    chunks = [list(c) for c in getattr(plan, "chunks", [order])]
+    unreachable = list(getattr(plan, "unreachable", []) or [])
+    missing = Counter(objects) - Counter(order)
+    extra = Counter(order) - Counter(objects)
+    if extra:
+        raise StudyConfigError(
+            f"planner method {condition.method!r} returned objects not on the table: {sorted(extra.elements())}"
+        )
+    if missing:  # objects the model cannot place: shown last, as the planner reports them
+        need = missing.copy()
+        for obj in [*unreachable, *sorted(missing.elements())]:
+            if need[obj] > 0:
+                order.append(obj)
+                need[obj] -= 1
+    detail = {"seed": seed, "method": condition.method, "max_length": condition.max_length, "chunks": chunks}
+    if unreachable or missing:
+        detail["unreachable"] = sorted(missing.elements()) if missing else unreachable
+    return order, detail
