@@ -1,9 +1,394 @@
-"""CLI commands: planning (placeholder until its issue lands)."""
+"""CLI commands: ``packseq train``, ``predict``, ``plan`` and ``model import-legacy``.
+
+packseq train ../shared/boxed/Dataset -o model.json
+packseq train ../shared/boxed/Dataset --sweep 0.005:0.1:0.005
+packseq plan "cracker box" banana "tomato soup can" strawberry bread --json
+packseq predict --batch requests.jsonl > predictions.jsonl
+"""
 
 from __future__ import annotations
 
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any, BinaryIO
+
 import typer
+
+model_app = typer.Typer(name="model", help="Model files: import the thesis's own model.", no_args_is_help=True)
+
+_BATCH_KEYS = ("objects", "method", "beam_width", "max_length", "seed", "temperature")
+
+
+# --- train -------------------------------------------------------------------------------------------
+
+
+def train_command(
+    source: Path = typer.Argument(..., help="A BoxED folder, or a .jsonl / .csv / .parquet sequence file."),
+    output: Path | None = typer.Option(None, "-o", "--output", help="Model file to write (JSON)."),
+    min_support: float = typer.Option(0.032, "--min-support", help="Support threshold for items and pairs."),
+    no_self_loops: bool = typer.Option(False, "--no-self-loops", help="Drop A→A transitions (back-to-back copies)."),
+    attributes: Path | None = typer.Option(None, "--attributes", help="Object attribute file for the families."),
+    sweep: str | None = typer.Option(
+        None, "--sweep", metavar="START:STOP:STEP", help="Report the chain at each threshold, e.g. 0.005:0.1:0.005."
+    ),
+    as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+) -> None:
+    """Learn a model from demonstrations (chain + every model family); or --sweep the support threshold."""
+    from packseq import mining
+    from packseq.cli._output import console, err_console, print_json
+    from packseq.errors import InputError
+    from packseq.modelfile import save_model, train_model
+    from packseq.sequences import read_sequences
+
+    if output is None and sweep is None:
+        raise InputError("train: give -o MODEL.json to write a model, or --sweep START:STOP:STEP for a report")
+    if not 0.0 <= min_support <= 1.0:
+        raise InputError(f"--min-support must be between 0 and 1, got {min_support}")
+    thresholds = mining.parse_range(sweep) if sweep is not None else None
+    with err_console.status(f"reading {source} ..."):
+        data = read_sequences(source)
+    result: dict[str, Any] = {"source": str(source), "sequences": len(data)}
+    if thresholds is not None:
+        with err_console.status(f"counting supports over {len(data)} sequences ..."):
+            table = mining.count_support(data.sequences)
+        rows = mining.sweep(table, thresholds, self_loops=not no_self_loops)
+        result["self_loops"] = not no_self_loops
+        result["sweep"] = [r.as_dict() for r in rows]
+        if not as_json:
+            console.print(_sweep_table(rows, source, table.n_sequences, marked=min_support))
+    if output is not None:
+        options: dict[str, Any] = {}
+        if attributes is not None:
+            options["attributes"] = attributes
+        with err_console.status(f"training on {len(data)} sequences ..."):
+            model = train_model(data, min_support=min_support, self_loops=not no_self_loops, **options)
+        save_model(model, output)
+        table = mining.count_support(data.sequences)
+        report = mining.graph_report(table, min_support, self_loops=not no_self_loops)
+        result["model"] = str(output)
+        result["objects"] = len(model.vocabulary)
+        result["states"] = len(model.chain.states)
+        result["transitions"] = model.chain.n_transitions
+        result["families"] = sorted(model.families)
+        result["report"] = report.as_dict()
+        result["provenance"] = model.provenance
+        if not as_json:
+            _print_trained(console, model, output, report)
+    if as_json:
+        print_json(result)
+
+
+def _sweep_table(rows: list[Any], source: Path, n: int, *, marked: float) -> Any:
+    from rich.table import Table
+
+    table = Table(title=f"support threshold sweep: {source} ({n} sequences)")
+    for name, tip in (
+        ("min support", ""),
+        ("items kept", ""),
+        ("transitions", ""),
+        ("self-loops", ""),
+        ("no outgoing", ""),
+        ("no incoming", ""),
+        ("unreachable", ""),
+        ("cyclic SCCs", ""),
+        ("states in cycles", ""),
+        ("cyclic transitions", ""),
+    ):
+        table.add_column(name, justify="right")
+        del tip
+    for r in rows:
+        style = "bold" if abs(r.min_support - marked) < 1e-12 else None
+        table.add_row(
+            f"{r.min_support:g}",
+            f"{r.items_kept}/{r.objects}",
+            str(r.transitions),
+            str(r.self_loops),
+            str(r.no_outgoing),
+            str(r.no_incoming),
+            str(r.unreachable),
+            str(r.cyclic_components),
+            str(r.cyclic_states),
+            str(r.cyclic_transitions),
+            style=style,
+        )
+    table.caption = (
+        "no outgoing/incoming: objects without a transition to/from another state; unreachable: no path from "
+        "<start>; cycles ignore self-loops (strongly connected components of two or more states)"
+    )
+    return table
+
+
+def _print_trained(console: Any, model: Any, output: Path, report: Any) -> None:
+    p = model.provenance
+    console.print(f"wrote [bold]{output}[/bold]")
+    console.print(
+        f"  trained on {p['sequences']} sequences from {p['source']} ({p['source_kind']}), {p['content_hash'][:19]}…"
+    )
+    console.print(
+        f"  chain: {len(model.chain.states) - 1} of {len(model.vocabulary)} objects kept at min support "
+        f"{model.options['min_support']:g}, {model.chain.n_transitions} transitions "
+        f"({report.self_loops} self-loops)"
+    )
+    console.print(
+        f"  unreachable from <start>: {report.unreachable}; cyclic components: {report.cyclic_components} "
+        f"({report.cyclic_states} states)"
+    )
+    console.print(f"  families: {', '.join(sorted(model.families)) or 'none'}")
+    for kind, reason in p.get("families_skipped", {}).items():
+        console.print(f"  [yellow]family {kind} not trained[/yellow]: {reason}")
+
+
+# --- predict / plan ----------------------------------------------------------------------------------
+
+
+def _planner_options(method: str, beam_width: int, max_length: int, seed: int | None, temperature: float) -> dict:
+    from packseq.errors import InputError
+
+    if max_length < 0:
+        raise InputError(f"--max-length must be 0 (no limit) or a positive integer, got {max_length}")
+    return {
+        "method": method,
+        "beam_width": beam_width,
+        "max_length": max_length or None,
+        "seed": seed,
+        "temperature": temperature,
+    }
+
+
+class _Planners:
+    """Planners by option set, so a batch of thousands of lines builds each only once."""
+
+    def __init__(self, model: Any, defaults: dict[str, Any]) -> None:
+        self.model = model
+        self.defaults = defaults
+        self._cache: dict[tuple, Any] = {}
+
+    def get(self, overrides: dict[str, Any]) -> Any:
+        from packseq.planner import Planner
+
+        options = {**self.defaults, **overrides}
+        key = tuple(sorted(options.items()))
+        planner = self._cache.get(key)
+        if planner is None:
+            planner = Planner(self.model, **options)
+            if len(self._cache) < 256:
+                self._cache[key] = planner
+        return planner
+
+
+def _open_batch(batch: str) -> BinaryIO:
+    from packseq.errors import InputError
+
+    if batch == "-":
+        return sys.stdin.buffer
+    try:
+        return open(batch, "rb")
+    except OSError as exc:
+        raise InputError(f"--batch {batch}: cannot open ({exc.strerror or exc})") from None
+
+
+def _parse_line(raw: bytes, lineno: int) -> tuple[list[str], dict[str, Any]]:
+    import orjson
+
+    from packseq.errors import InputError
+
+    try:
+        request = orjson.loads(raw)
+    except orjson.JSONDecodeError as exc:
+        raise InputError(f"not valid JSON ({exc})") from None
+    if not isinstance(request, dict):
+        raise InputError('expected a JSON object such as {"objects": ["cracker box", "banana"]}')
+    unknown = sorted(set(request) - set(_BATCH_KEYS))
+    if unknown:
+        raise InputError(f"unknown key(s) {', '.join(unknown)}; expected {', '.join(_BATCH_KEYS)}")
+    objects = request.pop("objects", None)
+    if not isinstance(objects, list) or not all(isinstance(o, str) for o in objects):
+        raise InputError('"objects" must be a list of object names')
+    if "max_length" in request and request["max_length"] == 0:
+        request["max_length"] = None
+    return objects, request
+
+
+def _batch_lines(handle: BinaryIO) -> Iterator[tuple[int, bytes]]:
+    for lineno, raw in enumerate(handle, start=1):
+        if raw.strip():
+            yield lineno, raw
+
+
+def _run_batch(batch: str, planners: _Planners, kind: str) -> int:
+    """JSON lines in, JSON lines out (same order); a bad line gives an error line, not a crash."""
+    import orjson
+
+    from packseq.errors import PackseqError
+
+    out = sys.stdout.buffer
+    failed = 0
+    handle = _open_batch(batch)
+    try:
+        for lineno, raw in _batch_lines(handle):
+            try:
+                objects, overrides = _parse_line(raw, lineno)
+                planner = planners.get(overrides)
+                if kind == "predict":
+                    result: dict[str, Any] = {"sequence": planner.predict(objects)}
+                else:
+                    result = planner.plan(objects).to_dict()
+            except (PackseqError, TypeError) as exc:
+                failed += 1
+                result = {"line": lineno, "error": f"line {lineno}: {exc}"}
+            out.write(orjson.dumps(result) + b"\n")
+            out.flush()
+    finally:
+        if handle is not sys.stdin.buffer:
+            handle.close()
+    return failed
+
+
+def _common(
+    kind: str,
+    objects: list[str] | None,
+    model_path: Path | None,
+    method: str,
+    beam_width: int,
+    max_length: int,
+    seed: int | None,
+    temperature: float,
+    batch: str | None,
+    as_json: bool,
+) -> None:
+    from packseq.cli._output import console, err_console, print_json
+    from packseq.errors import InputError
+    from packseq.modelfile import load_model
+
+    model = load_model(model_path)
+    planners = _Planners(model, _planner_options(method, beam_width, max_length, seed, temperature))
+    if batch is not None:
+        if objects:
+            raise InputError("give objects either as arguments or with --batch, not both")
+        failed = _run_batch(batch, planners, kind)
+        if failed:
+            err_console.print(f"{failed} line(s) failed; see the error lines in the output")
+            raise typer.Exit(1)
+        return
+    if not objects:
+        raise InputError(f"{kind}: give at least one object (e.g. 'cracker box' banana), or --batch FILE")
+    planner = planners.get({})
+    if kind == "predict":
+        sequence = planner.predict(objects)
+        if as_json:
+            print_json({"sequence": sequence})
+            return
+        _print_sequence(console, sequence, len(objects))
+        return
+    result = planner.plan(objects)
+    if as_json:
+        print_json(result.to_dict())
+        return
+    _print_plan(console, result)
+
+
+def _print_sequence(console: Any, sequence: list[str], given: int) -> None:
+    for i, name in enumerate(sequence, start=1):
+        console.print(f"{i:>3}. {name}")
+    if len(sequence) < given:
+        console.print(f"[dim]({given - len(sequence)} of {given} objects not in this prediction; see `packseq plan`)")
+
+
+def _print_plan(console: Any, result: Any) -> None:
+    from rich.table import Table
+
+    table = Table(title="packing plan")
+    table.add_column("#", justify="right")
+    table.add_column("object")
+    table.add_column("chunk", justify="right")
+    unreachable = list(result.unreachable)
+    position = 0
+    for c, chunk in enumerate(result.chunks, start=1):
+        for name in chunk:
+            position += 1
+            note = name
+            if name in unreachable and position > len(result.plan) - len(result.unreachable):
+                note = f"{name} [yellow](unreachable)[/yellow]"
+            table.add_row(str(position), note, str(c))
+    console.print(table)
+    if result.unreachable:
+        console.print(
+            f"[yellow]{len(result.unreachable)} object(s) the chain cannot reach from <start>, placed last in the "
+            f"given order:[/yellow] {', '.join(result.unreachable)}"
+        )
+
+
+_MODEL_HELP = "Model file (default: the model shipped with packseq, trained on BoxED)."
+_METHOD_HELP = "beam, greedy, random, sample, or a model family stored in the model file."
+_MAXLEN_HELP = "Longest chunk (3 = Beam-3, as in the thesis); 0 = no limit (Beam-N)."
+_BATCH_HELP = 'JSON lines {"objects": [...], options...} from FILE (- for stdin); JSON lines out.'
+
+
+def predict_command(
+    objects: list[str] | None = typer.Argument(None, help="Objects to pack (copies allowed)."),
+    model: Path | None = typer.Option(None, "--model", "-m", help=_MODEL_HELP),
+    method: str = typer.Option("beam", "--method", help=_METHOD_HELP),
+    beam_width: int = typer.Option(5, "--beam-width", help="Beams kept by beam search."),
+    max_length: int = typer.Option(3, "--max-length", help=_MAXLEN_HELP),
+    seed: int | None = typer.Option(None, "--seed", help="Seed for random and sample."),
+    temperature: float = typer.Option(1.0, "--temperature", help="Temperature for sample."),
+    batch: str | None = typer.Option(None, "--batch", metavar="FILE", help=_BATCH_HELP),
+    as_json: bool = typer.Option(False, "--json", help='Print JSON: {"sequence": [...]}.'),
+) -> None:
+    """One prediction from <start>: the next chunk to pack (may hold fewer objects than given)."""
+    _common("predict", objects, model, method, beam_width, max_length, seed, temperature, batch, as_json)
+
+
+def plan_command(
+    objects: list[str] | None = typer.Argument(None, help="Objects to pack (copies allowed)."),
+    model: Path | None = typer.Option(None, "--model", "-m", help=_MODEL_HELP),
+    method: str = typer.Option("beam", "--method", help=_METHOD_HELP),
+    beam_width: int = typer.Option(5, "--beam-width", help="Beams kept by beam search."),
+    max_length: int = typer.Option(3, "--max-length", help=_MAXLEN_HELP),
+    seed: int | None = typer.Option(None, "--seed", help="Seed for random and sample."),
+    temperature: float = typer.Option(1.0, "--temperature", help="Temperature for sample."),
+    batch: str | None = typer.Option(None, "--batch", metavar="FILE", help=_BATCH_HELP),
+    as_json: bool = typer.Option(False, "--json", help='Print JSON: {"plan", "chunks", "unreachable"}.'),
+) -> None:
+    """The whole episode: chunk after chunk from <start> until every object is ordered."""
+    _common("plan", objects, model, method, beam_width, max_length, seed, temperature, batch, as_json)
+
+
+# --- model import-legacy -----------------------------------------------------------------------------
+
+
+@model_app.command("import-legacy")
+def import_legacy_command(
+    pickle_file: Path = typer.Argument(..., metavar="FILE.pkl", help="The thesis's pickled level tables."),
+    output: Path = typer.Option(..., "-o", "--output", help="Model file to write (JSON)."),
+    as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+) -> None:
+    """Convert the thesis's own model (a pickle of level tables) to a packseq model file, levels kept exactly."""
+    from packseq.cli._output import console, print_json
+    from packseq.legacy import import_legacy
+    from packseq.modelfile import save_model
+
+    model = import_legacy(pickle_file)
+    save_model(model, output)
+    summary = {
+        "model": str(output),
+        "states": len(model.chain.states),
+        "transitions": model.chain.n_transitions,
+        "provenance": model.provenance,
+    }
+    if as_json:
+        print_json(summary)
+        return
+    console.print(
+        f"wrote [bold]{output}[/bold]: {len(model.chain.states)} states, {model.chain.n_transitions} first-level "
+        f"transitions, level tables kept as given ({model.provenance['content_hash'][:19]}…)"
+    )
 
 
 def register(app: typer.Typer) -> None:
     """Add this module's commands to the root app."""
+    app.command("train")(train_command)
+    app.command("predict")(predict_command)
+    app.command("plan")(plan_command)
+    app.add_typer(model_app, name="model")

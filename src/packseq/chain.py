@@ -1,0 +1,512 @@
+"""The packing-order Markov chain (thesis §4.3.1) and its level tables (§4.3.2).
+
+A state is the last object packed; ``<start>`` means the box is empty. Transitions are the consecutive pairs
+kept by :mod:`packseq.mining`, with probability ``count / (sum of kept outgoing counts of the state)``.
+
+**Level tables.** For a state ``s``, level ``k`` holds the states whose shortest path from ``s`` has exactly
+``k`` transitions (breadth-first layers; a state appears once, at its shortest distance, and ``s`` itself
+appears only if a cycle or a self-loop leads back to it). Each carries the probability of the most likely
+shortest path: ``p_k(t) = max over u in level k-1 with u → t of p_{k-1}(u) · P(t | u)``. Within a level,
+states are ordered by that probability, highest first, then by state index (position in ``states``).
+
+Tables are computed lazily, one state at a time, and cached (bounded): memory grows with the states
+actually used, never with ``len(states) ** 2`` up front. A chain imported from the thesis's pickle
+(:mod:`packseq.legacy`) instead carries *explicit* levels, used exactly as given.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.sparse import csr_matrix
+
+from packseq.catalogue import START
+from packseq.errors import ModelError, UnknownObjectError
+from packseq.mining import Encoded, SupportTable, count_support
+
+_CACHE_BYTES = 256 * 2**20
+
+
+@dataclass(eq=False)
+class Reach:
+    """Level-table data of one source state, as dense arrays over state indices.
+
+    ``level[t]`` is t's level (0: not reached), ``prob[t]`` the best shortest-path probability and
+    ``rank[t]`` its position within its level. For a computed chain the table may be partial: levels up to
+    ``depth`` are final, and ``exhausted`` says whether the search has finished.
+    """
+
+    level: np.ndarray
+    prob: np.ndarray
+    rank: np.ndarray
+    depth: int
+    exhausted: bool
+    frontier: np.ndarray
+    frontier_prob: np.ndarray
+
+
+class MarkovChain:
+    """States, transition counts and probabilities, and level tables.
+
+    Build with :meth:`fit` (from sequences), :meth:`from_probabilities` (hand-made chains),
+    :meth:`from_dict` (a model file) or :func:`packseq.legacy.import_legacy`.
+    """
+
+    def __init__(
+        self,
+        states: Sequence[str],
+        probabilities: csr_matrix,
+        *,
+        counts: csr_matrix | None = None,
+        pair_sequences: csr_matrix | None = None,
+        item_sequences: Mapping[str, int] | None = None,
+        n_sequences: int | None = None,
+        min_support: float | None = None,
+        self_loops: bool = True,
+        explicit_levels: list[list[list[tuple[int, float]]]] | None = None,
+    ) -> None:
+        self.states: tuple[str, ...] = tuple(states)
+        if not self.states or self.states[0] != START:
+            raise ModelError(f"a chain's first state must be {START!r}")
+        self._index = {s: i for i, s in enumerate(self.states)}
+        if len(self._index) != len(self.states):
+            raise ModelError("chain states must be unique")
+        self._p = probabilities.tocsr()
+        self._p.sort_indices()
+        self._counts = counts.tocsr() if counts is not None else None
+        self._pair_sequences = pair_sequences.tocsr() if pair_sequences is not None else None
+        self.item_sequences: dict[str, int] = dict(item_sequences or {})
+        """Sequences containing each object seen in training, pruned ones included."""
+        self.n_sequences = n_sequences
+        self.min_support = min_support
+        self.self_loops = self_loops
+        self._explicit = explicit_levels
+        n = len(self.states)
+        self._cache: OrderedDict[int, Reach] = OrderedDict()
+        self._cache_size = max(64, _CACHE_BYTES // (24 * n))
+
+    # --- construction -------------------------------------------------------------------------------
+
+    @classmethod
+    def fit(
+        cls,
+        sequences: Iterable[Sequence[str]] | Encoded | SupportTable,
+        *,
+        min_support: float = 0.032,
+        self_loops: bool = True,
+    ) -> MarkovChain:
+        """Mine items and pairs (see :mod:`packseq.mining`), prune at ``min_support``, normalise."""
+        if not 0.0 <= min_support <= 1.0:
+            raise ModelError(f"min_support must be between 0 and 1, got {min_support}")
+        table = sequences if isinstance(sequences, SupportTable) else count_support(sequences)
+        kept_items = table.kept_items(min_support)
+        keep = table.kept_pairs(min_support, self_loops=self_loops)
+        old_codes = np.concatenate(([0], np.flatnonzero(kept_items) + 1))
+        new_code = np.full(len(table.items) + 1, -1, dtype=np.int64)
+        new_code[old_codes] = np.arange(old_codes.size)
+        states = [START, *(table.items[i - 1] for i in old_codes[1:])]
+        src = new_code[table.pair_src[keep]]
+        dst = new_code[table.pair_dst[keep]]
+        n = len(states)
+        counts = csr_matrix((table.pair_count[keep], (src, dst)), shape=(n, n), dtype=np.int64)
+        pair_sequences = csr_matrix((table.pair_sequences[keep], (src, dst)), shape=(n, n), dtype=np.int64)
+        return cls(
+            states,
+            _normalise(counts),
+            counts=counts,
+            pair_sequences=pair_sequences,
+            item_sequences=dict(zip(table.items, table.item_sequences.tolist(), strict=True)),
+            n_sequences=table.n_sequences,
+            min_support=min_support,
+            self_loops=self_loops,
+        )
+
+    @classmethod
+    def from_probabilities(
+        cls, transitions: Mapping[str, Mapping[str, float]], *, states: Sequence[str] | None = None
+    ) -> MarkovChain:
+        """A hand-made chain: ``{state: {next_state: probability}}``, used as given (not renormalised).
+
+        States are ``<start>`` then, unless ``states`` is given, every other name in first-seen order.
+        """
+        if states is None:
+            seen: dict[str, None] = {START: None}
+            for a, row in transitions.items():
+                seen.setdefault(a, None)
+                for b in row:
+                    seen.setdefault(b, None)
+            states = list(seen)
+        index = {s: i for i, s in enumerate(states)}
+        rows, cols, vals = [], [], []
+        for a, row in transitions.items():
+            for b, p in row.items():
+                for name in (a, b):
+                    if name not in index:
+                        raise ModelError(f"transition {a!r} -> {b!r}: {name!r} is not one of the states")
+                if not 0.0 <= float(p) <= 1.0:
+                    raise ModelError(f"transition {a!r} -> {b!r}: probability {p} is not in [0, 1]")
+                rows.append(index[a])
+                cols.append(index[b])
+                vals.append(float(p))
+        n = len(states)
+        return cls(states, csr_matrix((vals, (rows, cols)), shape=(n, n)))
+
+    # --- basic queries ------------------------------------------------------------------------------
+
+    def __len__(self) -> int:
+        return len(self.states)
+
+    def __contains__(self, state: object) -> bool:
+        return state in self._index
+
+    def __repr__(self) -> str:
+        return f"MarkovChain({len(self.states) - 1} objects, {self._p.nnz} transitions)"
+
+    @property
+    def objects(self) -> tuple[str, ...]:
+        """The states that are objects (all but ``<start>``)."""
+        return self.states[1:]
+
+    @property
+    def vocabulary(self) -> tuple[str, ...]:
+        """Every object the chain knows of: its states plus objects pruned in training (sorted)."""
+        return tuple(sorted(set(self.states[1:]) | set(self.item_sequences)))
+
+    @property
+    def has_explicit_levels(self) -> bool:
+        """True for imported chains whose level tables are kept exactly as given."""
+        return self._explicit is not None
+
+    @property
+    def n_transitions(self) -> int:
+        return int(self._p.nnz)
+
+    def index(self, state: str) -> int:
+        """Position of ``state`` in :attr:`states`."""
+        try:
+            return self._index[state]
+        except KeyError:
+            raise UnknownObjectError(state, where="chain's states") from None
+
+    def _check_name(self, state: str) -> int | None:
+        i = self._index.get(state)
+        if i is None and state not in self.item_sequences:
+            raise UnknownObjectError(state, where="chain's states")
+        return i
+
+    def probability(self, a: str, b: str) -> float:
+        """P(b | a); 0 for pairs without a kept transition, including objects pruned in training."""
+        i, j = self._check_name(a), self._check_name(b)
+        if i is None or j is None:
+            return 0.0
+        return float(self._p[i, j])
+
+    def count(self, a: str, b: str) -> int | None:
+        """Occurrences of the kept pair ``a → b`` in training (``None`` for chains without counts)."""
+        if self._counts is None:
+            return None
+        i, j = self._check_name(a), self._check_name(b)
+        return 0 if i is None or j is None else int(self._counts[i, j])
+
+    def support(self, item: str) -> float | None:
+        """Training support of an object (``None`` when the chain has no training counts)."""
+        if not self.n_sequences:
+            return None
+        return self.item_sequences.get(item, 0) / self.n_sequences
+
+    def successors(self, state: str) -> dict[str, float]:
+        """The kept transitions out of ``state``, most probable first (ties by state index)."""
+        i = self._check_name(state)
+        if i is None:
+            return {}
+        idx, vals = self._row(i)
+        order = np.lexsort((idx, -vals))
+        return {self.states[j]: float(v) for j, v in zip(idx[order].tolist(), vals[order].tolist(), strict=True)}
+
+    def _row(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        a, b = self._p.indptr[i], self._p.indptr[i + 1]
+        return self._p.indices[a:b], self._p.data[a:b]
+
+    def transitions(self) -> Iterable[tuple[str, str, float, int | None, int | None]]:
+        """``(from, to, probability, count, sequences)`` for every kept transition, by source then probability."""
+        for i, a in enumerate(self.states):
+            idx, vals = self._row(i)
+            order = np.lexsort((idx, -vals))
+            for j, p in zip(idx[order].tolist(), vals[order].tolist(), strict=True):
+                count = int(self._counts[i, j]) if self._counts is not None else None
+                seqs = int(self._pair_sequences[i, j]) if self._pair_sequences is not None else None
+                yield a, self.states[j], float(p), count, seqs
+
+    @property
+    def probability_matrix(self) -> csr_matrix:
+        """Sparse ``P[i, j] = P(states[j] | states[i])`` (a copy)."""
+        return self._p.copy()
+
+    # --- level tables -------------------------------------------------------------------------------
+
+    def levels(self, state: str) -> list[list[tuple[str, float]]]:
+        """The full level table of ``state``: ``levels[k-1]`` lists ``(state, probability)`` at level ``k``."""
+        i = self._check_name(state)
+        if i is None:
+            return []
+        if self._explicit is not None:
+            return [[(self.states[j], p) for j, p in level] for level in self._explicit[i]]
+        reach = self.reach(i, complete=True)
+        out: list[list[tuple[str, float]]] = [[] for _ in range(reach.depth)]
+        hit = np.flatnonzero(reach.level)
+        order = np.lexsort((reach.rank[hit], reach.level[hit]))
+        for j in hit[order].tolist():
+            out[int(reach.level[j]) - 1].append((self.states[j], float(reach.prob[j])))
+        return [lv for lv in out if lv]
+
+    def reach(self, source: int, *, complete: bool = False, targets: np.ndarray | None = None) -> Reach:
+        """Level-table arrays of state index ``source``, computed far enough to be final for ``targets``.
+
+        With ``complete`` the whole table is built; otherwise the search stops as soon as every target has a
+        level (or nothing more is reachable). Results are cached and resumed on the next call.
+        """
+        reach = self._cache.get(source)
+        if reach is None:
+            reach = self._explicit_reach(source) if self._explicit is not None else self._new_reach(source)
+            self._cache[source] = reach
+            if len(self._cache) > self._cache_size:
+                self._cache.popitem(last=False)
+        else:
+            self._cache.move_to_end(source)
+        while not reach.exhausted:
+            if not complete and targets is not None and bool(np.all(reach.level[targets] > 0)):
+                break
+            self._expand(reach)
+        return reach
+
+    def _new_reach(self, source: int) -> Reach:
+        n = len(self.states)
+        return Reach(
+            level=np.zeros(n, dtype=np.int32),
+            prob=np.zeros(n, dtype=np.float64),
+            rank=np.zeros(n, dtype=np.int32),
+            depth=0,
+            exhausted=False,
+            frontier=np.array([source], dtype=np.int64),
+            frontier_prob=np.ones(1),
+        )
+
+    def _expand(self, reach: Reach) -> None:
+        """Add one breadth-first layer, keeping the best path probability per new state."""
+        indptr, indices, data = self._p.indptr, self._p.indices, self._p.data
+        f = reach.frontier
+        starts, ends = indptr[f], indptr[f + 1]
+        lens = ends - starts
+        total = int(lens.sum())
+        if total == 0:
+            reach.exhausted = True
+            return
+        offs = np.repeat(starts - (np.cumsum(lens) - lens), lens) + np.arange(total)
+        tgt = indices[offs].astype(np.int64)
+        prob = np.repeat(reach.frontier_prob, lens) * data[offs]
+        new = reach.level[tgt] == 0
+        tgt, prob = tgt[new], prob[new]
+        if tgt.size == 0:
+            reach.exhausted = True
+            return
+        best = np.zeros(len(self.states))
+        np.maximum.at(best, tgt, prob)
+        tgt = np.unique(tgt)
+        prob = best[tgt]
+        order = np.lexsort((tgt, -prob))
+        tgt, prob = tgt[order], prob[order]
+        reach.depth += 1
+        reach.level[tgt] = reach.depth
+        reach.prob[tgt] = prob
+        reach.rank[tgt] = np.arange(tgt.size)
+        reach.frontier, reach.frontier_prob = tgt, prob
+
+    def _explicit_reach(self, source: int) -> Reach:
+        """Arrays from an explicit table: a state listed twice keeps its first (lowest-level) entry."""
+        n = len(self.states)
+        level = np.zeros(n, dtype=np.int32)
+        prob = np.zeros(n)
+        rank = np.zeros(n, dtype=np.int32)
+        table = self._explicit[source] if self._explicit is not None else []
+        for k, entries in enumerate(table, start=1):
+            for r, (j, p) in enumerate(entries):
+                if level[j] == 0:
+                    level[j], prob[j], rank[j] = k, p, r
+        empty = np.zeros(0, dtype=np.int64)
+        return Reach(level, prob, rank, len(table), True, empty, np.zeros(0))
+
+    def reachable_from_start(self) -> frozenset[str]:
+        """Objects some path from ``<start>`` reaches."""
+        reach = self.reach(0, complete=True)
+        return frozenset(self.states[j] for j in np.flatnonzero(reach.level).tolist())
+
+    # --- serialisation ------------------------------------------------------------------------------
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form (see docs/model-format.md)."""
+        return {
+            "states": list(self.states),
+            "min_support": self.min_support,
+            "self_loops": self.self_loops,
+            "n_sequences": self.n_sequences,
+            "items": dict(sorted(self.item_sequences.items())),
+            "transitions": [[a, b, c, s, p] for a, b, p, c, s in self.transitions()],
+            "levels": (
+                None
+                if self._explicit is None
+                else {
+                    self.states[i]: [[[self.states[j], p] for j, p in level] for level in table]
+                    for i, table in enumerate(self._explicit)
+                }
+            ),
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], *, where: str = "chain") -> MarkovChain:
+        """Inverse of :meth:`to_dict`; raises :class:`ModelError` naming the field that is wrong."""
+        return _chain_from_dict(cls, data, where)
+
+
+def _normalise(counts: csr_matrix) -> csr_matrix:
+    """Row-normalise a count matrix (rows without transitions stay empty)."""
+    counts = counts.tocsr().astype(np.float64)
+    sums = np.asarray(counts.sum(axis=1)).ravel()
+    scale = np.divide(1.0, sums, out=np.zeros_like(sums), where=sums > 0)
+    out = csr_matrix(counts.multiply(scale[:, None]))
+    out.eliminate_zeros()
+    return out
+
+
+def _fail(where: str, message: str) -> ModelError:
+    return ModelError(f"{where}: {message}")
+
+
+def _number(value: Any, where: str, *, lo: float = 0.0, hi: float = 1.0) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not lo <= value <= hi:
+        raise _fail(where, f"expected a number in [{lo}, {hi}], got {value!r}")
+    return float(value)
+
+
+def _count(value: Any, where: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+        raise _fail(where, f"expected a non-negative integer, got {value!r}")
+    return value
+
+
+def _chain_from_dict(cls: type[MarkovChain], data: Any, where: str) -> MarkovChain:
+    if not isinstance(data, Mapping):
+        raise _fail(where, f"expected an object, got {type(data).__name__}")
+    for key in ("states", "transitions"):
+        if key not in data:
+            raise _fail(f"{where}.{key}", "missing")
+    states = data["states"]
+    if not isinstance(states, list) or not states or not all(isinstance(s, str) for s in states):
+        raise _fail(f"{where}.states", "expected a non-empty list of state names")
+    if states[0] != START:
+        raise _fail(f"{where}.states[0]", f"expected {START!r}, got {states[0]!r}")
+    index: dict[str, int] = {}
+    for i, s in enumerate(states):
+        if s in index:
+            raise _fail(f"{where}.states[{i}]", f"duplicate state {s!r}")
+        index[s] = i
+    min_support = data.get("min_support")
+    if min_support is not None:
+        min_support = _number(min_support, f"{where}.min_support")
+    self_loops = data.get("self_loops", True)
+    if not isinstance(self_loops, bool):
+        raise _fail(f"{where}.self_loops", f"expected true or false, got {self_loops!r}")
+    n_seq = data.get("n_sequences")
+    if n_seq is not None:
+        n_seq = _count(n_seq, f"{where}.n_sequences")
+    items = data.get("items") or {}
+    if not isinstance(items, Mapping):
+        raise _fail(f"{where}.items", "expected an object mapping object names to sequence counts")
+    item_sequences = {}
+    for name, c in items.items():
+        item_sequences[name] = _count(c, f"{where}.items[{name!r}]")
+        if n_seq is not None and c > n_seq:
+            raise _fail(f"{where}.items[{name!r}]", f"{c} sequences is more than n_sequences = {n_seq}")
+    transitions = data["transitions"]
+    if not isinstance(transitions, list):
+        raise _fail(f"{where}.transitions", "expected a list of [from, to, count, sequences, probability]")
+    n = len(states)
+    rows, cols, probs, counts, seqs = [], [], [], [], []
+    seen: set[tuple[int, int]] = set()
+    for t, row in enumerate(transitions):
+        at = f"{where}.transitions[{t}]"
+        if not isinstance(row, list) or len(row) != 5:
+            raise _fail(at, f"expected [from, to, count, sequences, probability], got {row!r}")
+        a, b, c, s, p = row
+        for k, name in ((0, a), (1, b)):
+            if name not in index:
+                raise _fail(f"{at}[{k}]", f"{name!r} is not one of {where}.states")
+        if index[b] == 0:
+            raise _fail(f"{at}[1]", f"no transition may lead into {START!r}")
+        if (index[a], index[b]) in seen:
+            raise _fail(at, f"duplicate transition {a!r} -> {b!r}")
+        seen.add((index[a], index[b]))
+        rows.append(index[a])
+        cols.append(index[b])
+        probs.append(_number(p, f"{at}[4]"))
+        counts.append(None if c is None else _count(c, f"{at}[2]"))
+        seqs.append(None if s is None else _count(s, f"{at}[3]"))
+    if len({c is None for c in counts}) > 1:
+        raise _fail(f"{where}.transitions", "counts must be given for every transition or for none")
+    prob_m = csr_matrix((probs, (rows, cols)), shape=(n, n))
+    count_m = seq_m = None
+    sums = np.asarray(prob_m.sum(axis=1)).ravel()
+    if counts and counts[0] is not None:
+        count_m = csr_matrix((counts, (rows, cols)), shape=(n, n), dtype=np.int64)
+        totals = np.asarray(count_m.sum(axis=1)).ravel()
+        for t, (i, c, p) in enumerate(zip(rows, counts, probs, strict=True)):
+            expected = c / totals[i] if totals[i] else 0.0
+            if abs(expected - p) > 1e-9:
+                raise _fail(
+                    f"{where}.transitions[{t}][4]",
+                    f"probability {p} does not match count {c} / {totals[i]} outgoing = {expected:.12g} "
+                    "(set every count to null to use hand-edited probabilities)",
+                )
+        if all(s is not None for s in seqs):
+            seq_m = csr_matrix((seqs, (rows, cols)), shape=(n, n), dtype=np.int64)
+    for i in np.flatnonzero(sums > 1 + 1e-6).tolist():
+        raise _fail(f"{where}.transitions", f"probabilities out of {states[i]!r} sum to {sums[i]:.9g}, more than 1")
+    explicit = None
+    levels = data.get("levels")
+    if levels is not None:
+        if not isinstance(levels, Mapping):
+            raise _fail(f"{where}.levels", "expected null or an object mapping each state to its levels")
+        explicit = [[] for _ in range(n)]
+        for name, table in levels.items():
+            at = f"{where}.levels[{name!r}]"
+            if name not in index:
+                raise _fail(at, f"{name!r} is not one of {where}.states")
+            if not isinstance(table, list):
+                raise _fail(at, "expected a list of levels")
+            parsed = []
+            for k, level in enumerate(table):
+                if not isinstance(level, list):
+                    raise _fail(f"{at}[{k}]", "expected a list of [state, probability]")
+                entries = []
+                for e, entry in enumerate(level):
+                    if not isinstance(entry, list) or len(entry) != 2 or entry[0] not in index:
+                        raise _fail(
+                            f"{at}[{k}][{e}]", f"expected [state, probability] with a known state, got {entry!r}"
+                        )
+                    entries.append((index[entry[0]], _number(entry[1], f"{at}[{k}][{e}][1]")))
+                parsed.append(entries)
+            explicit[index[name]] = parsed
+    return cls(
+        states,
+        prob_m,
+        counts=count_m,
+        pair_sequences=seq_m,
+        item_sequences=item_sequences,
+        n_sequences=n_seq,
+        min_support=min_support,
+        self_loops=self_loops,
+        explicit_levels=explicit,
+    )

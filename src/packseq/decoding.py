@@ -1,0 +1,277 @@
+"""Decoders that turn a chain and a multiset of objects into an order: Algorithm 4.1 and its simpler kin.
+
+**Beam search (thesis Algorithm 4.1, as the issue states it).** A beam is a sequence starting at
+``<start>``, its probability, and the multiset of objects it has not packed (copies count). Repeat:
+
+1. for every beam below ``max_length``, find the smallest level ``k`` of the level table of its last state
+   that holds one of the beam's remaining objects; let ``K`` be the smallest such ``k`` over all beams;
+2. if there is none, stop and return the most probable beam (the first, since the list is kept sorted);
+3. extend every beam whose smallest level is ``K`` by each of its remaining objects at level ``K``, in
+   level-table order (probability times that level's probability; a jump over ``K`` transitions appends
+   only the target object). Every other beam is dropped: beams with nothing valid at ``K``, and beams that
+   reached ``max_length``;
+4. sort the new beams by probability, stable (ties keep beam order, then level-table order), keep the top
+   ``beam_width``.
+
+The thesis's pseudo-code keeps non-extended beams in the open list; the issue drops them, which is what the
+thesis asks for in prose ("choose sequences that can still expand to the detriment of sequences that have
+already reached a leaf node"). Beam-N is ``max_length=None``; Beam-3 is ``max_length=3``. A prediction may
+hold fewer objects than given: objects no level table reaches stay unpacked (the planner handles them).
+
+**Greedy** follows one path: at the smallest level with a remaining object, the most probable one (ties: the
+first in level-table order), so ``beam_width=1`` gives exactly the greedy order. **Sampling** draws at that
+same level with weights ``p ** (1 / temperature)``. **Random** is a uniform shuffle of the multiset.
+Everything random goes through ``numpy.random.default_rng(seed)``: one seed, one answer.
+
+Decoding works on a :class:`Query`, the chain restricted to the objects asked about, so each step costs a few
+list look-ups however large the chain is.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from packseq.catalogue import START
+from packseq.chain import MarkovChain
+from packseq.errors import InputError
+
+_START = -1
+
+
+class Query:
+    """A chain restricted to one multiset of objects (names as the chain spells them).
+
+    ``names[j]`` is the j-th distinct object (first-seen order) and ``counts[j]`` its copies. Names the chain
+    has no state for are kept: no level table reaches them.
+    """
+
+    def __init__(self, chain: MarkovChain, objects: Sequence[str]) -> None:
+        if isinstance(objects, str):
+            raise InputError(f"objects must be a list of names, got the string {objects!r}")
+        self.chain = chain
+        first: dict[str, int] = {}
+        counts: list[int] = []
+        for name in objects:
+            j = first.setdefault(name, len(first))
+            if j == len(counts):
+                counts.append(0)
+            counts[j] += 1
+        self.names: list[str] = list(first)
+        self.counts: tuple[int, ...] = tuple(counts)
+        index = chain._index
+        self._state = [index.get(n, -1) for n in self.names]
+        self._known = np.array([s for s in self._state if s > 0], dtype=np.int64)
+        self._local = [j for j, s in enumerate(self._state) if s > 0]
+        self._orders: dict[int, list[tuple[int, int, float]]] = {}
+
+    def order(self, source: int) -> list[tuple[int, int, float]]:
+        """``(target, level, probability)`` for the targets reachable from local ``source``, by level then rank."""
+        cached = self._orders.get(source)
+        if cached is not None:
+            return cached
+        state = 0 if source == _START else self._state[source]
+        out: list[tuple[int, int, float]] = []
+        if state >= 0 and self._known.size:
+            reach = self.chain.reach(state, targets=self._known)
+            level = reach.level[self._known].tolist()
+            prob = reach.prob[self._known].tolist()
+            rank = reach.rank[self._known].tolist()
+            rows = [(level[i], rank[i], j, prob[i]) for i, j in enumerate(self._local) if level[i] > 0]
+            rows.sort()
+            out = [(j, k, p) for k, _, j, p in rows]
+        self._orders[source] = out
+        return out
+
+    def reachable_from_start(self) -> set[int]:
+        """Local indices some path from ``<start>`` reaches."""
+        return {j for j, _, _ in self.order(_START)}
+
+
+def _frontier(order: list[tuple[int, int, float]], remaining: Sequence[int]) -> tuple[int, list[tuple[int, float]]]:
+    """The smallest level holding a remaining object, and those objects in level-table order (0, [] if none)."""
+    best = 0
+    out: list[tuple[int, float]] = []
+    for j, k, p in order:
+        if remaining[j]:
+            if not best:
+                best = k
+            elif k != best:
+                break
+            out.append((j, p))
+    return best, out
+
+
+@dataclass(frozen=True)
+class Decoded:
+    """An order (names) and the product of the level probabilities along it."""
+
+    sequence: list[str]
+    probability: float
+
+
+def _check_length(max_length: int | None) -> None:
+    if max_length is not None and (isinstance(max_length, bool) or not isinstance(max_length, int) or max_length < 1):
+        raise InputError(f"max_length must be a positive integer or None, got {max_length!r}")
+
+
+def beam_decode(
+    query: Query, remaining: Sequence[int] | None = None, *, beam_width: int = 5, max_length: int | None = None
+) -> Decoded:
+    """Algorithm 4.1 on a :class:`Query` (``remaining``: copies left per distinct object; default all)."""
+    if isinstance(beam_width, bool) or not isinstance(beam_width, int) or beam_width < 1:
+        raise InputError(f"beam_width must be a positive integer, got {beam_width!r}")
+    _check_length(max_length)
+    rem = tuple(query.counts if remaining is None else remaining)
+    beams: list[tuple[tuple[int, ...], float, tuple[int, ...], int]] = [((), 1.0, rem, _START)]
+    while True:
+        steps = []
+        best = 0
+        for seq, _, left, last in beams:
+            if max_length is not None and len(seq) >= max_length:
+                steps.append((0, []))
+                continue
+            k, cand = _frontier(query.order(last), left)
+            steps.append((k, cand))
+            if k and (not best or k < best):
+                best = k
+        if not best:
+            break
+        new = []
+        for (seq, prob, left, _), (k, cand) in zip(beams, steps, strict=True):
+            if k != best:
+                continue
+            for j, p in cand:
+                after = list(left)
+                after[j] -= 1
+                new.append(((*seq, j), prob * p, tuple(after), j))
+        new.sort(key=lambda b: -b[1])
+        beams = new[:beam_width]
+    seq, prob, _, _ = beams[0]
+    return Decoded([query.names[j] for j in seq], prob)
+
+
+def greedy_decode(query: Query, remaining: Sequence[int] | None = None, *, max_length: int | None = None) -> Decoded:
+    """The most probable next object at the smallest valid level, step by step."""
+    _check_length(max_length)
+    left = list(query.counts if remaining is None else remaining)
+    seq: list[int] = []
+    prob = 1.0
+    last = _START
+    while max_length is None or len(seq) < max_length:
+        k, cand = _frontier(query.order(last), left)
+        if not k:
+            break
+        j, p = max(cand, key=lambda c: c[1])
+        seq.append(j)
+        prob *= p
+        left[j] -= 1
+        last = j
+    return Decoded([query.names[j] for j in seq], prob)
+
+
+def sample_decode(
+    query: Query,
+    remaining: Sequence[int] | None = None,
+    *,
+    temperature: float = 1.0,
+    rng: np.random.Generator | None = None,
+    max_length: int | None = None,
+) -> Decoded:
+    """Like greedy, but draw among the objects at the smallest valid level with weights ``p ** (1/T)``."""
+    _check_length(max_length)
+    if isinstance(temperature, bool) or not isinstance(temperature, int | float) or not temperature > 0:
+        raise InputError(f"temperature must be a positive number, got {temperature!r}")
+    rng = rng if rng is not None else np.random.default_rng()
+    left = list(query.counts if remaining is None else remaining)
+    seq: list[int] = []
+    prob = 1.0
+    last = _START
+    while max_length is None or len(seq) < max_length:
+        k, cand = _frontier(query.order(last), left)
+        if not k:
+            break
+        probs = np.array([p for _, p in cand])
+        weights = probs ** (1.0 / temperature)
+        total = weights.sum()
+        weights = weights / total if total > 0 and np.isfinite(total) else np.full(len(cand), 1.0 / len(cand))
+        pick = int(rng.choice(len(cand), p=weights)) if len(cand) > 1 else 0
+        j, p = cand[pick]
+        seq.append(j)
+        prob *= p
+        left[j] -= 1
+        last = j
+    return Decoded([query.names[j] for j in seq], prob)
+
+
+# --- the public, name-based interface (docs/architecture.md) -------------------------------------------
+
+
+def beam_search(
+    chain: MarkovChain, objects: Sequence[str], *, beam_width: int = 5, max_length: int | None = None
+) -> list[str]:
+    """Algorithm 4.1: one prediction for ``objects`` (may hold fewer objects than given)."""
+    return beam_decode(Query(chain, objects), beam_width=beam_width, max_length=max_length).sequence
+
+
+def greedy(chain: MarkovChain, objects: Sequence[str], *, max_length: int | None = None) -> list[str]:
+    """Greedy decoding over the level tables (equals ``beam_search(..., beam_width=1)``)."""
+    return greedy_decode(Query(chain, objects), max_length=max_length).sequence
+
+
+def sample(
+    chain: MarkovChain,
+    objects: Sequence[str],
+    *,
+    temperature: float = 1.0,
+    seed: int | np.random.Generator | None = None,
+    max_length: int | None = None,
+) -> list[str]:
+    """Sample an order from the chain at ``temperature`` (deterministic for a given ``seed``)."""
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    return sample_decode(Query(chain, objects), temperature=temperature, rng=rng, max_length=max_length).sequence
+
+
+def random_order(objects: Sequence[str], *, seed: int | np.random.Generator | None = None) -> list[str]:
+    """A uniformly random order of the multiset ``objects`` (the thesis's Random condition)."""
+    if isinstance(objects, str):
+        raise InputError(f"objects must be a list of names, got the string {objects!r}")
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    items = list(objects)
+    return [items[i] for i in rng.permutation(len(items)).tolist()]
+
+
+def sequence_probability(chain: MarkovChain, sequence: Sequence[str]) -> float:
+    """Product of the level probabilities the decoders use for ``sequence`` from ``<start>`` (0 if impossible).
+
+    Each step from the previous state uses the *smallest-level* entry for the next object, as the decoders do.
+    """
+    prob = 1.0
+    prev = 0
+    for name in sequence:
+        j = chain._index.get(name)
+        if j is None or j == 0:
+            return 0.0
+        reach = chain.reach(prev, targets=np.array([j]))
+        if not reach.level[j]:
+            return 0.0
+        prob *= float(reach.prob[j])
+        prev = j
+    return prob
+
+
+__all__ = [
+    "START",
+    "Decoded",
+    "Query",
+    "beam_decode",
+    "beam_search",
+    "greedy",
+    "greedy_decode",
+    "random_order",
+    "sample",
+    "sample_decode",
+    "sequence_probability",
+]
