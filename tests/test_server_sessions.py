@@ -75,7 +75,7 @@ def test_failed_update_writes_nothing(store_factory) -> None:
 
 def test_unknown_and_deleted_sessions_are_not_found(store_factory) -> None:
     store = store_factory()
-    with pytest.raises(SessionNotFound, match="unknown session 'nope'.*never existed, was deleted, or expired"):
+    with pytest.raises(SessionNotFound, match=r"unknown session 'nope'.*never existed, was deleted, or expired"):
         store.get("nope")
     record = store.create(["a"], {})
     store.delete(record.id)

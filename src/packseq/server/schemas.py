@@ -91,13 +91,25 @@ class SessionCreate(PlanOptions):
     """Start one packing episode."""
 
     objects: list[ObjectName] = Field(min_length=1, description="Objects on the table at the start (copies allowed).")
+    stack_height: float = Field(
+        0.8,
+        gt=0.0,
+        le=5.0,
+        allow_inf_nan=False,
+        description="A placement at or above this box-normalised height tops a stack: the next chunk is predicted "
+        "afresh (stack detection). Above 1 disables it in practice.",
+    )
+
+    def options(self) -> dict[str, Any]:
+        """Keyword arguments for :class:`packseq.planner.Planner`."""
+        return {**super().options(), "stack_height": self.stack_height}
 
 
 class Placement(BaseModel):
     """One object put into the box."""
 
     object: str
-    height: float
+    height: float | None
 
 
 class SessionPublic(BaseModel):
@@ -108,6 +120,7 @@ class SessionPublic(BaseModel):
     remaining: list[str] = Field(description="Objects not packed yet.")
     done: bool = Field(description="True once every object is packed.")
     placed: list[Placement] = Field(description="Objects packed so far, in order.")
+    chunks: list[list[str]] = Field(description="Every chunk predicted so far; the last one is being packed.")
     options: dict[str, Any] = Field(description="The planning options the session uses.")
     idle_timeout_s: float = Field(description="The session expires after this long without a request.")
 
@@ -116,7 +129,9 @@ class PlacedRequest(_Request):
     """Report that one object was placed in the box."""
 
     object: ObjectName
-    height: Height
+    height: Height | None = Field(
+        None, description="Box-normalised height (0 = floor, 1 = rim); null if unknown (then no stack detection)."
+    )
 
 
 class PlacedResponse(BaseModel):

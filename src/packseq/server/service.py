@@ -2,15 +2,22 @@
 
 The routes are thin; this class does the work and holds every piece of state, so two apps built in one
 process (as tests do) share nothing.
+
+Planning a BoxED-sized request takes well under a millisecond, so it runs right on the event loop (a thread
+hop would cost more than the work). A request that may take longer (many objects, wide beams) runs in the
+thread pool instead, so it cannot stall the other connections of its worker.
 """
 
 from __future__ import annotations
 
 import secrets
+import threading
 import time
 from collections import OrderedDict
-from collections.abc import Sequence
-from typing import Any
+from collections.abc import Callable, Sequence
+from typing import Any, TypeVar
+
+from starlette.concurrency import run_in_threadpool
 
 from packseq.catalogue import CATALOGUE, resolve_in_vocabulary
 from packseq.errors import InputError, UnknownObjectError
@@ -18,9 +25,12 @@ from packseq.server.errors import TooManyObjects
 from packseq.server.sessions import SessionRecord, SessionStore
 from packseq.server.settings import Settings
 
+T = TypeVar("T")
+
 CHAIN_METHODS = ("beam", "greedy", "random", "sample")
-RANDOM_METHODS = frozenset({"random", "sample"})
 _PLANNER_CACHE = 64
+_INLINE_OBJECTS = 48
+"""Requests with at most this many objects (and a beam of at most 16) run on the event loop."""
 
 
 class NotInSession(InputError):
@@ -34,6 +44,11 @@ class NotInSession(InputError):
         super().__init__(message)
 
 
+def is_heavy(n_objects: int, options: dict[str, Any]) -> bool:
+    """Whether planning this request may take long enough to belong in the thread pool."""
+    return n_objects > _INLINE_OBJECTS or int(options.get("beam_width", 5)) > 16
+
+
 class Service:
     """The model, the planners and the session store behind one app."""
 
@@ -45,18 +60,24 @@ class Service:
             settings.session_db, max_sessions=settings.max_sessions, idle_s=settings.session_idle_s
         )
         self.vocabulary: tuple[str, ...] = tuple(getattr(model, "vocabulary", ()) or ())
-        self._vocab_set = frozenset(self.vocabulary)
         self._boxed = bool(self.vocabulary) and all(v in CATALOGUE.keys for v in self.vocabulary)
-        self._planners: OrderedDict[tuple[Any, ...], Any] = OrderedDict()
-        # per-process cache of rebuilt planning sessions: id -> (version, PlanningSession)
-        self._live: OrderedDict[str, tuple[int, Any]] = OrderedDict()
-        self._resolved: dict[str, str] = {}
         # the model's own name resolution (catalogue or vocabulary, as it was trained) when it has one
-        self._model_resolve = getattr(model, "resolve", None)
+        self._model_resolve: Callable[[str], str] | None = getattr(model, "resolve", None)
+        self._resolved: dict[str, str] = {}
+        self._planners: OrderedDict[tuple[Any, ...], Any] = OrderedDict()
+        # this process's rebuilt planning sessions: id -> (version, PlanningSession); the store is the truth
+        self._live: OrderedDict[str, tuple[int, Any]] = OrderedDict()
+        self._sessions_lock = threading.RLock()
 
     def close(self) -> None:
         """Release the session database."""
         self.store.close()
+
+    async def run(self, heavy: bool, fn: Callable[..., T], *args: Any) -> T:
+        """Call ``fn`` on the event loop, or in the thread pool when ``heavy``."""
+        if heavy:
+            return await run_in_threadpool(fn, *args)
+        return fn(*args)
 
     # --- names --------------------------------------------------------------------------------------
 
@@ -74,10 +95,7 @@ class Service:
             raise TooManyObjects(
                 f"{field} has {len(names)} objects; this server accepts at most {self.settings.max_objects}"
             )
-        out = []
-        for i, name in enumerate(names):
-            out.append(self.resolve_one(name, field=f"{field}[{i}]"))
-        return out
+        return [self.resolve_one(name, field=f"{field}[{i}]") for i, name in enumerate(names)]
 
     def resolve_one(self, name: str, *, field: str = "object") -> str:
         """Canonical name of one object, resolved as the model does (catalogue for BoxED models, else vocabulary)."""
@@ -98,19 +116,12 @@ class Service:
             self._resolved[name] = key
         return key
 
-    def check_method(self, method: str) -> None:
-        """Refuse a method this model cannot plan with (422 naming the choices)."""
-        methods = self.methods()
-        if method not in methods:
-            raise InputError(f"unknown method {method!r}; expected one of {', '.join(methods)}")
-
-    # --- planning -----------------------------------------------------------------------------------
+    # --- stateless planning -------------------------------------------------------------------------
 
     def planner(self, options: dict[str, Any]) -> Any:
-        """A planner for these options (cached: building one is cheap, but not free)."""
+        """A planner for these options (cached; the planner itself refuses a method the model lacks)."""
         from packseq.planner import Planner
 
-        self.check_method(options["method"])
         key = tuple(sorted(options.items()))
         planner = self._planners.get(key)
         if planner is None:
@@ -118,58 +129,83 @@ class Service:
             self._planners[key] = planner
             if len(self._planners) > _PLANNER_CACHE:
                 self._planners.popitem(last=False)
-        else:
-            self._planners.move_to_end(key)
         return planner
+
+    def predict(self, names: Sequence[str], options: dict[str, Any]) -> dict[str, Any]:
+        """``POST /v1/predict``."""
+        start = time.perf_counter()
+        sequence = self.planner(options).predict(self.resolve(names))
+        return {"sequence": list(sequence), "elapsed_ms": _ms(start)}
+
+    def plan(self, names: Sequence[str], options: dict[str, Any]) -> dict[str, Any]:
+        """``POST /v1/plan``."""
+        start = time.perf_counter()
+        result = self.planner(options).plan(self.resolve(names))
+        return {
+            "plan": list(result.plan),
+            "chunks": [list(c) for c in result.chunks],
+            "unreachable": list(result.unreachable),
+            "elapsed_ms": _ms(start),
+        }
 
     # --- sessions -----------------------------------------------------------------------------------
 
     def start_session(self, names: Sequence[str], options: dict[str, Any]) -> tuple[SessionRecord, Any]:
-        """Create a session; random methods get a fixed seed so every worker replays it identically."""
+        """Create a session; it gets a fixed seed so that every worker replays it identically."""
         objects = self.resolve(names)
         options = dict(options)
         if options.get("seed") is None:
             options["seed"] = secrets.randbits(63)
-        planner = self.planner(options)
-        session = planner.start(objects)
-        record = self.store.create(objects, options)
-        self._remember(record.id, record.version, session)
+        session = self.planner(options).start(objects)
+        with self._sessions_lock:
+            record = self.store.create(objects, options)
+            self._remember(record.id, record.version, session)
         return record, session
 
     def session(self, session_id: str) -> tuple[SessionRecord, Any]:
         """A session's record and its rebuilt planning session (marks it used)."""
-        record = self.store.get(session_id)
-        return record, self._rebuild(record)
+        with self._sessions_lock:
+            record = self.store.get(session_id)
+            return record, self._rebuild(record)
 
-    def place(self, session_id: str, name: str, height: float) -> tuple[SessionRecord, Any, list[str]]:
-        """Apply one placement atomically; returns the new record, the session and the ``next`` before."""
+    def place(self, session_id: str, name: str, height: float | None) -> tuple[SessionRecord, Any, bool]:
+        """Apply one placement atomically; returns the new record, the session, and whether it replanned."""
         mutated = False
-        try:
-            with self.store.update(session_id) as pending:
-                session = self._rebuild(pending.record)
-                obj = self.resolve_one(name, field="object")
-                remaining = list(session.remaining)
-                if obj not in remaining:
-                    left = ", ".join(sorted(set(remaining))) or "nothing (the session is done)"
-                    raise NotInSession(f"object {obj!r} is not left in session {session_id!r}; left to pack: {left}")
-                before = list(session.next)
-                mutated = True
-                session.placed(obj, height)
-                pending.place(obj, height)
-        except BaseException:
-            if mutated:  # the cached state may be ahead of the database: rebuild it next time
-                self._live.pop(session_id, None)
-            raise
-        self._remember(session_id, pending.record.version, session)
-        return pending.record, session, before
+        with self._sessions_lock:
+            try:
+                with self.store.update(session_id) as pending:
+                    session = self._rebuild(pending.record)
+                    obj = self.resolve_one(name, field="object")
+                    if obj not in session.remaining:
+                        left = ", ".join(sorted(set(session.remaining))) or "nothing (the session is done)"
+                        raise NotInSession(f"object {obj!r} is not left in session {session_id!r}; left: {left}")
+                    chunks_before = len(session.chunks)
+                    mutated = True
+                    session.placed(obj, height)
+                    pending.place(obj, height)
+            except BaseException:
+                if mutated:  # the cached state may be ahead of the database: rebuild it next time
+                    self._live.pop(session_id, None)
+                raise
+            self._remember(session_id, pending.record.version, session)
+        return pending.record, session, len(session.chunks) > chunks_before
 
     def delete_session(self, session_id: str) -> None:
         """Forget a session."""
-        self._live.pop(session_id, None)
-        self.store.delete(session_id)
+        with self._sessions_lock:
+            self._live.pop(session_id, None)
+            self.store.delete(session_id)
+
+    def session_is_heavy(self, session_id: str) -> bool:
+        """Whether requests on this session belong in the thread pool (from this process's cache)."""
+        cached = self._live.get(session_id)
+        if cached is None:
+            return True  # a replay from scratch: unknown cost
+        planner = cached[1].planner
+        return is_heavy(len(cached[1].remaining) + len(cached[1].history), {"beam_width": planner.beam_width})
 
     def _rebuild(self, record: SessionRecord) -> Any:
-        """The planning session for a record: from this process's cache, caught up or replayed."""
+        """The planning session for a record: from this process's cache, caught up, or replayed."""
         cached = self._live.get(record.id)
         if cached is not None and cached[0] <= record.version:
             version, session = cached
@@ -185,3 +221,7 @@ class Service:
         self._live.move_to_end(session_id)
         while len(self._live) > self.settings.max_sessions:
             self._live.popitem(last=False)
+
+
+def _ms(start: float) -> float:
+    return round((time.perf_counter() - start) * 1000.0, 4)

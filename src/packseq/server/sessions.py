@@ -70,7 +70,7 @@ class SessionRecord:
     id: str
     objects: tuple[str, ...]
     options: dict[str, Any]
-    placed: tuple[tuple[str, float], ...]
+    placed: tuple[tuple[str, float | None], ...]
     created: float
     last_used: float
 
@@ -170,7 +170,7 @@ class SessionStore:
             session_id,
             tuple(orjson.loads(objects)),
             orjson.loads(options),
-            tuple((o, float(h)) for o, h in orjson.loads(placed)),
+            tuple((o, _height(h)) for o, h in orjson.loads(placed)),
             created,
             last_used,
         )
@@ -202,7 +202,7 @@ class SessionStore:
                 session_id,
                 pending.record.objects,
                 pending.record.options,
-                tuple((o, float(h)) for o, h in placed),
+                tuple((o, _height(h)) for o, h in placed),
                 pending.record.created,
                 now,
             )
@@ -229,6 +229,10 @@ class SessionStore:
         return int(count)
 
 
+def _height(value: Any) -> float | None:
+    return None if value is None else float(value)
+
+
 def _touched(record: SessionRecord, now: float) -> SessionRecord:
     return SessionRecord(record.id, record.objects, record.options, record.placed, record.created, now)
 
@@ -240,8 +244,8 @@ class _Update:
 
     def __init__(self, record: SessionRecord) -> None:
         self.record = record
-        self.added: list[tuple[str, float]] = []
+        self.added: list[tuple[str, float | None]] = []
 
-    def place(self, obj: str, height: float) -> None:
-        """Append one placement to what will be written."""
-        self.added.append((obj, float(height)))
+    def place(self, obj: str, height: float | None) -> None:
+        """Append one placement to what will be written (``height`` None = not measured)."""
+        self.added.append((obj, _height(height)))

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import time
-
 from fastapi import APIRouter
 from starlette.responses import Response
 
 from packseq.server.deps import ServiceDep
 from packseq.server.errors import json_response
 from packseq.server.schemas import ErrorResponse, PlanResponse, PredictRequest, PredictResponse
+from packseq.server.service import is_heavy
 
 router = APIRouter(prefix="/v1", tags=["planning"])
 
@@ -24,25 +23,14 @@ _ERRORS = {
 @router.post("/predict", response_model=PredictResponse, responses=_ERRORS, summary="Predict the next chunk")
 async def predict(body: PredictRequest, service: ServiceDep) -> Response:
     """The objects to pack next, in order: one prediction (Beam-3 gives at most 3)."""
-    start = time.perf_counter()
-    objects = service.resolve(body.objects)
-    sequence = service.planner(body.options()).predict(objects)
-    elapsed = (time.perf_counter() - start) * 1000.0
-    return json_response({"sequence": list(sequence), "elapsed_ms": round(elapsed, 4)})
+    options = body.options()
+    heavy = is_heavy(len(body.objects), options)
+    return json_response(await service.run(heavy, service.predict, body.objects, options))
 
 
 @router.post("/plan", response_model=PlanResponse, responses=_ERRORS, summary="Plan a whole packing order")
 async def plan(body: PredictRequest, service: ServiceDep) -> Response:
-    """Predict, pack that chunk, predict again until nothing is left; objects the model cannot place are listed."""
-    start = time.perf_counter()
-    objects = service.resolve(body.objects)
-    result = service.planner(body.options()).plan(objects)
-    elapsed = (time.perf_counter() - start) * 1000.0
-    return json_response(
-        {
-            "plan": list(result.plan),
-            "chunks": [list(c) for c in result.chunks],
-            "unreachable": list(result.unreachable),
-            "elapsed_ms": round(elapsed, 4),
-        }
-    )
+    """Predict, pack that chunk, predict again until nothing is left; objects the chain cannot reach come last."""
+    options = body.options()
+    heavy = is_heavy(len(body.objects), options)
+    return json_response(await service.run(heavy, service.plan, body.objects, options))

@@ -15,6 +15,7 @@ from starlette.responses import Response
 from packseq.server.deps import ServiceDep
 from packseq.server.errors import json_response
 from packseq.server.schemas import ErrorResponse, PlacedRequest, PlacedResponse, SessionCreate, SessionPublic
+from packseq.server.service import is_heavy
 from packseq.server.sessions import SessionRecord
 
 router = APIRouter(prefix="/v1/sessions", tags=["sessions"])
@@ -38,6 +39,7 @@ def _public(record: SessionRecord, session: Any, idle_s: float) -> dict[str, Any
         "remaining": list(session.remaining),
         "done": bool(session.done),
         "placed": [{"object": o, "height": h} for o, h in record.placed],
+        "chunks": [list(c) for c in session.chunks],
         "options": record.options,
         "idle_timeout_s": idle_s,
     }
@@ -52,7 +54,9 @@ def _public(record: SessionRecord, session: Any, idle_s: float) -> dict[str, Any
 )
 async def create_session(body: SessionCreate, service: ServiceDep) -> Response:
     """Plan the first chunk for the objects on the table; highlight `next[0]`."""
-    record, session = service.start_session(body.objects, body.options())
+    options = body.options()
+    heavy = is_heavy(len(body.objects), options)
+    record, session = await service.run(heavy, service.start_session, body.objects, options)
     return json_response(_public(record, session, service.settings.session_idle_s), 201)
 
 
@@ -64,18 +68,17 @@ async def create_session(body: SessionCreate, service: ServiceDep) -> Response:
 )
 async def placed(service: ServiceDep, body: PlacedRequest, session_id: str = SessionId) -> Response:
     """Tell the planner an object is in the box (and how high); get what to pack next."""
-    _record, session, before = service.place(session_id, body.object, body.height)
-    after = list(session.next)
-    replanned = after != before[1:] if before and before[0] == service.resolve_one(body.object) else bool(after)
+    heavy = service.session_is_heavy(session_id)
+    _record, session, replanned = await service.run(heavy, service.place, session_id, body.object, body.height)
     return json_response(
-        {"next": after, "remaining": list(session.remaining), "done": bool(session.done), "replanned": replanned}
+        {"next": session.next, "remaining": session.remaining, "done": session.done, "replanned": replanned}
     )
 
 
 @router.get("/{session_id}", response_model=SessionPublic, responses={**_AUTH, **_GONE}, summary="Read an episode")
 async def get_session(service: ServiceDep, session_id: str = SessionId) -> Response:
     """The episode's state (also keeps it from expiring)."""
-    record, session = service.session(session_id)
+    record, session = await service.run(service.session_is_heavy(session_id), service.session, session_id)
     return json_response(_public(record, session, service.settings.session_idle_s))
 
 
