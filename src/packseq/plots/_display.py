@@ -8,7 +8,7 @@ new figure, stores ``figure_`` and ``ax_`` (``axes_`` for every panel) and retur
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -22,7 +22,7 @@ class Display:
     panels: tuple[int, int] = (1, 1)
     """Grid of axes a fresh figure gets (rows, columns)."""
     figsize: tuple[float, float] = (6.4, 4.4)
-    subplot_kw: dict[str, Any] | None = None
+    subplot_kw: ClassVar[dict[str, Any] | None] = None
 
     figure_: Any
     ax_: Any

@@ -23,6 +23,10 @@ from packseq.plots import style
 
 FORMATS = (".svg", ".png", ".dot")
 _KEYS = frozenset(CATALOGUE.keys)
+LEGEND = (
+    "rows: hops from start (breadth-first); numbers: transition probabilities; ↻: same object again; "
+    "dashed: back to the same or an earlier row"
+)
 INSTALL_HINT = "Graphviz's `dot` program is not installed: apt-get install graphviz (or write a .dot file instead)"
 
 
@@ -112,16 +116,19 @@ class ChainDisplay:
         fmt = self.probability_format
         lines = [
             "digraph packseq_chain {",
-            "  graph [rankdir=TB, nodesep=0.25, ranksep=0.55, fontname=Helvetica, fontsize=16, labelloc=t"
-            + (f", label={_quote(self.title)}" if self.title else "")
+            "  graph [rankdir=TB, newrank=true, nodesep=0.3, ranksep=0.9, fontname=Helvetica, fontsize=18, labelloc=t"
+            + (f", label={_quote(self.title + chr(10) + LEGEND)}" if self.title else f", label={_quote(LEGEND)}")
             + "];",
             f'  node [shape=box, style="rounded,filled", fillcolor="#ffffff", color="{style.OKABE_ITO["blue"]}", '
-            "fontname=Helvetica, fontsize=12, penwidth=1.4];",
-            f'  edge [color="{style.MUTED}", fontname=Helvetica, fontsize=10, fontcolor="#333333", arrowsize=0.7];',
+            "fontname=Helvetica, fontsize=13, penwidth=1.4, margin=\"0.12,0.05\"];",
+            f'  edge [color="{style.OKABE_ITO["blue"]}", fontname=Helvetica, fontsize=10, fontcolor="#222222", '
+            "arrowsize=0.6];",
         ]
         ids = {s: f"s{i}" for i, s in enumerate(self.states_)}
+        loops = {a: p for a, b, p in self.edges_ if a == b}
         for s in self.states_:
-            attrs = [f"label={_quote(_label(s))}"]
+            text = _label(s) + (f"\n↻ {fmt.format(loops[s])}" if s in loops else "")
+            attrs = [f"label={_quote(text)}"]
             if s == START:
                 attrs += ["shape=ellipse", f'fillcolor="{style.OKABE_ITO["sky blue"]}"']
             elif s in self.unreachable_:
@@ -138,9 +145,21 @@ class ChainDisplay:
             )
         back = {(a, b) for a, b, _ in self.back_edges_}
         for a, b, p in self.edges_:
-            attrs = [f"label={_quote(' ' + fmt.format(p))}", f"penwidth={0.6 + 2.6 * p:.2f}"]
+            if a == b:
+                continue  # self-loops are written in the node (one fewer curve per state)
+            width = f"penwidth={0.5 + 3.0 * p:.2f}"
             if (a, b) in back:
-                attrs += ["style=dashed", f'color="{style.ACCENT}"', f'fontcolor="{style.ACCENT}"']
+                attrs = [
+                    f"xlabel={_quote(fmt.format(p))}",
+                    width,
+                    "style=dashed",
+                    "constraint=false",
+                    f'color="{style.ACCENT}80"',
+                    f'fontcolor="{style.ACCENT}"',
+                    "fontsize=8",
+                ]
+            else:
+                attrs = [f"label={_quote(fmt.format(p))}", width]
             lines.append(f"  {ids[a]} -> {ids[b]} [{', '.join(attrs)}];")
         lines.append("}")
         return "\n".join(lines) + "\n"

@@ -75,7 +75,7 @@ class DurationsDisplay(Display):
         ax_hist, ax_line = axes.flat
         d, n = self.durations_s_, self.n_objects_
         edges = np.histogram_bin_edges(d, bins="auto")
-        counts, _, _ = ax_hist.hist(d, bins=edges, color=style.PRIMARY, alpha=0.75, edgecolor="white", label="scenes")
+        ax_hist.hist(d, bins=edges, color=style.PRIMARY, alpha=0.75, edgecolor="white", label="scenes")
         grid = np.linspace(0, edges[-1] * 1.05, 400)
         expected = stats.gamma.pdf(grid, self.gamma_shape_, scale=self.gamma_scale_) * len(d) * np.diff(edges).mean()
         ax_hist.plot(

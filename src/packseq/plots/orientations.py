@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -34,6 +34,7 @@ from packseq.plots._objects import label, parse_objects, placements_by_object
 AXES = ("X", "Y", "Z")
 REFERENCES = ("initial", "world")
 TICKS = (0, 45, 90, 135, 180, -135, -90, -45)
+TICK_LABELS = [f"{t:+d}°" if t not in (0, 180) else f"{t}°" for t in TICKS]
 
 
 def euler_yxz(rotations: np.ndarray) -> np.ndarray:
@@ -69,7 +70,7 @@ class OrientationsDisplay(Display):
     """Figure 4.12. Per object key: ``angles_deg_`` (``(n, 3)``, columns X, Y, Z), ``counts_``,
     ``circular_mean_deg_`` and ``resultant_length_`` (per axis); ``objects_``, ``reference_``."""
 
-    subplot_kw = {"projection": "polar"}
+    subplot_kw: ClassVar[dict[str, Any]] = {"projection": "polar"}
 
     @classmethod
     def from_rotations(cls, rotations: dict[str, Any], *, reference: str = "given") -> OrientationsDisplay:
