@@ -16,7 +16,9 @@ __all__ = [
     "NotAStudyError",
     "NotHandedOutError",
     "NotJSONError",
+    "StudyBusyError",
     "StudyConfigError",
+    "StudyDatabaseError",
     "StudyExistsError",
     "StudyNotFoundError",
     "UnknownStudyError",
@@ -99,3 +101,17 @@ class NotJSONError(StudyError):
 
     status = 415
     code = "unsupported_media_type"
+
+
+class StudyDatabaseError(StudyError):
+    """SQLite failed (disk full, I/O error, ...); nothing was recorded by the failed operation."""
+
+    status = 400
+    code = "study_database_error"
+
+
+class StudyBusyError(StudyDatabaseError):
+    """Another writer held the database longer than the busy timeout; retry."""
+
+    status = 409
+    code = "study_busy"

@@ -34,7 +34,8 @@ __all__ = ["CHAIN_METHODS", "Condition", "Schedule", "ScheduledTrial", "make_sch
 CHAIN_METHODS = ("beam", "greedy", "sample")
 """Planner methods over the Markov chain; a model's family kinds (``model.methods``) are methods too."""
 
-_NAME = re.compile(r"^([a-z][a-z0-9_]*)(?:-(n|\d+))?$")
+# METHOD (which may itself contain hyphens, e.g. plackett-luce), then an optional -n or -K.
+_NAME = re.compile(r"^([a-z][a-z0-9_]*(?:-[a-z][a-z0-9_]*)*?)(?:-(n|\d+))?$")
 
 
 @dataclass(frozen=True)

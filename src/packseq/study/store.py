@@ -35,7 +35,9 @@ from packseq.study.errors import (
     InvalidJudgementError,
     NotAStudyError,
     NotHandedOutError,
+    StudyBusyError,
     StudyConfigError,
+    StudyDatabaseError,
     StudyExistsError,
     StudyNotFoundError,
     UnknownStudyError,
@@ -219,17 +221,17 @@ class StudyStore:
             raise StudyNotFoundError(
                 f"no study database at {self.path} (create one with: packseq study create {self.path} ...)"
             )
-        with self._connect() as conn:
-            try:
+        try:
+            with closing(self._connect()) as conn:
                 row = conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()
-            except sqlite3.DatabaseError as exc:
-                raise NotAStudyError(f"{self.path} is not a packseq study database ({exc})") from None
-            if row is None:
-                raise NotAStudyError(f"{self.path} is not a packseq study database (no schema_version)")
-            if int(row[0]) > SCHEMA_VERSION:
-                raise NotAStudyError(
-                    f"{self.path} has study schema {row[0]}; this packseq reads up to {SCHEMA_VERSION} (upgrade it)"
-                )
+        except sqlite3.DatabaseError as exc:
+            raise NotAStudyError(f"{self.path} is not a packseq study database ({exc})") from None
+        if row is None:
+            raise NotAStudyError(f"{self.path} is not a packseq study database (no schema_version)")
+        if int(row[0]) > SCHEMA_VERSION:
+            raise NotAStudyError(
+                f"{self.path} has study schema {row[0]}; this packseq reads up to {SCHEMA_VERSION} (upgrade it)"
+            )
         self._info: StudyInfo | None = None
 
     # --- creation -----------------------------------------------------------------------------------
@@ -318,7 +320,8 @@ class StudyStore:
 
     @contextmanager
     def _read(self) -> Iterator[sqlite3.Connection]:
-        with closing(self._connect()) as conn:
+        """One read transaction (a consistent snapshot)."""
+        with self._sqlite_errors(), closing(self._connect()) as conn:
             conn.execute("BEGIN")
             try:
                 yield conn
@@ -327,8 +330,9 @@ class StudyStore:
 
     @contextmanager
     def _write(self) -> Iterator[sqlite3.Connection]:
-        """One write transaction: BEGIN IMMEDIATE ... COMMIT, rolled back on any error."""
-        with closing(self._connect()) as conn:
+        """One write transaction: BEGIN IMMEDIATE ... COMMIT, rolled back on any error. Returns only after
+        COMMIT returned, i.e. once the transaction is durable."""
+        with self._sqlite_errors(), closing(self._connect()) as conn:
             conn.execute("BEGIN IMMEDIATE")
             try:
                 yield conn
@@ -336,6 +340,21 @@ class StudyStore:
                 conn.execute("ROLLBACK")
                 raise
             conn.execute("COMMIT")
+
+    @contextmanager
+    def _sqlite_errors(self) -> Iterator[None]:
+        """SQLite's exceptions as study errors that name the file."""
+        try:
+            yield
+        except sqlite3.OperationalError as exc:
+            text = str(exc)
+            if "locked" in text or "busy" in text:
+                raise StudyBusyError(
+                    f"{self.path}: another writer held the study database for over {self.busy_timeout_s:g} s; retry"
+                ) from None
+            raise StudyDatabaseError(f"{self.path}: {text}") from None
+        except sqlite3.DatabaseError as exc:
+            raise StudyDatabaseError(f"{self.path}: {exc}") from None
 
     # --- reading ------------------------------------------------------------------------------------
     @property
