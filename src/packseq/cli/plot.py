@@ -1,9 +1,391 @@
-"""CLI commands: plot (placeholder until its issue lands)."""
+"""CLI commands: ``packseq plot ...`` (one figure each) and ``packseq report`` (one self-contained HTML page).
+
+packseq plot durations ../shared/boxed/Dataset -o durations.png
+packseq plot placements ../shared/boxed/Dataset --objects "strawberry,pudding box,bleach cleanser" -o pos.svg
+packseq plot orientations ../shared/boxed/Dataset --objects strawberry -o rot.png
+packseq plot sweep ../shared/boxed/Dataset -o sweep.png
+packseq plot chain -o chain.svg                      # the default model; or MODEL.json, or a BoxED folder
+packseq plot study study.db -o study.png
+packseq report ../shared/boxed/Dataset -o report.html --evaluate
+
+The image format follows the output's extension (.png or .svg; .dot too for the chain).
+"""
 
 from __future__ import annotations
 
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
 import typer
+
+from packseq.errors import InputError
+
+plot_app = typer.Typer(name="plot", help="Figures of the dataset, the model and the study.", no_args_is_help=True)
+
+OUTPUT = typer.Option(..., "-o", "--output", help="File to write; .png or .svg (the extension decides).")
+JSON = typer.Option(False, "--json", help="Print what was plotted as JSON.")
+DPI = typer.Option(150, "--dpi", min=20, max=600, help="Resolution of PNG output.")
+SKIP = typer.Option(False, "--skip-invalid", help="Skip malformed scenes instead of failing.")
+OBJECTS = typer.Option(
+    None, "--objects", help="Comma-separated object names (default: every object, as small multiples)."
+)
+DATASET = typer.Argument(..., help="A BoxED folder (one sub-folder per scene).")
+
+
+@contextmanager
+def _progress(description: str, total: int, enabled: bool) -> Iterator[Callable[[int], None] | None]:
+    """A rich progress bar on stderr (stdout stays clean for ``--json``)."""
+    if not enabled:
+        yield None
+        return
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from packseq.cli._output import err_console
+
+    with Progress(
+        TextColumn(description),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=err_console,
+        transient=True,
+    ) as bar:
+        task = bar.add_task(description, total=total)
+        yield lambda n: bar.update(task, advance=n)
+
+
+def _open(root: Path, skip_invalid: bool) -> Any:
+    from packseq.cli._output import err_console
+    from packseq.data import Dataset
+
+    with err_console.status(f"reading {root} ..."):
+        return Dataset.open(root, skip_invalid=skip_invalid)
+
+
+def _finish(display: Any, output: Path, dpi: int, figure: str, as_json: bool, rows: list[tuple[str, str]]) -> None:
+    """Save, then print JSON (summary + path) or a short table."""
+    from packseq.cli._output import console, print_json
+
+    path = display.save(output, dpi=dpi) if dpi else display.save(output)
+    if as_json:
+        print_json({"figure": figure, "output": str(path), **display.summary()})
+        return
+    from rich.table import Table
+
+    table = Table(title=f"{figure}: wrote {path}", show_header=False)
+    table.add_column("what")
+    table.add_column("value", justify="right")
+    for what, value in rows:
+        table.add_row(what, value)
+    console.print(table)
+
+
+def _check_output(output: Path, allowed: tuple[str, ...] | None = None) -> None:
+    from packseq.plots import style
+
+    style.image_format(output, allowed or style.FORMATS)
+
+
+# --- dataset figures ---------------------------------------------------------------------------------
+
+
+@plot_app.command("durations")
+def durations_command(
+    dataset: Path = DATASET, output: Path = OUTPUT, dpi: int = DPI, skip_invalid: bool = SKIP, as_json: bool = JSON
+) -> None:
+    """Scene durations with a fitted gamma density, and duration against objects packed (thesis Figure 4.9)."""
+    from packseq.plots.durations import DurationsDisplay
+
+    _check_output(output)
+    ds = _open(dataset, skip_invalid)
+    total = sum(len(s.placements) for s in ds)
+    with _progress("reading trajectories", total, not as_json) as bar:
+        display = DurationsDisplay.from_dataset(ds, skip_invalid=skip_invalid, progress=bar)
+    _finish(
+        display,
+        output,
+        dpi,
+        "durations",
+        as_json,
+        [
+            ("scenes", str(len(display.durations_s_))),
+            ("mean duration", f"{display.mean_s_:.1f} s (SD {display.std_s_:.1f} s)"),
+            ("gamma fit (loc 0)", f"shape {display.gamma_shape_:.3f}, scale {display.gamma_scale_:.2f} s"),
+            ("least-squares slope", f"{display.slope_:.2f} s per object"),
+        ],
+    )
+
+
+@plot_app.command("placements")
+def placements_command(
+    dataset: Path = DATASET,
+    output: Path = OUTPUT,
+    objects: str | None = OBJECTS,
+    dpi: int = DPI,
+    skip_invalid: bool = SKIP,
+    as_json: bool = JSON,
+) -> None:
+    """Top-down placement positions in the box drawn to scale, mean ± 1 SD per axis (thesis Figure 4.11)."""
+    from packseq.plots._objects import label
+    from packseq.plots.placements import PlacementsDisplay
+
+    _check_output(output)
+    display = PlacementsDisplay.from_dataset(_open(dataset, skip_invalid), objects=objects)
+    rows = [
+        (
+            f"{label(k)} (n={display.counts_[k]})",
+            "mean x {:+.3f} z {:+.3f} m, SD {:.3f} / {:.3f} m".format(*display.means_m_[k], *display.stds_m_[k]),
+        )
+        for k in display.objects_
+    ]
+    _finish(display, output, dpi, "placements", as_json, rows)
+
+
+@plot_app.command("orientations")
+def orientations_command(
+    dataset: Path = DATASET,
+    output: Path = OUTPUT,
+    objects: str | None = OBJECTS,
+    reference: str = typer.Option(
+        "initial", "--reference", help="initial: relative to the object's start pose on the table; world: as recorded."
+    ),
+    dpi: int = DPI,
+    skip_invalid: bool = SKIP,
+    as_json: bool = JSON,
+) -> None:
+    """Placement rotation about X, Y (up) and Z, one segment per placement (thesis Figure 4.12)."""
+    from packseq.plots._objects import label
+    from packseq.plots.orientations import OrientationsDisplay
+
+    _check_output(output)
+    display = OrientationsDisplay.from_dataset(_open(dataset, skip_invalid), objects=objects, reference=reference)
+    rows = [
+        (
+            f"{label(k)} (n={display.counts_[k]})",
+            "concentration X {:.2f}  Y {:.2f}  Z {:.2f}".format(*display.resultant_length_[k]),
+        )
+        for k in display.objects_
+    ]
+    _finish(display, output, dpi, "orientations", as_json, rows)
+
+
+# --- model figures -----------------------------------------------------------------------------------
+
+
+@plot_app.command("sweep")
+def sweep_command(
+    source: Path = typer.Argument(
+        ..., help="A BoxED folder, a .jsonl/.csv/.parquet sequence file, or the JSON of `packseq train --sweep`."
+    ),
+    output: Path = OUTPUT,
+    thresholds: str = typer.Option("0.005:0.1:0.005", "--range", metavar="START:STOP:STEP", help="Thresholds."),
+    chosen: float = typer.Option(0.032, "--chosen", help="The threshold to mark."),
+    no_self_loops: bool = typer.Option(False, "--no-self-loops", help="Drop A→A transitions, as train does."),
+    dpi: int = DPI,
+    as_json: bool = JSON,
+) -> None:
+    """Transitions kept, objects covered and cycles against the support threshold (thesis Figure 4.13)."""
+    from packseq.plots.sweep import SweepDisplay
+
+    _check_output(output)
+    if source.suffix.lower() == ".json":
+        display = SweepDisplay.from_rows(_sweep_rows(source), chosen=chosen)
+    else:
+        display = SweepDisplay.from_source(source, thresholds, chosen=chosen, self_loops=not no_self_loops)
+    row = display.chosen_row_ or {}
+    rows = [
+        ("thresholds", f"{len(display.thresholds_)} from {display.thresholds_[0]:g} to {display.thresholds_[-1]:g}"),
+        (f"at {chosen:g}: transitions", str(row.get("transitions", "-"))),
+        (f"at {chosen:g}: unreachable objects", str(row.get("unreachable", "-"))),
+        (f"at {chosen:g}: transitions on a cycle", str(row.get("cyclic_transitions", "-"))),
+    ]
+    _finish(display, output, dpi, "sweep", as_json, rows)
+
+
+def _sweep_rows(path: Path) -> list[dict[str, Any]]:
+    import orjson
+
+    try:
+        doc = orjson.loads(path.read_bytes())
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such file") from None
+    except orjson.JSONDecodeError as exc:
+        raise InputError(f"{path}: not valid JSON ({exc})") from None
+    rows = doc.get("sweep") if isinstance(doc, dict) else doc
+    if not isinstance(rows, list) or not all(isinstance(r, dict) for r in rows):
+        raise InputError(f"{path}: expected the JSON of `packseq train --sweep` (an object with a 'sweep' list)")
+    return rows
+
+
+def _load_chain_display(model: str | None, min_support: float, min_probability: float) -> Any:
+    from packseq.plots.chain import ChainDisplay
+
+    if model is not None and model != "-":
+        path = Path(model)
+        if path.is_dir() or path.suffix.lower() in (".jsonl", ".csv", ".parquet"):
+            from packseq.chain import MarkovChain
+            from packseq.sequences import read_sequences
+
+            data = read_sequences(path)
+            chain = MarkovChain.fit(data.sequences, min_support=min_support)
+            title = f"Markov chain trained on {data.name} ({len(data)} sequences, support threshold {min_support:g})"
+            return ChainDisplay.from_chain(chain, title=title, min_probability=min_probability)
+    from packseq import modelfile
+
+    if model == "-":
+        loaded = modelfile.loads_model(sys.stdin.buffer.read(), origin="stdin")
+    else:
+        loaded = modelfile.load_model(model)
+    return ChainDisplay.from_model(loaded, min_probability=min_probability)
+
+
+@plot_app.command("chain")
+def chain_command(
+    model: str | None = typer.Argument(
+        None,
+        help="Model file (default: the model shipped with packseq; '-' reads one from stdin), "
+        "or a BoxED folder / sequence file to train a chain from.",
+    ),
+    output: Path = typer.Option(..., "-o", "--output", help="File to write: .svg, .png (Graphviz dot) or .dot."),
+    min_support: float = typer.Option(0.032, "--min-support", help="Threshold when MODEL is training data."),
+    min_probability: float = typer.Option(
+        0.0, "--min-probability", help="Leave out edges at or below this probability (drawing only)."
+    ),
+    as_json: bool = JSON,
+) -> None:
+    """The Markov chain top-down in layers of hops from <start>, with edge probabilities (thesis Figure 4.14)."""
+    from packseq.cli._output import console, print_json
+    from packseq.plots import chain as chain_plot
+
+    fmt = chain_plot.style.image_format(output, chain_plot.FORMATS)
+    if fmt != "dot" and not chain_plot.dot_available():
+        raise InputError(f"{output}: {chain_plot.INSTALL_HINT}")
+    display = _load_chain_display(model, min_support, min_probability)
+    path = display.save(output)
+    summary = display.summary()
+    if as_json:
+        print_json({"figure": "chain", "output": str(path), **summary})
+        return
+    console.print(
+        f"chain: wrote {path} ({summary['states']} states, {summary['transitions']} transitions, "
+        f"{len(summary['layers'])} layers, {len(summary['unreachable'])} unreachable, "
+        f"{len(summary['back_edges'])} edges back up)"
+    )
+
+
+# --- study -------------------------------------------------------------------------------------------
+
+
+@plot_app.command("study")
+def study_command(
+    db: Path = typer.Argument(..., help="A study database made by `packseq study create`."),
+    output: Path = OUTPUT,
+    dpi: int = DPI,
+    as_json: bool = JSON,
+) -> None:
+    """Share of answers judged human- and computer-generated per condition, with n (thesis Figures 4.16–4.19)."""
+    from packseq.plots.study import StudyDisplay
+    from packseq.study import StudyStore, build_report
+
+    _check_output(output)
+    display = StudyDisplay.from_report(build_report(StudyStore(db)))
+    rows = [
+        (c, f"{display.human_pct_[i]:.0f}% human of {display.n_[i]}" if display.n_[i] else "no answers")
+        for i, c in enumerate(display.conditions_)
+    ]
+    _finish(display, output, dpi, "study", as_json, rows)
+
+
+# --- report ------------------------------------------------------------------------------------------
+
+
+def report_command(
+    dataset: Path = DATASET,
+    output: Path = typer.Option(..., "-o", "--output", help="HTML file to write."),
+    model: str | None = typer.Option(
+        None, "--model", help="Model file whose chain to show (default: a chain trained on DATASET)."
+    ),
+    min_support: float = typer.Option(0.032, "--min-support", help="Threshold of the chain trained on DATASET."),
+    evaluate: bool = typer.Option(False, "--evaluate", help="Also cross-validate the methods (slower)."),
+    folds: int = typer.Option(5, "--folds", help="Participant-grouped folds for --evaluate."),
+    methods: str | None = typer.Option(None, "--methods", help="Comma-separated methods for --evaluate."),
+    figures: str = typer.Option("png", "--figures", help="How figures are embedded: png (base64) or svg (inline)."),
+    skip_invalid: bool = SKIP,
+    as_json: bool = JSON,
+) -> None:
+    """One self-contained HTML page: dataset statistics, every figure, the chain, optionally the evaluation."""
+    from packseq.cli._output import console, print_json
+    from packseq.plots.report import build_report
+
+    if output.suffix.lower() not in (".html", ".htm"):
+        raise InputError(f"{output}: the report is HTML; expected a .html output")
+    if figures not in ("png", "svg"):
+        raise InputError(f"--figures {figures!r}: expected png or svg")
+    ds = _open(dataset, skip_invalid)
+    total = sum(len(s.placements) for s in ds)
+    with _progress("reading trajectories", total, not as_json) as bar:
+        ds = ds.load_trajectories(skip_invalid=skip_invalid, progress=bar)
+    chain_model = None
+    if model is not None:
+        from packseq import modelfile
+
+        chain_model = modelfile.load_model(model)
+    evaluation = None
+    if evaluate:
+        evaluation = _evaluate(dataset, folds, methods, skip_invalid, not as_json)
+    from packseq.cli._output import err_console
+
+    with err_console.status("drawing the figures ..."):
+        html, summary = build_report(
+            ds,
+            model=chain_model,
+            min_support=min_support,
+            evaluation=evaluation,
+            figure_format=figures,
+            title=f"packseq report: {dataset.name}",
+        )
+    output.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        output.write_text(html, encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"{output}: cannot write the report ({exc.strerror or exc})") from None
+    if as_json:
+        print_json({"output": str(output), "bytes": len(html.encode()), **summary})
+        return
+    console.print(f"report: wrote {output} ({len(html.encode()) / 1e6:.1f} MB, {len(summary['figures'])} figures)")
+
+
+def _evaluate(dataset: Path, folds: int, methods: str | None, skip_invalid: bool, show: bool) -> dict[str, Any]:
+    from packseq import evaluation
+    from packseq.evaluation import api
+
+    names = evaluation.resolve_methods(methods)
+    splits = evaluation.grouped_folds(api.load_scenes(dataset, skip_invalid=skip_invalid), folds, seed=0)
+    if not show:
+        return evaluation.evaluate(splits, names, seed=0).to_json()
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from packseq.cli._output import err_console
+
+    with Progress(
+        TextColumn("{task.description:<40}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=err_console,
+        transient=True,
+    ) as bar:
+        task = bar.add_task("evaluating", total=len(splits) * len(names))
+        result = evaluation.evaluate(
+            splits, names, seed=0, progress=lambda d, n: bar.update(task, advance=n, description=d)
+        )
+    return result.to_json()
 
 
 def register(app: typer.Typer) -> None:
-    """Add this module's commands to the root app."""
+    """Add ``plot`` (a group) and ``report`` to the root app."""
+    app.add_typer(plot_app, name="plot")
+    app.command("report")(report_command)

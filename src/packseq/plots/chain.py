@@ -43,6 +43,11 @@ def _quote(text: str) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
+def dot_available() -> bool:
+    """Whether Graphviz's ``dot`` program is on PATH."""
+    return shutil.which("dot") is not None
+
+
 def bfs_depths(states: Iterable[str], successors: Any, root: str = START) -> dict[str, int]:
     """Shortest hop distance from ``root`` for every reachable state; states are visited in ``states`` order."""
     order = {s: i for i, s in enumerate(states)}
@@ -97,7 +102,7 @@ class ChainDisplay:
         return self
 
     @classmethod
-    def from_model(cls, model: Any, *, title: str | None = None) -> ChainDisplay:
+    def from_model(cls, model: Any, *, title: str | None = None, min_probability: float = 0.0) -> ChainDisplay:
         """Lay out a :class:`packseq.modelfile.Model`'s chain; the title names its threshold when known."""
         if title is None:
             provenance = getattr(model, "provenance", {}) or {}
@@ -110,7 +115,7 @@ class ChainDisplay:
             title = "Markov chain of the packing order"
             if threshold is not None:
                 title += f" (support threshold {float(threshold):g})"
-        return cls.from_chain(model.chain, title=title)
+        return cls.from_chain(model.chain, title=title, min_probability=min_probability)
 
     def _dot(self) -> str:
         fmt = self.probability_format
@@ -120,7 +125,7 @@ class ChainDisplay:
             + (f", label={_quote(self.title + chr(10) + LEGEND)}" if self.title else f", label={_quote(LEGEND)}")
             + "];",
             f'  node [shape=box, style="rounded,filled", fillcolor="#ffffff", color="{style.OKABE_ITO["blue"]}", '
-            "fontname=Helvetica, fontsize=13, penwidth=1.4, margin=\"0.12,0.05\"];",
+            'fontname=Helvetica, fontsize=13, penwidth=1.4, margin="0.12,0.05"];',
             f'  edge [color="{style.OKABE_ITO["blue"]}", fontname=Helvetica, fontsize=10, fontcolor="#222222", '
             "arrowsize=0.6];",
         ]

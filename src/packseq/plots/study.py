@@ -5,7 +5,6 @@ Wilson interval on each share."""
 from __future__ import annotations
 
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -31,7 +30,10 @@ class StudyDisplay(Display):
 
     @classmethod
     def from_report(cls, report: Mapping[str, Any]) -> StudyDisplay:
-        """From :func:`packseq.study.build_report`'s result (``{"conditions": {NAME: {"human", "computer"}}}``)."""
+        """From :func:`packseq.study.build_report`'s result, ``{"conditions": {NAME: {"human", "computer"}}}``.
+
+        The CLI reads the database: plots import no study code (consumers never import one another).
+        """
         conditions = report.get("conditions") if isinstance(report, Mapping) else None
         if not isinstance(conditions, Mapping) or not conditions:
             raise InputError("the study report has no conditions; expected {'conditions': {NAME: {'human', ...}}}")
@@ -47,13 +49,6 @@ class StudyDisplay(Display):
         self.human_ci_ = np.array([wilson(int(k), int(n)) for k, n in zip(self.human_, self.n_, strict=True)])
         self.computer_ci_ = np.array([wilson(int(k), int(n)) for k, n in zip(self.computer_, self.n_, strict=True)])
         return self
-
-    @classmethod
-    def from_db(cls, path: str | Path) -> StudyDisplay:
-        """From a study database made by ``packseq study create``."""
-        from packseq.study import StudyStore, build_report
-
-        return cls.from_report(build_report(StudyStore(path)))
 
     def _grid(self) -> tuple[tuple[int, int], tuple[float, float]]:
         return (1, 1), (max(5.0, 1.5 * len(self.conditions_) + 2.0), 4.6)
@@ -103,7 +98,8 @@ class StudyDisplay(Display):
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.22), ncols=2)
         where = f" ({self.study_id_})" if self.study_id_ else ""
         ax.set_title(
-            f"How participants judged each kind of sequence{where}\nerror bars: 95% Wilson intervals; labels: share (answers)"
+            f"How participants judged each kind of sequence{where}\n"
+            "error bars: 95% Wilson intervals; labels: share (answers)"
         )
 
     def summary(self) -> dict[str, Any]:

@@ -1,0 +1,383 @@
+"""One self-contained HTML page about a dataset (and a model): statistics, every figure, the chain and,
+when given, the evaluation table. Nothing is fetched when the page is opened: figures are embedded as
+base64 PNG or inline SVG, the style sheet is inline, and there is no script.
+
+The CLI gathers what plots may not import (the evaluation result comes in as its JSON), so this module
+depends only on the data, the mining and the chain.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+from collections import Counter
+from collections.abc import Mapping, Sequence
+from datetime import UTC, datetime
+from typing import Any
+
+import numpy as np
+
+from packseq import __version__
+from packseq.plots._objects import THESIS_OBJECTS, label
+from packseq.plots.style import OKABE_ITO
+
+CSS = f"""
+body {{ font-family: system-ui, -apple-system, "Segoe UI", Helvetica, Arial, sans-serif; color: #222;
+       max-width: 1200px; margin: 2em auto; padding: 0 1.5em; line-height: 1.45; }}
+h1 {{ font-size: 1.7em; margin-bottom: 0.2em; }}
+h2 {{ font-size: 1.3em; border-bottom: 2px solid {OKABE_ITO["blue"]}; padding-bottom: 0.2em; margin-top: 2em; }}
+p.meta {{ color: #555; margin-top: 0; }}
+table {{ border-collapse: collapse; margin: 0.8em 0; font-size: 0.92em; }}
+th, td {{ border-bottom: 1px solid #ddd; padding: 0.3em 0.7em; text-align: right; }}
+th:first-child, td:first-child {{ text-align: left; }}
+thead th {{ background: #f3f6f9; }}
+figure {{ margin: 1.2em 0 2em; }}
+figure img, figure svg {{ max-width: 100%; height: auto; }}
+figcaption {{ color: #444; font-size: 0.92em; margin-top: 0.4em; }}
+code {{ background: #f3f3f3; padding: 0 0.25em; border-radius: 3px; }}
+nav a {{ margin-right: 1em; }}
+details pre {{ max-height: 30em; overflow: auto; background: #f7f7f7; padding: 0.6em; }}
+.scroll {{ overflow-x: auto; }}
+"""
+
+METRIC_NAMES = {
+    "kendall_tau": "Kendall τ-b",
+    "footrule": "footrule similarity",
+    "first_object": "first object",
+    "next_top1": "next top-1",
+    "next_top3": "next top-3",
+    "nll": "NLL per step (nats)",
+}
+
+
+def _esc(value: Any) -> str:
+    return html.escape(str(value), quote=True)
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[Any]], *, raw: bool = False) -> str:
+    head = "".join(f"<th>{_esc(h)}</th>" for h in header)
+    body = "".join(
+        "<tr>" + "".join(f"<td>{cell if raw else _esc(cell)}</td>" for cell in row) + "</tr>" for row in rows
+    )
+    return f'<div class="scroll"><table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table></div>'
+
+
+def _strip_svg(svg: bytes) -> str:
+    """SVG document -> the ``<svg>`` element alone (no XML prolog or doctype), for inline HTML."""
+    text = svg.decode("utf-8")
+    start = text.find("<svg")
+    return text[start:] if start >= 0 else text
+
+
+def _embed(display: Any, fmt: str, alt: str, dpi: float) -> str:
+    if fmt == "svg":
+        out = _strip_svg(display.to_bytes("svg"))
+    else:
+        data = base64.b64encode(display.to_bytes("png", dpi=dpi)).decode("ascii")
+        out = f'<img src="data:image/png;base64,{data}" alt="{_esc(alt)}">'
+    display.close()
+    return out
+
+
+def _figure(anchor: str, title: str, body: str, caption: str, command: str) -> str:
+    return (
+        f'<section id="{anchor}"><h2>{_esc(title)}</h2><figure>{body}<figcaption>{caption} '
+        f"Command: <code>{_esc(command)}</code></figcaption></figure></section>"
+    )
+
+
+def dataset_statistics(dataset: Any) -> dict[str, Any]:
+    """The numbers of the report's first table (trajectories must be loaded for durations)."""
+    scenes = list(dataset)
+    counts = np.array([len(s.placements) for s in scenes])
+    objects = Counter(o for s in scenes for o in s.order)
+    anomalies = Counter(a.kind for a in getattr(dataset, "anomalies", ()))
+    return {
+        "root": str(getattr(dataset, "root", "")),
+        "scenes": len(scenes),
+        "participant_sessions": len({s.participant for s in scenes}),
+        "placements": int(counts.sum()),
+        "raw_events": sum(len(s.events) for s in scenes),
+        "re_placements": sum(len(s.replacements) for s in scenes),
+        "left_on_table": sum(len(s.left_on_table) for s in scenes),
+        "distinct_objects": len(objects),
+        "objects_per_scene": {
+            "mean": float(counts.mean()) if len(counts) else 0.0,
+            "min": int(counts.min()) if len(counts) else 0,
+            "max": int(counts.max()) if len(counts) else 0,
+        },
+        "with_headset": sum(1 for s in scenes if s.has_headset),
+        "with_image": sum(1 for s in scenes if s.has_image),
+        "skipped": [{"scene": k.scene, "reason": k.reason} for k in getattr(dataset, "skipped", ())],
+        "anomalies": dict(sorted(anomalies.items())),
+    }
+
+
+def object_rows(dataset: Any, placements: Any) -> list[list[str]]:
+    """Per object: placements, scenes with it, mean relative position in the order, mean top-down position."""
+    scenes = list(dataset)
+    rank: dict[str, list[float]] = {}
+    present: Counter[str] = Counter()
+    for s in scenes:
+        n = len(s.order)
+        for i, o in enumerate(s.order):
+            rank.setdefault(o, []).append(i / (n - 1) if n > 1 else 0.0)
+        present.update(set(s.order))
+    rows = []
+    for key in placements.objects_:
+        mx, mz = placements.means_m_[key]
+        rows.append(
+            [
+                label(key),
+                str(placements.counts_[key]),
+                f"{100 * present[key] / max(len(scenes), 1):.0f}%",
+                f"{np.mean(rank.get(key, [np.nan])):.2f}",
+                f"{mx:+.3f}",
+                f"{mz:+.3f}",
+            ]
+        )
+    return rows
+
+
+def _evaluation_html(evaluation: Mapping[str, Any]) -> str:
+    methods = evaluation.get("methods", {})
+    metrics: list[str] = []
+    for figures in methods.values():
+        for m in figures:
+            if m not in metrics:
+                metrics.append(m)
+
+    def cell(v: Any) -> str:
+        if not isinstance(v, Mapping) or v.get("mean") is None:
+            return "n/a"
+        ci = v.get("ci95")
+        if isinstance(ci, Sequence) and len(ci) == 2 and None not in ci:
+            return f"{v['mean']:.3f} [{ci[0]:.3f}, {ci[1]:.3f}]"
+        return f"{v['mean']:.3f}"
+
+    rows = [[name, *(cell(figures.get(m)) for m in metrics)] for name, figures in methods.items()]
+    table = _table(["method", *(METRIC_NAMES.get(m, m) for m in metrics)], rows)
+    note = (
+        f"<p>{_esc(evaluation.get('scenes', '?'))} test scenes, {_esc(evaluation.get('folds', '?'))}-fold "
+        "cross-validation grouped by participant session; each cell is the mean over scenes with its 95% "
+        "bootstrap interval. Higher is better except NLL. Each fold trains its own models, so this table does "
+        "not use the chain shown above. Definitions: docs/evaluation.md.</p>"
+    )
+    return f'<section id="evaluation"><h2>Evaluation</h2>{note}{table}</section>'
+
+
+def _stats_table(stats: Mapping[str, Any], durations: Any) -> str:
+    ops = stats["objects_per_scene"]
+    rows = [
+        ["scenes", stats["scenes"]],
+        ["participant sessions", stats["participant_sessions"]],
+        ["placements (cleaned: one per object copy)", stats["placements"]],
+        ["raw placement events", stats["raw_events"]],
+        ["objects placed again later", stats["re_placements"]],
+        ["objects left on the table", stats["left_on_table"]],
+        ["distinct objects", stats["distinct_objects"]],
+        ["objects per scene", f"{ops['mean']:.1f} (from {ops['min']} to {ops['max']})"],
+        ["scenes with a headset trajectory / a top-down image", f"{stats['with_headset']} / {stats['with_image']}"],
+    ]
+    if durations is not None:
+        rows += [
+            ["scene duration", f"mean {durations.mean_s_:.1f} s, SD {durations.std_s_:.1f} s"],
+            [
+                "gamma fit of durations (MLE, loc 0)",
+                f"shape {durations.gamma_shape_:.3f}, scale {durations.gamma_scale_:.2f} s",
+            ],
+            ["least-squares slope of duration on objects", f"{durations.slope_:.2f} s per object"],
+        ]
+    rows.append(["scenes skipped as malformed", len(stats["skipped"])])
+    for kind, n in stats["anomalies"].items():
+        rows.append([f"anomaly kept: {kind}", n])
+    return _table(["", "value"], rows)
+
+
+def build_report(
+    dataset: Any,
+    *,
+    model: Any = None,
+    min_support: float = 0.032,
+    evaluation: Mapping[str, Any] | None = None,
+    figure_format: str = "png",
+    title: str = "packseq report",
+    dpi: float = 110,
+) -> tuple[str, dict[str, Any]]:
+    """The HTML page and a summary of what went in it.
+
+    ``model`` (a :class:`packseq.modelfile.Model`) supplies the chain; without it a chain is trained on the
+    dataset's orders at ``min_support``. ``evaluation`` is the JSON of :meth:`packseq.evaluation.Evaluation.to_json`.
+    """
+    from packseq.chain import MarkovChain
+    from packseq.errors import PackseqError
+    from packseq.plots.chain import ChainDisplay, dot_available
+    from packseq.plots.durations import DurationsDisplay
+    from packseq.plots.orientations import OrientationsDisplay
+    from packseq.plots.placements import PlacementsDisplay
+    from packseq.plots.sweep import SweepDisplay
+
+    stats = dataset_statistics(dataset)
+    root = stats["root"] or "DATASET"
+    sections: list[str] = []
+    figures: list[str] = []
+    scenes = [s for s in dataset if s.placements]
+
+    durations = None
+    if len(scenes) >= 2:
+        durations = DurationsDisplay.from_dataset(dataset)
+        figures.append("durations")
+        sections.append(
+            _figure(
+                "durations",
+                "Scene durations (thesis Figure 4.9)",
+                _embed(durations, figure_format, "histogram of scene durations and duration against objects", dpi),
+                "Left: how long each scene took (first to last trajectory sample) with the maximum-likelihood "
+                "gamma density, scaled to counts. Right: duration against the number of objects packed with the "
+                "least-squares line; its slope is the time each object adds.",
+                f"packseq plot durations {root} -o durations.png",
+            )
+        )
+
+    all_placements = PlacementsDisplay.from_dataset(dataset)
+    present = set(all_placements.objects_)
+    chosen = [k for k in THESIS_OBJECTS if k in present]
+    if len(chosen) < len(THESIS_OBJECTS):
+        chosen = sorted(present, key=lambda k: -all_placements.counts_[k])[:3]
+    names = ",".join(label(k).lower() for k in chosen)
+    three = PlacementsDisplay.from_dataset(dataset, objects=chosen)
+    figures.append("placements")
+    sections.append(
+        _figure(
+            "placements",
+            "Placement positions, seen from above (thesis Figure 4.11)",
+            _embed(three, figure_format, "top-down placement positions of three objects", dpi),
+            "Each dot is where one object was put down, in metres from the box centre; x runs along the box "
+            "width (0.346 m), z along its length (0.228 m); the outline is the box's inner walls to scale. The "
+            "large dot is the mean and the dashed bars one standard deviation along each axis. Height is ignored.",
+            f'packseq plot placements {root} --objects "{names}" -o placements.png',
+        )
+    )
+    object_table = object_rows(dataset, all_placements)
+    figures.append("placements-all")
+    sections.append(
+        _figure(
+            "placements-all",
+            "Placement positions of every object",
+            _embed(all_placements, figure_format, "top-down placement positions of every object", dpi),
+            "The same view for every object, at one scale.",
+            f"packseq plot placements {root} -o placements-all.png",
+        )
+    )
+    orientations = OrientationsDisplay.from_dataset(dataset, objects=chosen)
+    figures.append("orientations")
+    sections.append(
+        _figure(
+            "orientations",
+            "Placement orientations (thesis Figure 4.12)",
+            _embed(orientations, figure_format, "polar plots of placement rotations", dpi),
+            "One segment per placement: the rotation about X, Y (up) and Z as Unity's Euler angles (intrinsic "
+            "Y-X-Z, left-handed, degrees, clockwise positive seen from the axis's positive end), relative to the "
+            "object's pose on the table at the start of its scene. Tight fans are preferred orientations.",
+            f'packseq plot orientations {root} --objects "{names}" -o orientations.png',
+        )
+    )
+
+    orders = [o for o in dataset.orders() if o]
+    if orders:
+        sweep = SweepDisplay.from_sequences(orders, chosen=min_support if model is None else _threshold(model))
+        figures.append("sweep")
+        sections.append(
+            _figure(
+                "sweep",
+                "The support threshold (thesis Figure 4.13)",
+                _embed(sweep, figure_format, "transitions, objects covered and cycles against the threshold", dpi),
+                "How many transitions the chain keeps, how many objects it still reaches from the start, and how "
+                "many transitions lie on cycles, as the minimum support threshold grows; the vertical line is the "
+                "chain's threshold.",
+                f"packseq plot sweep {root} -o sweep.png",
+            )
+        )
+
+    chain_summary: dict[str, Any] | None = None
+    if model is not None:
+        chain_display = ChainDisplay.from_model(model)
+        source = "the given model"
+    elif orders:
+        chain = MarkovChain.fit(orders, min_support=min_support)
+        chain_display = ChainDisplay.from_chain(
+            chain, title=f"Markov chain of the packing order (support threshold {min_support:g})"
+        )
+        source = f"a chain trained on this dataset at support threshold {min_support:g}"
+    else:
+        chain_display = None
+    if chain_display is not None:
+        chain_summary = chain_display.summary()
+        if dot_available():
+            try:
+                body = _strip_svg(chain_display.render("svg"))
+            except PackseqError as exc:
+                body = f"<p>Graphviz failed: {_esc(exc)}</p>"
+        else:
+            body = (
+                "<p>Graphviz's <code>dot</code> is not installed (apt-get install graphviz), so the chain is given "
+                "as Graphviz source only.</p>"
+            )
+        body += f"<details><summary>Graphviz source</summary><pre>{_esc(chain_display.dot_source_)}</pre></details>"
+        figures.append("chain")
+        sections.append(
+            _figure(
+                "chain",
+                "The Markov chain (thesis Figure 4.14)",
+                f'<div class="scroll">{body}</div>',
+                f"The chain of {_esc(source)}: {chain_summary['states']} states, {chain_summary['transitions']} "
+                "transitions. Rows are hops from the start (breadth-first); numbers are transition probabilities; "
+                "↻ is the probability of the same object again; dashed edges go back to the same or an earlier row.",
+                "packseq plot chain MODEL -o chain.svg",
+            )
+        )
+
+    if evaluation is not None:
+        sections.append(_evaluation_html(evaluation))
+
+    stats_html = (
+        '<section id="statistics"><h2>Dataset statistics</h2>'
+        + _stats_table(stats, durations)
+        + "<h3>Objects</h3><p>Placements, the share of scenes that packed the object, its mean position in the "
+        "packing order (0 = first, 1 = last) and its mean top-down position (m from the box centre).</p>"
+        + _table(["object", "placements", "scenes", "mean order position", "mean x (m)", "mean z (m)"], object_table)
+        + "</section>"
+    )
+    nav = " ".join(
+        f'<a href="#{a}">{_esc(t)}</a>'
+        for a, t in [("statistics", "statistics"), *((f, f) for f in figures)]
+        + ([("evaluation", "evaluation")] if evaluation is not None else [])
+    )
+    when = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
+    page = (
+        '<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">'
+        '<meta name="viewport" content="width=device-width, initial-scale=1">'
+        f"<title>{_esc(title)}</title><style>{CSS}</style></head><body>"
+        f'<h1>{_esc(title)}</h1><p class="meta">{_esc(stats["root"])} · {stats["scenes"]} scenes · '
+        f"packseq {__version__} · {when}</p><nav>{nav}</nav>"
+        + stats_html
+        + "".join(sections)
+        + '<p class="meta">Conventions of every figure: docs/figures.md.</p></body></html>\n'
+    )
+    summary = {
+        "figures": figures,
+        "dataset": stats,
+        "durations": durations.summary() if durations is not None else None,
+        "chain": chain_summary,
+        "evaluation": evaluation is not None,
+    }
+    if summary["durations"] is not None:
+        summary["durations"].pop("durations_s", None)
+    return page, summary
+
+
+def _threshold(model: Any) -> float | None:
+    value = getattr(getattr(model, "chain", None), "min_support", None)
+    if value is None:
+        value = (getattr(model, "options", None) or {}).get("min_support")
+    return float(value) if value is not None else None
