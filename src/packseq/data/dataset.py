@@ -16,7 +16,8 @@ from typing import TYPE_CHECKING
 
 from packseq.data import layout
 from packseq.data.reader import read_scene
-from packseq.data.scene import Anomaly, Participant, Scene
+from packseq.data.scene import Anomaly, Participant, Placement, Scene
+from packseq.data.trajectory import Trajectory, read_trajectories
 from packseq.errors import DataError
 
 if TYPE_CHECKING:
@@ -154,38 +155,36 @@ class Dataset:
         workers: int | None = None,
         progress: Callable[[int], None] | None = None,
     ) -> Dataset:
-        """Read every object trajectory now (in a thread pool) and return the dataset.
+        """Read every object trajectory not read yet, in batches, and return the dataset.
 
-        ``progress(n)`` is called after each scene with the number of trajectories it read. With
+        ``progress(n)`` is called after each batch with the number of trajectories it read. With
         ``skip_invalid``, scenes with a broken trajectory are dropped and listed in ``skipped`` of the
         returned dataset; otherwise the first :class:`DataError` is raised.
         """
+        todo = [s for s in self._scenes if not s.trajectories_loaded]
+        batches = [todo[i : i + BATCH_SCENES] for i in range(0, len(todo), BATCH_SCENES)]
+        errors: dict[tuple[int, int], DataError] = {}
         workers = workers or default_workers()
-
-        def load(scene: Scene) -> DataError | None:
-            try:
-                for p in scene.placements:
-                    p.trajectory  # noqa: B018 - reading fills the cache
-            except DataError as exc:
-                return exc
-            return None
-
-        failed: list[tuple[Scene, DataError]] = []
-        if workers <= 1:
-            results: Iterable[DataError | None] = map(load, self._scenes)
-            for scene, error in zip(self._scenes, results, strict=True):
-                _note(scene, error, failed, progress)
-        else:
-            with ThreadPoolExecutor(max_workers=workers) as pool:
-                for scene, error in zip(self._scenes, pool.map(load, self._scenes), strict=True):
-                    _note(scene, error, failed, progress)
-        if not failed:
+        pool = ThreadPoolExecutor(max_workers=workers) if workers > 1 and len(batches) > 1 else None
+        try:
+            results = pool.map(_load_batch, batches) if pool else map(_load_batch, batches)
+            for pairs in results:
+                for scene, placement, result in pairs:
+                    if isinstance(result, DataError):
+                        errors.setdefault(scene.key, result)
+                    else:
+                        placement._trajectory.set(result)
+                if progress is not None:
+                    progress(len(pairs))
+        finally:
+            if pool is not None:
+                pool.shutdown()
+        if not errors:
             return self
         if not skip_invalid:
-            raise failed[0][1]
-        bad = {s.key for s, _ in failed}
-        skipped = [*self.skipped, *(SkippedScene(s.name, str(e)) for s, e in failed)]
-        return Dataset(self.root, [s for s in self._scenes if s.key not in bad], skipped)
+            raise next(iter(errors.values()))
+        skipped = [*self.skipped, *(SkippedScene(self._index[k].name, str(e)) for k, e in errors.items())]
+        return Dataset(self.root, [s for s in self._scenes if s.key not in errors], skipped)
 
     def to_frame(self) -> pd.DataFrame:
         """One row per cleaned placement (reads trajectories for the ``traj_*`` columns)."""
@@ -194,10 +193,13 @@ class Dataset:
         return to_frame(self)
 
 
-def _note(
-    scene: Scene, error: DataError | None, failed: list[tuple[Scene, DataError]], progress: Callable[[int], None] | None
-) -> None:
-    if error is not None:
-        failed.append((scene, error))
-    if progress is not None:
-        progress(len(scene.placements))
+BATCH_SCENES = 16
+"""Scenes per batched trajectory parse: large enough to amortise pyarrow's per-call cost, small enough
+for a smooth progress bar and for two batches to overlap (one parsing outside the GIL)."""
+
+
+def _load_batch(scenes: list[Scene]) -> list[tuple[Scene, Placement, Trajectory | DataError]]:
+    """Read the trajectories of a few scenes in one batched parse."""
+    todo = [(s, p) for s in scenes for p in s.placements if not p.trajectory_loaded]
+    results = read_trajectories([p.trajectory_path for _, p in todo])
+    return [(s, p, r) for (s, p), r in zip(todo, results, strict=True)]

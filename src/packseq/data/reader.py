@@ -6,17 +6,29 @@ order, at its final placement, and the scene records a :class:`Replacement` (see
 
 from __future__ import annotations
 
+import functools
 import os
 from collections import Counter
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from packseq.catalogue import resolve
 from packseq.data import layout
 from packseq.data.poses import Pose
 from packseq.data.scene import Anomaly, Event, InitialObject, Placement, Replacement, Scene
 from packseq.data.trajectory import Lazy, lazy_trajectory
-from packseq.data.validate import expect_dict, expect_list, expect_rotation, expect_str, expect_vector, read_json
+from packseq.data.validate import (
+    expect_dict,
+    expect_list,
+    expect_rotation,
+    expect_str,
+    expect_vector,
+    parse_json,
+    read_bytes,
+    stack,
+)
 from packseq.errors import DataError, UnknownObjectError
 
 EVENT_KEYS = ("id", "pickRotation", "pickTranslation", "placeRotation", "placeTranslation")
@@ -75,7 +87,57 @@ def read_scene(path: Path, participant: int, scene: int) -> Scene:
 
 
 def _read_events(file: Path) -> tuple[Event, ...]:
-    data = expect_list(read_json(file), file, None)
+    raw = read_bytes(file)
+    data = expect_list(parse_json(raw, file), file, None)
+    columns = _columns(
+        data,
+        raw,
+        EVENT_KEYS,
+        {"pickRotation": (3, 3), "pickTranslation": (3,), "placeRotation": (3, 3), "placeTranslation": (3,)},
+    )
+    if columns is None:
+        return tuple(_read_events_strict(data, file))
+    events = []
+    for i, item in enumerate(data):
+        ident = item["id"]
+        match = layout.EVENT_ID_RE.match(ident)
+        if not match:
+            raise DataError(
+                f"id {ident!r} does not look like '<number> <name>(Clone)-<unique id>'", path=file, field=f"[{i}].id"
+            )
+        key = _resolve(match.group("name"), file, f"[{i}].id")
+        pick = Pose(columns["pickRotation"][i], columns["pickTranslation"][i])
+        place = Pose(columns["placeRotation"][i], columns["placeTranslation"][i])
+        events.append(Event(i, ident, key, match.group("uid"), pick, place))
+    return tuple(events)
+
+
+def _columns(
+    data: list[Any], raw: bytes, keys: tuple[str, ...], shapes: dict[str, tuple[int, ...]]
+) -> dict[str, Any] | None:
+    """Every field of every record as one array per key (strings stay lists), or ``None`` if anything is off.
+
+    This is the quick path; ``None`` sends the caller to the per-field checks that name the bad field.
+    """
+    if b"true" in raw or b"false" in raw:
+        return None
+    try:
+        if not all(type(d) is dict and len(d) == len(keys) for d in data):
+            return None
+        columns: dict[str, Any] = {k: [d[k] for d in data] for k in keys}
+    except KeyError:
+        return None
+    for key, shape in shapes.items():
+        arr = stack(columns[key], (len(data), *shape)) if data else np.empty((0, *shape))
+        if arr is None:
+            return None
+        columns[key] = arr
+    if not all(type(v) is str for k in keys if k not in shapes for v in columns[k]):
+        return None
+    return columns
+
+
+def _read_events_strict(data: list[Any], file: Path) -> list[Event]:
     events = []
     for i, raw in enumerate(data):
         where = f"[{i}]"
@@ -96,11 +158,24 @@ def _read_events(file: Path) -> tuple[Event, ...]:
             expect_vector(item["placeTranslation"], file, f"{where}.placeTranslation"),
         )
         events.append(Event(i, ident, key, match.group("uid"), pick, place))
-    return tuple(events)
+    return events
 
 
 def _read_initial(file: Path) -> tuple[InitialObject, ...]:
-    data = expect_list(read_json(file), file, None)
+    raw = read_bytes(file)
+    data = expect_list(parse_json(raw, file), file, None)
+    columns = _columns(data, raw, INITIAL_KEYS, {"rotation": (3, 3), "translation": (3,)})
+    if columns is None:
+        return tuple(_read_initial_strict(data, file))
+    out = []
+    for i, name in enumerate(columns["name"]):
+        match = layout.INITIAL_NAME_RE.match(name)
+        key = _resolve(match.group("name") if match else name, file, f"[{i}].name")
+        out.append(InitialObject(name, key, Pose(columns["rotation"][i], columns["translation"][i])))
+    return tuple(out)
+
+
+def _read_initial_strict(data: list[Any], file: Path) -> list[InitialObject]:
     out = []
     for i, raw in enumerate(data):
         where = f"[{i}]"
@@ -113,12 +188,17 @@ def _read_initial(file: Path) -> tuple[InitialObject, ...]:
             expect_vector(item["translation"], file, f"{where}.translation"),
         )
         out.append(InitialObject(name, key, pose))
-    return tuple(out)
+    return out
+
+
+@functools.lru_cache(maxsize=512)
+def _resolve_cached(name: str) -> str:
+    return resolve(name)
 
 
 def _resolve(name: str, file: Path, field: str) -> str:
     try:
-        return resolve(name)
+        return _resolve_cached(name)
     except UnknownObjectError as exc:
         raise DataError(str(exc), path=file, field=field) from None
 
@@ -144,6 +224,7 @@ def clean(events: tuple[Event, ...], folder: Path) -> tuple[tuple[Placement, ...
                 pick=e.pick,
                 place=e.place,
                 replaced=replaced,
+                trajectory_path=folder / layout.trajectory_file(ident),
                 _trajectory=lazy_trajectory(folder / layout.trajectory_file(ident)),
             )
         )
@@ -164,24 +245,29 @@ def _left_on_table(
 
 
 def _pose_anomalies(name: str, events: tuple[Event, ...]) -> list[Anomaly]:
-    out = []
-    for e in events:
+    out: list[Anomaly] = []
+    if not events:
+        return out
+    place = np.array([e.place.translation for e in events])
+    outside = (np.abs(place[:, 0]) > 1.0) | (place[:, 1] < 0.0) | (place[:, 1] > 1.0) | (np.abs(place[:, 2]) > 1.0)
+    for i in np.flatnonzero(outside):
+        e = events[i]
         x, y, z = e.place.translation
-        if not (-1.0 <= x <= 1.0 and 0.0 <= y <= 1.0 and -1.0 <= z <= 1.0):
-            out.append(
-                Anomaly(
-                    name,
-                    "place_out_of_range",
-                    f"event {e.index} ({e.id!r}) placeTranslation ({x:.3f}, {y:.3f}, {z:.3f}) is outside the box "
-                    "frame (x, z in [-1, 1], y in [0, 1])",
-                )
+        out.append(
+            Anomaly(
+                name,
+                "place_out_of_range",
+                f"event {e.index} ({e.id!r}) placeTranslation ({x:.3f}, {y:.3f}, {z:.3f}) is outside the box "
+                "frame (x, z in [-1, 1], y in [0, 1])",
             )
-        for label, pose in (("pickRotation", e.pick), ("placeRotation", e.place)):
-            err = pose.orthonormality_error()
-            if err > ROTATION_TOLERANCE:
-                out.append(
-                    Anomaly(name, "not_a_rotation", f"event {e.index} {label} is not orthonormal (|RRᵀ-I| = {err:.3f})")
-                )
+        )
+    for label, attr in (("pickRotation", "pick"), ("placeRotation", "place")):
+        r = np.array([getattr(e, attr).rotation for e in events])
+        err = np.abs(r @ r.transpose(0, 2, 1) - np.eye(3)).max(axis=(1, 2))
+        for i in np.flatnonzero(err > ROTATION_TOLERANCE):
+            out.append(
+                Anomaly(name, "not_a_rotation", f"event {i} {label} is not orthonormal (max |RRᵀ-I| = {err[i]:.3f})")
+            )
     return out
 
 

@@ -59,6 +59,8 @@ class Placement:
     """Final place pose (box-normalised translation)."""
     replaced: bool
     """Whether this object was placed more than once (see :class:`Replacement`)."""
+    trajectory_path: Path = field(repr=False)
+    """The object's ``<id>_trajectory.json``."""
     _trajectory: Lazy[Trajectory] = field(repr=False)
 
     @property

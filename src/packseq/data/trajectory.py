@@ -7,7 +7,7 @@ only, with orjson into three numpy arrays instead of one Python object per pose.
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Generic, TypeVar
@@ -119,7 +119,161 @@ def _locate(data: list[object], path: Path) -> DataError:
 
 def read_trajectory(path: Path) -> Trajectory:
     """Read and check one trajectory file."""
+    result = read_trajectories([path])[0]
+    if isinstance(result, DataError):
+        raise result
+    return result
+
+
+def read_trajectory_strict(path: Path) -> Trajectory:
+    """Read one file with orjson and check every sample (the reference path; gives precise errors)."""
     return parse_trajectory(read_json(path), path)
+
+
+# --- the fast path ---------------------------------------------------------------------------------
+# BoxED trajectories come from one Unity exporter with a fixed pretty-printed layout. One bytes.translate
+# keeps only the numbers and commas and turns each sample's "{" into a line break, which makes CSV of
+# 13 numbers per line; all such files are then parsed by one multi-threaded pyarrow CSV call.
+# A file takes this path only if it provably has the exporter's layout:
+#   - exactly LAYOUT_BYTES_PER_SAMPLE * n + LAYOUT_BYTES_PER_FILE bytes were deleted (keys, brackets,
+#     quotes, indentation), so there are no strings, literals, lowercase exponents or extra keys,
+#   - every line has exactly 13 fields, an integer timestamp and 12 floats,
+#   - timestamps never decrease and every rotation is orthonormal (a swapped key order would not be).
+# Anything else goes through the strict orjson path, which names the bad field; both paths give
+# identical arrays on the real data (tests/test_data_real.py checks this).
+
+_NUMBER_CHARS = b"0123456789.-+E"
+_CSV_TABLE = bytes(10 if c == ord("{") else c for c in range(256))
+_CSV_DELETE = bytes(c for c in range(256) if c not in _NUMBER_CHARS and c not in b",{")
+LAYOUT_BYTES_PER_SAMPLE = 226
+"""Bytes that are not numbers or commas in one sample as the exporter (and ``json.dumps(indent=2)``) writes it."""
+LAYOUT_BYTES_PER_FILE = 3
+"""The same for the enclosing ``[`` ... ``]`` and line breaks of a file."""
+ROTATION_TOLERANCE = 1e-3
+"""Largest |R Rᵀ - I| entry the fast path accepts; BoxED's float32 rotations are within 3e-7."""
+_COLUMNS = [f"c{i}" for i in range(14)]  # 13 numbers and the empty field after the trailing comma
+
+
+def _fast_csv(raw: bytes) -> tuple[bytes, int] | None:
+    """The CSV lines of a file in the exporter's layout, and its sample count; else ``None``."""
+    csv = raw.translate(_CSV_TABLE, _CSV_DELETE)
+    n = csv.count(b"\n")
+    if n == 0 or len(raw) - len(csv) != LAYOUT_BYTES_PER_SAMPLE * n + LAYOUT_BYTES_PER_FILE:
+        return None
+    return csv, n
+
+
+def _parse_csv(chunks: list[bytes]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Timestamps ``(n,)``, rotations ``(n, 3, 3)``, translations ``(n, 3)`` from CSV chunks.
+
+    Raises ``pyarrow.ArrowInvalid`` on anything that is not a whole-ms integer or a number where expected.
+    """
+    import pyarrow as pa
+    import pyarrow.csv as pcsv
+
+    types = {c: pa.float64() for c in _COLUMNS[1:13]}
+    types["c0"] = pa.int64()
+    table = pcsv.read_csv(
+        pa.py_buffer(b",".join(chunks) + b","),
+        read_options=pcsv.ReadOptions(column_names=_COLUMNS, block_size=1 << 22),
+        parse_options=pcsv.ParseOptions(quote_char=False),
+        convert_options=pcsv.ConvertOptions(
+            include_columns=_COLUMNS[:13], column_types=types, null_values=[], strings_can_be_null=False
+        ),
+    )
+    n = table.num_rows
+    ts = table.column(0).to_numpy()
+    rot = np.empty((n, 9), dtype=np.float64)
+    for i in range(9):
+        rot[:, i] = table.column(1 + i).to_numpy()
+    tr = np.empty((n, 3), dtype=np.float64)
+    for i in range(3):
+        tr[:, i] = table.column(10 + i).to_numpy()
+    return ts, rot.reshape(n, 3, 3), tr
+
+
+def _strict(path: Path) -> Trajectory | DataError:
+    try:
+        return read_trajectory_strict(path)
+    except DataError as exc:
+        return exc
+
+
+def read_trajectories(paths: Sequence[Path]) -> list[Trajectory | DataError]:
+    """Read many trajectory files at once: each result is a :class:`Trajectory` or the file's :class:`DataError`.
+
+    Files with the Unity exporter's layout go through one batched pyarrow CSV parse; the rest (and any
+    batch that fails to parse) through the strict orjson reader, so errors always name file and field.
+    """
+    results: list[Trajectory | DataError | None] = [None] * len(paths)
+    fast: list[tuple[int, bytes, int]] = []
+    for i, path in enumerate(paths):
+        try:
+            raw = path.read_bytes()
+        except FileNotFoundError:
+            results[i] = DataError("missing file", path=path)
+            continue
+        except OSError as exc:
+            results[i] = DataError(f"cannot read file ({exc.strerror})", path=path)
+            continue
+        csv = _fast_csv(raw)
+        if csv is None:
+            results[i] = _strict(path)
+        else:
+            fast.append((i, *csv))
+    _parse_batch(fast, paths, results)
+    return results  # type: ignore[return-value]
+
+
+def _parse_batch(
+    batch: list[tuple[int, bytes, int]], paths: Sequence[Path], results: list[Trajectory | DataError | None]
+) -> None:
+    """Parse a batch in one call; on failure, halve it until the bad file is found (then strict)."""
+    import pyarrow as pa
+
+    if not batch:
+        return
+    counts = np.array([n for _, _, n in batch])
+    try:
+        ts, rot, tr = _parse_csv([chunk for _, chunk, _ in batch])
+    except pa.ArrowInvalid:
+        ts = None
+    if ts is None or ts.shape[0] != counts.sum():
+        if len(batch) == 1:
+            results[batch[0][0]] = _strict(paths[batch[0][0]])
+            return
+        mid = len(batch) // 2
+        _parse_batch(batch[:mid], paths, results)
+        _parse_batch(batch[mid:], paths, results)
+        return
+    bounds = np.concatenate([[0], np.cumsum(counts)])
+    bad = _bad_rows(ts, rot, tr, bounds)
+    for arr in (ts, rot, tr):
+        arr.flags.writeable = False
+    for k, (i, _, _) in enumerate(batch):
+        a, b = bounds[k], bounds[k + 1]
+        if bad is not None and bad[a:b].any():
+            results[i] = _strict(paths[i])  # it describes the problem (or accepts an unusual layout)
+        else:
+            results[i] = Trajectory(ts[a:b], rot[a:b], tr[a:b], paths[i])
+
+
+def _bad_rows(ts: np.ndarray, rot: np.ndarray, tr: np.ndarray, bounds: np.ndarray) -> np.ndarray | None:
+    """Rows that break the fast path's promises (time going back, non-finite, not a rotation), or ``None``."""
+    back = np.zeros(ts.shape[0], dtype=bool)
+    back[1:] = ts[1:] < ts[:-1]
+    back[bounds[1:-1]] = False  # each file starts its own clock
+    r = rot.reshape(-1, 9)
+    rows = (r[:, 0:3], r[:, 3:6], r[:, 6:9])
+    error = np.zeros(ts.shape[0])
+    for i in range(3):
+        for j in range(i, 3):
+            dot = rows[i][:, 0] * rows[j][:, 0] + rows[i][:, 1] * rows[j][:, 1] + rows[i][:, 2] * rows[j][:, 2]
+            np.maximum(error, np.abs(dot - (i == j)), out=error)
+    bad = back | ~(error <= ROTATION_TOLERANCE)  # NaN fails the comparison
+    if not np.isfinite(tr).all():
+        bad |= ~np.isfinite(tr).all(axis=1)
+    return bad if bad.any() else None
 
 
 class Lazy(Generic[T]):
@@ -132,6 +286,12 @@ class Lazy(Generic[T]):
         self._loader = loader
         self._value: object = Lazy._MISSING
         self._lock = threading.Lock()
+
+    def set(self, value: T) -> None:
+        """Fill the cache from outside (batch reading); a value already loaded is kept."""
+        with self._lock:
+            if self._value is Lazy._MISSING:
+                self._value = value
 
     @property
     def loaded(self) -> bool:

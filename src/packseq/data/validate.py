@@ -19,17 +19,46 @@ _NUMBER = (int, float)
 
 def read_json(path: Path) -> Any:
     """Parse one JSON file; a missing or unparsable file is a :class:`DataError` naming it."""
+    return parse_json(read_bytes(path), path)
+
+
+def read_bytes(path: Path) -> bytes:
+    """The file's bytes; a missing or unreadable file is a :class:`DataError` naming it."""
     try:
-        raw = path.read_bytes()
+        return path.read_bytes()
     except FileNotFoundError:
         raise DataError("missing file", path=path) from None
     except OSError as exc:
         raise DataError(f"cannot read file ({exc.strerror})", path=path) from None
+
+
+def parse_json(raw: bytes, path: Path) -> Any:
+    """orjson-parse ``raw``; says whether the file looks truncated or otherwise invalid."""
     try:
         return orjson.loads(raw)
     except orjson.JSONDecodeError as exc:
         kind = "truncated JSON" if _looks_truncated(raw) else "invalid JSON"
         raise DataError(f"{kind}: {exc}", path=path) from None
+
+
+def stack(values: list[Any], shape: tuple[int, ...]) -> np.ndarray | None:
+    """``values`` as one read-only float array of ``shape``, or ``None`` if any value is malformed.
+
+    The quick check behind the per-field ones: callers fall back to ``expect_*`` on ``None`` to get a
+    message naming the field. Booleans would pass ``np.array`` as numbers, so callers must also make
+    sure the raw file contains no ``true``/``false`` before trusting this.
+    """
+    try:
+        arr = np.array(values)
+    except (ValueError, TypeError):
+        return None
+    if arr.shape != shape or arr.dtype.kind not in "if":
+        return None
+    arr = arr.astype(np.float64, copy=False)
+    if not np.isfinite(arr).all():
+        return None
+    arr.flags.writeable = False
+    return arr
 
 
 def _looks_truncated(raw: bytes) -> bool:
