@@ -96,6 +96,7 @@ def _announce(settings: object) -> None:
         f"packseq serving on http://{shown}:{settings.port} ({settings.workers} worker(s), {auth}, {sessions}); "
         "API docs at /docs",
         highlight=False,
+        soft_wrap=True,
     )
     if not settings.loopback and settings.token is None:
         print(

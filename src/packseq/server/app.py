@@ -40,11 +40,13 @@ def create_app(model: Any = None, *, settings: Settings | None = None) -> FastAP
 
         model = load_model(model if model is not None else settings.model)
     service = Service(model, settings)
+    service.warm_up()
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         yield
-        service.close()
+        if settings.session_db is not None:  # release the file; a memory store must outlive a lifespan cycle
+            service.close()
 
     app = FastAPI(
         title="packseq",
@@ -62,7 +64,8 @@ def create_app(model: Any = None, *, settings: Settings | None = None) -> FastAP
     )
 
     app.include_router(health.router)
-    guarded = [Depends(require_token)]
+    # only a server with a token declares (and checks) bearer auth, so the OpenAPI schema says what it does
+    guarded = [Depends(require_token)] if settings.token is not None else []
     for module in (model_info, objects, predict, sessions):
         app.include_router(module.router, dependencies=guarded)
     if settings.study_db is not None:

@@ -164,7 +164,30 @@ async def _http_error(request: Request, exc: Exception) -> Response:
         message = f"{request.method} is not allowed on {request.url.path}"
     else:
         message = str(exc.detail)
-    return json_response(error_body(code, message), exc.status_code, dict(exc.headers or {}) or None)
+    headers = dict(exc.headers or {})
+    if exc.status_code == 405:
+        allowed = _allowed_methods(request)
+        if allowed:
+            headers["Allow"] = ", ".join(allowed)
+            message += f" (allowed: {headers['Allow']})"
+    return json_response(error_body(code, message), exc.status_code, headers or None)
+
+
+def _allowed_methods(request: Request) -> list[str]:
+    """Every method the schema documents for this path (starlette's ``Allow`` names only one route's)."""
+    table = getattr(request.app.state, "allowed_methods", None)
+    if table is None:
+        verbs = {"get", "put", "post", "delete", "patch", "head", "options"}
+        table = [
+            (re.compile("^" + re.sub(r"\{[^/}]+\}", "[^/]+", path) + "$"), {m.upper() for m in ops if m in verbs})
+            for path, ops in request.app.openapi()["paths"].items()
+        ]
+        request.app.state.allowed_methods = table
+    methods: set[str] = set()
+    for pattern, allowed in table:
+        if pattern.match(request.url.path):
+            methods |= allowed
+    return sorted(methods)
 
 
 async def _internal_error(request: Request, exc: Exception) -> Response:

@@ -148,6 +148,7 @@ class Health(BaseModel):
 
     status: str = Field(description="`ok`.")
     version: str
+    worker: int = Field(description="Process id of the worker that answered.")
 
 
 class ModelPublic(BaseModel):

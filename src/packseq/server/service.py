@@ -69,6 +69,17 @@ class Service:
         self._live: OrderedDict[str, tuple[int, Any]] = OrderedDict()
         self._sessions_lock = threading.RLock()
 
+    def warm_up(self) -> None:
+        """Plan once with the default options, so the chain's lazy tables are built before the first request."""
+        if not self.vocabulary:
+            return
+        try:
+            self.planner({"method": "beam", "beam_width": 5, "max_length": 3, "seed": None, "temperature": 1.0}).plan(
+                list(self.vocabulary)
+            )
+        except Exception:  # a model the planner cannot use fails on the first request instead, with its message
+            return
+
     def close(self) -> None:
         """Release the session database."""
         self.store.close()

@@ -96,35 +96,45 @@ class SessionStore:
         self.idle_s = idle_s
         self._clock = clock
         self._lock = threading.Lock()
-        target = str(self.path) if self.path is not None else ":memory:"
-        self._db = sqlite3.connect(target, isolation_level=None, check_same_thread=False, timeout=10.0)
-        self._db.execute("PRAGMA busy_timeout = 10000")
-        if self.path is not None:
-            self._db.execute("PRAGMA journal_mode = WAL")
-            self._db.execute("PRAGMA synchronous = NORMAL")
-        with self._lock:
-            self._db.executescript(_SCHEMA)
+        self._db: sqlite3.Connection | None = None
+        self._connect()
 
     def __repr__(self) -> str:
         where = self.path or "memory"
         return f"SessionStore({where}, max_sessions={self.max_sessions}, idle_s={self.idle_s})"
 
+    def _connect(self) -> sqlite3.Connection:
+        """The connection, opened on first use (and again after :meth:`close`, for a file)."""
+        if self._db is None:
+            target = str(self.path) if self.path is not None else ":memory:"
+            db = sqlite3.connect(target, isolation_level=None, check_same_thread=False, timeout=10.0)
+            db.execute("PRAGMA busy_timeout = 10000")
+            if self.path is not None:
+                db.execute("PRAGMA journal_mode = WAL")
+                db.execute("PRAGMA synchronous = NORMAL")
+            db.executescript(_SCHEMA)
+            self._db = db
+        return self._db
+
     def close(self) -> None:
-        """Close the database connection."""
+        """Close the connection; a file store reopens on next use, a memory store starts empty."""
         with self._lock:
-            self._db.close()
+            if self._db is not None:
+                self._db.close()
+                self._db = None
 
     @contextmanager
     def _transaction(self) -> Iterator[sqlite3.Connection]:
         with self._lock:
-            self._db.execute("BEGIN IMMEDIATE")
+            db = self._connect()
+            db.execute("BEGIN IMMEDIATE")
             try:
-                yield self._db
+                yield db
             except BaseException:
-                self._db.execute("ROLLBACK")
+                db.execute("ROLLBACK")
                 raise
             else:
-                self._db.execute("COMMIT")
+                db.execute("COMMIT")
 
     def _expired_before(self) -> float:
         return self._clock() - self.idle_s
@@ -223,9 +233,11 @@ class SessionStore:
     def __len__(self) -> int:
         """Live (unexpired) sessions."""
         with self._lock:
-            (count,) = self._db.execute(
-                "SELECT COUNT(*) FROM sessions WHERE last_used >= ?", (self._expired_before(),)
-            ).fetchone()
+            (count,) = (
+                self._connect()
+                .execute("SELECT COUNT(*) FROM sessions WHERE last_used >= ?", (self._expired_before(),))
+                .fetchone()
+            )
         return int(count)
 
 

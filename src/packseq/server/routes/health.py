@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 from fastapi import APIRouter
 from starlette.responses import Response
 
@@ -11,10 +13,8 @@ from packseq.server.schemas import Health
 
 router = APIRouter(tags=["health"])
 
-_BODY = {"status": "ok", "version": __version__}
-
 
 @router.get("/healthz", response_model=Health, summary="Liveness")
 async def healthz() -> Response:
-    """`ok` while the process serves requests; says nothing about the model (see `GET /v1/model`)."""
-    return json_response(_BODY)
+    """`ok` while the process serves requests; `worker` is the answering process (one of `--workers N`)."""
+    return json_response({"status": "ok", "version": __version__, "worker": os.getpid()})

@@ -9,12 +9,14 @@ from starlette.responses import Response
 
 from packseq.server.deps import ServiceDep
 from packseq.server.errors import json_response
-from packseq.server.schemas import MAX_NAME_LENGTH, ModelPublic, PredictRequest
+from packseq.server.schemas import MAX_NAME_LENGTH, ErrorResponse, ModelPublic, PredictRequest
 
 router = APIRouter(prefix="/v1", tags=["model"])
 
+_AUTH = {401: {"model": ErrorResponse, "description": "Missing or wrong bearer token"}}
 
-@router.get("/model", response_model=ModelPublic, summary="The served model")
+
+@router.get("/model", responses=_AUTH, response_model=ModelPublic, summary="The served model")
 async def model(service: ServiceDep) -> Response:
     """Provenance and vocabulary of the model, the planning methods, request defaults and limits."""
     settings = service.settings

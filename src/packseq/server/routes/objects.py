@@ -8,12 +8,14 @@ from starlette.responses import Response
 from packseq.catalogue import CATALOGUE
 from packseq.server.deps import ServiceDep
 from packseq.server.errors import json_response
-from packseq.server.schemas import ObjectsPublic
+from packseq.server.schemas import ErrorResponse, ObjectsPublic
 
 router = APIRouter(prefix="/v1", tags=["model"])
 
+_AUTH = {401: {"model": ErrorResponse, "description": "Missing or wrong bearer token"}}
 
-@router.get("/objects", response_model=ObjectsPublic, summary="The object catalogue")
+
+@router.get("/objects", responses=_AUTH, response_model=ObjectsPublic, summary="The object catalogue")
 async def objects(service: ServiceDep) -> Response:
     """The 24 BoxED objects with their aliases and whether the model knows each, then any other model objects."""
     known = set(service.vocabulary)
