@@ -1,0 +1,168 @@
+"""``packseq study ...`` end to end through the CLI entry point."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+
+import pytest
+
+from packseq.cli.main import main
+from packseq.study import StudyStore
+from study_support import make_dataset, make_model
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
+    root = tmp_path_factory.mktemp("cli-data")
+    dataset = make_dataset(root / "Dataset")
+    return dataset, make_model(dataset, root / "model.json")
+
+
+def run(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
+    code = main(list(args))
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def create(capsys: pytest.CaptureFixture[str], db: Path, data: tuple[Path, Path], *extra: str) -> dict:
+    code, out, err = run(
+        capsys,
+        "study",
+        "create",
+        str(db),
+        "--scenes",
+        str(data[0]),
+        "--trials",
+        "4",
+        "--model",
+        str(data[1]),
+        "--seed",
+        "3",
+        "--json",
+        *extra,
+    )
+    assert code == 0, err
+    return json.loads(out)
+
+
+def test_full_cycle(tmp_path: Path, data: tuple[Path, Path], capsys: pytest.CaptureFixture[str]) -> None:
+    db = tmp_path / "turing.db"
+    created = create(capsys, db, data)
+    assert created["trials"] == 16 and created["study"]["id"] == "turing"
+    assert [c["name"] for c in created["study"]["conditions"]] == ["real", "random", "beam-n", "beam-3"]
+
+    code, out, _ = run(capsys, "study", "next", str(db), "--participant", "P1", "--json")
+    handed = json.loads(out)
+    assert code == 0 and {"trial_id", "objects", "order"} <= set(handed) and "condition" not in handed
+    code, out, _ = run(capsys, "study", "next", str(db), "--participant", "P1", "--json", "--reveal")
+    revealed = json.loads(out)
+    assert revealed["trial_id"] == handed["trial_id"]
+    assert revealed["condition"] in {"real", "random", "beam-n", "beam-3"}
+
+    trial = str(handed["trial_id"])
+    code, out, _ = run(capsys, "study", "answer", str(db), trial, "human", "--participant", "P1")
+    assert code == 0 and f"recorded: trial {trial} = human" in out
+    code, _, err = run(capsys, "study", "answer", str(db), trial, "computer")
+    assert code == 1 and "already answered" in err and err.count("\n") == 1
+    code, out, _ = run(capsys, "study", "answer", str(db), trial, "computer", "--amend", "--json")
+    assert code == 0 and json.loads(out)["revision"] == 2
+
+    code, _, err = run(capsys, "study", "answer", str(db), "999", "human")
+    assert code == 1 and "unknown trial 999" in err
+    code, _, err = run(capsys, "study", "answer", str(db), trial, "maybe")
+    assert code == 2  # typer's usage error for a value outside human|computer
+
+    code, out, _ = run(capsys, "study", "status", str(db), "--json")
+    status = json.loads(out)
+    assert status["answered"] == 1 and status["amendments"] == 1 and status["study"]["seed"] == 3
+
+    code, out, _ = run(capsys, "study", "report", str(db), "--json")
+    report = json.loads(out)
+    judged = report["conditions"][revealed["condition"]]
+    assert (judged["human"], judged["computer"], judged["n"]) == (0, 1, 1)
+    assert set(report) >= {"conditions", "comparisons"}
+
+    code, out, _ = run(capsys, "study", "report", str(db))
+    assert code == 0 and "human generated" in out
+
+    code, out, _ = run(capsys, "study", "export", str(db))
+    rows = list(csv.DictReader(io.StringIO(out)))
+    assert len(rows) == 16 and rows[0]["trial_id"] == trial and rows[0]["judgement"] == "computer"
+    out_file = tmp_path / "export.json"
+    assert run(capsys, "study", "export", str(db), "--format", "json", "-o", str(out_file))[0] == 0
+    assert json.loads(out_file.read_text())["audit"][0]["judgement"] == "human"
+
+
+def test_report_with_the_thesis_counts(
+    tmp_path: Path, data: tuple[Path, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A study answered like the thesis's Beam-3 (15/17) and Beam-N (8/16) reports what stats compare does."""
+    db = tmp_path / "thesis.db"
+    code, _, err = run(
+        capsys,
+        "study",
+        "create",
+        str(db),
+        "--scenes",
+        str(data[0]),
+        "--conditions",
+        "beam-3,beam-n",
+        "--trials",
+        "17",
+        "--model",
+        str(data[1]),
+        "--seed",
+        "1",
+    )
+    assert code == 0, err
+    store = StudyStore(db)
+    wanted = {"beam-3": ["human"] * 15 + ["computer"] * 2, "beam-n": ["human"] * 8 + ["computer"] * 8}
+    for i in range(34):  # one participant per trial; the one surplus Beam-N trial stays unanswered
+        handed = store.next_trial(f"P{i}")
+        condition = store.trial(handed.trial_id)["condition"]
+        if wanted[condition]:
+            store.answer(handed.trial_id, wanted[condition].pop(), participant=f"P{i}")
+    assert not wanted["beam-3"] and not wanted["beam-n"]
+    code, out, _ = run(
+        capsys, "study", "report", str(db), "--pair", "beam-3:beam-n", "--alternative", "greater", "--json"
+    )
+    (comparison,) = json.loads(out)["comparisons"]
+    code, out, _ = run(capsys, "stats", "compare", "15/17", "8/16", "--alternative", "greater", "--json")
+    direct = json.loads(out)
+    for key in ("z_p", "fisher_p", "boschloo_p", "cohens_h", "power", "n_for_80_power"):
+        assert comparison[key] == pytest.approx(direct[key])
+
+
+def test_create_errors(tmp_path: Path, data: tuple[Path, Path], capsys: pytest.CaptureFixture[str]) -> None:
+    db = tmp_path / "e.db"
+    create(capsys, db, data)
+    code, _, err = run(capsys, "study", "create", str(db), "--scenes", str(data[0]), "--trials", "2")
+    assert code == 1 and "already exists" in err
+    bad = [
+        (["--conditions", "real,bean-3", "--trials", "2"], "bean-3"),
+        (["--trials", "0"], "at least 1"),
+        (["--name", "bad name!", "--trials", "2"], "study id"),
+    ]
+    for extra, message in bad:
+        args = ["study", "create", str(tmp_path / "n.db"), "--scenes", str(data[0]), "--model", str(data[1])]
+        code, _, err = run(capsys, *args, *extra)
+        assert code == 1 and message in err, err
+        assert not (tmp_path / "n.db").exists()
+    code, _, err = run(capsys, "study", "next", str(tmp_path / "absent.db"))
+    assert code == 1 and "no study database" in err
+
+
+def test_next_when_done(tmp_path: Path, data: tuple[Path, Path], capsys: pytest.CaptureFixture[str]) -> None:
+    db = tmp_path / "d.db"
+    code, _, _ = run(
+        capsys, "study", "create", str(db), "--scenes", str(data[0]), "--conditions", "real", "--trials", "1"
+    )
+    assert code == 0
+    code, out, _ = run(capsys, "study", "next", str(db))
+    assert "trial 1" in out and "record with: packseq study answer" in out
+    run(capsys, "study", "answer", str(db), "1", "human")
+    code, out, _ = run(capsys, "study", "next", str(db))
+    assert code == 0 and "all 1 trials are answered" in out
