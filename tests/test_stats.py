@@ -183,3 +183,16 @@ def test_cli_bad_input_is_one_line(capsys: pytest.CaptureFixture[str], args: lis
     assert main(["stats", "compare", *args]) == 1
     err = capsys.readouterr().err.strip()
     assert err.startswith("error: ") and "\n" not in err
+
+
+def test_cli_power_plans_a_study(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["stats", "power", "0.88", "0.5", "--alternative", "greater", "--n", "24", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["n_per_group"] == 17
+    assert data["cohens_h"] == pytest.approx(hand_h(0.88, 0.5))
+    h = hand_h(0.88, 0.5)
+    assert data["power_at_n"] == pytest.approx(1 - PHI.cdf(PHI.inv_cdf(0.95) - h * math.sqrt(12)))
+    assert main(["stats", "power", "0.88", "0.5"]) == 0
+    assert "22 trials per condition" in capsys.readouterr().out
+    assert main(["stats", "power", "1.2", "0.5"]) == 1
+    assert "between 0 and 1" in capsys.readouterr().err

@@ -45,6 +45,50 @@ def compare_command(
     console.print(render_comparison(result))
 
 
+@stats_app.command("power")
+def power_command(
+    p1: float = typer.Argument(..., help="Expected proportion in group 1, e.g. 0.88."),
+    p2: float = typer.Argument(..., help="Expected proportion in group 2, e.g. 0.5."),
+    n: int | None = typer.Option(None, "--n", help="Also give the power with n per group."),
+    target: float = typer.Option(0.8, "--power", help="Target power for the sample size."),
+    alternative: AlternativeChoice = typer.Option(
+        AlternativeChoice.two_sided, "--alternative", help="H1 about p1 versus p2 (greater: p1 > p2)."
+    ),
+    alpha: float = typer.Option(0.05, "--alpha", help="Significance level."),
+    as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+) -> None:
+    """Plan a study: Cohen's h for two expected proportions and the trials per condition needed."""
+    from packseq import stats
+    from packseq.cli._output import console, print_json
+
+    h = stats.cohens_h(p1, p2)
+    needed = stats.n_per_group(h, target_power=target, alpha=alpha, alternative=alternative.value)
+    result = {
+        "p1": p1,
+        "p2": p2,
+        "alternative": alternative.value,
+        "alpha": alpha,
+        "target_power": target,
+        "cohens_h": h,
+        "magnitude": stats.magnitude(h),
+        "n_per_group": needed,
+        "n": n,
+        "power_at_n": None if n is None else stats.power(h, n, n, alpha=alpha, alternative=alternative.value),
+    }
+    if as_json:
+        print_json(result)
+        return
+    if needed is None:
+        console.print(f"h = {h:+.3f}: no sample size reaches {target:.0%} power for H1 {alternative.value}")
+    else:
+        console.print(
+            f"h = {h:+.3f} ({stats.magnitude(h)}): {needed} trials per condition give {target:.0%} power "
+            f"(α = {alpha:g}, {alternative.value})"
+        )
+    if n is not None:
+        console.print(f"with {n} per condition the power is {result['power_at_n']:.1%}")
+
+
 def render_comparison(result: object) -> object:
     """A rich table for one :class:`packseq.stats.Comparison`."""
     from rich.table import Table
@@ -59,7 +103,7 @@ def render_comparison(result: object) -> object:
     table.add_column("note")
     table.add_row("p1", f"{result.p1:.1%}", f"{result.k1} of {result.n1}")
     table.add_row("p2", f"{result.p2:.1%}", f"{result.k2} of {result.n2}")
-    z_note = f"z = {result.z:.3f}" + ("; small sample, prefer the exact tests" if result.small_sample else "")
+    z_note = f"z = {result.z:.3f}" + ("; small sample: use exact tests" if result.small_sample else "")
     table.add_row("two-proportion z-test p", _fmt_p(result.z_p), z_note)
     table.add_row("Fisher's exact p", _fmt_p(result.fisher_p), "")
     table.add_row(
