@@ -246,3 +246,21 @@ def test_report_counts_answers(store: StudyStore) -> None:
     assert comparison["k1"] == truth[("beam-3", "human")]
     assert comparison["boschloo_p_holm"] == pytest.approx(comparison["boschloo_p"])
     assert len(build_report(store)["comparisons"]) == 6
+
+
+@pytest.mark.realdata
+def test_study_from_the_real_dataset_with_the_default_model(tmp_path: Path, boxed_root: Path) -> None:
+    store = create_study(
+        tmp_path / "boxed.db", scenes=boxed_root, conditions="real,random,beam-n,beam-3", trials_per_condition=4, seed=1
+    )
+    info = store.info
+    assert info.model is not None and info.model["default"] is True and info.model["provenance"]
+    assert info.config["scenes_eligible"] > 100
+    dataset = Dataset.open(boxed_root, skip_invalid=True)
+    model = load_model(None)
+    for t in store.export()["trials"]:
+        assert Counter(t["order"]) == Counter(t["objects"]) == Counter(dataset[t["scene"]].order)
+        if t["condition"] == "real":
+            assert t["order"] == list(dataset[t["scene"]].order)
+        if t["condition"] == "beam-3":
+            assert t["order"] == Planner(model, method="beam", max_length=3).plan(t["objects"]).plan
