@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from packseq.catalogue import START
-from packseq.errors import InputError, ModelError, PackseqError
+from packseq.errors import InputError, ModelError, PackseqError, UnknownObjectError
 from packseq.evaluation import metrics
 
 __all__ = [
@@ -91,6 +91,24 @@ class FittedMethod(ABC):
         }
         out.update(self.teacher_forced(actual))
         return out
+
+    def score_unseen(
+        self, actual: Sequence[str], obj: str, rng: np.random.Generator
+    ) -> tuple[float, float, str | None]:
+        """``(|error of obj's normalised position|, tau of the whole order, note)`` for a left-out ``obj``.
+
+        A method that refuses a name outside its training vocabulary (``UnknownObjectError``) orders the
+        rest and gets ``obj``'s copies appended last; the note says so.
+        """
+        note = None
+        try:
+            predicted = list(self.order(actual, rng))
+        except UnknownObjectError:
+            rest = [o for o in actual if o != obj]
+            predicted = [*self.order(rest, rng), *(o for o in actual if o == obj)]
+            note = "refuses objects outside its training vocabulary: they are appended last"
+        error = abs(metrics.normalised_position(predicted, obj) - metrics.normalised_position(actual, obj))
+        return error, metrics.kendall_tau(predicted, actual), note
 
     def teacher_forced(self, actual: Sequence[str]) -> dict[str, float]:
         """Mean top-1, top-3 and NLL over the steps with a real choice (two or more distinct objects left)."""
@@ -169,6 +187,20 @@ class RandomMethod(FittedMethod):
             "nll": _mean([math.log(d) for d in steps]),
         }
 
+    def score_unseen(
+        self, actual: Sequence[str], obj: str, rng: np.random.Generator
+    ) -> tuple[float, float, str | None]:
+        """Expected position error over :data:`RANDOM_DRAWS` draws; tau's expectation is exactly 0."""
+        n = len(actual)
+        copies = sum(1 for o in actual if o == obj)
+        true = metrics.normalised_position(actual, obj)
+        draws = np.argsort(rng.random((RANDOM_DRAWS, n)), axis=1)[:, :copies]  # slots the copies land in
+        error = float(np.mean(np.abs(draws.mean(axis=1) / (n - 1) - true)))
+        types = sorted(set(actual))
+        pos = metrics.type_positions(actual, types)
+        tau = 0.0 if not math.isnan(float(metrics.tau_b(pos, pos))) else math.nan
+        return error, tau, None
+
 
 class FamilyMethod(FittedMethod):
     """A registered :class:`packseq.models.base.OrderModel` family, asked through its interface."""
@@ -201,21 +233,33 @@ class ChainMethod(FittedMethod):
     *Order*: the planner's full plan of the multiset (``Planner(...).plan(objects).plan``): Beam-3 restarts
     at ``<start>`` for every chunk of three, as in the thesis's VR study.
 
-    *Teacher-forced next object*: the decoder is in the state it would be in after the person's history.
-    That state is the last placed object, except that Beam-3 is back at ``<start>`` at the beginning of each
-    of its chunks (steps 0, 3, 6, ...); greedy and Beam-N are at ``<start>`` only at step 0. The top-1
-    prediction is the first object of the decoder's plan of the remaining objects from that state; the
-    other ranks follow the chain's level table from that state (closest level first, then the level
-    probability), and objects the chain cannot reach from it come last, by name.
+    *Teacher-forced next object*: the decoder is put in the state it would be in after the person's
+    history: the last placed object, except that Beam-3 is back at ``<start>`` at the beginning of each of
+    its chunks (steps 0, 3, 6, ...) and plans only to the end of the current chunk (3, 2, 1 objects ahead);
+    greedy and Beam-N are at ``<start>`` only at step 0 (and whenever the last object is not a chain state,
+    e.g. one left out by ``--unseen``). The top-1 prediction is the first object of the decoder's plan of the
+    remaining objects from that state (:func:`restarted_chain`); the other ranks follow the chain's level
+    table from that state (closest level first, then the level probability), and objects the chain cannot
+    reach from it come last, by name.
 
-    *Probabilities* (shared by the three decoders, which decode the same chain): first-order transitions
-    from the state restricted to the distinct remaining objects with additive smoothing
-    ``p(b) = (P(b | state) + a) / sum over remaining c of (P(c | state) + a)``, ``a`` = :data:`CHAIN_SMOOTHING`.
+    *Probabilities*: first-order transitions from that same state, restricted to the distinct remaining
+    objects, with additive smoothing ``p(b) = (P(b | state) + a) / sum over remaining c of (P(c | state) + a)``,
+    ``a`` = :data:`CHAIN_SMOOTHING`. Greedy and Beam-N therefore share one NLL; Beam-3's differs at its chunk
+    starts.
     """
 
     probabilistic = True
 
-    def __init__(self, name: str, model: Any, *, beam_width: int | None, max_length: int | None, seed: int) -> None:
+    def __init__(
+        self,
+        name: str,
+        model: Any,
+        *,
+        beam_width: int | None,
+        max_length: int | None,
+        seed: int,
+        from_state: dict[str, Any] | None = None,
+    ) -> None:
         from packseq.planner import Planner
 
         self.name = name
@@ -228,6 +272,8 @@ class ChainMethod(FittedMethod):
         if beam_width is not None:
             options["beam_width"] = beam_width
         self.planner = Planner(model, **options)
+        self._from_state: dict[str, Any] = {} if from_state is None else from_state
+        """Restarted chains by state (see :func:`restarted_chain`), shared by the decoders of one fold."""
 
     def order(self, objects: Sequence[str], rng: np.random.Generator) -> list[str]:
         """The planner's full plan, unreachable objects included by its fallback."""
@@ -265,8 +311,17 @@ class ChainMethod(FittedMethod):
 
     def _first_pick(self, history: Sequence[str], state: str, remaining: Sequence[str]) -> str | None:
         lookahead = None if self.max_length is None else self.max_length - len(history) % self.max_length
-        plan = plan_from(self.chain, state, remaining, beam_width=self.beam_width, max_length=lookahead)
+        if self.beam_width is None or lookahead == 1:
+            return None  # greedy's pick (and a one-object beam's) is the head of the level-table ranking
+        chain = self.chain if state == START else self._restarted(state)
+        known = [o for o in remaining if o in chain]
+        plan = plan_from(chain, known, beam_width=self.beam_width, max_length=lookahead) if known else []
         return plan[0] if plan else None
+
+    def _restarted(self, state: str) -> Any:
+        if state not in self._from_state:
+            self._from_state[state] = restarted_chain(self.chain, state)
+        return self._from_state[state]
 
     def _probabilities(self, state: str, distinct: list[str]) -> dict[str, float]:
         successors = self.chain.successors(state) if state in self.chain else {}
@@ -275,50 +330,29 @@ class ChainMethod(FittedMethod):
         return {o: w / total for o, w in weights.items()}
 
 
-def plan_from(
-    chain: Any, state: str, objects: Sequence[str], *, beam_width: int | None, max_length: int | None = None
-) -> list[str]:
-    """The decoder's plan of ``objects`` started in chain state ``state`` (greedy when ``beam_width`` is None).
+def restarted_chain(chain: Any, state: str) -> Any:
+    """A copy of ``chain`` whose ``<start>`` has the transitions of ``state``.
 
-    The decoders of :mod:`packseq.decoding` start at ``<start>``; another start is a :class:`_StateQuery`,
-    whose level table for the start is the one of ``state``; everything else is the planner's decoder.
+    Decoding it from ``<start>`` is decoding ``chain`` from ``state``: nothing transitions into ``<start>``,
+    so the level table of the new ``<start>`` is the level table of ``state`` (same states, same order, so
+    the same tie-breaks). Built only from the chain's public API.
     """
+    from packseq.chain import MarkovChain
+
+    rows = {a: chain.successors(a) for a in chain.states if a != START}
+    rows[START] = chain.successors(state)
+    return MarkovChain.from_probabilities(rows, states=chain.states)
+
+
+def plan_from(
+    chain: Any, objects: Sequence[str], *, beam_width: int | None, max_length: int | None = None
+) -> list[str]:
+    """The decoder's plan of ``objects`` from ``<start>`` of ``chain`` (greedy when ``beam_width`` is None)."""
     from packseq import decoding
 
-    if state == START or state not in chain:
-        query = decoding.Query(chain, objects)
-    else:
-        query = _state_query(chain, objects, state)
     if beam_width is None:
-        return list(decoding.greedy_decode(query, max_length=max_length).sequence)
-    return list(decoding.beam_decode(query, beam_width=beam_width, max_length=max_length).sequence)
-
-
-def _state_query(chain: Any, objects: Sequence[str], state: str) -> Any:
-    """A :class:`packseq.decoding.Query` whose start is ``state`` instead of ``<start>``."""
-    from packseq import decoding
-
-    class _StateQuery(decoding.Query):
-        def order(self, source: int) -> list[tuple[int, int, float]]:
-            if source != decoding._START:
-                return super().order(source)
-            cached = self._orders.get(source)
-            if cached is None:
-                origin = self.chain.index(state)
-                cached = []
-                if self._known.size:
-                    reach = self.chain.reach(origin, targets=self._known)
-                    rows = [
-                        (int(reach.level[s]), int(reach.rank[s]), j, float(reach.prob[s]))
-                        for j, s in zip(self._local, self._known.tolist(), strict=True)
-                        if reach.level[s] > 0
-                    ]
-                    rows.sort()
-                    cached = [(j, k, p) for k, _, j, p in rows]
-                self._orders[source] = cached
-            return cached
-
-    return _StateQuery(chain, objects)
+        return list(decoding.greedy(chain, list(objects), max_length=max_length))
+    return list(decoding.beam_search(chain, list(objects), beam_width=beam_width, max_length=max_length))
 
 
 def _chain_model(ctx: FitContext) -> Any:
@@ -329,11 +363,12 @@ def _chain_model(ctx: FitContext) -> Any:
 
 def _fit_chain(name: str, ctx: FitContext) -> FittedMethod:
     model = _chain_model(ctx)
+    shared = ctx.cached("chain-from-state", dict)
     if name == "greedy":
-        return ChainMethod(name, model, beam_width=None, max_length=None, seed=ctx.seed)
+        return ChainMethod(name, model, beam_width=None, max_length=None, seed=ctx.seed, from_state=shared)
     if name == "beam-n":
-        return ChainMethod(name, model, beam_width=5, max_length=None, seed=ctx.seed)
-    return ChainMethod(name, model, beam_width=5, max_length=3, seed=ctx.seed)
+        return ChainMethod(name, model, beam_width=5, max_length=None, seed=ctx.seed, from_state=shared)
+    return ChainMethod(name, model, beam_width=5, max_length=3, seed=ctx.seed, from_state=shared)
 
 
 def _families() -> list[str]:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from collections import Counter
 from collections.abc import Mapping, Sequence
+from functools import lru_cache
 
 import numpy as np
 
@@ -56,10 +57,14 @@ def _types(actual: Sequence[str]) -> list[str]:
     return sorted(set(actual))
 
 
+@lru_cache(maxsize=64)
+def _pairs(k: int) -> tuple[np.ndarray, np.ndarray]:
+    return np.triu_indices(k, 1)
+
+
 def _pair_signs(pos: np.ndarray) -> np.ndarray:
     """sign(p_i - p_j) for i < j along the last axis (works on a batch of position vectors)."""
-    k = pos.shape[-1]
-    i, j = np.triu_indices(k, 1)
+    i, j = _pairs(pos.shape[-1])
     return np.sign(pos[..., i] - pos[..., j])
 
 
@@ -71,7 +76,6 @@ def tau_b(predicted_pos: np.ndarray, actual_pos: np.ndarray) -> np.ndarray:
     """
     sx = _pair_signs(np.asarray(predicted_pos, dtype=float))
     sy = _pair_signs(np.asarray(actual_pos, dtype=float))
-    sx, sy = np.broadcast_arrays(sx, sy)
     num = (sx * sy).sum(axis=-1)
     untied_x = np.count_nonzero(sx, axis=-1)
     untied_y = np.count_nonzero(sy, axis=-1)

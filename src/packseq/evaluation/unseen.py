@@ -20,10 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from packseq.errors import ModelError, PackseqError, UnknownObjectError
-from packseq.evaluation import metrics
+from packseq.errors import ModelError, PackseqError
 from packseq.evaluation.bootstrap import DEFAULT_RESAMPLES, Interval, bootstrap_indices
-from packseq.evaluation.methods import FitContext, FittedMethod, fit_method
+from packseq.evaluation.methods import FitContext, fit_method
 from packseq.evaluation.runner import method_rng
 from packseq.evaluation.splits import Fold
 
@@ -124,16 +123,6 @@ def _summary(values: list[float], scenes: list[str], seed: int) -> Interval:
     return Interval(round(float(vals.mean()), 6), round(float(lo), 6), round(float(hi), 6))
 
 
-def _order_with_unseen(fitted: FittedMethod, objects: Sequence[str], obj: str, rng: np.random.Generator) -> tuple:
-    """The method's order of ``objects``; if it refuses the unseen ``obj``, its order of the rest + ``obj`` last."""
-    try:
-        return list(fitted.order(objects, rng)), None
-    except UnknownObjectError:
-        rest = [o for o in objects if o != obj]
-        copies = [o for o in objects if o == obj]
-        return [*fitted.order(rest, rng), *copies], "refuses objects outside its vocabulary: they are appended last"
-
-
 def evaluate_unseen(
     folds: Sequence[Fold],
     methods: Sequence[str],
@@ -161,15 +150,12 @@ def evaluate_unseen(
                 for scene in test:
                     rng = method_rng(seed, f"{scene.name}/{obj}", name)
                     try:
-                        predicted, note = _order_with_unseen(fitted, scene.order, obj, rng)
+                        error, tau, note = fitted.score_unseen(scene.order, obj, rng)
                     except PackseqError as exc:
                         raise ModelError(f"--unseen {obj!r}, method {name!r}, scene {scene.name}: {exc}") from exc
                     if note:
                         notes[name] = note
-                    error = abs(
-                        metrics.normalised_position(predicted, obj) - metrics.normalised_position(scene.order, obj)
-                    )
-                    records[name].append((obj, scene.name, error, metrics.kendall_tau(predicted, scene.order)))
+                    records[name].append((obj, scene.name, error, tau))
                 if progress is not None:
                     progress(f"{obj}: fold {fold.index + 1}/{len(folds)} {name}", 1)
     n_scenes = len({s.name for fold in folds for s in fold.test})

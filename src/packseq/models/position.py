@@ -18,38 +18,90 @@ import numpy as np
 from packseq.errors import ModelError
 from packseq.models.base import OrderModel, Sequences, register
 
+MAX_BETA = 200.0
+"""Largest inverse temperature fitted (a near-deterministic softmax); keeps probabilities above 0."""
+
 UNSEEN_POSITION = 0.5
 """Mean normalised position assumed for an object absent from the training orders."""
 
 
-def fit_inverse_temperature(steps: list[tuple[np.ndarray, int]]) -> float:
-    """Maximum-likelihood ``beta`` of ``p(i) ∝ exp(beta * u_i)`` over teacher-forced steps ``(u, true index)``.
+def choice_steps(sequences: Sequences, index: dict[str, int]) -> tuple[np.ndarray, np.ndarray]:
+    """Every teacher-forced step with a real choice: ``(candidates, chosen)``.
 
-    The negative log-likelihood is convex in ``beta``; it is minimised on ``[0, 200]``. With no informative
-    step (or a degenerate optimum) ``beta`` is 0, i.e. the uniform distribution.
+    ``candidates[s, i]`` says whether object code ``i`` (``index``) is still on the table at step ``s``
+    (only steps with at least two distinct objects left); ``chosen[s]`` is the code the person packed.
     """
-    from scipy.optimize import minimize_scalar
-    from scipy.special import logsumexp
+    width = len(index)
+    masks: list[np.ndarray] = []
+    chosen: list[np.ndarray] = []
+    for seq in sequences:
+        if len(seq) < 2:
+            continue
+        codes = np.fromiter((index[o] for o in seq), dtype=np.int64, count=len(seq))
+        onehot = np.zeros((len(codes), width), dtype=bool)
+        onehot[np.arange(len(codes)), codes] = True
+        suffix = np.logical_or.accumulate(onehot[::-1], axis=0)[::-1]
+        keep = suffix.sum(axis=1) > 1
+        masks.append(suffix[keep])
+        chosen.append(codes[keep])
+    if not masks:
+        return np.zeros((0, width), dtype=bool), np.zeros(0, dtype=np.int64)
+    return np.concatenate(masks), np.concatenate(chosen)
 
-    steps = [(u, t) for u, t in steps if len(u) > 1]
+
+def fit_inverse_temperature(steps: list[tuple[np.ndarray, int]]) -> float:
+    """:func:`fit_beta` for a list of ``(utilities of the candidates, index of the chosen one)``."""
+    steps = [(np.asarray(u, dtype=float), t) for u, t in steps if len(u) > 1]
     if not steps:
         return 0.0
     width = max(len(u) for u, _ in steps)
-    utilities = np.full((len(steps), width), -np.inf)
-    true = np.empty(len(steps))
-    for row, (u, t) in enumerate(steps):
+    utilities = np.zeros((len(steps), width))
+    mask = np.zeros((len(steps), width), dtype=bool)
+    for row, (u, _) in enumerate(steps):
         utilities[row, : len(u)] = u
-        true[row] = u[t]
-    mask = np.isfinite(utilities)
-    filled = np.where(mask, utilities, 0.0)
+        mask[row, : len(u)] = True
+    return fit_beta(utilities, mask, np.array([t for _, t in steps]))
 
-    def nll(beta: float) -> float:
-        scaled = np.where(mask, beta * filled, -np.inf)
-        return float(np.sum(logsumexp(scaled, axis=1) - beta * true))
 
-    result = minimize_scalar(nll, bounds=(0.0, 200.0), method="bounded", options={"xatol": 1e-4})
-    beta = float(result.x)
-    return beta if np.isfinite(beta) and nll(beta) <= nll(0.0) else 0.0
+def fit_beta(utilities: np.ndarray, mask: np.ndarray, chosen: np.ndarray) -> float:
+    """Maximum-likelihood ``beta >= 0`` of ``p(i) ∝ exp(beta * u_i)`` over the rows of ``utilities``.
+
+    Each row is one choice among its ``mask``-ed candidates, ``chosen`` the column picked. The negative
+    log-likelihood is convex in ``beta`` (its second derivative is the summed variance of ``u`` under ``p``),
+    so a safeguarded Newton iteration from ``beta = 0`` finds the optimum in ``[0, MAX_BETA]``. With no
+    informative step the answer is 0, the uniform distribution.
+    """
+    keep = mask.sum(axis=1) > 1
+    if not keep.any():
+        return 0.0
+    utilities, mask, chosen = np.where(mask, utilities, 0.0)[keep], mask[keep], chosen[keep]
+    true = utilities[np.arange(len(chosen)), chosen]
+    n_steps = len(chosen)
+
+    def derivatives(beta: float) -> tuple[float, float, float]:
+        z = np.where(mask, beta * utilities, -np.inf)
+        top = z.max(axis=1, keepdims=True)
+        w = np.exp(z - top)
+        total = w.sum(axis=1, keepdims=True)
+        p = w / total
+        mean = (p * utilities).sum(axis=1)
+        var = (p * utilities**2).sum(axis=1) - mean**2
+        nll = float(np.sum(np.log(total[:, 0]) + top[:, 0] - beta * true))
+        return nll, float(np.sum(mean - true)), float(np.sum(np.maximum(var, 0.0)))
+
+    lo, hi = 0.0, MAX_BETA
+    beta = 0.0
+    for _ in range(100):
+        _, grad, hess = derivatives(beta)
+        if grad > 0:
+            hi = beta
+        else:
+            lo = beta
+        if abs(grad) < 1e-9 * n_steps or hi - lo < 1e-9:
+            break
+        step = beta - grad / hess if hess > 0 else hi
+        beta = step if lo < step < hi else (lo + min(hi, max(2 * lo, 1.0))) / 2
+    return float(beta)
 
 
 def softmax(utilities: dict[str, float], beta: float) -> dict[str, float]:
@@ -81,18 +133,6 @@ def mean_positions(sequences: Sequences) -> tuple[dict[str, float], dict[str, in
     return {o: total[o] / count[o] for o in sorted(total)}, {o: count[o] for o in sorted(count)}
 
 
-def teacher_forced_steps(sequences: Sequences) -> list[tuple[list[str], list[str], str]]:
-    """``(history, distinct remaining, true next)`` for every step of every order with a real choice."""
-    out: list[tuple[list[str], list[str], str]] = []
-    for seq in sequences:
-        seq = list(seq)
-        for i, obj in enumerate(seq):
-            remaining = sorted(set(seq[i:]))
-            if len(remaining) > 1:
-                out.append((seq[:i], remaining, obj))
-    return out
-
-
 @register
 class PositionModel(OrderModel):
     """Objects sorted by their mean normalised position in the training orders."""
@@ -115,11 +155,10 @@ class PositionModel(OrderModel):
         if options.get("beta") is not None:
             model.beta_ = float(options["beta"])
         else:
-            steps = [
-                (np.array([-model.position(o) for o in remaining]), remaining.index(true))
-                for _, remaining, true in teacher_forced_steps(sequences)
-            ]
-            model.beta_ = fit_inverse_temperature(steps)
+            vocabulary = sorted({o for seq in sequences for o in seq})
+            mask, chosen = choice_steps(sequences, {o: i for i, o in enumerate(vocabulary)})
+            mu = np.array([model.position(o) for o in vocabulary])
+            model.beta_ = fit_beta(np.broadcast_to(-mu, mask.shape), mask, chosen)
         return model
 
     def position(self, obj: str) -> float:

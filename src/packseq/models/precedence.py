@@ -17,7 +17,7 @@ import numpy as np
 
 from packseq.errors import ModelError
 from packseq.models.base import OrderModel, Sequences, register
-from packseq.models.position import fit_inverse_temperature, softmax, teacher_forced_steps
+from packseq.models.position import choice_steps, fit_beta, softmax
 
 
 @register
@@ -43,29 +43,24 @@ class PrecedenceModel(OrderModel):
             raise ModelError(f"precedence model: unknown option(s) {sorted(unknown)}; expected 'beta'")
         vocabulary = sorted({o for seq in sequences for o in seq})
         index = {o: i for i, o in enumerate(vocabulary)}
-        wins = np.zeros((len(vocabulary), len(vocabulary)))
+        width = len(vocabulary)
+        wins = np.zeros((width, width))
         for seq in sequences:
-            total: dict[int, float] = {}
-            count: dict[int, int] = {}
-            for pos, obj in enumerate(seq):
-                i = index[obj]
-                total[i] = total.get(i, 0.0) + pos
-                count[i] = count.get(i, 0) + 1
-            idx = np.array(sorted(total))
-            mean = np.array([total[i] / count[i] for i in idx])
-            before = (mean[:, None] < mean[None, :]).astype(float)
-            before += 0.5 * (mean[:, None] == mean[None, :])
-            np.fill_diagonal(before, 0.0)
-            wins[np.ix_(idx, idx)] += before
+            codes = np.fromiter((index[o] for o in seq), dtype=np.int64, count=len(seq))
+            count = np.bincount(codes, minlength=width)
+            present = count > 0
+            with np.errstate(invalid="ignore", divide="ignore"):
+                mean = np.bincount(codes, weights=np.arange(len(codes), dtype=float), minlength=width) / count
+            both = present[:, None] & present[None, :]
+            np.fill_diagonal(both, False)
+            wins += both * ((mean[:, None] < mean[None, :]) + 0.5 * (mean[:, None] == mean[None, :]))
         model = cls(vocabulary, wins, 0.0)
         if options.get("beta") is not None:
             model.beta_ = float(options["beta"])
         else:
-            steps = []
-            for _, remaining, true in teacher_forced_steps(sequences):
-                scores = model.scores(remaining)
-                steps.append((np.array([scores[o] for o in remaining]), remaining.index(true)))
-            model.beta_ = fit_inverse_temperature(steps)
+            mask, chosen = choice_steps(sequences, index)
+            scores = (mask @ model.before_.T) / np.maximum(mask.sum(axis=1, keepdims=True) - 1, 1)
+            model.beta_ = fit_beta(scores, mask, chosen)
         return model
 
     def before(self, a: str, b: str) -> float:
