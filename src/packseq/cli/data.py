@@ -51,7 +51,7 @@ def _progress(description: str, total: int, enabled: bool) -> Iterator[Callable[
         yield lambda n: bar.update(task, advance=n)
 
 
-def _open_with_trajectories(root: Path, skip_invalid: bool, show_progress: bool) -> Dataset:
+def _open_with_trajectories(root: Path, skip_invalid: bool, show_progress: bool, strict: bool = False) -> Dataset:
     from packseq.cli._output import err_console
     from packseq.data import Dataset
 
@@ -59,7 +59,7 @@ def _open_with_trajectories(root: Path, skip_invalid: bool, show_progress: bool)
         ds = Dataset.open(root, skip_invalid=skip_invalid)
     total = sum(len(s.placements) for s in ds)
     with _progress("reading trajectories", total, show_progress) as bar:
-        return ds.load_trajectories(skip_invalid=skip_invalid, progress=bar)
+        return ds.load_trajectories(skip_invalid=skip_invalid, progress=bar, strict=strict)
 
 
 @data_app.command("stats")
@@ -172,14 +172,16 @@ def export_command(
 def check_command(
     dataset: Path = DATASET,
     as_json: bool = JSON,
-    trajectories: bool = typer.Option(True, "--trajectories/--no-trajectories", help="Also read every trajectory."),
+    trajectories: bool = typer.Option(
+        True, "--trajectories/--no-trajectories", help="Also read every trajectory (strictly, with orjson)."
+    ),
 ) -> None:
     """Validate every scene: list what would be skipped and every anomaly kept as recorded."""
     from packseq.cli._output import console, print_json
     from packseq.data import Dataset
 
     if trajectories:
-        ds = _open_with_trajectories(dataset, True, show_progress=not as_json)
+        ds = _open_with_trajectories(dataset, True, show_progress=not as_json, strict=True)
     else:
         ds = Dataset.open(dataset, skip_invalid=True)
     result = {

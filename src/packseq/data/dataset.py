@@ -7,6 +7,7 @@ Every entry of the root is either loaded or listed in :attr:`Dataset.skipped` wi
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ThreadPoolExecutor
@@ -67,7 +68,7 @@ class Dataset:
         scenes: list[Scene] = []
         skipped: list[SkippedScene] = []
         seen: dict[tuple[int, int], str] = {}
-        for entry in sorted(os.scandir(root), key=lambda e: e.name):
+        for entry in sorted(os.scandir(root), key=_entry_order):
             key = layout.parse_scene_name(entry.name)
             if key is None:
                 what = "folder" if entry.is_dir() else "file"
@@ -154,20 +155,23 @@ class Dataset:
         skip_invalid: bool = False,
         workers: int | None = None,
         progress: Callable[[int], None] | None = None,
+        strict: bool = False,
     ) -> Dataset:
         """Read every object trajectory not read yet, in batches, and return the dataset.
 
         ``progress(n)`` is called after each batch with the number of trajectories it read. With
         ``skip_invalid``, scenes with a broken trajectory are dropped and listed in ``skipped`` of the
-        returned dataset; otherwise the first :class:`DataError` is raised.
+        returned dataset; otherwise the first :class:`DataError` is raised. ``strict=True`` parses every
+        file with orjson and checks every byte (slower; see docs/data.md for what the fast path tolerates).
         """
+        load = functools.partial(_load_batch, strict=strict)
         todo = [s for s in self._scenes if not s.trajectories_loaded]
         batches = [todo[i : i + BATCH_SCENES] for i in range(0, len(todo), BATCH_SCENES)]
         errors: dict[tuple[int, int], DataError] = {}
         workers = workers or default_workers()
         pool = ThreadPoolExecutor(max_workers=workers) if workers > 1 and len(batches) > 1 else None
         try:
-            results = pool.map(_load_batch, batches) if pool else map(_load_batch, batches)
+            results = pool.map(load, batches) if pool else map(load, batches)
             for pairs in results:
                 for scene, placement, result in pairs:
                     if isinstance(result, DataError):
@@ -193,13 +197,19 @@ class Dataset:
         return to_frame(self)
 
 
+def _entry_order(entry: os.DirEntry[str]) -> tuple[bool, str]:
+    """Canonical scene names first, so ``p1_s1`` is loaded and a stray ``p01_s1`` is the one reported."""
+    key = layout.parse_scene_name(entry.name)
+    return (key is None or layout.scene_name(*key) != entry.name, entry.name)
+
+
 BATCH_SCENES = 16
 """Scenes per batched trajectory parse: large enough to amortise pyarrow's per-call cost, small enough
 for a smooth progress bar and for two batches to overlap (one parsing outside the GIL)."""
 
 
-def _load_batch(scenes: list[Scene]) -> list[tuple[Scene, Placement, Trajectory | DataError]]:
+def _load_batch(scenes: list[Scene], *, strict: bool) -> list[tuple[Scene, Placement, Trajectory | DataError]]:
     """Read the trajectories of a few scenes in one batched parse."""
     todo = [(s, p) for s in scenes for p in s.placements if not p.trajectory_loaded]
-    results = read_trajectories([p.trajectory_path for _, p in todo])
+    results = read_trajectories([p.trajectory_path for _, p in todo], strict=strict)
     return [(s, p, r) for (s, p), r in zip(todo, results, strict=True)]

@@ -14,7 +14,7 @@ from typing import Generic, TypeVar
 
 import numpy as np
 
-from packseq.data.validate import read_json
+from packseq.data.validate import parse_json, read_bytes
 from packseq.errors import DataError
 
 T = TypeVar("T")
@@ -127,7 +127,24 @@ def read_trajectory(path: Path) -> Trajectory:
 
 def read_trajectory_strict(path: Path) -> Trajectory:
     """Read one file with orjson and check every sample (the reference path; gives precise errors)."""
-    return parse_trajectory(read_json(path), path)
+    raw = read_bytes(path)
+    data = parse_json(raw, path)
+    if b"true" in raw or b"false" in raw:  # numpy would quietly read booleans as 1.0 and 0.0
+        _reject_booleans(data, path)
+    return parse_trajectory(data, path)
+
+
+def _reject_booleans(data: object, path: Path) -> None:
+    if not isinstance(data, list):
+        return
+    for i, sample in enumerate(data):
+        if not isinstance(sample, dict):
+            continue
+        for key, value in sample.items():
+            flat = value if isinstance(value, list) else [value]
+            flat = [x for v in flat for x in (v if isinstance(v, list) else [v])]
+            if any(isinstance(x, bool) for x in flat):
+                raise DataError(f"expected numbers, got a boolean in {value!r:.60}", path=path, field=f"[{i}].{key}")
 
 
 # --- the fast path ---------------------------------------------------------------------------------
@@ -199,12 +216,16 @@ def _strict(path: Path) -> Trajectory | DataError:
         return exc
 
 
-def read_trajectories(paths: Sequence[Path]) -> list[Trajectory | DataError]:
+def read_trajectories(paths: Sequence[Path], *, strict: bool = False) -> list[Trajectory | DataError]:
     """Read many trajectory files at once: each result is a :class:`Trajectory` or the file's :class:`DataError`.
 
     Files with the Unity exporter's layout go through one batched pyarrow CSV parse; the rest (and any
     batch that fails to parse) through the strict orjson reader, so errors always name file and field.
+    ``strict=True`` sends every file through orjson (slower; also rejects what the fast path tolerates,
+    see docs/data.md).
     """
+    if strict:
+        return [_strict(p) for p in paths]
     results: list[Trajectory | DataError | None] = [None] * len(paths)
     fast: list[tuple[int, bytes, int]] = []
     for i, path in enumerate(paths):

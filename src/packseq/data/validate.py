@@ -37,7 +37,7 @@ def parse_json(raw: bytes, path: Path) -> Any:
     try:
         return orjson.loads(raw)
     except orjson.JSONDecodeError as exc:
-        kind = "truncated JSON" if _looks_truncated(raw) else "invalid JSON"
+        kind = "truncated JSON" if _looks_truncated(raw) or "end of data" in str(exc) else "invalid JSON"
         raise DataError(f"{kind}: {exc}", path=path) from None
 
 
