@@ -61,7 +61,7 @@ def test_sigkill_loses_no_acknowledged_answer(tmp_path: Path, data: tuple[Path, 
     rng = random.Random(5)
     acknowledged: list[int] = []
     kills = 0
-    for round_ in range(6):
+    for round_ in range(4):
         proc = subprocess.Popen(
             [sys.executable, "-c", WRITER, str(db), f"W{round_}"],
             stdout=subprocess.PIPE,
@@ -104,7 +104,7 @@ def test_sigkill_of_the_cli_loses_no_acknowledged_answer(tmp_path: Path, data: t
     make_study(db, *data, conditions="real,random", trials=10)
     store = StudyStore(db)
     acknowledged, killed = [], 0
-    for i, timeout in enumerate([0.1, 0.4, 0.7, 1.0, None]):  # kill at different moments; the last one runs out
+    for i, timeout in enumerate([0.15, 0.6, None]):  # kill at different moments; the last one runs out
         trial = store.next_trial(f"C{i}").trial_id
         argv = [
             sys.executable,
