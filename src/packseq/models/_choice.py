@@ -15,7 +15,7 @@ candidate row (optionally times a weight), and *dense* columns are shared coeffi
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -41,6 +41,8 @@ class Steps:
     progress: np.ndarray
     starts: np.ndarray
     n_objects: int
+    back: np.ndarray
+    """``back[row, k]``: the object placed ``k + 1`` steps before (``n_objects`` = before the start)."""
 
     @property
     def n_choices(self) -> int:
@@ -48,8 +50,11 @@ class Steps:
         return len(self.starts)
 
 
-def build_steps(sequences: Sequence[Sequence[str]], index: Mapping[str, int]) -> Steps:
-    """Turn orders into choice rows; steps with a single distinct candidate carry no information and are dropped."""
+def build_steps(sequences: Sequence[Sequence[str]], index: Mapping[str, int], *, depth: int = 1) -> Steps:
+    """Turn orders into choice rows; steps with a single distinct candidate carry no information and are dropped.
+
+    ``depth`` is how many previous objects each row remembers in ``back``.
+    """
     n_obj = len(index)
     group: list[int] = []
     obj: list[int] = []
@@ -58,6 +63,7 @@ def build_steps(sequences: Sequence[Sequence[str]], index: Mapping[str, int]) ->
     chosen: list[bool] = []
     progress: list[float] = []
     starts: list[int] = []
+    back: list[list[int]] = []
     g = 0
     for seq in sequences:
         idx = [index[o] for o in seq]
@@ -66,7 +72,9 @@ def build_steps(sequences: Sequence[Sequence[str]], index: Mapping[str, int]) ->
         for t, pick in enumerate(idx):
             if len(left) > 1:
                 starts.append(len(obj))
+                before = [idx[t - k - 1] if t - k - 1 >= 0 else n_obj for k in range(depth)]
                 for cand in sorted(left):
+                    back.append(before)
                     group.append(g)
                     obj.append(cand)
                     last.append(prev)
@@ -87,18 +95,34 @@ def build_steps(sequences: Sequence[Sequence[str]], index: Mapping[str, int]) ->
         progress=np.asarray(progress, dtype=float),
         starts=np.asarray(starts, dtype=np.int64),
         n_objects=n_obj,
+        back=np.asarray(back, dtype=np.int64).reshape(len(obj), depth),
     )
 
 
 @dataclass
 class Block:
-    """A parameter vector of length ``size`` read at ``index`` for each row (times ``weight`` when given)."""
+    """A table of ``size`` values read at ``index`` for each row (times ``weight`` when given).
+
+    Without ``basis`` the table itself is the parameter vector. With ``basis`` (shape ``(size, k)``, e.g. the
+    objects' attribute vectors) the table is ``basis @ beta`` and the ``k`` coefficients are the parameters,
+    which is far cheaper than expanding the features to every row.
+    """
 
     name: str
     index: np.ndarray
     size: int
     l2: float
     weight: np.ndarray | None = None
+    basis: np.ndarray | None = None
+
+    @property
+    def n_params(self) -> int:
+        """Number of free parameters of the block."""
+        return self.size if self.basis is None else self.basis.shape[1]
+
+    def table(self, params: np.ndarray) -> np.ndarray:
+        """The looked-up values for a parameter vector."""
+        return params if self.basis is None else (self.basis * params).sum(axis=1)
 
 
 @dataclass
@@ -115,8 +139,8 @@ def _unpack(theta: np.ndarray, design: Design) -> tuple[list[np.ndarray], np.nda
     parts = []
     at = 0
     for b in design.blocks:
-        parts.append(theta[at : at + b.size])
-        at += b.size
+        parts.append(theta[at : at + b.n_params])
+        at += b.n_params
     return parts, theta[at:]
 
 
@@ -125,9 +149,10 @@ def _scores(theta: np.ndarray, design: Design) -> np.ndarray:
     n_rows = len(design.blocks[0].index) if design.blocks else len(design.dense)  # type: ignore[arg-type]
     s = np.zeros(n_rows)
     for b, p in zip(design.blocks, parts, strict=True):
-        s += p[b.index] if b.weight is None else p[b.index] * b.weight
+        values = b.table(p)
+        s += values[b.index] if b.weight is None else values[b.index] * b.weight
     if design.dense is not None and design.dense.shape[1]:
-        s += design.dense @ beta
+        s += (design.dense * beta).sum(axis=1)  # elementwise: a BLAS call would start OpenBLAS's spinning threads
     return s
 
 
@@ -139,15 +164,12 @@ def _group_log_softmax(s: np.ndarray, steps: Steps) -> tuple[np.ndarray, np.ndar
     return s - log_z[steps.group], log_z
 
 
-def fit_logit(design: Design, steps: Steps, *, max_iter: int = 500) -> dict[str, np.ndarray]:
+def fit_logit(design: Design, steps: Steps, *, max_iter: int = 1000) -> dict[str, np.ndarray]:
     """MAP parameters of the conditional logit; raises :class:`ModelError` when there is nothing to learn from."""
-    from scipy.optimize import minimize
-
     if steps.n_choices == 0:
         raise ModelError("cannot fit: the training orders contain no step with two or more distinct objects")
     n_dense = 0 if design.dense is None else design.dense.shape[1]
-    sizes = [b.size for b in design.blocks]
-    lam = np.concatenate([np.full(b.size, b.l2) for b in design.blocks] + [np.full(n_dense, design.dense_l2)])
+    lam = np.concatenate([np.full(b.n_params, b.l2) for b in design.blocks] + [np.full(n_dense, design.dense_l2)])
     chosen = steps.chosen.astype(float)
 
     def objective(theta: np.ndarray) -> tuple[float, np.ndarray]:
@@ -156,17 +178,16 @@ def fit_logit(design: Design, steps: Steps, *, max_iter: int = 500) -> dict[str,
         nll = -float(logp[steps.chosen].sum())
         resid = np.exp(logp) - chosen
         grads = []
-        for b, size in zip(design.blocks, sizes, strict=True):
+        for b in design.blocks:
             w = resid if b.weight is None else resid * b.weight
-            grads.append(np.bincount(b.index, weights=w, minlength=size))
+            per_value = np.bincount(b.index, weights=w, minlength=b.size)
+            grads.append(per_value if b.basis is None else (b.basis * per_value[:, None]).sum(axis=0))
         if n_dense:
-            grads.append(design.dense.T @ resid)  # type: ignore[union-attr]
+            grads.append((design.dense * resid[:, None]).sum(axis=0))  # type: ignore[index]
         grad = np.concatenate(grads) if grads else np.zeros(0)
         return nll + 0.5 * float(np.sum(lam * theta * theta)), grad + lam * theta
 
-    theta0 = np.zeros(len(lam))
-    result = minimize(objective, theta0, jac=True, method="L-BFGS-B", options={"maxiter": max_iter})
-    theta = result.x
+    theta = minimise_lbfgs(objective, np.zeros(len(lam)), max_iter=max_iter)
     if not np.all(np.isfinite(theta)):
         raise ModelError("conditional-logit fit diverged (non-finite parameters); try a larger l2 penalty")
     parts, beta = _unpack(theta, design)
@@ -175,42 +196,120 @@ def fit_logit(design: Design, steps: Steps, *, max_iter: int = 500) -> dict[str,
     return out
 
 
+def _dot(a: np.ndarray, b: np.ndarray) -> float:
+    return float((a * b).sum())
+
+
+def minimise_lbfgs(
+    fun: Callable[[np.ndarray], tuple[float, np.ndarray]],
+    x0: np.ndarray,
+    *,
+    memory: int = 10,
+    max_iter: int = 1000,
+    gtol: float = 1e-6,
+) -> np.ndarray:
+    """Minimise a smooth convex function given its value and gradient (L-BFGS, backtracking Armijo search).
+
+    Written with element-wise numpy only, on purpose: scipy's L-BFGS-B calls BLAS on tiny matrices, and a
+    multi-threaded OpenBLAS on a busy machine made each of those calls cost milliseconds of spinning threads
+    (a 50-fold slowdown measured on the shared 2-core CI machine). Stops when the largest gradient component
+    is below ``gtol * max(1, |f|)`` or the objective stops decreasing.
+    """
+    x = np.asarray(x0, dtype=float).copy()
+    f, g = fun(x)
+    history: list[tuple[np.ndarray, np.ndarray, float]] = []
+    for _ in range(max_iter):
+        if float(np.abs(g).max(initial=0.0)) <= gtol * max(1.0, abs(f)):
+            break
+        q = g.copy()
+        alphas = []
+        for s, y, rho in reversed(history):
+            a = rho * _dot(s, q)
+            q -= a * y
+            alphas.append(a)
+        if history:
+            s, y, _ = history[-1]
+            q *= _dot(s, y) / _dot(y, y)
+        else:
+            q /= max(1.0, float(np.sqrt(_dot(g, g))))
+        for (s, y, rho), a in zip(history, reversed(alphas), strict=True):
+            q += s * (a - rho * _dot(y, q))
+        d = -q
+        slope = _dot(g, d)
+        if slope >= 0:  # not a descent direction (numerical trouble): restart from steepest descent
+            history.clear()
+            d = -g / max(1.0, float(np.sqrt(_dot(g, g))))
+            slope = _dot(g, d)
+        step = 1.0
+        while True:
+            x_new = x + step * d
+            f_new, g_new = fun(x_new)
+            if np.isfinite(f_new) and f_new <= f + 1e-4 * step * slope:
+                break
+            step *= 0.5
+            if step < 1e-12:
+                return x
+        s_vec, y_vec = x_new - x, g_new - g
+        sy = _dot(s_vec, y_vec)
+        if sy > 1e-12:
+            history.append((s_vec, y_vec, 1.0 / sy))
+            if len(history) > memory:
+                history.pop(0)
+        decrease = f - f_new
+        x, f, g = x_new, f_new, g_new
+        if decrease <= 1e-12 * max(1.0, abs(f)):
+            break
+    return x
+
+
 def softmax(scores: np.ndarray) -> np.ndarray:
     """``exp(s) / sum exp(s)`` computed stably."""
     w = np.exp(scores - scores.max())
     return w / w.sum()
 
 
+Scorer = Callable[[np.ndarray, np.ndarray, float], np.ndarray]
+"""``scorer(counts (B, K), back (B, D), progress) -> scores (B, K)`` for ``B`` partial orders at once."""
+
+
 class ChoiceModel(OrderModel):
     """Shared behaviour of the conditional-logit families: distributions from scores, beam decoding.
 
-    A subclass implements :meth:`_score`, the score of each distinct candidate given what is in the box.
+    A subclass implements :meth:`_scorer`: given the distinct candidate ``types`` and the ``context`` names
+    (``types`` first, then any other object of the recent history), it returns a vectorised function that
+    scores every type for a batch of partial orders, each described by how many copies of each type are left
+    and by the context indices of its last ``context_depth_`` objects (``len(context)`` = before the start).
     ``order`` runs a beam search over the model's own log-probabilities (width ``beam_width_``; 1 = greedy),
-    so the decoded order is the most probable one the search finds, with copies counted once per type.
+    all beams scored in one call per step, so decoding 24 objects takes about a millisecond.
     """
 
     beam_width_: int = 3
+    context_depth_: int = 1
 
-    def _score(self, candidates: list[str], counts: np.ndarray, history: Sequence[str], progress: float) -> np.ndarray:
+    def _scorer(self, types: list[str], context: list[str]) -> Scorer:
         raise NotImplementedError
 
-    def _log_distribution(self, history: Sequence[str], left: Counter[str]) -> tuple[list[str], np.ndarray]:
-        candidates = sorted(left)
-        counts = np.array([left[c] for c in candidates], dtype=float)
-        done = len(history)
-        s = self._score(candidates, counts, history, done / (done + int(counts.sum())))
-        s = s - s.max()
-        return candidates, s - np.log(np.exp(s).sum())
+    def _prepare(self, objects: Sequence[str], history: Sequence[str]) -> tuple[list[str], Scorer, np.ndarray]:
+        types = sorted(set(objects))
+        depth = max(1, int(self.context_depth_))
+        recent = list(history[-depth:])
+        chosen = set(types)
+        context = types + [h for h in dict.fromkeys(recent) if h not in chosen]
+        where = {name: i for i, name in enumerate(context)}
+        back = [where[h] for h in reversed(recent)] + [len(context)] * (depth - len(recent))
+        return types, self._scorer(types, context), np.asarray(back, dtype=np.int64)
 
     def next_distribution(self, history: Sequence[str], remaining: Sequence[str]) -> dict[str, float]:
         """P(next = o) over the distinct remaining objects (positive, sums to 1)."""
         if not remaining:
             raise ModelError(f"{self.kind} model: next_distribution needs at least one remaining object")
-        candidates, logp = self._log_distribution(history, Counter(remaining))
-        p = np.exp(logp)
-        p = np.maximum(p, 1e-300)
+        left = Counter(remaining)
+        types, scorer, back = self._prepare(remaining, history)
+        counts = np.array([[left[t] for t in types]], dtype=float)
+        s = scorer(counts, back[None, :], len(history) / (len(history) + len(remaining)))[0]
+        p = np.maximum(softmax(s), 1e-300)
         p /= p.sum()
-        return dict(zip(candidates, p.tolist(), strict=True))
+        return dict(zip(types, p.tolist(), strict=True))
 
     def order(
         self,
@@ -220,23 +319,31 @@ class ChoiceModel(OrderModel):
         rng: np.random.Generator | None = None,
     ) -> list[str]:
         """The most probable order the beam finds (deterministic; ``rng`` is not used)."""
+        if not objects:
+            return []
         width = max(1, int(self.beam_width_))
-        beams: list[tuple[float, list[str], Counter[str]]] = [(0.0, [], Counter(objects))]
-        for _ in range(len(objects)):
-            grown: list[tuple[float, list[str], Counter[str]]] = []
-            for logp, seq, left in beams:
-                candidates, step = self._log_distribution([*history, *seq], left)
-                best = np.argsort(-step, kind="stable")[:width]
-                for j in best:
-                    pick = candidates[int(j)]
-                    rest = left.copy()
-                    rest[pick] -= 1
-                    if not rest[pick]:
-                        del rest[pick]
-                    grown.append((logp + float(step[j]), [*seq, pick], rest))
-            grown.sort(key=lambda b: -b[0])
-            beams = grown[:width]
-        return beams[0][1] if beams else []
+        left = Counter(objects)
+        types, scorer, back0 = self._prepare(objects, history)
+        n_types, total, done = len(types), len(objects), len(history)
+        counts = np.array([[left[t] for t in types]], dtype=float)
+        back = back0[None, :]
+        logp = np.zeros(1)
+        picks = np.zeros((1, 0), dtype=np.int64)
+        for t in range(total):
+            s = scorer(counts, back, (done + t) / (done + total))
+            s = np.where(counts > 0, s, -np.inf)
+            peak = s.max(axis=1, keepdims=True)
+            step = s - peak - np.log(np.exp(s - peak).sum(axis=1, keepdims=True))
+            grown = (logp[:, None] + step).ravel()
+            alive = np.flatnonzero(np.isfinite(grown))
+            best = alive[np.argsort(-grown[alive], kind="stable")[:width]]
+            beam, pick = np.divmod(best, n_types)
+            logp = grown[best]
+            counts = counts[beam].copy()
+            counts[np.arange(len(best)), pick] -= 1
+            back = np.concatenate([pick[:, None], back[beam, :-1]], axis=1)
+            picks = np.concatenate([picks[beam], pick[:, None]], axis=1)
+        return [types[i] for i in picks[0]]
 
 
 def field_strings(kind: str, data: Mapping[str, Any], field: str) -> list[str]:
@@ -268,3 +375,15 @@ def field_scalar(kind: str, data: Mapping[str, Any], field: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value):
         raise ModelError(f"{kind} model: field {field!r} must be a finite number, got {value!r}")
     return float(value)
+
+
+def group_normalise(weights: np.ndarray, steps: Steps) -> np.ndarray:
+    """Rescale non-negative row weights so that each choice's rows sum to 1."""
+    totals = np.add.reduceat(weights, steps.starts)
+    return weights / totals[steps.group]
+
+
+def row_probabilities(scores: np.ndarray, steps: Steps) -> np.ndarray:
+    """Softmax of row scores within each choice."""
+    logp, _ = _group_log_softmax(scores, steps)
+    return np.exp(logp)

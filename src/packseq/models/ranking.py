@@ -31,6 +31,7 @@ from packseq.models._choice import (
     Block,
     ChoiceModel,
     Design,
+    Scorer,
     build_steps,
     field_array,
     field_scalar,
@@ -108,19 +109,25 @@ class PlackettLuceModel(ChoiceModel):
             opts,
         )
 
-    def _score(self, candidates: list[str], counts: np.ndarray, history: Sequence[str], progress: float) -> np.ndarray:
+    def _scorer(self, types: list[str], context: list[str]) -> Scorer:
         n = len(self.vocabulary_)
-        idx = np.array([self.index_.get(c, n) for c in candidates])
-        last_name = history[-1] if history else None
-        last = n + 1 if last_name is None else self.index_.get(last_name, n)
-        same = np.array([c == last_name for c in candidates], dtype=float)
-        return (
-            self.utility_[idx]
-            + self.slope_[idx] * (progress - 0.5)
-            + self.transition_[last, idx]
-            + self.same_ * same
-            + self.copies_ * np.log(counts)
-        )
+        kinds = np.array([self.index_.get(c, n) for c in types])
+        rows = np.array([self.index_.get(c, n) for c in context] + [n + 1])  # last row: <start>
+        utility, slope = self.utility_[kinds], self.slope_[kinds]
+        transition = self.transition_[rows][:, kinds]
+        own = np.arange(len(types))
+
+        def score(counts: np.ndarray, back: np.ndarray, progress: float) -> np.ndarray:
+            last = back[:, 0]
+            return (
+                utility
+                + slope * (progress - 0.5)
+                + transition[last]
+                + self.same_ * (last[:, None] == own)
+                + self.copies_ * np.log(np.maximum(counts, 1.0))
+            )
+
+        return score
 
     def utility(self, obj: str) -> float:
         """The context-free utility of ``obj`` (higher = packed earlier; 0 for an unseen object)."""

@@ -1,0 +1,289 @@
+"""Attribute model: objects described by their properties, so an object never seen in training can be placed.
+
+Every object is a feature vector ``phi(o)`` from the attribute file (:mod:`packseq.models.attribute_file`):
+log mass, log volume, fragility level (standardised over the file's objects), and one-hot rigidity and shape
+classes. At each step the candidate ``o`` among the remaining objects scores
+
+    s(o | box) = w . phi(o)                           heavy, large, robust objects first (learned, not assumed)
+               + v . phi(o) * (progress - 1/2)        how that preference changes as the box fills
+               + r[o]                                 what the attributes miss about a *trained* object
+               + S[shape(last), shape(o)]             e.g. fruit tends to follow fruit (``<start>`` row first)
+               + b_same * [o == last] + b_copies * log(copies of o left)
+
+with ``P(o) ∝ exp(s(o))`` over the distinct remaining objects: a Plackett–Luce model whose utilities are a
+function of the attributes. It is fitted by penalised maximum likelihood (:mod:`packseq.models._choice`). The
+residual ``r`` is a random effect with a strong Gaussian prior: an object seen often may deviate from what
+its attributes predict, an object never seen has ``r = 0`` and is placed by its attributes alone.
+
+Names are matched exactly first, then through the BoxED catalogue (``"cracker box"`` is ``003 cracker box``);
+the model stores the attributes of every object of the file, so it can place them all without the file.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, Self
+
+import numpy as np
+
+from packseq.errors import ModelError
+from packseq.models._choice import (
+    Block,
+    ChoiceModel,
+    Design,
+    Scorer,
+    build_steps,
+    field_array,
+    field_scalar,
+    field_strings,
+    fit_logit,
+)
+from packseq.models.attribute_file import AttributeTable, ObjectAttributes, load_attributes, parse_attributes
+from packseq.models.base import Sequences, register
+
+DEFAULTS: dict[str, float] = {
+    "l2": 1.0,
+    "l2_slope": 3.0,
+    "l2_residual": 3.0,
+    "l2_shape_transition": 3.0,
+    "beam_width": 3,
+}
+"""Penalties (inverse prior variances) of each parameter group and the decoder's beam width."""
+
+
+@register
+class AttributeModel(ChoiceModel):
+    """Plackett–Luce whose utilities are a function of object attributes (plus a shrunk per-object residual)."""
+
+    kind = "attributes"
+
+    def __init__(
+        self,
+        table: AttributeTable,
+        parameters: dict[str, Any],
+        options: dict[str, float] | None = None,
+        *,
+        source: str = "",
+    ) -> None:
+        self.table_ = table
+        self.source_ = source
+        self.objects_ = sorted(table.objects)
+        self.index_ = {o: i for i, o in enumerate(self.objects_)}
+        self.shapes_ = list(table.shapes)
+        self.options_ = {**DEFAULTS, **(options or {})}
+        self.beam_width_ = int(self.options_["beam_width"])
+        self.feature_names_, raw = _raw_features(table, self.objects_)
+        self.center_ = np.asarray(parameters.get("center", raw.mean(axis=0)), dtype=float)
+        self.scale_ = np.asarray(parameters.get("scale", _scale(raw)), dtype=float)
+        self.features_ = (raw - self.center_) / self.scale_
+        k = len(self.feature_names_)
+        s = len(self.shapes_)
+        self.weights_ = np.asarray(parameters.get("weights", np.zeros(k)), dtype=float)
+        self.slope_weights_ = np.asarray(parameters.get("slope_weights", np.zeros(k)), dtype=float)
+        self.residual_ = np.asarray(parameters.get("residual", np.zeros(len(self.objects_))), dtype=float)
+        self.shape_transition_ = np.asarray(parameters.get("shape_transition", np.zeros((s + 1, s))), dtype=float)
+        self.same_ = float(parameters.get("same", 0.0))
+        self.copies_ = float(parameters.get("copies", 0.0))
+        self.trained_ = sorted(parameters.get("trained", []))
+        self.shape_of_ = np.array([self.shapes_.index(table.objects[o].shape) for o in self.objects_])
+
+    @classmethod
+    def fit(cls, sequences: Sequences, **options: Any) -> Self:
+        """Fit on orders whose objects the attribute file describes.
+
+        ``attributes``: path of an attribute file, an :class:`AttributeTable`, or ``None`` for the shipped file.
+        Other options: ``l2``, ``l2_slope``, ``l2_residual``, ``l2_shape_transition``, ``beam_width``.
+        """
+        source = options.get("attributes")
+        if isinstance(source, AttributeTable):
+            table, label = source, source.path
+        else:
+            table = load_attributes(source)
+            label = "packaged" if source is None else str(Path(source))
+        opts = {**DEFAULTS, **{k: float(v) for k, v in options.items() if k in DEFAULTS and v is not None}}
+        for key in ("l2", "l2_slope", "l2_residual", "l2_shape_transition"):
+            if not opts[key] > 0:
+                raise ModelError(f"attributes model: option {key!r} must be positive, got {opts[key]!r}")
+        model = cls(table, {}, opts, source=label)
+        keys = [[model._key(o) for o in seq] for seq in sequences]
+        if len({o for seq in keys for o in seq}) < 2:
+            raise ModelError("attributes model: training orders must contain at least two distinct objects")
+        steps = build_steps(keys, model.index_)
+        n, s = len(model.objects_), len(model.shapes_)
+        k = len(model.feature_names_)
+        same = (steps.obj == steps.last).astype(float)[:, None]
+        shape_last = np.where(steps.last == n, s, model.shape_of_[np.minimum(steps.last, n - 1)])
+        design = Design(
+            blocks=[
+                Block("weights", steps.obj, n, opts["l2"], basis=model.features_),
+                Block(
+                    "slope_weights", steps.obj, n, opts["l2_slope"], weight=steps.progress - 0.5, basis=model.features_
+                ),
+                Block("residual", steps.obj, n, opts["l2_residual"]),
+                Block(
+                    "shape_transition",
+                    shape_last * s + model.shape_of_[steps.obj],
+                    (s + 1) * s,
+                    opts["l2_shape_transition"],
+                ),
+            ],
+            dense=np.hstack([same, np.log(steps.count)[:, None]]),
+            dense_l2=opts["l2"],
+        )
+        theta = fit_logit(design, steps)
+        parameters = {
+            "center": model.center_,
+            "scale": model.scale_,
+            "weights": theta["weights"],
+            "slope_weights": theta["slope_weights"],
+            "residual": theta["residual"],
+            "shape_transition": theta["shape_transition"].reshape(s + 1, s),
+            "same": float(theta["dense"][0]),
+            "copies": float(theta["dense"][1]),
+            "trained": sorted({o for seq in keys for o in seq}),
+        }
+        assert len(parameters["weights"]) == k
+        return cls(table, parameters, opts, source=label)
+
+    def _key(self, name: str) -> str:
+        """The attribute-file key of ``name``; :class:`UnknownObjectError` (with suggestions) if it has none."""
+        return self.table_[name].name
+
+    def utility(self, obj: str) -> float:
+        """Context-free utility of ``obj`` at mid-packing (higher = packed earlier)."""
+        i = self.index_[self._key(obj)]
+        return float(self.features_[i] @ self.weights_ + self.residual_[i])
+
+    def _scorer(self, types: list[str], context: list[str]) -> Scorer:
+        idx = np.array([self.index_[self._key(c)] for c in types])
+        phi = self.features_[idx]
+        static = phi @ self.weights_ + self.residual_[idx]
+        drift = phi @ self.slope_weights_
+        n_shapes = len(self.shapes_)
+        # rows of the shape-transition table: each context object's shape, then a zero row for an object
+        # without attributes (history only), then <start>
+        table = np.vstack(
+            [self.shape_transition_[:n_shapes], np.zeros((1, n_shapes)), self.shape_transition_[n_shapes]]
+        )
+        rows = []
+        for c in context:
+            key = self.table_.key(c)
+            rows.append(n_shapes if key is None else int(self.shape_of_[self.index_[key]]))
+        rows.append(n_shapes + 1)
+        transition = table[np.array(rows)][:, self.shape_of_[idx]]
+        own = np.arange(len(types))
+
+        def score(counts: np.ndarray, back: np.ndarray, progress: float) -> np.ndarray:
+            last = back[:, 0]
+            return (
+                static
+                + drift * (progress - 0.5)
+                + transition[last]
+                + self.same_ * (last[:, None] == own)
+                + self.copies_ * np.log(np.maximum(counts, 1.0))
+            )
+
+        return score
+
+    def to_dict(self) -> dict[str, Any]:
+        """Attributes of every object, the class vocabularies, standardisation, every weight and the options."""
+        return {
+            "kind": self.kind,
+            "attributes_source": self.source_,
+            "objects": {o: self.table_.objects[o].to_dict() for o in self.objects_},
+            "classes": {
+                "shape": self.shapes_,
+                "rigidity": list(self.table_.rigidities),
+                "fragility": list(self.table_.fragilities),
+            },
+            "features": self.feature_names_,
+            "center": self.center_.tolist(),
+            "scale": self.scale_.tolist(),
+            "weights": self.weights_.tolist(),
+            "slope_weights": self.slope_weights_.tolist(),
+            "residual": self.residual_.tolist(),
+            "shape_transition": self.shape_transition_.tolist(),
+            "same": self.same_,
+            "copies": self.copies_,
+            "trained": self.trained_,
+            "options": dict(self.options_),
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Self:
+        """Inverse of :meth:`to_dict`; raises :class:`ModelError` naming the bad field."""
+        if not isinstance(data, dict):
+            raise ModelError(f"attributes model: expected an object, got {type(data).__name__}")
+        objects, classes = data.get("objects"), data.get("classes")
+        if not isinstance(objects, dict) or not objects:
+            raise ModelError("attributes model: field 'objects' must map object names to their attributes")
+        if not isinstance(classes, dict):
+            raise ModelError("attributes model: field 'classes' must declare 'shape', 'rigidity' and 'fragility'")
+        document = {
+            "classes": {
+                "shape": classes.get("shape"),
+                "rigidity": classes.get("rigidity"),
+                "fragility": {str(level): "" for level in classes.get("fragility", [])} or None,
+            },
+            "sources": {"model": "stored in the model file"},
+            "objects": [
+                {"name": name, **{f: {"value": v, "source": "model"} for f, v in values.items() if v is not None}}
+                if isinstance(values, dict)
+                else values
+                for name, values in objects.items()
+            ],
+        }
+        try:
+            table = parse_attributes(document, path="model field 'objects'")
+        except Exception as exc:  # a DataError from the attribute validator, reported as a model problem
+            raise ModelError(f"attributes model: {exc}") from None
+        n, s = len(table.objects), len(table.shapes)
+        names, _ = _raw_features(table, sorted(table.objects))
+        if data.get("features") != names:
+            raise ModelError(f"attributes model: field 'features' must be {names}, got {data.get('features')!r:.80}")
+        k = len(names)
+        trained = field_strings(cls.kind, data, "trained")
+        if not set(trained) <= set(table.objects):
+            raise ModelError(f"attributes model: field 'trained' names objects without attributes: {trained!r:.80}")
+        parameters = {
+            "center": field_array(cls.kind, data, "center", (k,)),
+            "scale": field_array(cls.kind, data, "scale", (k,)),
+            "weights": field_array(cls.kind, data, "weights", (k,)),
+            "slope_weights": field_array(cls.kind, data, "slope_weights", (k,)),
+            "residual": field_array(cls.kind, data, "residual", (n,)),
+            "shape_transition": field_array(cls.kind, data, "shape_transition", (s + 1, s)),
+            "same": field_scalar(cls.kind, data, "same"),
+            "copies": field_scalar(cls.kind, data, "copies"),
+            "trained": trained,
+        }
+        if np.any(parameters["scale"] <= 0):
+            raise ModelError("attributes model: field 'scale' must be positive")
+        options = data.get("options", {})
+        if not isinstance(options, dict):
+            raise ModelError(f"attributes model: field 'options' must be an object, got {options!r}")
+        return cls(table, parameters, options, source=str(data.get("attributes_source", "")))
+
+
+def _raw_features(table: AttributeTable, objects: Sequence[str]) -> tuple[list[str], np.ndarray]:
+    """Feature names and the unstandardised feature matrix (one row per object)."""
+    names = ["log mass", "log volume", "fragility"]
+    names += [f"rigidity={r}" for r in table.rigidities] + [f"shape={s}" for s in table.shapes]
+    rows = [_row(table.objects[o], table) for o in objects]
+    return names, np.array(rows, dtype=float).reshape(len(objects), len(names))
+
+
+def _row(obj: ObjectAttributes, table: AttributeTable) -> list[float]:
+    return [
+        float(np.log(obj.mass_g)),
+        float(np.log(obj.volume)),
+        float(obj.fragility),
+        *[float(obj.rigidity == r) for r in table.rigidities],
+        *[float(obj.shape == s) for s in table.shapes],
+    ]
+
+
+def _scale(raw: np.ndarray) -> np.ndarray:
+    """Standard deviations, 1 where a feature is constant (so standardising never divides by zero)."""
+    sd = raw.std(axis=0)
+    return np.where(sd > 1e-12, sd, 1.0)
