@@ -316,3 +316,22 @@ def test_heavy_requests_are_served(client) -> None:
     body = client.post("/v1/plan", json={"objects": ["banana", "mug"] * 25, "beam_width": 32, "max_length": None})
     assert body.status_code == 200
     assert len(body.json()["plan"]) == 50
+
+
+def test_answer_cache_only_serves_fixed_answers(model) -> None:
+    with TestClient(create_app(model)) as c:
+        first = c.post("/v1/plan", json={"objects": OBJECTS}).json()
+        again = c.post("/v1/plan", json={"objects": OBJECTS}).json()
+        assert again["plan"] == first["plan"] and again["chunks"] == first["chunks"]
+        # the same objects in another order are planned afresh, and match the planner on that order
+        from packseq.planner import Planner
+
+        reordered = list(reversed(OBJECTS))
+        assert c.post("/v1/plan", json={"objects": reordered}).json()["plan"] == Planner(model).plan(reordered).plan
+        # seedless random answers are never cached: eight 24-object shuffles are not all the same
+        many = ["cracker box", "banana", "mug", "sugar box"] * 6
+        plans = {tuple(c.post("/v1/plan", json={"objects": many, "method": "random"}).json()["plan"]) for _ in range(8)}
+        assert len(plans) > 1
+        seeded = {tuple(c.post("/v1/plan", json={"objects": many, "method": "random", "seed": 4}).json()["plan"])}
+        seeded |= {tuple(c.post("/v1/plan", json={"objects": many, "method": "random", "seed": 4}).json()["plan"])}
+        assert len(seeded) == 1

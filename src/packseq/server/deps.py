@@ -1,4 +1,4 @@
-"""Route dependencies: the per-app :class:`~packseq.server.service.Service` and bearer-token auth."""
+"""What routes need from their app: its :class:`~packseq.server.service.Service`, and bearer-token auth."""
 
 from __future__ import annotations
 
@@ -14,15 +14,15 @@ from packseq.server.service import Service
 _bearer = HTTPBearer(auto_error=False, description="The server's token (`packseq serve --token` / `PACKSEQ_TOKEN`).")
 
 
-def get_service(request: Request) -> Service:
-    """The service of the app that received the request (no globals: each app has its own)."""
+def service_of(request: Request) -> Service:
+    """The service of the app that received the request (no globals: each app has its own).
+
+    Routes take the ``Request`` and call this rather than declaring a dependency: it is cheaper per request.
+    """
     return request.app.state.service
 
 
-ServiceDep = Annotated[Service, Depends(get_service)]
-
-
-def require_token(
+async def require_token(
     request: Request,
     credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
 ) -> None:

@@ -3,9 +3,11 @@
 The routes are thin; this class does the work and holds every piece of state, so two apps built in one
 process (as tests do) share nothing.
 
-Planning a BoxED-sized request takes well under a millisecond, so it runs right on the event loop (a thread
-hop would cost more than the work). A request that may take longer (many objects, wide beams) runs in the
-thread pool instead, so it cannot stall the other connections of its worker.
+Planning a BoxED-sized request takes about a millisecond, so it runs right on the event loop (a thread hop
+would cost more than the work). A request that may take longer (many objects, wide beams) runs in the
+thread pool instead, so it cannot stall the other connections of its worker. Answers to deterministic
+requests (``beam``/``greedy``, or any method with a seed) are kept in a bounded cache keyed by the resolved
+objects, in the order given, and the options: the same object set asked again costs no planning.
 """
 
 from __future__ import annotations
@@ -29,6 +31,9 @@ T = TypeVar("T")
 
 CHAIN_METHODS = ("beam", "greedy", "random", "sample")
 _PLANNER_CACHE = 64
+_RESULT_CACHE = 4096
+"""Answers kept for repeated deterministic requests (a lab asks for the same object sets again and again)."""
+DETERMINISTIC_METHODS = frozenset({"beam", "greedy"})
 _INLINE_OBJECTS = 48
 """Requests with at most this many objects (and a beam of at most 16) run on the event loop."""
 
@@ -65,6 +70,7 @@ class Service:
         self._model_resolve: Callable[[str], str] | None = getattr(model, "resolve", None)
         self._resolved: dict[str, str] = {}
         self._planners: OrderedDict[tuple[Any, ...], Any] = OrderedDict()
+        self._results: OrderedDict[tuple[Any, ...], dict[str, Any]] = OrderedDict()
         # this process's rebuilt planning sessions: id -> (version, PlanningSession); the store is the truth
         self._live: OrderedDict[str, tuple[int, Any]] = OrderedDict()
         self._sessions_lock = threading.RLock()
@@ -145,19 +151,50 @@ class Service:
     def predict(self, names: Sequence[str], options: dict[str, Any]) -> dict[str, Any]:
         """``POST /v1/predict``."""
         start = time.perf_counter()
-        sequence = self.planner(options).predict(self.resolve(names))
-        return {"sequence": list(sequence), "elapsed_ms": _ms(start)}
+        objects = self.resolve(names)
+        key = self._result_key("predict", objects, options)
+        result = self._cached(key)
+        if result is None:
+            result = {"sequence": list(self.planner(options).predict(objects))}
+            self._keep(key, result)
+        return {**result, "elapsed_ms": _ms(start)}
 
     def plan(self, names: Sequence[str], options: dict[str, Any]) -> dict[str, Any]:
         """``POST /v1/plan``."""
         start = time.perf_counter()
-        result = self.planner(options).plan(self.resolve(names))
-        return {
-            "plan": list(result.plan),
-            "chunks": [list(c) for c in result.chunks],
-            "unreachable": list(result.unreachable),
-            "elapsed_ms": _ms(start),
-        }
+        objects = self.resolve(names)
+        key = self._result_key("plan", objects, options)
+        result = self._cached(key)
+        if result is None:
+            plan = self.planner(options).plan(objects)
+            result = {
+                "plan": list(plan.plan),
+                "chunks": [list(c) for c in plan.chunks],
+                "unreachable": list(plan.unreachable),
+            }
+            self._keep(key, result)
+        return {**result, "elapsed_ms": _ms(start)}
+
+    def _result_key(self, route: str, objects: list[str], options: dict[str, Any]) -> tuple[Any, ...] | None:
+        """Cache key of a request whose answer is fixed (deterministic method, or a seed); None otherwise."""
+        if options.get("seed") is None and options.get("method") not in DETERMINISTIC_METHODS:
+            return None
+        return (route, tuple(objects), tuple(sorted(options.items())))
+
+    def _cached(self, key: tuple[Any, ...] | None) -> dict[str, Any] | None:
+        if key is None:
+            return None
+        result = self._results.get(key)
+        if result is not None:
+            self._results.move_to_end(key)
+        return result
+
+    def _keep(self, key: tuple[Any, ...] | None, result: dict[str, Any]) -> None:
+        if key is None:
+            return
+        self._results[key] = result
+        if len(self._results) > _RESULT_CACHE:
+            self._results.popitem(last=False)
 
     # --- sessions -----------------------------------------------------------------------------------
 

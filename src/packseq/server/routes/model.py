@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 from starlette.responses import Response
 
-from packseq.server.deps import ServiceDep
+from packseq.server.deps import service_of
 from packseq.server.errors import json_response
 from packseq.server.schemas import MAX_NAME_LENGTH, ErrorResponse, ModelPublic, PredictRequest
 
@@ -17,8 +17,9 @@ _AUTH = {401: {"model": ErrorResponse, "description": "Missing or wrong bearer t
 
 
 @router.get("/model", responses=_AUTH, response_model=ModelPublic, summary="The served model")
-async def model(service: ServiceDep) -> Response:
+async def model(request: Request) -> Response:
     """Provenance and vocabulary of the model, the planning methods, request defaults and limits."""
+    service = service_of(request)
     settings = service.settings
     defaults: dict[str, Any] = {
         name: field.default for name, field in PredictRequest.model_fields.items() if name != "objects"

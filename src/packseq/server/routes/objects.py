@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 from starlette.responses import Response
 
 from packseq.catalogue import CATALOGUE
-from packseq.server.deps import ServiceDep
+from packseq.server.deps import service_of
 from packseq.server.errors import json_response
 from packseq.server.schemas import ErrorResponse, ObjectsPublic
 
@@ -16,8 +16,9 @@ _AUTH = {401: {"model": ErrorResponse, "description": "Missing or wrong bearer t
 
 
 @router.get("/objects", responses=_AUTH, response_model=ObjectsPublic, summary="The object catalogue")
-async def objects(service: ServiceDep) -> Response:
+async def objects(request: Request) -> Response:
     """The 24 BoxED objects with their aliases and whether the model knows each, then any other model objects."""
+    service = service_of(request)
     known = set(service.vocabulary)
     data = [
         {

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 from starlette.responses import Response
 
-from packseq.server.deps import ServiceDep
+from packseq.server.deps import service_of
 from packseq.server.errors import json_response
 from packseq.server.schemas import ErrorResponse, PlanResponse, PredictRequest, PredictResponse
 from packseq.server.service import is_heavy
@@ -21,16 +21,18 @@ _ERRORS = {
 
 
 @router.post("/predict", response_model=PredictResponse, responses=_ERRORS, summary="Predict the next chunk")
-async def predict(body: PredictRequest, service: ServiceDep) -> Response:
+async def predict(body: PredictRequest, request: Request) -> Response:
     """The objects to pack next, in order: one prediction (Beam-3 gives at most 3)."""
+    service = service_of(request)
     options = body.options()
     heavy = is_heavy(len(body.objects), options)
     return json_response(await service.run(heavy, service.predict, body.objects, options))
 
 
 @router.post("/plan", response_model=PlanResponse, responses=_ERRORS, summary="Plan a whole packing order")
-async def plan(body: PredictRequest, service: ServiceDep) -> Response:
+async def plan(body: PredictRequest, request: Request) -> Response:
     """Predict, pack that chunk, predict again until nothing is left; objects the chain cannot reach come last."""
+    service = service_of(request)
     options = body.options()
     heavy = is_heavy(len(body.objects), options)
     return json_response(await service.run(heavy, service.plan, body.objects, options))

@@ -9,10 +9,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from fastapi import APIRouter, Path
+from fastapi import APIRouter, Path, Request
 from starlette.responses import Response
 
-from packseq.server.deps import ServiceDep
+from packseq.server.deps import service_of
 from packseq.server.errors import json_response
 from packseq.server.schemas import ErrorResponse, PlacedRequest, PlacedResponse, SessionCreate, SessionPublic
 from packseq.server.service import is_heavy
@@ -52,8 +52,9 @@ def _public(record: SessionRecord, session: Any, idle_s: float) -> dict[str, Any
     responses={**_AUTH, **_BAD, **_FULL},
     summary="Start an episode",
 )
-async def create_session(body: SessionCreate, service: ServiceDep) -> Response:
+async def create_session(body: SessionCreate, request: Request) -> Response:
     """Plan the first chunk for the objects on the table; highlight `next[0]`."""
+    service = service_of(request)
     options = body.options()
     heavy = is_heavy(len(body.objects), options)
     record, session = await service.run(heavy, service.start_session, body.objects, options)
@@ -66,8 +67,9 @@ async def create_session(body: SessionCreate, service: ServiceDep) -> Response:
     responses={**_AUTH, **_GONE, **_BAD},
     summary="Report one placement",
 )
-async def placed(service: ServiceDep, body: PlacedRequest, session_id: str = SessionId) -> Response:
+async def placed(request: Request, body: PlacedRequest, session_id: str = SessionId) -> Response:
     """Tell the planner an object is in the box (and how high); get what to pack next."""
+    service = service_of(request)
     heavy = service.session_is_heavy(session_id)
     _record, session, replanned = await service.run(heavy, service.place, session_id, body.object, body.height)
     return json_response(
@@ -76,14 +78,16 @@ async def placed(service: ServiceDep, body: PlacedRequest, session_id: str = Ses
 
 
 @router.get("/{session_id}", response_model=SessionPublic, responses={**_AUTH, **_GONE}, summary="Read an episode")
-async def get_session(service: ServiceDep, session_id: str = SessionId) -> Response:
+async def get_session(request: Request, session_id: str = SessionId) -> Response:
     """The episode's state (also keeps it from expiring)."""
+    service = service_of(request)
     record, session = await service.run(service.session_is_heavy(session_id), service.session, session_id)
     return json_response(_public(record, session, service.settings.session_idle_s))
 
 
 @router.delete("/{session_id}", status_code=204, responses={**_AUTH, **_GONE}, summary="End an episode")
-async def delete_session(service: ServiceDep, session_id: str = SessionId) -> Response:
+async def delete_session(request: Request, session_id: str = SessionId) -> Response:
     """Forget the episode (do this when done: open sessions count against the server's limit)."""
+    service = service_of(request)
     service.delete_session(session_id)
     return Response(status_code=204)

@@ -1,0 +1,269 @@
+"""Latency and throughput of ``packseq serve`` on loopback.
+
+    .venv/bin/python bench/serve.py [--workers 2] [--requests 4000] [--concurrency 8] [--time-cap 60] [--json]
+
+Targets (issue 4): p99 under 5 ms for ``POST /v1/plan`` with the 24 BoxED objects, and at least 1,000
+requests/s with 2 workers.
+
+The script starts ``packseq serve`` in a subprocess on a free loopback port (default model, no access log)
+and drives it with a small asyncio HTTP/1.1 keep-alive client (raw sockets, so the client costs little
+of the two cores it shares with the server). Two phases per route, each a fixed request count with a time
+cap: *latency* (one connection, one request at a time: what a Unity client waiting for its answer sees)
+and *throughput* (``--concurrency`` connections kept busy). Every answer is checked (status 200, and for
+the first one the JSON body). The baselines, measured in the same run: ``GET /healthz`` on the same server
+(the cost of HTTP + uvicorn + FastAPI with no work), and the same plan computed in-process with
+``Planner.plan`` (the work with no HTTP).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import os
+import random
+import socket
+import statistics
+import subprocess
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import httpx
+
+ROOT = Path(__file__).resolve().parents[1]
+OBJECTS_24 = [
+    "002 masterchef can", "003 cracker box", "004 sugar box", "005 tomato soup can", "006 mustard bottle",
+    "007 tuna fish can", "008 pudding box", "010 potted meat can", "011 banana", "012 strawberry", "013 apple",
+    "014 lemon", "015 peach", "016 pear", "017 orange", "018 plum", "021 bleach cleanser", "025 mug",
+    "057 racquetball", "058 golf ball", "100 half egg carton", "101 bread", "102 toothbrush", "103 toothpaste",
+]  # fmt: skip
+
+
+HEALTH = "GET /healthz"
+PLAN_SAME = "POST /v1/plan (same)"
+PLAN_NEW = "POST /v1/plan (new)"
+
+
+@dataclass
+class Phase:
+    route: str
+    phase: str
+    concurrency: int
+    requests: int
+    seconds: float
+    p50_ms: float
+    p99_ms: float
+    max_ms: float
+    rps: float
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def request_bytes(method: str, path: str, body: bytes | None, port: int) -> bytes:
+    head = f"{method} {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n"
+    if body is not None:
+        head += f"Content-Type: application/json\r\nContent-Length: {len(body)}\r\n"
+    return head.encode() + b"\r\n" + (body or b"")
+
+
+async def read_response(reader: asyncio.StreamReader) -> tuple[int, bytes]:
+    head = await reader.readuntil(b"\r\n\r\n")
+    lines = head.split(b"\r\n")
+    status = int(lines[0].split(b" ", 2)[1])
+    length = 0
+    for line in lines[1:]:
+        if line[:15].lower() == b"content-length:":
+            length = int(line[15:])
+    body = await reader.readexactly(length) if length else b""
+    return status, body
+
+
+async def drive(
+    port: int, raws: list[bytes], total: int, concurrency: int, time_cap: float
+) -> tuple[list[float], float]:
+    """Send ``total`` requests (cycling through ``raws``) over ``concurrency`` keep-alive connections."""
+    latencies: list[float] = []
+    remaining = [total]
+    sent = [0]
+    deadline = time.perf_counter() + time_cap
+
+    async def connection() -> None:
+        reader, writer = await asyncio.open_connection("127.0.0.1", port)
+        sock = writer.get_extra_info("socket")
+        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        try:
+            while remaining[0] > 0 and time.perf_counter() < deadline:
+                remaining[0] -= 1
+                raw = raws[sent[0] % len(raws)]
+                sent[0] += 1
+                t0 = time.perf_counter()
+                writer.write(raw)
+                status, body = await read_response(reader)
+                latencies.append(time.perf_counter() - t0)
+                if status != 200:
+                    raise RuntimeError(f"HTTP {status}: {body[:200]!r}")
+        finally:
+            writer.close()
+
+    start = time.perf_counter()
+    await asyncio.gather(*(connection() for _ in range(concurrency)))
+    return latencies, time.perf_counter() - start
+
+
+def percentile(values: list[float], q: float) -> float:
+    ordered = sorted(values)
+    index = min(len(ordered) - 1, max(0, round(q * (len(ordered) - 1))))
+    return ordered[index]
+
+
+def run_phase(
+    port: int, route: str, raws: list[bytes], warm: list[bytes], phase: str, total: int, concurrency: int, cap: float
+) -> Phase:
+    asyncio.run(drive(port, warm, min(200, total), concurrency, cap))  # warm-up, not counted
+    latencies, seconds = asyncio.run(drive(port, raws, total, concurrency, cap))
+    ms = [x * 1000 for x in latencies]
+    return Phase(
+        route,
+        phase,
+        concurrency,
+        len(ms),
+        round(seconds, 3),
+        round(statistics.median(ms), 3),
+        round(percentile(ms, 0.99), 3),
+        round(max(ms), 3),
+        round(len(ms) / seconds, 1),
+    )
+
+
+def in_process_plan(repeat: int) -> tuple[float, float]:
+    """p50 and p99 (ms) of ``Planner.plan`` on the 24 objects, as the server calls it."""
+    from packseq.modelfile import load_model
+    from packseq.planner import Planner
+
+    planner = Planner(load_model(None))
+    planner.plan(OBJECTS_24)
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        planner.plan(OBJECTS_24)
+        times.append((time.perf_counter() - t0) * 1000)
+    return statistics.median(times), percentile(times, 0.99)
+
+
+def start_server(workers: int, port: int) -> subprocess.Popen[bytes]:
+    cmd = [sys.executable, "-c", "from packseq.cli.main import run; run()", "serve"]
+    cmd += ["--port", str(port), "--workers", str(workers), "--log-level", "error"]
+    env = {k: v for k, v in os.environ.items() if k != "PACKSEQ_TOKEN"}
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 60
+    pids = set()
+    while time.monotonic() < deadline:
+        if proc.poll() is not None:
+            raise SystemExit(f"server exited: {proc.stderr.read().decode() if proc.stderr else ''}")
+        try:
+            with httpx.Client(limits=httpx.Limits(max_keepalive_connections=0)) as http:
+                for _ in range(4 * workers):
+                    pids.add(http.get(f"http://127.0.0.1:{port}/healthz", timeout=1).json()["worker"])
+            if len(pids) >= workers:
+                return proc
+        except httpx.HTTPError:
+            pass
+        time.sleep(0.2)
+    proc.terminate()
+    raise SystemExit(f"server did not start {workers} worker(s) within 60 s (saw {len(pids)})")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--requests", type=int, default=4000, help="requests per phase")
+    parser.add_argument("--concurrency", type=int, default=8, help="connections in the throughput phase")
+    parser.add_argument("--time-cap", type=float, default=60.0, help="seconds per phase at most")
+    parser.add_argument("--json", action="store_true", help="print the figures as JSON")
+    args = parser.parse_args(argv)
+
+    port = free_port()
+    rng = random.Random(0)
+
+    def plan_request(objects: list[str]) -> bytes:
+        return request_bytes("POST", "/v1/plan", json.dumps({"objects": objects}).encode(), port)
+
+    def shuffled() -> list[str]:
+        return rng.sample(OBJECTS_24, len(OBJECTS_24))
+
+    health = [request_bytes("GET", "/healthz", None, port)]
+    same = [plan_request(OBJECTS_24)]
+    # a new order of the 24 objects for every request: the server's answer cache never hits
+    fresh = [plan_request(shuffled()) for _ in range(2 * args.requests)]
+    fresh_warm = [plan_request(shuffled()) for _ in range(200)]
+    routes = {HEALTH: (health, health), PLAN_SAME: (same, same), PLAN_NEW: (fresh, fresh_warm)}
+    proc = start_server(args.workers, port)
+    phases: list[Phase] = []
+    try:
+        # check the answer once, properly
+        answer = httpx.post(f"http://127.0.0.1:{port}/v1/plan", json={"objects": OBJECTS_24}).json()
+        if sorted(answer["plan"]) != sorted(OBJECTS_24):
+            raise SystemExit(f"/v1/plan did not order the 24 objects: {answer}")
+        for route, (raws, warm) in routes.items():
+            # the latency phase uses the first half of the fresh bodies, the throughput phase the second
+            half = raws[: args.requests] if len(raws) > 1 else raws
+            phases.append(run_phase(port, route, half, warm, "latency", args.requests, 1, args.time_cap))
+            half = raws[args.requests :] if len(raws) > 1 else raws
+            conc = args.concurrency
+            phases.append(run_phase(port, route, half, warm, "throughput", args.requests, conc, args.time_cap))
+    finally:
+        proc.terminate()
+        proc.wait(20)
+    in_p50, in_p99 = in_process_plan(2000)
+
+    by = {(p.route, p.phase): p for p in phases}
+    health_lat, health_tp = by[(HEALTH, "latency")], by[(HEALTH, "throughput")]
+    summary: dict = {
+        "workers": args.workers,
+        "concurrency": args.concurrency,
+        "phases": [asdict(p) for p in phases],
+        "in_process_plan_ms": {"p50": round(in_p50, 3), "p99": round(in_p99, 3)},
+    }
+    for route in (PLAN_SAME, PLAN_NEW):
+        lat, tp = by[(route, "latency")], by[(route, "throughput")]
+        summary[route] = {
+            "p50_ms": lat.p50_ms,
+            "p99_ms": lat.p99_ms,
+            "rps": tp.rps,
+            "ratio_p50_to_healthz": round(lat.p50_ms / health_lat.p50_ms, 2),
+            "ratio_rps_to_healthz": round(tp.rps / health_tp.rps, 2),
+            "target_p99_under_5ms": lat.p99_ms < 5.0,
+            "target_1000_rps": tp.rps >= 1000.0,
+        }
+    if args.json:
+        print(json.dumps(summary, indent=2))
+        return 0
+    print(f"packseq serve on 127.0.0.1, {args.workers} worker(s); /v1/plan with the 24 BoxED objects, Beam-3")
+    print(f"  {PLAN_SAME}: the same body every time (answered from the server's cache after the first)")
+    print(f"  {PLAN_NEW}: the 24 objects in a new order every request (never cached: a full plan each time)")
+    header = f"{'route':<22} {'phase':<11} {'conn':>4} {'requests':>8} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8}"
+    print(header + f" {'req/s':>8}")
+    for p in phases:
+        print(
+            f"{p.route:<22} {p.phase:<11} {p.concurrency:>4} {p.requests:>8} {p.p50_ms:>8.3f} {p.p99_ms:>8.3f} "
+            f"{p.max_ms:>8.2f} {p.rps:>8.0f}"
+        )
+    print(f"baseline, in-process Planner.plan(24 objects): p50 {in_p50:.3f} ms, p99 {in_p99:.3f} ms")
+    for route in (PLAN_SAME, PLAN_NEW):
+        r = summary[route]
+        print(
+            f"{route}: p50 x{r['ratio_p50_to_healthz']} of /healthz, throughput x{r['ratio_rps_to_healthz']} of "
+            f"/healthz; p99 {r['p99_ms']:.3f} ms ({'PASS' if r['target_p99_under_5ms'] else 'FAIL'} < 5 ms), "
+            f"{r['rps']:.0f} req/s ({'PASS' if r['target_1000_rps'] else 'FAIL'} >= 1000)"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
