@@ -313,6 +313,7 @@ def report_command(
     folds: int = typer.Option(5, "--folds", help="Participant-grouped folds for --evaluate."),
     methods: str | None = typer.Option(None, "--methods", help="Comma-separated methods for --evaluate."),
     figures: str = typer.Option("png", "--figures", help="How figures are embedded: png (base64) or svg (inline)."),
+    dpi: int = typer.Option(110, "--dpi", min=20, max=600, help="Resolution of the embedded PNG figures."),
     skip_invalid: bool = SKIP,
     as_json: bool = JSON,
 ) -> None:
@@ -345,6 +346,7 @@ def report_command(
             min_support=min_support,
             evaluation=evaluation,
             figure_format=figures,
+            dpi=dpi,
             title=f"packseq report: {dataset.name}",
         )
     output.parent.mkdir(parents=True, exist_ok=True)

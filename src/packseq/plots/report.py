@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import base64
 import html
+import re
 from collections import Counter
 from collections.abc import Mapping, Sequence
 from datetime import UTC, datetime
@@ -62,16 +63,23 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[Any]], *, raw: bool = 
     return f'<div class="scroll"><table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table></div>'
 
 
-def _strip_svg(svg: bytes) -> str:
-    """SVG document -> the ``<svg>`` element alone (no XML prolog or doctype), for inline HTML."""
+def _strip_svg(svg: bytes, prefix: str) -> str:
+    """SVG document -> the ``<svg>`` element alone (no XML prolog or doctype), for inline HTML.
+
+    Element ids get ``prefix`` so that several inline SVGs on one page cannot refer to each other's
+    clip paths or glyphs.
+    """
     text = svg.decode("utf-8")
     start = text.find("<svg")
-    return text[start:] if start >= 0 else text
+    text = text[start:] if start >= 0 else text
+    text = re.sub(r'\bid="([^"]+)"', rf'id="{prefix}-\1"', text)
+    text = re.sub(r'href="#([^"]+)"', rf'href="#{prefix}-\1"', text)
+    return re.sub(r"url\(#([^)]+)\)", rf"url(#{prefix}-\1)", text)
 
 
-def _embed(display: Any, fmt: str, alt: str, dpi: float) -> str:
+def _embed(display: Any, fmt: str, alt: str, dpi: float, prefix: str) -> str:
     if fmt == "svg":
-        out = _strip_svg(display.to_bytes("svg"))
+        out = _strip_svg(display.to_bytes("svg"), prefix)
     else:
         data = base64.b64encode(display.to_bytes("png", dpi=dpi)).decode("ascii")
         out = f'<img src="data:image/png;base64,{data}" alt="{_esc(alt)}">'
@@ -231,7 +239,7 @@ def build_report(
             _figure(
                 "durations",
                 "Scene durations (thesis Figure 4.9)",
-                _embed(durations, figure_format, "histogram of scene durations and duration against objects", dpi),
+                _embed(durations, figure_format, "histogram of durations; duration against objects", dpi, "durations"),
                 "Left: how long each scene took (first to last trajectory sample) with the maximum-likelihood "
                 "gamma density, scaled to counts. Right: duration against the number of objects packed with the "
                 "least-squares line; its slope is the time each object adds.",
@@ -251,7 +259,7 @@ def build_report(
         _figure(
             "placements",
             "Placement positions, seen from above (thesis Figure 4.11)",
-            _embed(three, figure_format, "top-down placement positions of three objects", dpi),
+            _embed(three, figure_format, "top-down placement positions of three objects", dpi, "placements"),
             "Each dot is where one object was put down, in metres from the box centre; x runs along the box "
             "width (0.346 m), z along its length (0.228 m); the outline is the box's inner walls to scale. The "
             "large dot is the mean and the dashed bars one standard deviation along each axis. Height is ignored.",
@@ -264,7 +272,7 @@ def build_report(
         _figure(
             "placements-all",
             "Placement positions of every object",
-            _embed(all_placements, figure_format, "top-down placement positions of every object", dpi),
+            _embed(all_placements, figure_format, "top-down positions of every object", dpi, "placements-all"),
             "The same view for every object, at one scale.",
             f"packseq plot placements {root} -o placements-all.png",
         )
@@ -275,7 +283,7 @@ def build_report(
         _figure(
             "orientations",
             "Placement orientations (thesis Figure 4.12)",
-            _embed(orientations, figure_format, "polar plots of placement rotations", dpi),
+            _embed(orientations, figure_format, "polar plots of placement rotations", dpi, "orientations"),
             "One segment per placement: the rotation about X, Y (up) and Z as Unity's Euler angles (intrinsic "
             "Y-X-Z, left-handed, degrees, clockwise positive seen from the axis's positive end), relative to the "
             "object's pose on the table at the start of its scene. Tight fans are preferred orientations.",
@@ -291,7 +299,7 @@ def build_report(
             _figure(
                 "sweep",
                 "The support threshold (thesis Figure 4.13)",
-                _embed(sweep, figure_format, "transitions, objects covered and cycles against the threshold", dpi),
+                _embed(sweep, figure_format, "transitions, objects and cycles against the threshold", dpi, "sweep"),
                 "How many transitions the chain keeps, how many objects it still reaches from the start, and how "
                 "many transitions lie on cycles, as the minimum support threshold grows; the vertical line is the "
                 "chain's threshold.",
@@ -315,7 +323,7 @@ def build_report(
         chain_summary = chain_display.summary()
         if dot_available():
             try:
-                body = _strip_svg(chain_display.render("svg"))
+                body = _strip_svg(chain_display.render("svg"), "chain")
             except PackseqError as exc:
                 body = f"<p>Graphviz failed: {_esc(exc)}</p>"
         else:

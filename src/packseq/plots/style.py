@@ -52,7 +52,7 @@ MUTED = "#666666"
 RC: dict[str, Any] = {
     "figure.dpi": 100,
     "savefig.dpi": 150,
-    "savefig.bbox": "tight",
+    "savefig.bbox": None,
     "savefig.facecolor": "white",
     "figure.facecolor": "white",
     "figure.constrained_layout.use": True,
