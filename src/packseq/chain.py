@@ -16,6 +16,7 @@ actually used, never with ``len(states) ** 2`` up front. A chain imported from t
 
 from __future__ import annotations
 
+import threading
 from collections import OrderedDict
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -28,7 +29,8 @@ from packseq.catalogue import START
 from packseq.errors import ModelError, UnknownObjectError
 from packseq.mining import Encoded, SupportTable, count_support
 
-_CACHE_BYTES = 256 * 2**20
+_CACHE_BYTES = 128 * 2**20
+"""Bound on the cached level-table arrays of one chain (16 bytes per state per cached source state)."""
 
 
 @dataclass(eq=False)
@@ -36,7 +38,8 @@ class Reach:
     """Level-table data of one source state, as dense arrays over state indices.
 
     ``level[t]`` is t's level (0: not reached), ``prob[t]`` the best shortest-path probability and
-    ``rank[t]`` its position within its level. For a computed chain the table may be partial: levels up to
+    ``rank[t]`` its position within its level for explicit tables (0 for computed ones, whose order within a
+    level is by probability, then state index). For a computed chain the table may be partial: levels up to
     ``depth`` are final, and ``exhausted`` says whether the search has finished.
     """
 
@@ -47,6 +50,7 @@ class Reach:
     exhausted: bool
     frontier: np.ndarray
     frontier_prob: np.ndarray
+    source: int = 0
 
 
 class MarkovChain:
@@ -77,8 +81,8 @@ class MarkovChain:
             raise ModelError("chain states must be unique")
         self._p = probabilities.tocsr()
         self._p.sort_indices()
-        self._counts = counts.tocsr() if counts is not None else None
-        self._pair_sequences = pair_sequences.tocsr() if pair_sequences is not None else None
+        self._counts = _aligned(counts, self._p)
+        self._pair_sequences = _aligned(pair_sequences, self._p)
         self.item_sequences: dict[str, int] = dict(item_sequences or {})
         """Sequences containing each object seen in training, pruned ones included."""
         self.n_sequences = n_sequences
@@ -87,7 +91,8 @@ class MarkovChain:
         self._explicit = explicit_levels
         n = len(self.states)
         self._cache: OrderedDict[int, Reach] = OrderedDict()
-        self._cache_size = max(64, _CACHE_BYTES // (24 * n))
+        self._lock = threading.RLock()
+        self._cache_size = max(64, _CACHE_BYTES // (16 * n))
 
     # --- construction -------------------------------------------------------------------------------
 
@@ -233,13 +238,31 @@ class MarkovChain:
 
     def transitions(self) -> Iterable[tuple[str, str, float, int | None, int | None]]:
         """``(from, to, probability, count, sequences)`` for every kept transition, by source then probability."""
-        for i, a in enumerate(self.states):
-            idx, vals = self._row(i)
-            order = np.lexsort((idx, -vals))
-            for j, p in zip(idx[order].tolist(), vals[order].tolist(), strict=True):
-                count = int(self._counts[i, j]) if self._counts is not None else None
-                seqs = int(self._pair_sequences[i, j]) if self._pair_sequences is not None else None
-                yield a, self.states[j], float(p), count, seqs
+        p = self._p
+        rows = np.repeat(np.arange(len(self.states)), np.diff(p.indptr))
+        order = np.lexsort((p.indices, -p.data, rows))
+        none = [None] * p.nnz
+        counts = self._counts.data[order].tolist() if self._counts is not None else none
+        seqs = self._pair_sequences.data[order].tolist() if self._pair_sequences is not None else none
+        states = self.states
+        for i, j, prob, c, s in zip(
+            rows[order].tolist(), p.indices[order].tolist(), p.data[order].tolist(), counts, seqs, strict=True
+        ):
+            yield states[i], states[j], prob, c, s
+
+    def report(self) -> Any:
+        """Guideline check of this chain (:class:`packseq.mining.SweepRow`): reachability and cycles."""
+        from packseq.mining import transition_report
+
+        coo = self._p.tocoo()
+        return transition_report(
+            self.min_support if self.min_support is not None else float("nan"),
+            len(self.vocabulary),
+            len(self.states) - 1,
+            coo.row.astype(np.int64),
+            coo.col.astype(np.int64),
+            len(self.states),
+        )
 
     @property
     def probability_matrix(self) -> csr_matrix:
@@ -258,30 +281,41 @@ class MarkovChain:
         reach = self.reach(i, complete=True)
         out: list[list[tuple[str, float]]] = [[] for _ in range(reach.depth)]
         hit = np.flatnonzero(reach.level)
-        order = np.lexsort((reach.rank[hit], reach.level[hit]))
+        order = np.lexsort((hit, -reach.prob[hit], reach.rank[hit], reach.level[hit]))
         for j in hit[order].tolist():
             out[int(reach.level[j]) - 1].append((self.states[j], float(reach.prob[j])))
         return [lv for lv in out if lv]
 
-    def reach(self, source: int, *, complete: bool = False, targets: np.ndarray | None = None) -> Reach:
+    def reach(
+        self, source: int, *, complete: bool = False, targets: np.ndarray | None = None, lazy: bool = False
+    ) -> Reach:
         """Level-table arrays of state index ``source``, computed far enough to be final for ``targets``.
 
-        With ``complete`` the whole table is built; otherwise the search stops as soon as every target has a
-        level (or nothing more is reachable). Results are cached and resumed on the next call.
+        With ``complete`` the whole table is built; with ``lazy`` nothing more than what is cached (grow it
+        with :meth:`expand`); otherwise the search stops as soon as every target has a level (or nothing more
+        is reachable). Results are cached (least recently used dropped first) and resumed on the next call.
         """
-        reach = self._cache.get(source)
-        if reach is None:
-            reach = self._explicit_reach(source) if self._explicit is not None else self._new_reach(source)
-            self._cache[source] = reach
-            if len(self._cache) > self._cache_size:
-                self._cache.popitem(last=False)
-        else:
-            self._cache.move_to_end(source)
-        while not reach.exhausted:
-            if not complete and targets is not None and bool(np.all(reach.level[targets] > 0)):
-                break
-            self._expand(reach)
-        return reach
+        with self._lock:
+            reach = self._cache.get(source)
+            if reach is None:
+                reach = self._explicit_reach(source) if self._explicit is not None else self._new_reach(source)
+                self._cache[source] = reach
+                if len(self._cache) > self._cache_size:
+                    self._cache.popitem(last=False)
+            else:
+                self._cache.move_to_end(source)
+            while not lazy and not reach.exhausted:
+                if not complete and targets is not None and bool(np.all(reach.level[targets] > 0)):
+                    break
+                self._expand(reach)
+            return reach
+
+    def expand(self, reach: Reach) -> bool:
+        """Add at least one level to a partial table; False when nothing more is reachable."""
+        with self._lock:
+            if not reach.exhausted:
+                self._expand(reach)
+            return not reach.exhausted
 
     def _new_reach(self, source: int) -> Reach:
         n = len(self.states)
@@ -293,6 +327,7 @@ class MarkovChain:
             exhausted=False,
             frontier=np.array([source], dtype=np.int64),
             frontier_prob=np.ones(1),
+            source=source,
         )
 
     def _expand(self, reach: Reach) -> None:
@@ -313,17 +348,15 @@ class MarkovChain:
         if tgt.size == 0:
             reach.exhausted = True
             return
-        best = np.zeros(len(self.states))
+        best = reach.prob  # new states have 0 there: the running maximum lands in place
         np.maximum.at(best, tgt, prob)
-        tgt = np.unique(tgt)
-        prob = best[tgt]
-        order = np.lexsort((tgt, -prob))
-        tgt, prob = tgt[order], prob[order]
         reach.depth += 1
-        reach.level[tgt] = reach.depth
-        reach.prob[tgt] = prob
-        reach.rank[tgt] = np.arange(tgt.size)
-        reach.frontier, reach.frontier_prob = tgt, prob
+        reach.level[tgt] = reach.depth  # duplicates write the same value
+        if tgt.size > 64:
+            tgt = np.flatnonzero(reach.level == reach.depth)
+        else:
+            tgt = np.array(sorted(set(tgt.tolist())), dtype=np.int64)
+        reach.frontier, reach.frontier_prob = tgt, best[tgt]
 
     def _explicit_reach(self, source: int) -> Reach:
         """Arrays from an explicit table: a state listed twice keeps its first (lowest-level) entry."""
@@ -337,7 +370,7 @@ class MarkovChain:
                 if level[j] == 0:
                     level[j], prob[j], rank[j] = k, p, r
         empty = np.zeros(0, dtype=np.int64)
-        return Reach(level, prob, rank, len(table), True, empty, np.zeros(0))
+        return Reach(level, prob, rank, len(table), True, empty, np.zeros(0), source)
 
     def reachable_from_start(self) -> frozenset[str]:
         """Objects some path from ``<start>`` reaches."""
@@ -369,6 +402,20 @@ class MarkovChain:
     def from_dict(cls, data: Mapping[str, Any], *, where: str = "chain") -> MarkovChain:
         """Inverse of :meth:`to_dict`; raises :class:`ModelError` naming the field that is wrong."""
         return _chain_from_dict(cls, data, where)
+
+
+def _aligned(matrix: csr_matrix | None, pattern: csr_matrix) -> csr_matrix | None:
+    """``matrix`` with exactly ``pattern``'s sparsity (so their ``data`` arrays line up), or ``None``."""
+    if matrix is None:
+        return None
+    m = matrix.tocsr().copy()
+    m.sort_indices()
+    if m.nnz == pattern.nnz and np.array_equal(m.indptr, pattern.indptr) and np.array_equal(m.indices, pattern.indices):
+        return m
+    # pick values at the pattern's positions (entries outside it are dropped: they have no probability)
+    rows = np.repeat(np.arange(pattern.shape[0]), np.diff(pattern.indptr))
+    values = np.asarray(m[rows, pattern.indices]).ravel()
+    return csr_matrix((values, pattern.indices.copy(), pattern.indptr.copy()), shape=pattern.shape)
 
 
 def _normalise(counts: csr_matrix) -> csr_matrix:

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -41,67 +42,119 @@ from packseq.errors import InputError
 _START = -1
 
 
+class _Row:
+    """The targets of one query found so far from one source, sorted by (level, rank): final up to ``depth``."""
+
+    __slots__ = ("depth", "done", "entries", "missing", "reach")
+
+    def __init__(self, reach: Any, missing: list[tuple[int, int]]) -> None:
+        self.reach = reach
+        self.entries: list[tuple[int, int, float]] = []
+        self.missing = missing  # (local index, state index) not yet found
+        self.depth = 0
+        self.done = False
+
+
 class Query:
     """A chain restricted to one multiset of objects (names as the chain spells them).
 
     ``names[j]`` is the j-th distinct object (first-seen order) and ``counts[j]`` its copies. Names the chain
-    has no state for are kept: no level table reaches them.
+    has no state for are kept: no level table reaches them. Level tables are grown only as far as the
+    decoder needs (the first level holding a remaining object), so a query on a huge chain stays cheap.
     """
 
     def __init__(self, chain: MarkovChain, objects: Sequence[str]) -> None:
         if isinstance(objects, str):
             raise InputError(f"objects must be a list of names, got the string {objects!r}")
         self.chain = chain
-        first: dict[str, int] = {}
+        position: dict[str, int] = {}
         counts: list[int] = []
         for name in objects:
-            j = first.setdefault(name, len(first))
+            j = position.setdefault(name, len(position))
             if j == len(counts):
                 counts.append(0)
             counts[j] += 1
-        self.names: list[str] = list(first)
+        self.names: list[str] = list(position)
+        self.position = position
+        """Local index of each distinct name."""
         self.counts: tuple[int, ...] = tuple(counts)
         index = chain._index
         self._state = [index.get(n, -1) for n in self.names]
-        self._known = np.array([s for s in self._state if s > 0], dtype=np.int64)
-        self._local = [j for j, s in enumerate(self._state) if s > 0]
-        self._orders: dict[int, list[tuple[int, int, float]]] = {}
+        self._targets = [(j, s) for j, s in enumerate(self._state) if s > 0]
+        self._rows: dict[int, _Row] = {}
+
+    def _row(self, source: int) -> _Row:
+        row = self._rows.get(source)
+        if row is None:
+            state = 0 if source == _START else self._state[source]
+            reach = self.chain.reach(state, lazy=True) if state >= 0 and self._targets else None
+            row = _Row(reach, list(self._targets) if reach is not None else [])
+            row.done = reach is None
+            self._rows[source] = row
+            if reach is not None:
+                self._refresh(row)
+        return row
+
+    def _refresh(self, row: _Row) -> None:
+        """Move the targets the (shared, cached) table now covers into the row."""
+        reach = row.reach
+        with self.chain._lock:
+            depth, exhausted = reach.depth, reach.exhausted
+            if depth > row.depth and row.missing:
+                states = np.array([s for _, s in row.missing], dtype=np.int64)
+                level = reach.level[states]
+                hit = np.flatnonzero(level > 0)
+                if hit.size:
+                    prob = reach.prob[states[hit]].tolist()
+                    rank = reach.rank[states[hit]].tolist()
+                    lv = level[hit].tolist()
+                    found = [
+                        (lv[i], rank[i], -prob[i], row.missing[h][1], row.missing[h][0], prob[i])
+                        for i, h in enumerate(hit.tolist())
+                    ]
+                    found.sort()  # level, then level-table order: rank (explicit tables) or probability, index
+                    row.entries.extend((j, k, p) for k, _, _, _, j, p in found)  # all beyond the old depth
+                    keep = np.ones(len(row.missing), dtype=bool)
+                    keep[hit] = False
+                    row.missing = [m for m, k in zip(row.missing, keep.tolist(), strict=True) if k]
+            row.depth = depth
+            row.done = exhausted or not row.missing
+
+    def frontier(self, source: int, remaining: Sequence[int]) -> tuple[int, list[tuple[int, float]]]:
+        """The smallest level of ``source``'s table holding a remaining object, and those objects in level
+        order as ``(local index, probability)``; ``(0, [])`` when none is reachable."""
+        row = self._row(source)
+        while True:
+            best = 0
+            out: list[tuple[int, float]] = []
+            for j, k, p in row.entries:
+                if remaining[j]:
+                    if not best:
+                        best = k
+                    elif k != best:
+                        break
+                    out.append((j, p))
+            if best:
+                return best, out
+            if row.done:
+                return 0, []
+            self._grow(row)
+
+    def _grow(self, row: _Row) -> None:
+        if row.reach.depth <= row.depth:
+            self.chain.expand(row.reach)
+        self._refresh(row)
 
     def order(self, source: int) -> list[tuple[int, int, float]]:
-        """``(target, level, probability)`` for the targets reachable from local ``source``, by level then rank."""
-        cached = self._orders.get(source)
-        if cached is not None:
-            return cached
-        state = 0 if source == _START else self._state[source]
-        out: list[tuple[int, int, float]] = []
-        if state >= 0 and self._known.size:
-            reach = self.chain.reach(state, targets=self._known)
-            level = reach.level[self._known].tolist()
-            prob = reach.prob[self._known].tolist()
-            rank = reach.rank[self._known].tolist()
-            rows = [(level[i], rank[i], j, prob[i]) for i, j in enumerate(self._local) if level[i] > 0]
-            rows.sort()
-            out = [(j, k, p) for k, _, j, p in rows]
-        self._orders[source] = out
-        return out
+        """``(target, level, probability)`` for every target reachable from local ``source``, by level then rank."""
+        row = self._row(source)
+        while not row.done:
+            self._grow(row)
+        return list(row.entries)
 
     def reachable_from_start(self) -> set[int]:
         """Local indices some path from ``<start>`` reaches."""
         return {j for j, _, _ in self.order(_START)}
-
-
-def _frontier(order: list[tuple[int, int, float]], remaining: Sequence[int]) -> tuple[int, list[tuple[int, float]]]:
-    """The smallest level holding a remaining object, and those objects in level-table order (0, [] if none)."""
-    best = 0
-    out: list[tuple[int, float]] = []
-    for j, k, p in order:
-        if remaining[j]:
-            if not best:
-                best = k
-            elif k != best:
-                break
-            out.append((j, p))
-    return best, out
 
 
 @dataclass(frozen=True)
@@ -133,7 +186,7 @@ def beam_decode(
             if max_length is not None and len(seq) >= max_length:
                 steps.append((0, []))
                 continue
-            k, cand = _frontier(query.order(last), left)
+            k, cand = query.frontier(last, left)
             steps.append((k, cand))
             if k and (not best or k < best):
                 best = k
@@ -161,7 +214,7 @@ def greedy_decode(query: Query, remaining: Sequence[int] | None = None, *, max_l
     prob = 1.0
     last = _START
     while max_length is None or len(seq) < max_length:
-        k, cand = _frontier(query.order(last), left)
+        k, cand = query.frontier(last, left)
         if not k:
             break
         j, p = max(cand, key=lambda c: c[1])
@@ -190,7 +243,7 @@ def sample_decode(
     prob = 1.0
     last = _START
     while max_length is None or len(seq) < max_length:
-        k, cand = _frontier(query.order(last), left)
+        k, cand = query.frontier(last, left)
         if not k:
             break
         probs = np.array([p for _, p in cand])

@@ -74,21 +74,6 @@ def encode(sequences: Iterable[Sequence[str]] | Encoded) -> Encoded:
     return Encoded(tuple(items), remap[raw].astype(np.int32), offsets)
 
 
-def _distinct_counts(key: np.ndarray, group: np.ndarray, n_groups: int) -> tuple[np.ndarray, np.ndarray]:
-    """For each distinct ``key``: how many distinct ``group`` values it occurs with. ``group`` < ``n_groups``."""
-    if key.size == 0:
-        return key, key
-    kmax = int(key.max()) + 1
-    if kmax < (1 << 62) // max(n_groups, 1):
-        combined = np.unique(key * n_groups + group)
-        return np.unique(combined // n_groups, return_counts=True)
-    order = np.lexsort((group, key))
-    k, g = key[order], group[order]
-    new = np.ones(k.size, dtype=bool)
-    new[1:] = (k[1:] != k[:-1]) | (g[1:] != g[:-1])
-    return np.unique(k[new], return_counts=True)
-
-
 @dataclass(frozen=True, eq=False)
 class SupportTable:
     """Item and pair counts over a set of sequences, before any threshold.
@@ -146,7 +131,7 @@ class SupportTable:
 
 
 def count_support(sequences: Iterable[Sequence[str]] | Encoded) -> SupportTable:
-    """Count items and consecutive pairs in one vectorised pass."""
+    """Count items and consecutive pairs with a few sorts over integer keys (memory: ~20 bytes per token)."""
     enc = encode(sequences)
     offsets = enc.offsets
     lengths = np.diff(offsets)
@@ -154,24 +139,34 @@ def count_support(sequences: Iterable[Sequence[str]] | Encoded) -> SupportTable:
     n = int(nonempty.sum())
     n_items = len(enc.items)
     n_states = n_items + 1
-    # renumber sequences so that only non-empty ones count
-    seq_ids = np.cumsum(nonempty) - 1
-    seq_of = np.repeat(seq_ids, lengths)
-    state = enc.codes.astype(np.int64) + 1
+    seq_of = np.repeat((np.cumsum(nonempty) - 1).astype(np.int32), lengths)  # only non-empty ones count
+    codes = enc.codes
 
-    item_codes, item_counts = _distinct_counts(state - 1, seq_of, max(n, 1))
-    item_sequences = np.zeros(n_items, dtype=np.int64)
-    item_sequences[item_codes] = item_counts
+    # items: distinct (item, sequence) keys
+    key = codes.astype(np.int64)
+    key *= max(n, 1)
+    key += seq_of
+    key.sort()
+    distinct = _first_flags(key)
+    item_sequences = np.bincount(key[distinct] // max(n, 1), minlength=n_items).astype(np.int64)
+    del key, distinct
 
+    # pairs in state space (<start> = 0): the first item of each sequence, then consecutive items
     same = seq_of[1:] == seq_of[:-1]
-    firsts = state[offsets[:-1][nonempty]]
-    src = np.concatenate((np.zeros(n, dtype=np.int64), state[:-1][same]))
-    dst = np.concatenate((firsts, state[1:][same]))
-    sid = np.concatenate((np.arange(n, dtype=np.int64), seq_of[1:][same]))
-    pair_key = src * n_states + dst
-    keys, counts = np.unique(pair_key, return_counts=True)
-    seq_keys, seq_counts = _distinct_counts(pair_key, sid, max(n, 1))
-    assert np.array_equal(keys, seq_keys)
+    starts = offsets[:-1][nonempty]
+    pair = np.empty(n + int(same.sum()), dtype=np.int64)
+    pair[:n] = codes[starts].astype(np.int64) + 1
+    tail = codes[:-1][same].astype(np.int64) + 1
+    tail *= n_states
+    tail += codes[1:][same]
+    tail += 1
+    pair[n:] = tail
+    del tail
+    sid = np.empty(pair.size, dtype=np.int64)
+    sid[:n] = np.arange(n)
+    sid[n:] = seq_of[1:][same]
+    del same, seq_of
+    keys, counts, seq_counts = _pair_counts(pair, sid, n)
     return SupportTable(
         items=enc.items,
         n_sequences=n,
@@ -179,9 +174,43 @@ def count_support(sequences: Iterable[Sequence[str]] | Encoded) -> SupportTable:
         item_sequences=item_sequences,
         pair_src=(keys // n_states).astype(np.int32),
         pair_dst=(keys % n_states).astype(np.int32),
-        pair_count=counts.astype(np.int64),
-        pair_sequences=seq_counts.astype(np.int64),
+        pair_count=counts,
+        pair_sequences=seq_counts,
     )
+
+
+def _first_flags(sorted_values: np.ndarray) -> np.ndarray:
+    flags = np.empty(sorted_values.size, dtype=bool)
+    if sorted_values.size:
+        flags[0] = True
+        np.not_equal(sorted_values[1:], sorted_values[:-1], out=flags[1:])
+    return flags
+
+
+def _pair_counts(pair: np.ndarray, sid: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Distinct pair keys, their occurrences, and the number of distinct sequences each occurs in."""
+    if pair.size == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty, empty
+    n = max(n, 1)
+    if int(pair.max()) < (1 << 62) // n:
+        combined = pair * n
+        combined += sid
+        del pair, sid
+        combined.sort()
+        pk = combined // n
+        in_seq = _first_flags(combined)
+        del combined
+    else:  # keys too large to combine: sort by (pair, sequence) instead
+        order = np.lexsort((sid, pair))
+        pk, s = pair[order], sid[order]
+        in_seq = _first_flags(pk) | np.concatenate(([True], s[1:] != s[:-1]))
+    run = _first_flags(pk)
+    starts = np.flatnonzero(run)
+    keys = pk[starts]
+    counts = np.diff(np.append(starts, pk.size)).astype(np.int64)
+    seq_counts = np.add.reduceat(in_seq.astype(np.int64), starts)
+    return keys, counts, seq_counts
 
 
 @dataclass(frozen=True)
@@ -216,13 +245,21 @@ class SweepRow:
 
 def graph_report(table: SupportTable, min_support: float, *, self_loops: bool = True) -> SweepRow:
     """The :class:`SweepRow` for one threshold."""
+    keep = table.kept_pairs(min_support, self_loops=self_loops)
+    src, dst = table.pair_src[keep].astype(np.int64), table.pair_dst[keep].astype(np.int64)
+    items_kept = int(table.kept_items(min_support).sum())
+    return transition_report(min_support, len(table.items), items_kept, src, dst, len(table.items) + 1)
+
+
+def transition_report(
+    min_support: float, objects: int, items_kept: int, src: np.ndarray, dst: np.ndarray, n_states: int
+) -> SweepRow:
+    """The :class:`SweepRow` of a transition graph over states ``0..n_states-1`` (0 = ``<start>``); objects
+    beyond the graph's states (pruned ones) count as having no transitions."""
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import breadth_first_order, connected_components
 
-    n_items = len(table.items)
-    n_states = n_items + 1
-    keep = table.kept_pairs(min_support, self_loops=self_loops)
-    src, dst = table.pair_src[keep].astype(np.int64), table.pair_dst[keep].astype(np.int64)
+    missing = objects - (n_states - 1)
     loops = src == dst
     s, d = src[~loops], dst[~loops]
     has_out = np.zeros(n_states, dtype=bool)
@@ -237,13 +274,13 @@ def graph_report(table: SupportTable, min_support: float, *, self_loops: bool = 
     cyclic = sizes >= 2
     return SweepRow(
         min_support=float(min_support),
-        objects=n_items,
-        items_kept=int(table.kept_items(min_support).sum()),
-        transitions=int(keep.sum()),
+        objects=objects,
+        items_kept=items_kept,
+        transitions=int(src.size),
         self_loops=int(loops.sum()),
-        no_outgoing=int((~has_out[1:]).sum()),
-        no_incoming=int((~has_in[1:]).sum()),
-        unreachable=int((~reached[1:]).sum()),
+        no_outgoing=int((~has_out[1:]).sum()) + missing,
+        no_incoming=int((~has_in[1:]).sum()) + missing,
+        unreachable=int((~reached[1:]).sum()) + missing,
         cyclic_components=int(cyclic.sum()),
         cyclic_states=int(sizes[cyclic].sum()),
         cyclic_transitions=int((labels[s] == labels[d]).sum() if s.size else 0),

@@ -27,6 +27,7 @@ from packseq import __version__
 from packseq.catalogue import CATALOGUE, START, resolve, resolve_in_vocabulary
 from packseq.chain import MarkovChain
 from packseq.errors import ModelError, PackseqError, UnknownObjectError
+from packseq.mining import Encoded, count_support
 from packseq.models.base import OrderModel
 from packseq.sequences import SequenceSource, content_hash
 
@@ -70,6 +71,11 @@ class Model:
         """
         if self.names == "catalogue":
             return resolve(name)
+        known = self.__dict__.get("_known")
+        if known is None or len(known) != len(self.vocabulary):
+            known = self.__dict__["_known"] = frozenset(self.vocabulary)
+        if name in known:
+            return name
         try:
             return resolve_in_vocabulary(name, self.vocabulary)
         except UnknownObjectError:
@@ -93,7 +99,7 @@ def _names_mode(vocabulary: Sequence[str], kind: str) -> str:
 
 
 def train_model(
-    sequences: Sequence[Sequence[str]] | SequenceSource,
+    sequences: Sequence[Sequence[str]] | SequenceSource | Encoded,
     *,
     min_support: float = 0.032,
     self_loops: bool = True,
@@ -111,13 +117,16 @@ def train_model(
 
     if isinstance(sequences, SequenceSource):
         source = sequences
-        sequences = sequences.sequences
-    seqs = [tuple(s) for s in sequences if len(s)]
-    if not seqs:
-        raise ModelError(f"cannot train on {getattr(source, 'name', source)!r}: it holds no non-empty sequence")
-    name, kind = (source.name, source.kind) if isinstance(source, SequenceSource) else (str(source), "sequences")
-    chain = MarkovChain.fit(seqs, min_support=min_support, self_loops=self_loops)
+    elif isinstance(sequences, Encoded):
+        source = SequenceSource(None, str(source), "sequences", encoded=sequences)
+    else:
+        source = SequenceSource([tuple(s) for s in sequences], str(getattr(source, "name", source)), "sequences")
+    table = count_support(source.encoded)
+    if not table.n_sequences:
+        raise ModelError(f"cannot train on {source.name!r}: it holds no non-empty sequence")
+    chain = MarkovChain.fit(table, min_support=min_support, self_loops=self_loops)
     kinds = models.available() if families is None else list(families)
+    seqs = [s for s in source.sequences if s] if kinds else []
     fitted: dict[str, OrderModel] = {}
     skipped: dict[str, str] = {}
     for k in kinds:
@@ -131,11 +140,12 @@ def train_model(
             skipped[k] = str(exc)
             warnings.warn(f"model family {k!r} not trained: {exc}", stacklevel=2)
     vocabulary = chain.vocabulary
+    kind = source.kind
     provenance: dict[str, Any] = {
-        "source": name,
+        "source": source.name,
         "source_kind": kind,
-        "sequences": len(seqs),
-        "content_hash": content_hash(seqs),
+        "sequences": table.n_sequences,
+        "content_hash": content_hash(source),
         "packseq_version": __version__,
         "created": _dt.datetime.now(_dt.UTC).replace(microsecond=0).isoformat(),
     }

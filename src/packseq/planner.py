@@ -164,14 +164,14 @@ class Planner:
         query = Query(self.model.chain, names)
         reachable = query.reachable_from_start()
         left = [c if j in reachable else 0 for j, c in enumerate(query.counts)]
-        unreachable = [n for n in names if query.names.index(n) not in reachable]
+        unreachable = [n for n in names if query.position[n] not in reachable]
         chunks: list[list[str]] = []
         while any(left):
             chunk = self._chain_chunk(query, left, rng)
             if not chunk:  # cannot happen for objects reachable from <start>; never loop forever
                 break
             for name in chunk:
-                left[query.names.index(name)] -= 1
+                left[query.position[name]] -= 1
             chunks.append(chunk)
         stuck = [n for j, n in enumerate(query.names) for _ in range(left[j])]
         tail = stuck + unreachable
@@ -208,7 +208,7 @@ class PlanningSession:
         self._query = Query(planner.model.chain, objects) if planner.uses_chain else None
         if self._query is not None:
             reach = self._query.reachable_from_start()
-            self.unreachable = [o for o in objects if self._query.names.index(o) not in reach]
+            self.unreachable = [o for o in objects if self._query.position[o] not in reach]
         self._chunk: list[str] = []
         self._new_chunk()
 
@@ -245,10 +245,10 @@ class PlanningSession:
             q = self._query
             counts = [0] * len(q.names)
             for o in self._left:
-                counts[q.names.index(o)] += 1
+                counts[q.position[o]] += 1
             for o in self.unreachable:
                 if o in self._left:
-                    counts[q.names.index(o)] = 0
+                    counts[q.position[o]] = 0
             chunk = p._chain_chunk(q, counts, self._rng) if any(counts) else []
             if not chunk:  # only unreachable objects are left: the documented fallback order
                 chunk = p._cut([o for o in self._left])[0]

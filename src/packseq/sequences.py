@@ -12,29 +12,62 @@ from __future__ import annotations
 
 import hashlib
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from packseq.errors import InputError
+from packseq.mining import Encoded, encode
 
 SEQUENCE_SUFFIXES = (".jsonl", ".csv", ".parquet")
 
 
-@dataclass(frozen=True, eq=False)
 class SequenceSource:
-    """Sequences plus where they came from (for model provenance)."""
+    """Sequences plus where they came from (for model provenance).
 
-    sequences: list[tuple[str, ...]]
-    name: str
-    """Folder or file name, e.g. ``"Dataset"`` or ``"orders.jsonl"``."""
-    kind: str
-    """``"boxed"``, ``"jsonl"``, ``"csv"`` or ``"parquet"``."""
-    path: Path
+    Held either as tuples of names or integer-coded (:class:`packseq.mining.Encoded`, what big sequence
+    files are read into); each form is derived from the other on first use.
+    """
+
+    def __init__(
+        self,
+        sequences: list[tuple[str, ...]] | None = None,
+        name: str = "sequences",
+        kind: str = "sequences",
+        path: Path | None = None,
+        *,
+        encoded: Encoded | None = None,
+    ) -> None:
+        if sequences is None and encoded is None:
+            raise ValueError("SequenceSource needs sequences or encoded")
+        self._sequences = sequences
+        self._encoded = encoded
+        self.name = name
+        """Folder or file name, e.g. ``"Dataset"`` or ``"orders.jsonl"``."""
+        self.kind = kind
+        """``"boxed"``, ``"jsonl"``, ``"csv"``, ``"parquet"`` (or ``"sequences"`` for in-memory data)."""
+        self.path = path
+
+    @property
+    def sequences(self) -> list[tuple[str, ...]]:
+        """The sequences as tuples of names."""
+        if self._sequences is None:
+            assert self._encoded is not None
+            self._sequences = self._encoded.sequences()
+        return self._sequences
+
+    @property
+    def encoded(self) -> Encoded:
+        """The sequences integer-coded (items sorted by name)."""
+        if self._encoded is None:
+            self._encoded = encode(self.sequences)
+        return self._encoded
 
     def __len__(self) -> int:
-        return len(self.sequences)
+        return len(self._encoded) if self._encoded is not None else len(self.sequences)
+
+    def __repr__(self) -> str:
+        return f"SequenceSource({self.name!r}, kind={self.kind!r}, {len(self)} sequences)"
 
 
 def read_sequences(path: str | Path) -> SequenceSource:
@@ -50,7 +83,7 @@ def read_sequences(path: str | Path) -> SequenceSource:
     if suffix == ".jsonl":
         return SequenceSource(_read_jsonl(path), path.name, "jsonl", path)
     if suffix in (".csv", ".parquet"):
-        return SequenceSource(_read_table(path, suffix), path.name, suffix[1:], path)
+        return SequenceSource(None, path.name, suffix[1:], path, encoded=_read_table(path, suffix))
     raise InputError(f"{path}: unknown source type {suffix!r}; expected a BoxED folder or .jsonl/.csv/.parquet")
 
 
@@ -72,7 +105,8 @@ def _read_jsonl(path: Path) -> list[tuple[str, ...]]:
     return out
 
 
-def _read_table(path: Path, suffix: str) -> list[tuple[str, ...]]:
+def _read_table(path: Path, suffix: str) -> Encoded:
+    """Read ``sequence_id, position, object`` rows straight into integer codes (no per-row Python objects)."""
     import pandas as pd
 
     columns = ["sequence_id", "position", "object"]
@@ -80,46 +114,59 @@ def _read_table(path: Path, suffix: str) -> list[tuple[str, ...]]:
         if suffix == ".csv":
             frame = pd.read_csv(path, dtype={"object": str}, keep_default_na=False)
         else:
-            frame = pd.read_parquet(path)
+            frame = pd.read_parquet(path, columns=None)
     except Exception as exc:  # pandas/pyarrow raise many types for a bad file
         raise InputError(f"{path}: cannot read as {suffix[1:]} ({type(exc).__name__}: {exc})") from None
     missing = [c for c in columns if c not in frame.columns]
     if missing:
         raise InputError(f"{path}: missing column(s) {', '.join(missing)}; expected columns {', '.join(columns)}")
-    objects = frame["object"]
-    bad = objects.map(lambda v: not isinstance(v, str) or not v).to_numpy()
-    if bad.any():
-        row = int(np.flatnonzero(bad)[0])
-        raise InputError(f"{path}: row {row + 1}: column 'object' must be a non-empty name, got {objects.iloc[row]!r}")
-    position = pd.to_numeric(frame["position"], errors="coerce")
-    if position.isna().any():
-        row = int(np.flatnonzero(position.isna().to_numpy())[0])
+    try:
+        obj_codes, names = pd.factorize(frame["object"], sort=True, use_na_sentinel=True)
+    except TypeError:
+        raise InputError(f"{path}: column 'object' mixes names with other values; expected names only") from None
+    names = list(names)
+    bad_name = [i for i, v in enumerate(names) if not isinstance(v, str) or not v]
+    if bad_name or (obj_codes < 0).any():
+        bad_rows = np.isin(obj_codes, bad_name) | (obj_codes < 0)
+        row = int(np.flatnonzero(bad_rows)[0])
+        value = frame["object"].iloc[row]
+        raise InputError(f"{path}: row {row + 1}: column 'object' must be a non-empty name, got {value!r}")
+    position = pd.to_numeric(frame["position"], errors="coerce").to_numpy(dtype=np.float64)
+    if np.isnan(position).any():
+        row = int(np.flatnonzero(np.isnan(position))[0])
         value = frame["position"].iloc[row]
         raise InputError(f"{path}: row {row + 1}: column 'position' must be a number, got {value!r}")
     seq_codes, _ = pd.factorize(frame["sequence_id"], sort=False)
     if (seq_codes < 0).any():
         row = int(np.flatnonzero(seq_codes < 0)[0])
         raise InputError(f"{path}: row {row + 1}: column 'sequence_id' is empty")
-    pos = position.to_numpy()
-    order = np.lexsort((pos, seq_codes))
-    sc, ps = seq_codes[order], pos[order]
+    order = np.lexsort((position, seq_codes))
+    sc, ps = seq_codes[order], position[order]
     dup = (sc[1:] == sc[:-1]) & (ps[1:] == ps[:-1])
     if dup.any():
         row = int(order[1:][dup][0])
         raise InputError(
-            f"{path}: row {row + 1}: sequence {frame['sequence_id'].iloc[row]!r} has position {ps[1:][dup][0]!r} twice"
+            f"{path}: row {row + 1}: sequence {frame['sequence_id'].iloc[row]!r} has position {ps[1:][dup][0]:g} twice"
         )
-    names = objects.to_numpy(dtype=object)[order].tolist()
-    bounds = np.flatnonzero(np.diff(sc)) + 1
-    starts = [0, *bounds.tolist()]
-    ends = [*bounds.tolist(), len(names)]
-    return [tuple(names[a:b]) for a, b in zip(starts, ends, strict=True)] if names else []
+    del frame, position, ps
+    codes = obj_codes[order].astype(np.int32)
+    lengths = np.bincount(sc, minlength=int(sc.max()) + 1 if sc.size else 0)
+    offsets = np.zeros(lengths.size + 1, dtype=np.int64)
+    np.cumsum(lengths, out=offsets[1:])
+    return Encoded(tuple(names), codes, offsets)
 
 
-def content_hash(sequences: Sequence[Sequence[str]]) -> str:
-    """``sha256:...`` of the sequences themselves, so the same data hashes alike in any file format."""
+def content_hash(sequences: Sequence[Sequence[str]] | Encoded | SequenceSource) -> str:
+    """``sha256:...`` of the non-empty sequences themselves, so the same data hashes alike in any file format.
+
+    It hashes the canonical integer coding: the sorted item names, then each sequence's codes and length.
+    """
+    enc = sequences.encoded if isinstance(sequences, SequenceSource) else encode(sequences)
     digest = hashlib.sha256()
-    for seq in sequences:
-        digest.update("\x1f".join(seq).encode("utf-8"))
-        digest.update(b"\x1e")
+    for name in enc.items:
+        digest.update(name.encode("utf-8") + b"\x1f")
+    digest.update(b"\x1e")
+    digest.update(np.ascontiguousarray(enc.codes, dtype="<i4").tobytes())
+    lengths = np.diff(enc.offsets)
+    digest.update(np.ascontiguousarray(lengths[lengths > 0], dtype="<i8").tobytes())
     return "sha256:" + digest.hexdigest()

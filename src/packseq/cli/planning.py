@@ -29,6 +29,9 @@ def train_command(
     min_support: float = typer.Option(0.032, "--min-support", help="Support threshold for items and pairs."),
     no_self_loops: bool = typer.Option(False, "--no-self-loops", help="Drop A→A transitions (back-to-back copies)."),
     attributes: Path | None = typer.Option(None, "--attributes", help="Object attribute file for the families."),
+    families: str | None = typer.Option(
+        None, "--families", metavar="KINDS", help="Families to train, comma-separated (default: all); 'none'."
+    ),
     sweep: str | None = typer.Option(
         None, "--sweep", metavar="START:STOP:STEP", help="Report the chain at each threshold, e.g. 0.005:0.1:0.005."
     ),
@@ -51,7 +54,7 @@ def train_command(
     result: dict[str, Any] = {"source": str(source), "sequences": len(data)}
     if thresholds is not None:
         with err_console.status(f"counting supports over {len(data)} sequences ..."):
-            table = mining.count_support(data.sequences)
+            table = mining.count_support(data.encoded)
         rows = mining.sweep(table, thresholds, self_loops=not no_self_loops)
         result["self_loops"] = not no_self_loops
         result["sweep"] = [r.as_dict() for r in rows]
@@ -61,11 +64,13 @@ def train_command(
         options: dict[str, Any] = {}
         if attributes is not None:
             options["attributes"] = attributes
+        kinds = None
+        if families is not None:
+            kinds = [] if families.strip().lower() == "none" else [k.strip() for k in families.split(",") if k.strip()]
         with err_console.status(f"training on {len(data)} sequences ..."):
-            model = train_model(data, min_support=min_support, self_loops=not no_self_loops, **options)
+            model = train_model(data, min_support=min_support, self_loops=not no_self_loops, families=kinds, **options)
         save_model(model, output)
-        table = mining.count_support(data.sequences)
-        report = mining.graph_report(table, min_support, self_loops=not no_self_loops)
+        report = model.chain.report()
         result["model"] = str(output)
         result["objects"] = len(model.vocabulary)
         result["states"] = len(model.chain.states)
