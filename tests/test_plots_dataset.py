@@ -73,9 +73,10 @@ def _check_durations(display: DurationsDisplay, root: Path) -> None:
     np.testing.assert_allclose(np.sort(durations), display.durations_s_[order], atol=1e-9)
     shape, loc, scale = stats.gamma.fit(durations, floc=0)
     assert loc == 0
-    assert display.gamma_shape_ == pytest.approx(shape, rel=1e-6)
-    assert display.gamma_scale_ == pytest.approx(scale, rel=1e-6)
-    assert display.slope_ == pytest.approx(np.polyfit(counts, durations, 1)[0], rel=1e-9)
+    # packseq.data.stats rounds its fits to 4 decimals
+    assert display.gamma_shape_ == pytest.approx(shape, abs=1e-4)
+    assert display.gamma_scale_ == pytest.approx(scale, abs=1e-4)
+    assert display.slope_ == pytest.approx(np.polyfit(counts, durations, 1)[0], abs=1e-4)
     assert display.mean_s_ == pytest.approx(durations.mean())
 
 
@@ -91,7 +92,7 @@ def test_durations_synthetic(synthetic: Path, tmp_path: Path) -> None:
 
 def test_durations_from_numbers_and_errors() -> None:
     display = DurationsDisplay.from_durations([60.0, 80.0, 100.0, 120.0], [10, 12, 14, 16])
-    assert display.slope_ == pytest.approx(10.0)
+    assert display.slope_ == pytest.approx(10.0, abs=1e-4)
     assert display.intercept_ == pytest.approx(-40.0)
     with pytest.raises(InputError, match="positive"):
         DurationsDisplay.from_durations([0.0, 10.0], [1, 2])
@@ -100,6 +101,9 @@ def test_durations_from_numbers_and_errors() -> None:
     same = DurationsDisplay.from_durations([50.0, 70.0], [5, 5])
     assert np.isnan(same.slope_)  # nothing to regress on, and no crash when drawn
     same.plot()
+    flat = DurationsDisplay.from_durations([60.0, 60.0, 60.0], [4, 5, 6])
+    assert np.isnan(flat.gamma_shape_) and flat.slope_ == pytest.approx(0.0, abs=1e-9)
+    flat.plot()
 
 
 def test_durations_on_callers_axes() -> None:

@@ -14,11 +14,14 @@ from packseq.plots._display import Display
 
 
 def fit_gamma(durations_s: Sequence[float]) -> tuple[float, float]:
-    """Maximum-likelihood gamma fit with the location fixed at 0: ``(shape k, scale θ in s)``."""
-    from scipy import stats
+    """Maximum-likelihood gamma fit with the location fixed at 0: ``(shape k, scale θ in s)``, NaN when undefined.
 
-    shape, _, scale = stats.gamma.fit(np.asarray(durations_s, dtype=float), floc=0)
-    return float(shape), float(scale)
+    This is :func:`packseq.data.stats.gamma_fit`, the fit ``packseq data stats`` prints (rounded to 4 decimals).
+    """
+    from packseq.data.stats import gamma_fit
+
+    fit = gamma_fit(np.asarray(durations_s, dtype=float))
+    return (float(fit["shape"]), float(fit["scale"])) if fit else (float("nan"), float("nan"))
 
 
 class DurationsDisplay(Display):
@@ -52,8 +55,11 @@ class DurationsDisplay(Display):
         self.mean_s_ = float(d.mean())
         self.std_s_ = float(d.std(ddof=1))
         if np.ptp(n) > 0:
-            fit = stats.linregress(n, d)
-            self.slope_, self.intercept_, self.r_ = float(fit.slope), float(fit.intercept), float(fit.rvalue)
+            from packseq.data.stats import seconds_per_object
+
+            fit = stats.linregress(n, d)  # intercept and r; the slope is the one ``packseq data stats`` prints
+            self.slope_ = float(seconds_per_object(n, d))
+            self.intercept_, self.r_ = float(fit.intercept), float(fit.rvalue)
         else:  # every scene has the same number of objects: no line to fit
             self.slope_, self.intercept_, self.r_ = float("nan"), float("nan"), float("nan")
         return self
@@ -77,13 +83,14 @@ class DurationsDisplay(Display):
         edges = np.histogram_bin_edges(d, bins="auto")
         ax_hist.hist(d, bins=edges, color=style.PRIMARY, alpha=0.75, edgecolor="white", label="scenes")
         grid = np.linspace(0, edges[-1] * 1.05, 400)
-        expected = stats.gamma.pdf(grid, self.gamma_shape_, scale=self.gamma_scale_) * len(d) * np.diff(edges).mean()
-        ax_hist.plot(
-            grid,
-            expected,
-            color=style.ACCENT,
-            label=f"gamma fit (MLE, loc 0): k = {self.gamma_shape_:.2f}, θ = {self.gamma_scale_:.1f} s",
-        )
+        if np.isfinite(self.gamma_shape_):
+            density = stats.gamma.pdf(grid, self.gamma_shape_, scale=self.gamma_scale_)
+            ax_hist.plot(
+                grid,
+                density * len(d) * np.diff(edges).mean(),  # scaled to the histogram's counts
+                color=style.ACCENT,
+                label=f"gamma fit (MLE, loc 0): k = {self.gamma_shape_:.2f}, θ = {self.gamma_scale_:.1f} s",
+            )
         ax_hist.axvline(self.mean_s_, color=style.MUTED, ls="--", lw=1, label=f"mean {_mmss(self.mean_s_)}")
         ax_hist.set_xlim(0, grid[-1])
         ax_hist.set_xlabel("scene duration (s)")

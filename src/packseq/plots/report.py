@@ -95,30 +95,19 @@ def _figure(anchor: str, title: str, body: str, caption: str, command: str) -> s
 
 
 def dataset_statistics(dataset: Any) -> dict[str, Any]:
-    """The numbers of the report's first table (trajectories must be loaded for durations)."""
+    """:func:`packseq.data.stats.dataset_stats` (what ``packseq data stats`` prints) plus what the page adds."""
+    from packseq.data.stats import dataset_stats
+
     scenes = list(dataset)
-    counts = np.array([len(s.placements) for s in scenes])
-    objects = Counter(o for s in scenes for o in s.order)
-    anomalies = Counter(a.kind for a in getattr(dataset, "anomalies", ()))
-    return {
-        "root": str(getattr(dataset, "root", "")),
-        "scenes": len(scenes),
-        "participant_sessions": len({s.participant for s in scenes}),
-        "placements": int(counts.sum()),
-        "raw_events": sum(len(s.events) for s in scenes),
-        "re_placements": sum(len(s.replacements) for s in scenes),
-        "left_on_table": sum(len(s.left_on_table) for s in scenes),
-        "distinct_objects": len(objects),
-        "objects_per_scene": {
-            "mean": float(counts.mean()) if len(counts) else 0.0,
-            "min": int(counts.min()) if len(counts) else 0,
-            "max": int(counts.max()) if len(counts) else 0,
-        },
-        "with_headset": sum(1 for s in scenes if s.has_headset),
-        "with_image": sum(1 for s in scenes if s.has_image),
-        "skipped": [{"scene": k.scene, "reason": k.reason} for k in getattr(dataset, "skipped", ())],
-        "anomalies": dict(sorted(anomalies.items())),
-    }
+    stats = dataset_stats(dataset)
+    stats.update(
+        root=str(getattr(dataset, "root", "")),
+        raw_events=sum(len(s.events) for s in scenes),
+        with_headset=sum(1 for s in scenes if s.has_headset),
+        with_image=sum(1 for s in scenes if s.has_image),
+        anomalies=dict(sorted(Counter(a.kind for a in getattr(dataset, "anomalies", ())).items())),
+    )
+    return stats
 
 
 def object_rows(dataset: Any, placements: Any) -> list[list[str]]:
@@ -174,29 +163,30 @@ def _evaluation_html(evaluation: Mapping[str, Any]) -> str:
     return f'<section id="evaluation"><h2>Evaluation</h2>{note}{table}</section>'
 
 
-def _stats_table(stats: Mapping[str, Any], durations: Any) -> str:
-    ops = stats["objects_per_scene"]
+def _num(value: Any, fmt: str) -> str:
+    return "n/a" if value is None else format(value, fmt)
+
+
+def _stats_table(stats: Mapping[str, Any]) -> str:
+    ops, dur, gamma = stats["objects_per_scene"], stats["duration_s"], stats["gamma"]
     rows = [
         ["scenes", stats["scenes"]],
-        ["participant sessions", stats["participant_sessions"]],
-        ["placements (cleaned: one per object copy)", stats["placements"]],
-        ["raw placement events", stats["raw_events"]],
-        ["objects placed again later", stats["re_placements"]],
+        ["participant sessions", stats["participants"]],
+        ["objects packed (cleaned placements: one per object copy)", stats["placements"]],
+        ["placement events (re-placements included)", stats["raw_events"]],
+        ["extra placement events (an object put down again)", stats["replacements"]],
         ["objects left on the table", stats["left_on_table"]],
-        ["distinct objects", stats["distinct_objects"]],
-        ["objects per scene", f"{ops['mean']:.1f} (from {ops['min']} to {ops['max']})"],
+        ["distinct objects", stats["objects"]],
+        ["objects per scene", f"{_num(ops['mean'], '.1f')} (from {ops['min']} to {ops['max']})"],
         ["scenes with a headset trajectory / a top-down image", f"{stats['with_headset']} / {stats['with_image']}"],
+        ["scene duration", f"mean {_num(dur['mean'], '.1f')} s, SD {_num(dur['sd'], '.1f')} s"],
+        [
+            "gamma fit of durations (MLE, loc 0)",
+            f"shape {gamma['shape']:.3f}, scale {gamma['scale']:.2f} s" if gamma else "n/a",
+        ],
+        ["least-squares slope of duration on objects", f"{_num(stats['seconds_per_object'], '.2f')} s per object"],
+        ["scenes skipped as malformed", len(stats["skipped"])],
     ]
-    if durations is not None:
-        rows += [
-            ["scene duration", f"mean {durations.mean_s_:.1f} s, SD {durations.std_s_:.1f} s"],
-            [
-                "gamma fit of durations (MLE, loc 0)",
-                f"shape {durations.gamma_shape_:.3f}, scale {durations.gamma_scale_:.2f} s",
-            ],
-            ["least-squares slope of duration on objects", f"{durations.slope_:.2f} s per object"],
-        ]
-    rows.append(["scenes skipped as malformed", len(stats["skipped"])])
     for kind, n in stats["anomalies"].items():
         rows.append([f"anomaly kept: {kind}", n])
     return _table(["", "value"], rows)
@@ -350,7 +340,7 @@ def build_report(
 
     stats_html = (
         '<section id="statistics"><h2>Dataset statistics</h2>'
-        + _stats_table(stats, durations)
+        + _stats_table(stats)
         + "<h3>Objects</h3><p>Placements, the share of scenes that packed the object, its mean position in the "
         "packing order (0 = first, 1 = last) and its mean top-down position (m from the box centre).</p>"
         + _table(["object", "placements", "scenes", "mean order position", "mean x (m)", "mean z (m)"], object_table)
