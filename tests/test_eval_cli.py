@@ -80,7 +80,7 @@ def test_unseen_json_and_report(root: Path, tmp_path: Path, capsys: pytest.Captu
     doc = json.loads(out)
     assert list(doc["overall"]) == ["random", "position", "beam-3"]
     for figures in doc["overall"].values():
-        assert set(figures) == {"position_mae", "kendall_tau"}
+        assert set(figures) == {"position_mae", "seen_position_mae", "kendall_tau"}
         assert 0.0 <= figures["position_mae"]["mean"] <= 1.0
     assert doc["folds"] == 3 and doc["scenes"] == 18 and doc["records"] > 0
     text = report.read_text()

@@ -213,8 +213,11 @@ def test_unseen_on_planted_orders():
     assert overall["position"]["kendall_tau"].mean > 0.7
     n_records = sum(1 for s in scenes for _ in set(s.order))
     assert len(result.records["position"]) == n_records  # every (object, scene containing it) once
+    assert len(result.seen["position"]) == n_records
+    # having seen the object in training places it far better (the planted order gives its exact rank)
+    assert overall["position"]["seen_position_mae"].hi < overall["position"]["position_mae"].lo
     doc = result.to_json()
-    assert set(doc["overall"]["beam-3"]) == {"position_mae", "kendall_tau"}
+    assert set(doc["overall"]["beam-3"]) == {"position_mae", "seen_position_mae", "kendall_tau"}
     assert set(doc["objects"]) == {o for s in scenes for o in s.order}
     for entry in doc["objects"].values():
         assert entry["scenes"] >= 1

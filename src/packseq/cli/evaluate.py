@@ -110,7 +110,7 @@ def evaluate_command(
 
     if unseen:
         n_objects = len({o for f in splits for s in f.test for o in s.order})
-        with _progress(n_objects * len(splits) * len(names), progress) as bar:
+        with _progress((n_objects + 1) * len(splits) * len(names), progress) as bar:
             found = evaluation.evaluate_unseen(splits, names, seed=seed, chain_options=chain_options, progress=bar)
         if report is not None:
             _write_report(report, md.unseen_markdown(found, dataset=label))

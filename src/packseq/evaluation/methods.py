@@ -110,6 +110,12 @@ class FittedMethod(ABC):
         error = abs(metrics.normalised_position(predicted, obj) - metrics.normalised_position(actual, obj))
         return error, metrics.kendall_tau(predicted, actual), note
 
+    def position_errors(self, actual: Sequence[str], rng: np.random.Generator) -> dict[str, float]:
+        """``|error|`` of every type's normalised position in this method's order of ``actual``."""
+        predicted = list(self.order(actual, rng))
+        pred = metrics.normalised_positions(predicted)
+        return {o: abs(pred[o] - p) for o, p in metrics.normalised_positions(actual).items()}
+
     def teacher_forced(self, actual: Sequence[str]) -> dict[str, float]:
         """Mean top-1, top-3 and NLL over the steps with a real choice (two or more distinct objects left)."""
         top1: list[float] = []
@@ -200,6 +206,10 @@ class RandomMethod(FittedMethod):
         pos = metrics.type_positions(actual, types)
         tau = 0.0 if not math.isnan(float(metrics.tau_b(pos, pos))) else math.nan
         return error, tau, None
+
+    def position_errors(self, actual: Sequence[str], rng: np.random.Generator) -> dict[str, float]:
+        """Expected ``|error|`` of every type's normalised position (see :meth:`score_unseen`)."""
+        return {o: self.score_unseen(actual, o, rng)[0] for o in dict.fromkeys(actual)}
 
 
 class FamilyMethod(FittedMethod):

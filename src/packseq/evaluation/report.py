@@ -7,7 +7,7 @@ from typing import Any
 
 from packseq.evaluation.bootstrap import Interval
 from packseq.evaluation.runner import Evaluation
-from packseq.evaluation.unseen import UNSEEN_METRICS, UnseenEvaluation
+from packseq.evaluation.unseen import UnseenEvaluation
 
 __all__ = ["COLUMNS", "cell", "evaluation_markdown", "evaluation_rows", "unseen_markdown", "unseen_rows"]
 
@@ -19,7 +19,11 @@ COLUMNS = {
     "next_top3": "next top-3",
     "nll": "NLL/step (nats)",
 }
-UNSEEN_COLUMNS = {"position_mae": "position MAE", "kendall_tau": "Kendall τ-b"}
+UNSEEN_COLUMNS = {
+    "position_mae": "position MAE (unseen)",
+    "seen_position_mae": "position MAE (seen)",
+    "kendall_tau": "Kendall τ-b (unseen)",
+}
 
 
 def cell(iv: Interval | None) -> str:
@@ -56,7 +60,7 @@ def evaluation_markdown(result: Evaluation, *, dataset: str = "", design: str = 
             "",
             _table(["method", *COLUMNS.values()], evaluation_rows(result)),
             "",
-            f"Runtime {result.seconds:.1f} s.",
+            f"Runtime {result.seconds:.1f} s ({_timings(result.method_seconds)}).",
             "",
         ]
     )
@@ -65,7 +69,7 @@ def evaluation_markdown(result: Evaluation, *, dataset: str = "", design: str = 
 def unseen_rows(result: UnseenEvaluation) -> list[list[str]]:
     """Overall rows: method, then position MAE and tau cells."""
     overall = result.overall()
-    return [[name, *(cell(overall[name][m]) for m in UNSEEN_METRICS)] for name in result.methods]
+    return [[name, *(cell(overall[name].get(m)) for m in UNSEEN_COLUMNS)] for name in result.methods]
 
 
 def unseen_markdown(result: UnseenEvaluation, *, dataset: str = "") -> str:
@@ -87,8 +91,8 @@ def unseen_markdown(result: UnseenEvaluation, *, dataset: str = "") -> str:
         f"Leave-one-object-out within {result.folds}-fold participant-grouped cross-validation{where}: "
         f"{len(result.objects)} objects, {n_records} (object, test scene) records over {result.scenes} scenes, "
         f"seed {result.seed}. Position MAE: mean absolute error of the left-out object's normalised position "
-        "(0 = first, 1 = last; lower is better). Kendall τ-b: of the whole order. Intervals: 95% bootstrap over "
-        "scenes.",
+        '(0 = first, 1 = last; lower is better); "seen" is the same records with the object kept in training. '
+        "Kendall τ-b: of the whole order. Intervals: 95% bootstrap over scenes.",
         "",
         "## Overall",
         "",
@@ -105,9 +109,13 @@ def unseen_markdown(result: UnseenEvaluation, *, dataset: str = "") -> str:
     ]
     if result.notes:
         parts += ["Notes:", "", *(f"- {name}: {note}" for name, note in result.notes.items()), ""]
-    parts += [f"Runtime {result.seconds:.1f} s.", ""]
+    parts += [f"Runtime {result.seconds:.1f} s ({_timings(result.method_seconds)}).", ""]
     return "\n".join(parts)
 
 
 def _mean(iv: Interval) -> str:
     return "n/a" if iv.mean is None else f"{iv.mean:.3f}"
+
+
+def _timings(seconds: dict[str, float]) -> str:
+    return ", ".join(f"{name} {t:.1f} s" for name, t in seconds.items()) or "no method"

@@ -43,6 +43,8 @@ class Evaluation:
     summary: dict[str, dict[str, Interval | None]] = field(default_factory=dict)
     seconds: float = 0.0
     seed: int = 0
+    method_seconds: dict[str, float] = field(default_factory=dict)
+    """Time spent fitting and scoring each method, over all folds."""
 
     def to_json(self) -> dict[str, Any]:
         """``{"methods": {NAME: {metric: {"mean", "ci95"} | null}}, "folds": n, "scenes": n}``."""
@@ -69,16 +71,19 @@ def evaluate(
     scenes = [s for fold in folds for s in fold.test]
     values = {m: {k: np.full(len(scenes), np.nan) for k in METRICS} for m in methods}
     probabilistic: dict[str, bool] = {}
+    spent: dict[str, float] = {}
     offset = 0
     for fold in folds:
         ctx = FitContext(fold.train_orders, seed=seed, chain_options=dict(chain_options or {}))
         for name in methods:
+            tick = time.perf_counter()
             fitted = fit_method(name, ctx)
             probabilistic[name] = fitted.probabilistic
             for i, scene in enumerate(fold.test):
                 figures = fitted.score(scene.order, method_rng(seed, scene.name, name))
                 for metric, value in figures.items():
                     values[name][metric][offset + i] = value
+            spent[name] = spent.get(name, 0.0) + time.perf_counter() - tick
             if progress is not None:
                 progress(f"fold {fold.index + 1}/{len(folds)}: {name}", 1)
         offset += len(fold.test)
@@ -90,4 +95,5 @@ def evaluate(
         }
         for name in methods
     }
-    return Evaluation(list(methods), len(folds), scenes, values, summary, time.perf_counter() - started, seed)
+    seconds = time.perf_counter() - started
+    return Evaluation(list(methods), len(folds), scenes, values, summary, seconds, seed, spent)

@@ -6,6 +6,9 @@ left. Each test scene of the fold that contains ``o`` is then ordered in full, `
 by the absolute error of ``o``'s normalised position (``position / (n - 1)``, copies averaged) against the
 person's, and by Kendall's tau of the whole order. Scenes of one object are skipped (no position).
 
+As a reference, the same records are also scored with nothing left out (ordinary grouped CV), so the
+cost of never having seen an object reads as ``position_mae - seen_position_mae``.
+
 A pair ``(object, scene)`` is one record. "Overall" pools all records of a method; its interval is a
 bootstrap over *scenes* (a resampled scene brings all its records), since the records of one scene are
 not independent.
@@ -13,6 +16,7 @@ not independent.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -31,7 +35,7 @@ __all__ = ["UnseenEvaluation", "evaluate_unseen", "without"]
 UNSEEN_METRICS = ("position_mae", "kendall_tau")
 
 Progress = Callable[[str, int], None]
-"""``progress(description, advance)``; the total is ``objects * folds * methods``."""
+"""``progress(description, advance)``; the total is ``(objects + 1) * folds * methods``."""
 
 
 def without(order: Sequence[str], obj: str) -> tuple[str, ...]:
@@ -49,10 +53,14 @@ class UnseenEvaluation:
     objects: list[str]
     records: dict[str, list[tuple[str, str, float, float]]]
     """``records[method]`` = ``(object, scene name, position error, tau)``."""
+    seen: dict[str, list[tuple[str, str, float, float]]] = field(default_factory=dict)
+    """The same records when the object is *not* left out (ordinary grouped CV): the reference."""
     notes: dict[str, str] = field(default_factory=dict)
     """Per method: how it coped with the unseen object when its own interface could not."""
     seconds: float = 0.0
     seed: int = 0
+    method_seconds: dict[str, float] = field(default_factory=dict)
+    """Time spent fitting and scoring each method, over all objects and folds."""
 
     def per_object(self) -> dict[str, dict[str, Any]]:
         """``{object: {"scenes": n, "methods": {name: {metric: Interval}}}}``."""
@@ -70,14 +78,22 @@ class UnseenEvaluation:
         return out
 
     def overall(self) -> dict[str, dict[str, Interval]]:
-        """``{method: {metric: Interval}}`` over all records, bootstrapped over scenes."""
-        return {
-            name: {
-                metric: _summary([r[2 + k] for r in self.records[name]], [r[1] for r in self.records[name]], self.seed)
+        """``{method: {metric: Interval}}`` over all records, bootstrapped over scenes.
+
+        ``seen_position_mae`` is the reference: the same (object, scene) records, the object kept in training.
+        """
+        out: dict[str, dict[str, Interval]] = {}
+        for name in self.methods:
+            rows = self.records[name]
+            figures = {
+                metric: _summary([r[2 + k] for r in rows], [r[1] for r in rows], self.seed)
                 for k, metric in enumerate(UNSEEN_METRICS)
             }
-            for name in self.methods
-        }
+            if name in self.seen:
+                ref = self.seen[name]
+                figures["seen_position_mae"] = _summary([r[2] for r in ref], [r[1] for r in ref], self.seed)
+            out[name] = figures
+        return out
 
     def to_json(self) -> dict[str, Any]:
         """``{"overall": {NAME: {"position_mae", "kendall_tau"}}, "objects": {...}, "folds", "scenes", "records"}``."""
@@ -136,6 +152,22 @@ def evaluate_unseen(
     objects = sorted({o for fold in folds for s in fold.test for o in s.order})
     records: dict[str, list[tuple[str, str, float, float]]] = {m: [] for m in methods}
     notes: dict[str, str] = {}
+    spent: dict[str, float] = {}
+    seen: dict[str, list[tuple[str, str, float, float]]] = {m: [] for m in methods}
+    for fold in folds:  # the reference: every object kept in training
+        ctx = FitContext(fold.train_orders, seed=seed, chain_options=dict(chain_options or {}))
+        for name in methods:
+            tick = time.perf_counter()
+            fitted = fit_method(name, ctx)
+            for scene in fold.test:
+                if len(scene.order) < 2:
+                    continue
+                rng = method_rng(seed, f"{scene.name}/seen", name)
+                for obj, error in fitted.position_errors(scene.order, rng).items():
+                    seen[name].append((obj, scene.name, error, math.nan))
+            spent[name] = spent.get(name, 0.0) + time.perf_counter() - tick
+            if progress is not None:
+                progress(f"reference: fold {fold.index + 1}/{len(folds)} {name}", 1)
     for obj in objects:
         for fold in folds:
             test = [s for s in fold.test if obj in s.order and len(s.order) >= 2]
@@ -146,6 +178,7 @@ def evaluate_unseen(
             train = [t for t in (without(s.order, obj) for s in fold.train) if t]
             ctx = FitContext(train, seed=seed, chain_options=dict(chain_options or {}))
             for name in methods:
+                tick = time.perf_counter()
                 fitted = fit_method(name, ctx)
                 for scene in test:
                     rng = method_rng(seed, f"{scene.name}/{obj}", name)
@@ -156,9 +189,9 @@ def evaluate_unseen(
                     if note:
                         notes[name] = note
                     records[name].append((obj, scene.name, error, tau))
+                spent[name] = spent.get(name, 0.0) + time.perf_counter() - tick
                 if progress is not None:
                     progress(f"{obj}: fold {fold.index + 1}/{len(folds)} {name}", 1)
     n_scenes = len({s.name for fold in folds for s in fold.test})
-    return UnseenEvaluation(
-        list(methods), len(folds), n_scenes, objects, records, notes, time.perf_counter() - started, seed
-    )
+    seconds = time.perf_counter() - started
+    return UnseenEvaluation(list(methods), len(folds), n_scenes, objects, records, seen, notes, seconds, seed, spent)
