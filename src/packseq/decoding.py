@@ -247,9 +247,12 @@ def sample_decode(
         if not k:
             break
         probs = np.array([p for _, p in cand])
-        weights = probs ** (1.0 / temperature)
-        total = weights.sum()
-        weights = weights / total if total > 0 and np.isfinite(total) else np.full(len(cand), 1.0 / len(cand))
+        if probs.max() > 0:  # p ** (1/T), scaled by the largest so that a low temperature cannot underflow
+            with np.errstate(divide="ignore"):
+                weights = np.exp((np.log(probs) - np.log(probs.max())) / temperature)
+        else:
+            weights = np.ones(len(cand))
+        weights /= weights.sum()
         pick = int(rng.choice(len(cand), p=weights)) if len(cand) > 1 else 0
         j, p = cand[pick]
         seq.append(j)
