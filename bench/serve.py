@@ -5,6 +5,11 @@
 Targets (issue 4): p99 under 5 ms for ``POST /v1/plan`` with the 24 BoxED objects, and at least 1,000
 requests/s with 2 workers.
 
+The machine has two cores, shared by the server, this client and whatever else runs: ``req/s`` and p99 are
+what this run got, the load average is printed with them, and ``cpu ms/req`` (user + system time of the
+server's workers, from /proc, per request) gives the capacity the workers would have with their cores to
+themselves, a figure that other processes barely move.
+
 The script starts ``packseq serve`` in a subprocess on a free loopback port (default model, no access log)
 and drives it with a small asyncio HTTP/1.1 keep-alive client (raw sockets, so the client costs little
 of the two cores it shares with the server). Two phases per route, each a fixed request count with a time
@@ -57,6 +62,7 @@ class Phase:
     p99_ms: float
     max_ms: float
     rps: float
+    server_cpu_ms: float  # CPU time the server's workers spent per request (user + system)
 
 
 def free_port() -> int:
@@ -122,11 +128,30 @@ def percentile(values: list[float], q: float) -> float:
     return ordered[index]
 
 
+def cpu_seconds(pids: set[int]) -> float:
+    """User + system CPU time of these processes so far (Linux /proc)."""
+    total = 0
+    for pid in pids:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        total += int(fields[11]) + int(fields[12])  # utime, stime (fields 14 and 15 of stat)
+    return total / os.sysconf("SC_CLK_TCK")
+
+
 def run_phase(
-    port: int, route: str, raws: list[bytes], warm: list[bytes], phase: str, total: int, concurrency: int, cap: float
+    port: int,
+    pids: set[int],
+    route: str,
+    raws: list[bytes],
+    warm: list[bytes],
+    phase: str,
+    total: int,
+    concurrency: int,
+    cap: float,
 ) -> Phase:
     asyncio.run(drive(port, warm, min(200, total), concurrency, cap))  # warm-up, not counted
+    cpu0 = cpu_seconds(pids)
     latencies, seconds = asyncio.run(drive(port, raws, total, concurrency, cap))
+    cpu = cpu_seconds(pids) - cpu0
     ms = [x * 1000 for x in latencies]
     return Phase(
         route,
@@ -138,6 +163,7 @@ def run_phase(
         round(percentile(ms, 0.99), 3),
         round(max(ms), 3),
         round(len(ms) / seconds, 1),
+        round(cpu * 1000 / len(ms), 3),
     )
 
 
@@ -156,7 +182,8 @@ def in_process_plan(repeat: int) -> tuple[float, float]:
     return statistics.median(times), percentile(times, 0.99)
 
 
-def start_server(workers: int, port: int) -> subprocess.Popen[bytes]:
+def start_server(workers: int, port: int) -> tuple[subprocess.Popen[bytes], set[int]]:
+    """The server process and the pids of the processes that answer requests."""
     cmd = [sys.executable, "-c", "from packseq.cli.main import run; run()", "serve"]
     cmd += ["--port", str(port), "--workers", str(workers), "--log-level", "error"]
     env = {k: v for k, v in os.environ.items() if k != "PACKSEQ_TOKEN"}
@@ -171,7 +198,7 @@ def start_server(workers: int, port: int) -> subprocess.Popen[bytes]:
                 for _ in range(4 * workers):
                     pids.add(http.get(f"http://127.0.0.1:{port}/healthz", timeout=1).json()["worker"])
             if len(pids) >= workers:
-                return proc
+                return proc, pids
         except httpx.HTTPError:
             pass
         time.sleep(0.2)
@@ -203,7 +230,7 @@ def main(argv: list[str] | None = None) -> int:
     fresh = [plan_request(shuffled()) for _ in range(2 * args.requests)]
     fresh_warm = [plan_request(shuffled()) for _ in range(200)]
     routes = {HEALTH: (health, health), PLAN_SAME: (same, same), PLAN_NEW: (fresh, fresh_warm)}
-    proc = start_server(args.workers, port)
+    proc, pids = start_server(args.workers, port)
     phases: list[Phase] = []
     try:
         # check the answer once, properly
@@ -213,10 +240,10 @@ def main(argv: list[str] | None = None) -> int:
         for route, (raws, warm) in routes.items():
             # the latency phase uses the first half of the fresh bodies, the throughput phase the second
             half = raws[: args.requests] if len(raws) > 1 else raws
-            phases.append(run_phase(port, route, half, warm, "latency", args.requests, 1, args.time_cap))
+            phases.append(run_phase(port, pids, route, half, warm, "latency", args.requests, 1, args.time_cap))
             half = raws[args.requests :] if len(raws) > 1 else raws
             conc = args.concurrency
-            phases.append(run_phase(port, route, half, warm, "throughput", args.requests, conc, args.time_cap))
+            phases.append(run_phase(port, pids, route, half, warm, "throughput", args.requests, conc, args.time_cap))
     finally:
         proc.terminate()
         proc.wait(20)
@@ -226,6 +253,7 @@ def main(argv: list[str] | None = None) -> int:
     health_lat, health_tp = by[(HEALTH, "latency")], by[(HEALTH, "throughput")]
     summary: dict = {
         "workers": args.workers,
+        "load_average_1min": round(os.getloadavg()[0], 2),
         "concurrency": args.concurrency,
         "phases": [asdict(p) for p in phases],
         "in_process_plan_ms": {"p50": round(in_p50, 3), "p99": round(in_p99, 3)},
@@ -238,6 +266,9 @@ def main(argv: list[str] | None = None) -> int:
             "rps": tp.rps,
             "ratio_p50_to_healthz": round(lat.p50_ms / health_lat.p50_ms, 2),
             "ratio_rps_to_healthz": round(tp.rps / health_tp.rps, 2),
+            "server_cpu_ms_per_request": tp.server_cpu_ms,
+            # what the workers sustain with their cores to themselves (CPU-bound: cores / CPU per request)
+            "capacity_rps": round(min(args.workers, os.cpu_count() or 1) * 1000 / max(tp.server_cpu_ms, 1e-6)),
             "target_p99_under_5ms": lat.p99_ms < 5.0,
             "target_1000_rps": tp.rps >= 1000.0,
         }
@@ -245,14 +276,16 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(summary, indent=2))
         return 0
     print(f"packseq serve on 127.0.0.1, {args.workers} worker(s); /v1/plan with the 24 BoxED objects, Beam-3")
+    load = os.getloadavg()[0]
+    print(f"  machine: {os.cpu_count()} cores, load average {load:.2f} at the end (other processes skew p99 and req/s)")
     print(f"  {PLAN_SAME}: the same body every time (answered from the server's cache after the first)")
     print(f"  {PLAN_NEW}: the 24 objects in a new order every request (never cached: a full plan each time)")
     header = f"{'route':<22} {'phase':<11} {'conn':>4} {'requests':>8} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8}"
-    print(header + f" {'req/s':>8}")
+    print(header + f" {'req/s':>8} {'cpu ms/req':>10}")
     for p in phases:
         print(
             f"{p.route:<22} {p.phase:<11} {p.concurrency:>4} {p.requests:>8} {p.p50_ms:>8.3f} {p.p99_ms:>8.3f} "
-            f"{p.max_ms:>8.2f} {p.rps:>8.0f}"
+            f"{p.max_ms:>8.2f} {p.rps:>8.0f} {p.server_cpu_ms:>10.3f}"
         )
     print(f"baseline, in-process Planner.plan(24 objects): p50 {in_p50:.3f} ms, p99 {in_p99:.3f} ms")
     for route in (PLAN_SAME, PLAN_NEW):
@@ -260,7 +293,8 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"{route}: p50 x{r['ratio_p50_to_healthz']} of /healthz, throughput x{r['ratio_rps_to_healthz']} of "
             f"/healthz; p99 {r['p99_ms']:.3f} ms ({'PASS' if r['target_p99_under_5ms'] else 'FAIL'} < 5 ms), "
-            f"{r['rps']:.0f} req/s ({'PASS' if r['target_1000_rps'] else 'FAIL'} >= 1000)"
+            f"{r['rps']:.0f} req/s ({'PASS' if r['target_1000_rps'] else 'FAIL'} >= 1000); server CPU "
+            f"{r['server_cpu_ms_per_request']:.3f} ms/request = {r['capacity_rps']} req/s on {args.workers} free cores"
         )
     return 0
 
