@@ -36,7 +36,7 @@ class SkippedScene:
 
 def default_workers() -> int:
     """Threads for reading trajectories: file reads overlap even though parsing holds the GIL."""
-    return min(8, (os.cpu_count() or 1) + 2)
+    return min(4, (os.cpu_count() or 1) + 1)
 
 
 class Dataset:

@@ -191,8 +191,8 @@ def _parse_csv(chunks: list[bytes]) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     types = {c: pa.float64() for c in _COLUMNS[1:13]}
     types["c0"] = pa.int64()
     table = pcsv.read_csv(
-        pa.py_buffer(b",".join(chunks) + b","),
-        read_options=pcsv.ReadOptions(column_names=_COLUMNS, block_size=1 << 22),
+        pa.py_buffer(b",".join([*chunks, b""])),  # every line ends with a comma
+        read_options=pcsv.ReadOptions(column_names=_COLUMNS, block_size=1 << 22, use_threads=False),
         parse_options=pcsv.ParseOptions(quote_char=False),
         convert_options=pcsv.ConvertOptions(
             include_columns=_COLUMNS[:13], column_types=types, null_values=[], strings_can_be_null=False
