@@ -106,6 +106,22 @@ def test_durations_from_numbers_and_errors() -> None:
     flat.plot()
 
 
+def test_no_pyplot_no_gui_backend(tmp_path: Path) -> None:
+    """Rendering never imports pyplot, so it needs no screen and leaves a notebook's backend alone."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from packseq.plots import DurationsDisplay; "
+        f"DurationsDisplay.from_durations([50.0, 60.0, 80.0], [4, 5, 7]).save({str(tmp_path / 'd.png')!r}); "
+        "print('matplotlib.pyplot' in sys.modules)"
+    )
+    env = {"PATH": "/usr/bin:/bin", "MPLBACKEND": "TkAgg"}  # a GUI backend that would fail without a display
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
+    assert out.stdout.strip() == "False"
+    assert_png_not_blank(tmp_path / "d.png")
+
+
 def test_durations_on_callers_axes() -> None:
     from matplotlib.figure import Figure
 

@@ -1,7 +1,9 @@
-"""The one look every packseq figure shares, and the only place matplotlib is imported.
+"""The one look every packseq figure shares, and where figures are made and written.
 
-matplotlib is imported lazily (importing :mod:`packseq.plots` costs nothing) and always with the Agg backend,
-so figures render on machines without a screen. The palette is Okabe and Ito's colour-blind-safe set.
+matplotlib is imported lazily (importing :mod:`packseq.plots` costs nothing). Figures are built as
+``matplotlib.figure.Figure`` objects without pyplot, so no GUI backend is ever selected: files are rendered by
+the Agg (PNG) and SVG canvases, on machines without a screen, and a notebook's own backend is left alone.
+The palette is Okabe and Ito's colour-blind-safe set.
 """
 
 from __future__ import annotations
@@ -84,25 +86,16 @@ FORMATS = (".png", ".svg")
 """Image formats matplotlib figures are written in, chosen by the output's extension."""
 
 
-def pyplot() -> Any:
-    """matplotlib.pyplot on the Agg backend, imported on first use."""
+@contextlib.contextmanager
+def style() -> Iterator[None]:
+    """Apply packseq's rcParams (and the palette as the colour cycle) inside the block only."""
     try:
         import matplotlib
     except ImportError as exc:  # pragma: no cover - matplotlib is a dependency
         raise InputError("plotting needs matplotlib: pip install matplotlib") from exc
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-@contextlib.contextmanager
-def style() -> Iterator[None]:
-    """Apply packseq's rcParams (and the palette as the colour cycle) inside the block only."""
-    plt = pyplot()
     from cycler import cycler
 
-    with plt.rc_context({**RC, "axes.prop_cycle": cycler(color=PALETTE)}):
+    with matplotlib.rc_context({**RC, "axes.prop_cycle": cycler(color=PALETTE)}):
         yield
 
 
