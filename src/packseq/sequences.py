@@ -129,31 +129,39 @@ def _read_table(path: Path, suffix: str) -> Encoded:
     if bad_name or (obj_codes < 0).any():
         bad_rows = np.isin(obj_codes, bad_name) | (obj_codes < 0)
         row = int(np.flatnonzero(bad_rows)[0])
-        value = frame["object"].iloc[row]
-        raise InputError(f"{path}: row {row + 1}: column 'object' must be a non-empty name, got {value!r}")
+        value = _item(frame["object"].iloc[row])
+        raise InputError(f"{_at(path, suffix, row)}: column 'object' must be a non-empty name, got {value!r}")
     position = pd.to_numeric(frame["position"], errors="coerce").to_numpy(dtype=np.float64)
     if np.isnan(position).any():
         row = int(np.flatnonzero(np.isnan(position))[0])
-        value = frame["position"].iloc[row]
-        raise InputError(f"{path}: row {row + 1}: column 'position' must be a number, got {value!r}")
+        value = _item(frame["position"].iloc[row])
+        raise InputError(f"{_at(path, suffix, row)}: column 'position' must be a number, got {value!r}")
     seq_codes, _ = pd.factorize(frame["sequence_id"], sort=False)
     if (seq_codes < 0).any():
         row = int(np.flatnonzero(seq_codes < 0)[0])
-        raise InputError(f"{path}: row {row + 1}: column 'sequence_id' is empty")
+        raise InputError(f"{_at(path, suffix, row)}: column 'sequence_id' is empty")
     order = np.lexsort((position, seq_codes))
     sc, ps = seq_codes[order], position[order]
     dup = (sc[1:] == sc[:-1]) & (ps[1:] == ps[:-1])
     if dup.any():
         row = int(order[1:][dup][0])
-        raise InputError(
-            f"{path}: row {row + 1}: sequence {frame['sequence_id'].iloc[row]!r} has position {ps[1:][dup][0]:g} twice"
-        )
+        seq = _item(frame["sequence_id"].iloc[row])
+        raise InputError(f"{_at(path, suffix, row)}: sequence {seq!r} has position {ps[1:][dup][0]:g} twice")
     del frame, position, ps
     codes = obj_codes[order].astype(np.int32)
     lengths = np.bincount(sc, minlength=int(sc.max()) + 1 if sc.size else 0)
     offsets = np.zeros(lengths.size + 1, dtype=np.int64)
     np.cumsum(lengths, out=offsets[1:])
     return Encoded(tuple(names), codes, offsets)
+
+
+def _at(path: Path, suffix: str, row: int) -> str:
+    """Where a data row is: a line number for CSV (header is line 1), a row number for parquet."""
+    return f"{path}: line {row + 2}" if suffix == ".csv" else f"{path}: row {row + 1}"
+
+
+def _item(value: object) -> object:
+    return value.item() if isinstance(value, np.generic) else value
 
 
 def content_hash(sequences: Sequence[Sequence[str]] | Encoded | SequenceSource) -> str:
