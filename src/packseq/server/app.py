@@ -70,10 +70,24 @@ def create_app(model: Any = None, *, settings: Settings | None = None) -> FastAP
         _mount(app, module.router, guarded)
     _mount(app, health.router, [])
     if settings.study_db is not None:
-        from packseq.study.api import create_router
-
-        app.include_router(create_router(settings.study_db), dependencies=guarded)
+        _mount_study(app, settings, guarded)
     return app
+
+
+def _mount_study(app: FastAPI, settings: Settings, guarded: list[Any]) -> None:
+    """The study's API (behind the token, like every /v1 route) and its page.
+
+    With a token the page itself stays open (it holds nothing secret; a browser cannot send a header to
+    load it): the experimenter opens ``/study#token=...`` and the page sends the token with each call.
+    """
+    from packseq.study.api import create_page_router, create_router
+
+    assert settings.study_db is not None
+    if settings.token is None:
+        app.include_router(create_router(settings.study_db))
+    else:
+        app.include_router(create_router(settings.study_db, include_page=False), dependencies=guarded)
+        app.include_router(create_page_router(settings.study_db))
 
 
 def _mount(app: FastAPI, router: APIRouter, dependencies: list[Any]) -> None:
