@@ -39,6 +39,7 @@ code {{ background: #f3f3f3; padding: 0 0.25em; border-radius: 3px; }}
 nav a {{ margin-right: 1em; }}
 details pre {{ max-height: 30em; overflow: auto; background: #f7f7f7; padding: 0.6em; }}
 .scroll {{ overflow-x: auto; }}
+.chain svg {{ max-width: none; }}
 """
 
 METRIC_NAMES = {
@@ -306,7 +307,7 @@ def build_report(
         chain_display = ChainDisplay.from_chain(
             chain, title=f"Markov chain of the packing order (support threshold {min_support:g})"
         )
-        source = f"a chain trained on this dataset at support threshold {min_support:g}"
+        source = f"this dataset, trained at support threshold {min_support:g}"
     else:
         chain_display = None
     if chain_display is not None:
@@ -327,10 +328,11 @@ def build_report(
             _figure(
                 "chain",
                 "The Markov chain (thesis Figure 4.14)",
-                f'<div class="scroll">{body}</div>',
-                f"The chain of {_esc(source)}: {chain_summary['states']} states, {chain_summary['transitions']} "
-                "transitions. Rows are hops from the start (breadth-first); numbers are transition probabilities; "
-                "↻ is the probability of the same object again; dashed edges go back to the same or an earlier row.",
+                f'<div class="scroll chain">{body}</div>',
+                f"From {_esc(source)}: {chain_summary['states']} states, {chain_summary['transitions']} "
+                "transitions, drawn at full size (scroll sideways). Rows are hops from the start (breadth-first); "
+                "numbers are transition probabilities; ↻ is the probability of the same object again; dashed "
+                "edges go back to the same or an earlier row.",
                 "packseq plot chain MODEL -o chain.svg",
             )
         )
