@@ -4,10 +4,11 @@ The format (the thesis's Python server): a list with one entry per state (index 
 24 BoxED objects in catalogue order, by YCB number), each a list of levels, each a list of
 ``(state index, probability)`` tuples; the numbers may be numpy scalars.
 
-Unpickling can execute arbitrary code, so :class:`RestrictedUnpickler` resolves exactly three globals,
-the ones numpy scalars pickle through (``numpy.core.multiarray.scalar`` / ``numpy._core.multiarray.scalar``
-and ``numpy.dtype``), each wrapped so that only plain numeric dtypes (bool, int, uint, float; no fields,
-no objects) can be built. Anything else — ``os.system``, ``builtins.eval``, a class — is refused with a
+Unpickling can execute arbitrary code, so :class:`RestrictedUnpickler` resolves exactly the globals numpy
+scalars pickle through — ``numpy.core.multiarray.scalar`` / ``numpy._core.multiarray.scalar``, ``numpy.dtype``
+and, for pickles written by Python 3 at protocols 0-2, ``_codecs.encode`` (latin1 text to the scalar's bytes)
+— each wrapped so that only plain numeric dtypes (bool, int, uint, float; no fields, no objects) of exactly
+their item size can be built. Anything else — ``os.system``, ``builtins.eval``, a class — is refused with a
 :class:`~packseq.errors.ModelError` before it can run. The result is then checked to have exactly the shape
 above. An imported model keeps its level tables exactly as given (order, probabilities, even levels that a
 breadth-first search of its first level would not produce); its transition probabilities are its first
@@ -64,6 +65,13 @@ def _safe_scalar(dtype: Any, data: Any = None) -> Any:
     return np.frombuffer(data, dtype=dtype)[0]
 
 
+def _safe_latin1(text: Any, encoding: Any = "latin1") -> bytes:
+    """``_codecs.encode(str, "latin1")``: how Python 3 writes ``bytes`` (a scalar's data) at protocols 0-2."""
+    if not isinstance(text, str) or encoding not in ("latin1", "latin-1"):
+        raise ModelError(f"refusing _codecs.encode({text!r:.40}, {encoding!r}): only latin1 text is allowed")
+    return text.encode("latin1")
+
+
 class RestrictedUnpickler(pickle.Unpickler):
     """An unpickler that resolves only the numpy scalar constructors (see the module docstring)."""
 
@@ -72,6 +80,8 @@ class RestrictedUnpickler(pickle.Unpickler):
             return _safe_scalar
         if module == "numpy" and name == "dtype":
             return _safe_dtype
+        if module == "_codecs" and name == "encode":
+            return _safe_latin1
         raise ModelError(
             f"refusing to load {module}.{name}: a legacy model may contain only lists, tuples, ints, floats and "
             "numpy number scalars (this pickle would run other code)"
