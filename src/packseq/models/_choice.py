@@ -50,52 +50,90 @@ class Steps:
         return len(self.starts)
 
 
+MAX_ROWS = 3_000_000
+"""Largest number of (choice, candidate) rows a family fits on (BoxED has about 30,000)."""
+
+BATCH_CELLS = 4_000_000
+"""Orders are turned into rows in batches of about this many (token, object) cells."""
+
+
 def build_steps(sequences: Sequence[Sequence[str]], index: Mapping[str, int], *, depth: int = 1) -> Steps:
     """Turn orders into choice rows; steps with a single distinct candidate carry no information and are dropped.
 
-    ``depth`` is how many previous objects each row remembers in ``back``.
+    ``depth`` is how many previous objects each row remembers in ``back``. Vectorised over many orders at
+    once (the copies left of every object at every step are the order's totals minus a running count), in
+    batches so that memory stays bounded for a large vocabulary. Raises :class:`ModelError` when the orders
+    would give more than :data:`MAX_ROWS` rows: these families are meant for BoxED-sized data.
     """
     n_obj = len(index)
-    group: list[int] = []
-    obj: list[int] = []
-    last: list[int] = []
-    count: list[int] = []
-    chosen: list[bool] = []
-    progress: list[float] = []
-    starts: list[int] = []
-    back: list[list[int]] = []
-    g = 0
-    for seq in sequences:
-        idx = [index[o] for o in seq]
-        left = Counter(idx)
-        prev = n_obj
-        for t, pick in enumerate(idx):
-            if len(left) > 1:
-                starts.append(len(obj))
-                before = [idx[t - k - 1] if t - k - 1 >= 0 else n_obj for k in range(depth)]
-                for cand in sorted(left):
-                    back.append(before)
-                    group.append(g)
-                    obj.append(cand)
-                    last.append(prev)
-                    count.append(left[cand])
-                    chosen.append(cand == pick)
-                    progress.append(t / len(idx))
-                g += 1
-            left[pick] -= 1
-            if not left[pick]:
-                del left[pick]
-            prev = pick
+    seqs = [[index[o] for o in seq] for seq in sequences if len(seq)]
+    bound = sum(len(q) * (len(q) + 1) // 2 for q in seqs)
+    if bound > MAX_ROWS:
+        raise ModelError(
+            f"{len(seqs)} orders with up to {bound} (choice, candidate) rows are more than these families fit "
+            f"(at most {MAX_ROWS}); train them on fewer orders, or train only the chain (--families none)"
+        )
+    parts: list[Steps] = []
+    batch: list[list[int]] = []
+    tokens = 0
+    per_batch = max(1, BATCH_CELLS // max(n_obj, 1))
+    for q in seqs:
+        batch.append(q)
+        tokens += len(q)
+        if tokens >= per_batch:
+            parts.append(_steps_of(batch, n_obj, depth))
+            batch, tokens = [], 0
+    if batch or not parts:
+        parts.append(_steps_of(batch, n_obj, depth))
+    if len(parts) == 1:
+        return parts[0]
+    groups = np.cumsum([0] + [p.n_choices for p in parts[:-1]])
+    rows = np.cumsum([0] + [len(p.obj) for p in parts[:-1]])
     return Steps(
-        group=np.asarray(group, dtype=np.int64),
-        obj=np.asarray(obj, dtype=np.int64),
-        last=np.asarray(last, dtype=np.int64),
-        count=np.asarray(count, dtype=float),
-        chosen=np.asarray(chosen, dtype=bool),
-        progress=np.asarray(progress, dtype=float),
-        starts=np.asarray(starts, dtype=np.int64),
+        group=np.concatenate([p.group + g for p, g in zip(parts, groups, strict=True)]),
+        obj=np.concatenate([p.obj for p in parts]),
+        last=np.concatenate([p.last for p in parts]),
+        count=np.concatenate([p.count for p in parts]),
+        chosen=np.concatenate([p.chosen for p in parts]),
+        progress=np.concatenate([p.progress for p in parts]),
+        starts=np.concatenate([p.starts + r for p, r in zip(parts, rows, strict=True)]),
         n_objects=n_obj,
-        back=np.asarray(back, dtype=np.int64).reshape(len(obj), depth),
+        back=np.concatenate([p.back for p in parts]),
+    )
+
+
+def _steps_of(seqs: list[list[int]], n_obj: int, depth: int) -> Steps:
+    lengths = np.array([len(q) for q in seqs], dtype=np.int64)
+    flat = np.array([i for q in seqs for i in q], dtype=np.int64)
+    seq_id = np.repeat(np.arange(len(seqs)), lengths)
+    first = (np.cumsum(lengths) - lengths).astype(np.int64)
+    t = np.arange(len(flat)) - first[seq_id]
+    one_hot = np.zeros((len(flat), n_obj))
+    one_hot[np.arange(len(flat)), flat] = 1.0
+    running = np.cumsum(one_hot, axis=0) - one_hot  # placed before this step, counted from the batch's start
+    if len(seqs):
+        totals = np.add.reduceat(one_hot, first, axis=0)
+        left = totals[seq_id] - (running - running[first][seq_id])
+    else:
+        left = np.zeros((0, n_obj))
+    real = np.flatnonzero((left > 0).sum(axis=1) > 1)
+    step_of_row, cand = np.nonzero(left[real] > 0)
+    step = real[step_of_row]
+    back = np.full((len(step), depth), n_obj, dtype=np.int64)
+    for k in range(depth):
+        ok = t[step] > k
+        back[ok, k] = flat[step[ok] - k - 1]
+    starts = np.flatnonzero(np.diff(np.concatenate([[-1], step_of_row])) != 0).astype(np.int64)
+    return Steps(
+        group=step_of_row.astype(np.int64),
+        obj=cand.astype(np.int64),
+        last=back[:, 0].copy() if depth else np.full(len(step), n_obj, dtype=np.int64),
+        count=left[step, cand],
+        chosen=cand == flat[step],
+        progress=t[step] / lengths[seq_id[step]],
+        starts=starts,
+        n_objects=n_obj,
+        back=back,
     )
 
 
@@ -114,6 +152,8 @@ class Block:
     l2: float
     weight: np.ndarray | None = None
     basis: np.ndarray | None = None
+    precision: np.ndarray | None = None
+    """A full prior precision matrix (``n_params`` square) replacing ``l2 * identity``."""
 
     @property
     def n_params(self) -> int:
@@ -133,6 +173,14 @@ class Design:
     dense: np.ndarray | None = None
     dense_names: list[str] = field(default_factory=list)
     dense_l2: float = 1.0
+
+
+def _offsets(design: Design) -> list[int]:
+    at, out = 0, []
+    for b in design.blocks:
+        out.append(at)
+        at += b.n_params
+    return out
 
 
 def _unpack(theta: np.ndarray, design: Design) -> tuple[list[np.ndarray], np.ndarray]:
@@ -169,8 +217,22 @@ def fit_logit(design: Design, steps: Steps, *, max_iter: int = 1000) -> dict[str
     if steps.n_choices == 0:
         raise ModelError("cannot fit: the training orders contain no step with two or more distinct objects")
     n_dense = 0 if design.dense is None else design.dense.shape[1]
-    lam = np.concatenate([np.full(b.n_params, b.l2) for b in design.blocks] + [np.full(n_dense, design.dense_l2)])
+    lam = np.concatenate(
+        [np.zeros(b.n_params) if b.precision is not None else np.full(b.n_params, b.l2) for b in design.blocks]
+        + [np.full(n_dense, design.dense_l2)]
+    )
+    full = [(at, b.precision) for at, b in zip(_offsets(design), design.blocks, strict=True) if b.precision is not None]
     chosen = steps.chosen.astype(float)
+
+    def penalty(theta: np.ndarray) -> tuple[float, np.ndarray]:
+        value = 0.5 * float(np.sum(lam * theta * theta))
+        grad = lam * theta
+        for at, prec in full:
+            part = theta[at : at + len(prec)]
+            pg = (prec * part).sum(axis=1)
+            value += 0.5 * float((part * pg).sum())
+            grad[at : at + len(prec)] += pg
+        return value, grad
 
     def objective(theta: np.ndarray) -> tuple[float, np.ndarray]:
         s = _scores(theta, design)
@@ -185,15 +247,54 @@ def fit_logit(design: Design, steps: Steps, *, max_iter: int = 1000) -> dict[str
         if n_dense:
             grads.append((design.dense * resid[:, None]).sum(axis=0))  # type: ignore[index]
         grad = np.concatenate(grads) if grads else np.zeros(0)
-        return nll + 0.5 * float(np.sum(lam * theta * theta)), grad + lam * theta
+        pen, pen_grad = penalty(theta)
+        return nll + pen, grad + pen_grad
 
-    theta = minimise_lbfgs(objective, np.zeros(len(lam)), max_iter=max_iter)
+    # precondition: rescale every parameter by the square root of its curvature at the start (the diagonal
+    # of the penalised Hessian at theta = 0); rare transitions and well-determined weights then move alike
+    prior_diagonal = lam.copy()
+    for at, prec in full:
+        prior_diagonal[at : at + len(prec)] += np.diag(prec)
+    d = np.sqrt(_hessian_diagonal(design, steps) + prior_diagonal)
+
+    def scaled(phi: np.ndarray) -> tuple[float, np.ndarray]:
+        f, g = objective(phi / d)
+        return f, g / d
+
+    theta = minimise_lbfgs(scaled, np.zeros(len(lam)), max_iter=max_iter) / d
     if not np.all(np.isfinite(theta)):
         raise ModelError("conditional-logit fit diverged (non-finite parameters); try a larger l2 penalty")
     parts, beta = _unpack(theta, design)
     out = {b.name: p.copy() for b, p in zip(design.blocks, parts, strict=True)}
     out["dense"] = beta.copy()
     return out
+
+
+def _hessian_diagonal(design: Design, steps: Steps) -> np.ndarray:
+    """Diagonal of the unpenalised negative log-likelihood's Hessian at ``theta = 0`` (uniform choices)."""
+    sizes = np.diff(np.append(steps.starts, len(steps.group)))
+    p = 1.0 / sizes[steps.group]
+    out = []
+    for b in design.blocks:
+        w = np.ones(len(b.index)) if b.weight is None else b.weight
+        if b.basis is None:
+            first = np.bincount(b.index, weights=p * w * w, minlength=b.size)
+            # sum over choices of (sum of p * w over the choice's rows with this index) squared
+            key = steps.group * b.size + b.index
+            keys, inverse = np.unique(key, return_inverse=True)
+            per = np.bincount(inverse, weights=p * w)
+            second = np.bincount(keys % b.size, weights=per * per, minlength=b.size)
+        else:
+            x = b.basis[b.index] * w[:, None]
+            first = (p[:, None] * x * x).sum(axis=0)
+            second = (np.add.reduceat(p[:, None] * x, steps.starts) ** 2).sum(axis=0)
+        out.append(np.maximum(first - second, 0.0))
+    if design.dense is not None and design.dense.shape[1]:
+        x = design.dense
+        first = (p[:, None] * x * x).sum(axis=0)
+        second = (np.add.reduceat(p[:, None] * x, steps.starts) ** 2).sum(axis=0)
+        out.append(np.maximum(first - second, 0.0))
+    return np.concatenate(out) if out else np.zeros(0)
 
 
 def _dot(a: np.ndarray, b: np.ndarray) -> float:

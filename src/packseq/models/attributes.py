@@ -114,13 +114,17 @@ class AttributeModel(ChoiceModel):
         k = len(model.feature_names_)
         same = (steps.obj == steps.last).astype(float)[:, None]
         shape_last = np.where(steps.last == n, s, model.shape_of_[np.minimum(steps.last, n - 1)])
+        # utilities u = F w + r with w ~ N(0, I / l2) and r ~ N(0, I / l2_residual), fitted as u with the
+        # marginal prior N(0, S), S = F F' / l2 + I / l2_residual: the same MAP, and far better conditioned
+        # than fitting w and r separately (they trade off along directions only the prior pins down)
+        features = model.features_
+        prior = features @ features.T / opts["l2"] + np.eye(n) / opts["l2_residual"]
         design = Design(
             blocks=[
-                Block("weights", steps.obj, n, opts["l2"], basis=model.features_),
+                Block("utility", steps.obj, n, 1.0, precision=np.linalg.inv(prior)),
                 Block(
                     "slope_weights", steps.obj, n, opts["l2_slope"], weight=steps.progress - 0.5, basis=model.features_
                 ),
-                Block("residual", steps.obj, n, opts["l2_residual"]),
                 Block(
                     "shape_transition",
                     shape_last * s + model.shape_of_[steps.obj],
@@ -132,12 +136,13 @@ class AttributeModel(ChoiceModel):
             dense_l2=opts["l2"],
         )
         theta = fit_logit(design, steps)
+        solved = np.linalg.solve(prior, theta["utility"])
         parameters = {
             "center": model.center_,
             "scale": model.scale_,
-            "weights": theta["weights"],
+            "weights": features.T @ solved / opts["l2"],
+            "residual": solved / opts["l2_residual"],
             "slope_weights": theta["slope_weights"],
-            "residual": theta["residual"],
             "shape_transition": theta["shape_transition"].reshape(s + 1, s),
             "same": float(theta["dense"][0]),
             "copies": float(theta["dense"][1]),
@@ -149,6 +154,10 @@ class AttributeModel(ChoiceModel):
     def _key(self, name: str) -> str:
         """The attribute-file key of ``name``; :class:`UnknownObjectError` (with suggestions) if it has none."""
         return self.table_[name].name
+
+    def knows(self, name: str) -> bool:
+        """Whether the attribute file described ``name`` (so the model can place it, trained on it or not)."""
+        return isinstance(name, str) and self.table_.key(name) is not None
 
     def utility(self, obj: str) -> float:
         """Context-free utility of ``obj`` at mid-packing (higher = packed earlier)."""
