@@ -207,3 +207,10 @@ def test_many_concurrent_sessions(model) -> None:
             expected.append(session.next)
         assert nexts == expected, k
         assert sorted(order) == sorted(model.resolve(o) for o in objects)
+
+
+def test_first_remaining_maps_each_object_in_the_order_sent(client) -> None:
+    """docs/unity.md relies on this to map canonical keys back to scene objects."""
+    names = ["003", "Banana", "cracker box", "025_mug", "tooth brush"]
+    body = client.post("/v1/sessions", json={"objects": names}).json()
+    assert body["remaining"] == ["003 cracker box", "011 banana", "003 cracker box", "025 mug", "102 toothbrush"]
