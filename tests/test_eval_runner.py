@@ -223,3 +223,33 @@ def test_unseen_on_planted_orders():
         assert entry["scenes"] >= 1
         mae = entry["methods"]["position"]["position_mae"]
         assert 0.0 <= mae["ci95"][0] <= mae["mean"] <= mae["ci95"][1] <= 1.0
+
+
+def test_paired_difference(planted_result):
+    diff = planted_result.difference("position", "random")
+    s = planted_result.summary
+    assert diff.mean == pytest.approx(s["position"]["kendall_tau"].mean - s["random"]["kendall_tau"].mean, abs=1e-6)
+    assert diff.lo > 0.5
+    same = planted_result.difference("beam-n", "beam-n", "next_top1")
+    assert same.mean == same.lo == same.hi == 0.0
+    with pytest.raises(InputError, match="not in this evaluation"):
+        planted_result.difference("position", "nope")
+
+
+class _Broken(_ReverseAlphabet):
+    kind = "test-broken"
+
+    def order(self, objects, *, history=(), rng=None):
+        return list(objects)[1:]  # drops an object
+
+
+def test_a_family_that_drops_objects_is_named():
+    from packseq.errors import ModelError
+    from packseq.models import base
+
+    models.register(_Broken)
+    try:
+        with pytest.raises(ModelError, match=r"method 'test-broken' on scene p\d+_s\d+: .*not a permutation"):
+            evaluate(grouped_folds(planted_scenes(groups=4, per_group=1), 2), ["test-broken"])
+    finally:
+        base._REGISTRY.pop(_Broken.kind, None)

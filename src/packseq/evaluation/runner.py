@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from packseq.errors import InputError, ModelError, PackseqError
 from packseq.evaluation.bootstrap import Interval, bootstrap_indices, summarise
 from packseq.evaluation.methods import METRICS, FitContext, fit_method
 from packseq.evaluation.splits import EvalScene, Fold
@@ -45,6 +46,20 @@ class Evaluation:
     seed: int = 0
     method_seconds: dict[str, float] = field(default_factory=dict)
     """Time spent fitting and scoring each method, over all folds."""
+
+    def difference(self, a: str, b: str, metric: str = "kendall_tau") -> Interval:
+        """Mean of ``a - b`` over the scenes both define, with a paired 95% bootstrap interval.
+
+        This is how to say that one method beats another: an interval of the difference that excludes 0,
+        not two separate intervals that happen not to overlap.
+        """
+        for name in (a, b):
+            if name not in self.values:
+                raise InputError(f"method {name!r} is not in this evaluation ({', '.join(self.methods)})")
+        if metric not in self.values[a]:
+            raise InputError(f"unknown metric {metric!r}; expected one of {', '.join(self.values[a])}")
+        diff = self.values[a][metric] - self.values[b][metric]
+        return summarise(diff, bootstrap_indices(len(self.scenes), seed=self.seed))
 
     def to_json(self) -> dict[str, Any]:
         """``{"methods": {NAME: {metric: {"mean", "ci95"} | null}}, "folds": n, "scenes": n}``."""
@@ -80,7 +95,10 @@ def evaluate(
             fitted = fit_method(name, ctx)
             probabilistic[name] = fitted.probabilistic
             for i, scene in enumerate(fold.test):
-                figures = fitted.score(scene.order, method_rng(seed, scene.name, name))
+                try:
+                    figures = fitted.score(scene.order, method_rng(seed, scene.name, name))
+                except PackseqError as exc:
+                    raise ModelError(f"method {name!r} on scene {scene.name}: {exc}") from exc
                 for metric, value in figures.items():
                     values[name][metric][offset + i] = value
             spent[name] = spent.get(name, 0.0) + time.perf_counter() - tick
