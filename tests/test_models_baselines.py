@@ -50,8 +50,9 @@ def test_round_trip_and_bad_files(kind):
     assert again.next_distribution([], list("abc")) == pytest.approx(model.next_distribution([], list("abc")))
     with pytest.raises(ModelError, match=kind):
         cls.from_dict({"kind": kind})
-    with pytest.raises(ModelError, match="option"):
-        cls.fit(planted(), smoothing=3)
+    # options meant for other families are ignored; beta can be fixed
+    assert cls.fit(planted(), attributes="x.json").beta_ == pytest.approx(model.beta_)
+    assert cls.fit(planted(), beta=2.5).beta_ == 2.5
 
 
 def test_mean_positions_average_copies_and_skip_single_objects():

@@ -146,10 +146,8 @@ class PositionModel(OrderModel):
 
     @classmethod
     def fit(cls, sequences: Sequences, **options: Any) -> Self:
-        """Mean positions from ``sequences``; ``beta`` by maximum likelihood unless given as an option."""
-        unknown = set(options) - {"beta"}
-        if unknown:
-            raise ModelError(f"position model: unknown option(s) {sorted(unknown)}; expected 'beta'")
+        """Mean positions from ``sequences``; ``beta`` by maximum likelihood unless given (option ``beta``)."""
+        # other families' options (e.g. ``attributes``) reach every fit through train_model: ignore them
         positions, counts = mean_positions(sequences)
         model = cls(positions, counts, 0.0)
         if options.get("beta") is not None:

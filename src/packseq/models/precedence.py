@@ -37,10 +37,8 @@ class PrecedenceModel(OrderModel):
 
     @classmethod
     def fit(cls, sequences: Sequences, **options: Any) -> Self:
-        """Count pairwise precedences; ``beta`` by maximum likelihood unless given as an option."""
-        unknown = set(options) - {"beta"}
-        if unknown:
-            raise ModelError(f"precedence model: unknown option(s) {sorted(unknown)}; expected 'beta'")
+        """Count pairwise precedences; ``beta`` by maximum likelihood unless given (option ``beta``)."""
+        # other families' options (e.g. ``attributes``) reach every fit through train_model: ignore them
         vocabulary = sorted({o for seq in sequences for o in seq})
         index = {o: i for i, o in enumerate(vocabulary)}
         width = len(vocabulary)
