@@ -29,6 +29,9 @@ from packseq.catalogue import START
 from packseq.errors import ModelError, UnknownObjectError
 from packseq.mining import Encoded, SupportTable, count_support
 
+SMALL_CHAIN = 256
+"""Chains with at most this many states keep complete level tables as Python lists (see :meth:`ordered`)."""
+
 _CACHE_BYTES = 128 * 2**20
 """Bound on the cached level-table arrays of one chain (16 bytes per state per cached source state)."""
 
@@ -92,6 +95,7 @@ class MarkovChain:
         n = len(self.states)
         self._cache: OrderedDict[int, Reach] = OrderedDict()
         self._lock = threading.RLock()
+        self._ordered: dict[int, list[tuple[int, int, float]]] = {}
         self._cache_size = max(64, _CACHE_BYTES // (16 * n))
 
     # --- construction -------------------------------------------------------------------------------
@@ -371,6 +375,22 @@ class MarkovChain:
                     level[j], prob[j], rank[j] = k, p, r
         empty = np.zeros(0, dtype=np.int64)
         return Reach(level, prob, rank, len(table), True, empty, np.zeros(0), source)
+
+    def ordered(self, source: int) -> list[tuple[int, int, float]]:
+        """``(state index, level, probability)`` of the complete table of ``source`` in level-table order.
+
+        Cached as plain lists (for chains up to :data:`SMALL_CHAIN` states, where scanning a whole table in
+        Python is cheaper than a numpy call): the decoder's fast path.
+        """
+        cached = self._ordered.get(source)
+        if cached is None:
+            reach = self.reach(source, complete=True)
+            with self._lock:
+                hit = np.flatnonzero(reach.level)
+                order = hit[np.lexsort((hit, -reach.prob[hit], reach.rank[hit], reach.level[hit]))]
+                cached = list(zip(order.tolist(), reach.level[order].tolist(), reach.prob[order].tolist(), strict=True))
+                self._ordered[source] = cached
+        return cached
 
     def reachable_from_start(self) -> frozenset[str]:
         """Objects some path from ``<start>`` reaches."""

@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from packseq.catalogue import START
-from packseq.chain import MarkovChain
+from packseq.chain import SMALL_CHAIN, MarkovChain
 from packseq.errors import InputError
 
 _START = -1
@@ -81,11 +81,20 @@ class Query:
         index = chain._index
         self._state = [index.get(n, -1) for n in self.names]
         self._targets = [(j, s) for j, s in enumerate(self._state) if s > 0]
+        self._local = {s: j for j, s in self._targets}
+        self._small = len(chain.states) <= SMALL_CHAIN
         self._rows: dict[int, _Row] = {}
 
     def _row(self, source: int) -> _Row:
         row = self._rows.get(source)
-        if row is None:
+        if row is None and self._small:
+            state = 0 if source == _START else self._state[source]
+            row = _Row(None, [])
+            local = self._local
+            row.entries = [(local[j], k, p) for j, k, p in self.chain.ordered(state) if j in local]
+            row.done = True
+            self._rows[source] = row
+        elif row is None:
             state = 0 if source == _START else self._state[source]
             reach = self.chain.reach(state, lazy=True) if state >= 0 and self._targets else None
             row = _Row(reach, list(self._targets) if reach is not None else [])
@@ -178,7 +187,7 @@ def beam_decode(
         raise InputError(f"beam_width must be a positive integer, got {beam_width!r}")
     _check_length(max_length)
     rem = tuple(query.counts if remaining is None else remaining)
-    beams: list[tuple[tuple[int, ...], float, tuple[int, ...], int]] = [((), 1.0, rem, _START)]
+    beams: list[tuple[tuple[int, ...], float, Sequence[int], int]] = [((), 1.0, rem, _START)]
     while True:
         steps = []
         best = 0
@@ -192,16 +201,23 @@ def beam_decode(
                 best = k
         if not best:
             break
-        new = []
-        for (seq, prob, left, _), (k, cand) in zip(beams, steps, strict=True):
+        # rank the extensions first (stable: ties keep beam order, then level order), build only the kept ones
+        ranked = []
+        n = 0
+        for b, ((_, prob, _, _), (k, cand)) in enumerate(zip(beams, steps, strict=True)):
             if k != best:
                 continue
             for j, p in cand:
-                after = list(left)
-                after[j] -= 1
-                new.append(((*seq, j), prob * p, tuple(after), j))
-        new.sort(key=lambda b: -b[1])
-        beams = new[:beam_width]
+                ranked.append((-(prob * p), n, b, j))
+                n += 1
+        ranked.sort()
+        kept = []
+        for neg, _, b, j in ranked[:beam_width]:
+            seq, _, left, _ = beams[b]
+            after = list(left)
+            after[j] -= 1
+            kept.append(((*seq, j), -neg, after, j))
+        beams = kept
     seq, prob, _, _ = beams[0]
     return Decoded([query.names[j] for j in seq], prob)
 

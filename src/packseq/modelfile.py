@@ -70,7 +70,13 @@ class Model:
         may define ``knows(name) -> bool``, e.g. one that describes objects by attributes).
         """
         if self.names == "catalogue":
-            return resolve(name)
+            cache = self.__dict__.setdefault("_resolved", {})
+            key = cache.get(name)
+            if key is None:
+                key = resolve(name)
+                if len(cache) < 10_000:
+                    cache[name] = key
+            return key
         known = self.__dict__.get("_known")
         if known is None or len(known) != len(self.vocabulary):
             known = self.__dict__["_known"] = frozenset(self.vocabulary)

@@ -113,12 +113,15 @@ class Planner:
             raise InputError(f"objects must be a list of names, got the string {objects!r}")
         return [self.model.resolve(o) for o in objects]
 
-    def _rng(self) -> np.random.Generator:
+    def _rng(self) -> np.random.Generator | None:
+        """A fresh generator from ``seed`` (None for the deterministic methods: seeding costs ~0.1 ms)."""
+        if self.method in ("beam", "greedy"):
+            return None
         return np.random.default_rng(self.seed)
 
     # --- one chunk ----------------------------------------------------------------------------------
 
-    def _chain_chunk(self, query: Query, remaining: Sequence[int], rng: np.random.Generator) -> list[str]:
+    def _chain_chunk(self, query: Query, remaining: Sequence[int], rng: np.random.Generator | None) -> list[str]:
         if self.method == "beam":
             return beam_decode(query, remaining, beam_width=self.beam_width, max_length=self.max_length).sequence
         if self.method == "greedy":
@@ -127,8 +130,9 @@ class Planner:
             query, remaining, temperature=self.temperature, rng=rng, max_length=self.max_length
         ).sequence
 
-    def _full_order(self, objects: list[str], history: Sequence[str], rng: np.random.Generator) -> list[str]:
+    def _full_order(self, objects: list[str], history: Sequence[str], rng: np.random.Generator | None) -> list[str]:
         """Non-chain methods: the whole multiset in order."""
+        assert rng is not None
         if self.method == "random":
             return [objects[i] for i in rng.permutation(len(objects)).tolist()]
         family = self.model.families[self.method]
