@@ -129,6 +129,12 @@ def test_malformed_json(client) -> None:
     assert "not valid JSON" in error_of(response, 400, "malformed_json")["message"]
 
 
+@pytest.mark.parametrize("body", [b"[" * 50_000 + b"]" * 50_000, b'{"objects": ["\xff\xfe"]}'])
+def test_unparseable_bodies(client, body) -> None:
+    response = client.post("/v1/plan", content=body, headers={"content-type": "application/json"})
+    error_of(response, 400, "malformed_json")
+
+
 def test_body_must_say_it_is_json(client) -> None:
     response = client.post("/v1/predict", content=b'{"objects": ["003"]}', headers={"content-type": "text/plain"})
     assert "application/json" in error_of(response, 415, "unsupported_media_type")["message"]

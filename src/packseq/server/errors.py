@@ -158,6 +158,10 @@ _HTTP_CODES = {400: "bad_request", 404: "not_found", 405: "method_not_allowed", 
 async def _http_error(request: Request, exc: Exception) -> Response:
     assert isinstance(exc, StarletteHTTPException)
     code = _HTTP_CODES.get(exc.status_code, f"http_{exc.status_code}")
+    if exc.status_code == 400 and "parsing the body" in str(exc.detail):
+        # FastAPI's body reader gave up (invalid UTF-8, nesting too deep for the JSON parser, ...)
+        message = "request body is not valid JSON (it must be UTF-8 text, nested at most a few hundred levels)"
+        return json_response(error_body("malformed_json", message), 400)
     if exc.status_code == 404:
         message = f"no route {request.method} {request.url.path} (see /openapi.json)"
     elif exc.status_code == 405:

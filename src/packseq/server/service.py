@@ -71,6 +71,7 @@ class Service:
         self._resolved: dict[str, str] = {}
         self._planners: OrderedDict[tuple[Any, ...], Any] = OrderedDict()
         self._results: OrderedDict[tuple[Any, ...], dict[str, Any]] = OrderedDict()
+        self._cache_lock = threading.Lock()  # heavy requests use the caches from pool threads
         # this process's rebuilt planning sessions: id -> (version, PlanningSession); the store is the truth
         self._live: OrderedDict[str, tuple[int, Any]] = OrderedDict()
         self._sessions_lock = threading.RLock()
@@ -140,12 +141,14 @@ class Service:
         from packseq.planner import Planner
 
         key = tuple(sorted(options.items()))
-        planner = self._planners.get(key)
+        with self._cache_lock:
+            planner = self._planners.get(key)
         if planner is None:
             planner = Planner(self.model, **options)
-            self._planners[key] = planner
-            if len(self._planners) > _PLANNER_CACHE:
-                self._planners.popitem(last=False)
+            with self._cache_lock:
+                self._planners[key] = planner
+                if len(self._planners) > _PLANNER_CACHE:
+                    self._planners.popitem(last=False)
         return planner
 
     def predict(self, names: Sequence[str], options: dict[str, Any]) -> dict[str, Any]:
@@ -184,17 +187,19 @@ class Service:
     def _cached(self, key: tuple[Any, ...] | None) -> dict[str, Any] | None:
         if key is None:
             return None
-        result = self._results.get(key)
-        if result is not None:
-            self._results.move_to_end(key)
+        with self._cache_lock:
+            result = self._results.get(key)
+            if result is not None:
+                self._results.move_to_end(key)
         return result
 
     def _keep(self, key: tuple[Any, ...] | None, result: dict[str, Any]) -> None:
         if key is None:
             return
-        self._results[key] = result
-        if len(self._results) > _RESULT_CACHE:
-            self._results.popitem(last=False)
+        with self._cache_lock:
+            self._results[key] = result
+            if len(self._results) > _RESULT_CACHE:
+                self._results.popitem(last=False)
 
     # --- sessions -----------------------------------------------------------------------------------
 
