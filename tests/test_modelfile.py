@@ -184,6 +184,10 @@ def test_every_sequence_format_reads_the_same_sequences(tmp_path):
         assert source.kind == path.suffix[1:]
         assert content_hash(source) == content_hash(list(reversed(seqs))) or path.suffix == ".jsonl"
     assert content_hash(read_sequences(tmp_path / "s.jsonl")) == content_hash(seqs)
+    # already grouped and in position order (the usual layout, read without sorting)
+    sorted_csv = tmp_path / "sorted.csv"
+    pd.read_csv(tmp_path / "s.csv").iloc[::-1].to_csv(sorted_csv, index=False)
+    assert read_sequences(sorted_csv).sequences == [tuple(s) for s in seqs]
 
 
 def test_sequence_file_errors_name_the_place(tmp_path):

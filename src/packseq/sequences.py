@@ -140,15 +140,22 @@ def _read_table(path: Path, suffix: str) -> Encoded:
     if (seq_codes < 0).any():
         row = int(np.flatnonzero(seq_codes < 0)[0])
         raise InputError(f"{_at(path, suffix, row)}: column 'sequence_id' is empty")
-    order = np.lexsort((position, seq_codes))
-    sc, ps = seq_codes[order], position[order]
+    in_order = seq_codes.size < 2 or bool(
+        np.all((seq_codes[1:] > seq_codes[:-1]) | ((seq_codes[1:] == seq_codes[:-1]) & (position[1:] > position[:-1])))
+    )
+    if in_order:  # the usual layout (grouped, positions ascending): no sort, no copies
+        order = np.arange(seq_codes.size)
+        sc, ps = seq_codes, position
+    else:
+        order = np.lexsort((position, seq_codes))
+        sc, ps = seq_codes[order], position[order]
     dup = (sc[1:] == sc[:-1]) & (ps[1:] == ps[:-1])
     if dup.any():
         row = int(order[1:][dup][0])
         seq = _item(frame["sequence_id"].iloc[row])
         raise InputError(f"{_at(path, suffix, row)}: sequence {seq!r} has position {ps[1:][dup][0]:g} twice")
     del frame, position, ps
-    codes = obj_codes[order].astype(np.int32)
+    codes = (obj_codes if in_order else obj_codes[order]).astype(np.int32)
     lengths = np.bincount(sc, minlength=int(sc.max()) + 1 if sc.size else 0)
     offsets = np.zeros(lengths.size + 1, dtype=np.int64)
     np.cumsum(lengths, out=offsets[1:])
