@@ -174,6 +174,16 @@ class Design:
     dense_names: list[str] = field(default_factory=list)
     dense_l2: float = 1.0
 
+    @property
+    def columns(self) -> list[np.ndarray]:
+        """The dense columns as contiguous vectors (cached: the fit reads them hundreds of times)."""
+        cached = self.__dict__.get("_columns")
+        if cached is None:
+            width = 0 if self.dense is None else self.dense.shape[1]
+            cached = [np.ascontiguousarray(self.dense[:, j]) for j in range(width)]  # type: ignore[index]
+            self.__dict__["_columns"] = cached
+        return cached
+
 
 def _offsets(design: Design) -> list[int]:
     at, out = 0, []
@@ -199,8 +209,9 @@ def _scores(theta: np.ndarray, design: Design) -> np.ndarray:
     for b, p in zip(design.blocks, parts, strict=True):
         values = b.table(p)
         s += values[b.index] if b.weight is None else values[b.index] * b.weight
-    if design.dense is not None and design.dense.shape[1]:
-        s += (design.dense * beta).sum(axis=1)  # elementwise: a BLAS call would start OpenBLAS's spinning threads
+    if design.dense is not None:
+        for j, column in enumerate(design.columns):  # element-wise on purpose: no BLAS call (see minimise_lbfgs)
+            s += beta[j] * column
     return s
 
 
@@ -245,7 +256,7 @@ def fit_logit(design: Design, steps: Steps, *, max_iter: int = 1000) -> dict[str
             per_value = np.bincount(b.index, weights=w, minlength=b.size)
             grads.append(per_value if b.basis is None else (b.basis * per_value[:, None]).sum(axis=0))
         if n_dense:
-            grads.append((design.dense * resid[:, None]).sum(axis=0))  # type: ignore[index]
+            grads.append(np.array([float((column * resid).sum()) for column in design.columns]))
         grad = np.concatenate(grads) if grads else np.zeros(0)
         pen, pen_grad = penalty(theta)
         return nll + pen, grad + pen_grad
