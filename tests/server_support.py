@@ -47,7 +47,9 @@ class ServerProcess:
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}"
         self.args = ["--port", str(self.port), *args]
-        self.env = {**os.environ, **(env or {})}
+        # the server sees only the PACKSEQ_* settings a test gives it, not the developer's own
+        inherited = {k: v for k, v in os.environ.items() if not k.startswith("PACKSEQ_")}
+        self.env = {**inherited, **(env or {})}
         self.timeout = timeout
         self.proc: subprocess.Popen[bytes] | None = None
         self.stderr = b""
