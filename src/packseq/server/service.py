@@ -203,8 +203,8 @@ class Service:
 
     # --- sessions -----------------------------------------------------------------------------------
 
-    def start_session(self, names: Sequence[str], options: dict[str, Any]) -> tuple[SessionRecord, Any]:
-        """Create a session; it gets a fixed seed so that every worker replays it identically."""
+    def start_session(self, names: Sequence[str], options: dict[str, Any]) -> dict[str, Any]:
+        """``POST /v1/sessions``; the session gets a fixed seed so that every worker replays it identically."""
         objects = self.resolve(names)
         options = dict(options)
         if options.get("seed") is None:
@@ -213,16 +213,16 @@ class Service:
         with self._sessions_lock:
             record = self.store.create(objects, options)
             self._remember(record.id, record.version, session)
-        return record, session
+            return self._public(record, session)
 
-    def session(self, session_id: str) -> tuple[SessionRecord, Any]:
-        """A session's record and its rebuilt planning session (marks it used)."""
+    def session(self, session_id: str) -> dict[str, Any]:
+        """``GET /v1/sessions/{id}`` (marks the session used)."""
         with self._sessions_lock:
             record = self.store.get(session_id)
-            return record, self._rebuild(record)
+            return self._public(record, self._rebuild(record))
 
-    def place(self, session_id: str, name: str, height: float | None) -> tuple[SessionRecord, Any, bool]:
-        """Apply one placement atomically; returns the new record, the session, and whether it replanned."""
+    def place(self, session_id: str, name: str, height: float | None) -> dict[str, Any]:
+        """``POST /v1/sessions/{id}/placed``: apply one placement atomically."""
         mutated = False
         with self._sessions_lock:
             try:
@@ -241,7 +241,12 @@ class Service:
                     self._live.pop(session_id, None)
                 raise
             self._remember(session_id, pending.record.version, session)
-        return pending.record, session, len(session.chunks) > chunks_before
+            return {
+                "next": session.next,
+                "remaining": session.remaining,
+                "done": session.done,
+                "replanned": len(session.chunks) > chunks_before,
+            }
 
     def delete_session(self, session_id: str) -> None:
         """Forget a session."""
@@ -256,6 +261,19 @@ class Service:
             return True  # a replay from scratch: unknown cost
         planner = cached[1].planner
         return is_heavy(len(cached[1].remaining) + len(cached[1].history), {"beam_width": planner.beam_width})
+
+    def _public(self, record: SessionRecord, session: Any) -> dict[str, Any]:
+        """The JSON shape of a session (read under the sessions lock, so it is one consistent state)."""
+        return {
+            "id": record.id,
+            "next": list(session.next),
+            "remaining": list(session.remaining),
+            "done": bool(session.done),
+            "placed": [{"object": o, "height": h} for o, h in record.placed],
+            "chunks": [list(c) for c in session.chunks],
+            "options": record.options,
+            "idle_timeout_s": self.settings.session_idle_s,
+        }
 
     def _rebuild(self, record: SessionRecord) -> Any:
         """The planning session for a record: from this process's cache, caught up, or replayed."""

@@ -7,8 +7,6 @@ the chunk is used up, or when the object landed near the top of the box: stack d
 
 from __future__ import annotations
 
-from typing import Any
-
 from fastapi import APIRouter, Path, Request
 from starlette.responses import Response
 
@@ -16,7 +14,6 @@ from packseq.server.deps import service_of
 from packseq.server.errors import json_response
 from packseq.server.schemas import ErrorResponse, PlacedRequest, PlacedResponse, SessionCreate, SessionPublic
 from packseq.server.service import is_heavy
-from packseq.server.sessions import SessionRecord
 
 router = APIRouter(prefix="/v1/sessions", tags=["sessions"])
 
@@ -32,19 +29,6 @@ _BAD = {
 _FULL = {429: {"model": ErrorResponse, "description": "Too many open sessions"}}
 
 
-def _public(record: SessionRecord, session: Any, idle_s: float) -> dict[str, Any]:
-    return {
-        "id": record.id,
-        "next": list(session.next),
-        "remaining": list(session.remaining),
-        "done": bool(session.done),
-        "placed": [{"object": o, "height": h} for o, h in record.placed],
-        "chunks": [list(c) for c in session.chunks],
-        "options": record.options,
-        "idle_timeout_s": idle_s,
-    }
-
-
 @router.post(
     "",
     response_model=SessionPublic,
@@ -57,8 +41,7 @@ async def create_session(body: SessionCreate, request: Request) -> Response:
     service = service_of(request)
     options = body.options()
     heavy = is_heavy(len(body.objects), options)
-    record, session = await service.run(heavy, service.start_session, body.objects, options)
-    return json_response(_public(record, session, service.settings.session_idle_s), 201)
+    return json_response(await service.run(heavy, service.start_session, body.objects, options), 201)
 
 
 @router.post(
@@ -71,18 +54,14 @@ async def placed(request: Request, body: PlacedRequest, session_id: str = Sessio
     """Tell the planner an object is in the box (and how high); get what to pack next."""
     service = service_of(request)
     heavy = service.session_is_heavy(session_id)
-    _record, session, replanned = await service.run(heavy, service.place, session_id, body.object, body.height)
-    return json_response(
-        {"next": session.next, "remaining": session.remaining, "done": session.done, "replanned": replanned}
-    )
+    return json_response(await service.run(heavy, service.place, session_id, body.object, body.height))
 
 
 @router.get("/{session_id}", response_model=SessionPublic, responses={**_AUTH, **_GONE}, summary="Read an episode")
 async def get_session(request: Request, session_id: str = SessionId) -> Response:
     """The episode's state (also keeps it from expiring)."""
     service = service_of(request)
-    record, session = await service.run(service.session_is_heavy(session_id), service.session, session_id)
-    return json_response(_public(record, session, service.settings.session_idle_s))
+    return json_response(await service.run(service.session_is_heavy(session_id), service.session, session_id))
 
 
 @router.delete("/{session_id}", status_code=204, responses={**_AUTH, **_GONE}, summary="End an episode")
