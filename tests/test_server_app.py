@@ -198,6 +198,22 @@ def test_body_that_is_not_an_object(client) -> None:
 def test_unknown_route_and_method(client) -> None:
     assert "GET /v2/predict" in error_of(client.get("/v2/predict"), 404, "not_found")["message"]
     error_of(client.delete("/v1/predict"), 405, "method_not_allowed")
+    response = client.put("/v1/sessions/abc")
+    error_of(response, 405, "method_not_allowed")
+    assert response.headers["allow"] == "DELETE, GET"  # both routes on the path, not only the first
+
+
+def test_a_bug_is_a_json_500_and_the_server_keeps_serving(model) -> None:
+    app = create_app(model)
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("boom")
+
+    app.state.service.planner = broken
+    with TestClient(app, raise_server_exceptions=False) as c:
+        err = error_of(c.post("/v1/plan", json={"objects": OBJECTS}), 500, "internal_error")
+        assert "RuntimeError" in err["message"] and "boom" not in err["message"]
+        assert c.get("/healthz").status_code == 200
 
 
 # --- error mapping ---------------------------------------------------------------------------------------
