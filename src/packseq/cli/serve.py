@@ -50,7 +50,7 @@ def serve(
 
     from packseq.errors import InputError
     from packseq.modelfile import load_model
-    from packseq.server.app import create_app
+    from packseq.server.app import create_app, freeze_startup_objects
     from packseq.server.settings import Settings
 
     if study is not None and not study.exists():
@@ -76,7 +76,9 @@ def serve(
         _announce(settings)
         common = {"host": host, "port": port, "log_level": log_level, "access_log": access_log}
         if workers == 1:
-            uvicorn.run(create_app(loaded, settings=settings), **common)
+            app = create_app(loaded, settings=settings)
+            freeze_startup_objects()
+            uvicorn.run(app, **common)
         else:
             os.environ.update(settings.to_env())
             uvicorn.run("packseq.server.app:create_app_from_env", factory=True, workers=workers, **common)

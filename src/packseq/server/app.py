@@ -112,4 +112,15 @@ def _mount(app: FastAPI, router: APIRouter, dependencies: list[Any]) -> None:
 
 def create_app_from_env() -> FastAPI:
     """The app for one uvicorn worker, configured by ``PACKSEQ_*`` environment variables."""
-    return create_app(settings=Settings.from_env())
+    app = create_app(settings=Settings.from_env())
+    freeze_startup_objects()
+    return app
+
+
+def freeze_startup_objects() -> None:
+    """Exclude what start-up allocated (model, FastAPI, pydantic) from garbage collection: fewer, shorter
+    GC pauses in the latency tail. For a server process only; a library call must not change the GC."""
+    import gc
+
+    gc.collect()
+    gc.freeze()
