@@ -143,6 +143,34 @@ def main() -> None:
         from packseq.modelfile import load_model
         from packseq.planner import Planner
 
+        t0 = time.perf_counter()
+        model = load_model(model_path)
+        print(f"load_model: {time.perf_counter() - t0:.1f} s")
+        planner = Planner(model, method="beam", max_length=3)
+        rng = np.random.default_rng(1)
+        kept = list(model.chain.objects)
+        requests = [[kept[i] for i in rng.choice(len(kept), size=40, replace=False)] for _ in range(args.plans)]
+        timings = {}
+        # cold: the first time these objects are seen, their level tables are built on demand; warm: the first
+        # 20 requests again (their ~800 source states fit the default table cache of this chain)
+        for label, batch in (("cold", requests), ("warm", requests[:20] * 5)):
+            wall, cpu = [], []
+            for r in batch:
+                t0, c0 = time.perf_counter(), time.process_time()
+                planner.plan(r)
+                wall.append(time.perf_counter() - t0)
+                cpu.append(time.process_time() - c0)
+            timings[label] = (np.median(wall) * 1e3, np.median(cpu) * 1e3, np.percentile(cpu, 95) * 1e3)
+        load = os.getloadavg()[0]
+        print(f"40-object Beam-3 plans ({args.plans}), load average {load:.1f} on {os.cpu_count()} cores:")
+        for label, (wall, cpu, p95) in timings.items():
+            print(f"  {label}: median {wall:.2f} ms wall, {cpu:.2f} ms CPU (p95 {p95:.2f} ms CPU)  [target: < 10 ms]")
+        chain = model.chain
+        print(
+            f"  level tables cached: {len(chain._cache)} source states (capacity {chain._cache_size} at "
+            f"cache_bytes={chain.cache_bytes / 2**20:.0f} MB)"
+        )
+
         names = tuple(f"obj{i:05d}" for i in range(args.objects))
         enc = Encoded(names, tokens, offsets)
         sequences = enc.sequences()
@@ -155,28 +183,6 @@ def main() -> None:
             f"(x{base_s / fit_s:.1f})"
         )
         del sequences
-
-        t0 = time.perf_counter()
-        model = load_model(model_path)
-        print(f"load_model: {time.perf_counter() - t0:.1f} s")
-        planner = Planner(model, method="beam", max_length=3)
-        rng = np.random.default_rng(1)
-        kept = list(model.chain.objects)
-        requests = [[kept[i] for i in rng.choice(len(kept), size=40, replace=False)] for _ in range(args.plans)]
-        cold = []
-        for r in requests:
-            t0 = time.perf_counter()
-            planner.plan(r)
-            cold.append(time.perf_counter() - t0)
-        warm = []
-        for r in requests:
-            t0 = time.perf_counter()
-            planner.plan(r)
-            warm.append(time.perf_counter() - t0)
-        print(
-            f"40-object Beam-3 plan: median {np.median(cold) * 1e3:.2f} ms cold (level tables built on demand), "
-            f"{np.median(warm) * 1e3:.2f} ms warm; p95 cold {np.percentile(cold, 95) * 1e3:.2f} ms  [target: < 10 ms]"
-        )
 
 
 if __name__ == "__main__":

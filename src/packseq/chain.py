@@ -96,7 +96,9 @@ class MarkovChain:
         self._cache: OrderedDict[int, Reach] = OrderedDict()
         self._lock = threading.RLock()
         self._ordered: dict[int, list[tuple[int, int, float]]] = {}
-        self._cache_size = max(64, _CACHE_BYTES // (16 * n))
+        self.cache_bytes = _CACHE_BYTES
+        """Bound on the cached level-table arrays (16 bytes per state per cached source state). With a big
+        vocabulary and a big working set, raise it so that repeated queries find their tables cached."""
 
     # --- construction -------------------------------------------------------------------------------
 
@@ -321,6 +323,11 @@ class MarkovChain:
                 self._expand(reach)
             return not reach.exhausted
 
+    @property
+    def _cache_size(self) -> int:
+        """Source states whose tables fit in :attr:`cache_bytes` (16 bytes per state each; at least 64)."""
+        return max(64, self.cache_bytes // (16 * len(self.states)))
+
     def _new_reach(self, source: int) -> Reach:
         n = len(self.states)
         return Reach(
@@ -338,22 +345,28 @@ class MarkovChain:
         """Add one breadth-first layer, keeping the best path probability per new state."""
         indptr, indices, data = self._p.indptr, self._p.indices, self._p.data
         f = reach.frontier
-        starts, ends = indptr[f], indptr[f + 1]
-        lens = ends - starts
-        total = int(lens.sum())
-        if total == 0:
-            reach.exhausted = True
-            return
-        offs = np.repeat(starts - (np.cumsum(lens) - lens), lens) + np.arange(total)
-        tgt = indices[offs].astype(np.int64)
-        prob = np.repeat(reach.frontier_prob, lens) * data[offs]
+        single = f.size == 1
+        if single:  # one source row: a slice, and its targets are distinct
+            a, b = indptr[f[0]], indptr[f[0] + 1]
+            tgt = indices[a:b]
+            prob = data[a:b] * reach.frontier_prob[0]
+        else:
+            starts = indptr[f]
+            lens = indptr[f + 1] - starts
+            total = int(lens.sum())
+            offs = np.repeat(starts - (np.cumsum(lens) - lens), lens) + np.arange(total)
+            tgt = indices[offs]
+            prob = np.repeat(reach.frontier_prob, lens) * data[offs]
         new = reach.level[tgt] == 0
         tgt, prob = tgt[new], prob[new]
         if tgt.size == 0:
             reach.exhausted = True
             return
         best = reach.prob  # new states have 0 there: the running maximum lands in place
-        np.maximum.at(best, tgt, prob)
+        if single:
+            best[tgt] = prob
+        else:
+            np.maximum.at(best, tgt, prob)
         reach.depth += 1
         reach.level[tgt] = reach.depth  # duplicates write the same value
         if tgt.size > 64:
