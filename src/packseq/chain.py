@@ -92,7 +92,6 @@ class MarkovChain:
         self.min_support = min_support
         self.self_loops = self_loops
         self._explicit = explicit_levels
-        n = len(self.states)
         self._cache: OrderedDict[int, Reach] = OrderedDict()
         self._lock = threading.RLock()
         self._ordered: dict[int, list[tuple[int, int, float]]] = {}
