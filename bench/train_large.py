@@ -151,9 +151,11 @@ def main() -> None:
         kept = list(model.chain.objects)
         requests = [[kept[i] for i in rng.choice(len(kept), size=40, replace=False)] for _ in range(args.plans)]
         timings = {}
-        # cold: the first time these objects are seen, their level tables are built on demand; warm: the first
-        # 20 requests again (their ~800 source states fit the default table cache of this chain)
-        for label, batch in (("cold", requests), ("warm", requests[:20] * 5)):
+        # cold: the first time these objects are seen, their level tables are built on demand; warm: 20 requests
+        # seen before (their ~800 source states fit the default table cache of this chain)
+        for r in requests[:20]:
+            planner.plan(r)
+        for label, batch in (("cold", requests[20:]), ("warm", requests[:20] * 5)):
             wall, cpu = [], []
             for r in batch:
                 t0, c0 = time.perf_counter(), time.process_time()

@@ -47,10 +47,10 @@ class _Row:
 
     __slots__ = ("depth", "done", "entries", "missing", "reach")
 
-    def __init__(self, reach: Any, missing: list[tuple[int, int]]) -> None:
+    def __init__(self, reach: Any, missing: np.ndarray) -> None:
         self.reach = reach
         self.entries: list[tuple[int, int, float]] = []
-        self.missing = missing  # (local index, state index) not yet found
+        self.missing = missing  # state indices of the targets not yet found
         self.depth = 0
         self.done = False
 
@@ -82,6 +82,7 @@ class Query:
         self._state = [index.get(n, -1) for n in self.names]
         self._targets = [(j, s) for j, s in enumerate(self._state) if s > 0]
         self._local = {s: j for j, s in self._targets}
+        self._target_states = np.array([s for _, s in self._targets], dtype=np.int64)
         self._small = len(chain.states) <= SMALL_CHAIN
         self._rows: dict[int, _Row] = {}
 
@@ -89,7 +90,7 @@ class Query:
         row = self._rows.get(source)
         if row is None and self._small:
             state = 0 if source == _START else self._state[source]
-            row = _Row(None, [])
+            row = _Row(None, self._target_states[:0])
             local = self._local
             row.entries = [(local[j], k, p) for j, k, p in self.chain.ordered(state) if j in local]
             row.done = True
@@ -97,7 +98,7 @@ class Query:
         elif row is None:
             state = 0 if source == _START else self._state[source]
             reach = self.chain.reach(state, lazy=True) if state >= 0 and self._targets else None
-            row = _Row(reach, list(self._targets) if reach is not None else [])
+            row = _Row(reach, self._target_states if reach is not None else self._target_states[:0])
             row.done = reach is None
             self._rows[source] = row
             if reach is not None:
@@ -109,25 +110,21 @@ class Query:
         reach = row.reach
         with self.chain._lock:
             depth, exhausted = reach.depth, reach.exhausted
-            if depth > row.depth and row.missing:
-                states = np.array([s for _, s in row.missing], dtype=np.int64)
+            if depth > row.depth and row.missing.size:
+                states = row.missing
                 level = reach.level[states]
-                hit = np.flatnonzero(level > 0)
-                if hit.size:
-                    prob = reach.prob[states[hit]].tolist()
-                    rank = reach.rank[states[hit]].tolist()
-                    lv = level[hit].tolist()
-                    found = [
-                        (lv[i], rank[i], -prob[i], row.missing[h][1], row.missing[h][0], prob[i])
-                        for i, h in enumerate(hit.tolist())
-                    ]
-                    found.sort()  # level, then level-table order: rank (explicit tables) or probability, index
-                    row.entries.extend((j, k, p) for k, _, _, _, j, p in found)  # all beyond the old depth
-                    keep = np.ones(len(row.missing), dtype=bool)
-                    keep[hit] = False
-                    row.missing = [m for m, k in zip(row.missing, keep.tolist(), strict=True) if k]
+                found_mask = level > 0
+                if found_mask.any():
+                    hs = states[found_mask]
+                    lv, rank, neg = level[found_mask].tolist(), reach.rank[hs].tolist(), (-reach.prob[hs]).tolist()
+                    keys = (lv, rank, neg, hs.tolist())
+                    # level, then level-table order: rank (explicit tables) or probability, then state index
+                    found = sorted(zip(*keys, strict=True))
+                    local = self._local
+                    row.entries.extend((local[s], k, -neg) for k, _, neg, s in found)  # all beyond the old depth
+                    row.missing = states[~found_mask]
             row.depth = depth
-            row.done = exhausted or not row.missing
+            row.done = exhausted or not row.missing.size
 
     def frontier(self, source: int, remaining: Sequence[int]) -> tuple[int, list[tuple[int, float]]]:
         """The smallest level of ``source``'s table holding a remaining object, and those objects in level
