@@ -153,9 +153,10 @@ def main() -> None:
         timings = {}
         # cold: the first time these objects are seen, their level tables are built on demand; warm: 20 requests
         # seen before (their ~800 source states fit the default table cache of this chain)
-        for r in requests[:20]:
-            planner.plan(r)
-        for label, batch in (("cold", requests[20:]), ("warm", requests[:20] * 5)):
+        for label, batch in (("cold", requests), ("warm", requests[:20] * 5)):
+            if label == "warm":
+                for r in requests[:20]:  # prime: the cold run's later requests evicted these
+                    planner.plan(r)
             wall, cpu = [], []
             for r in batch:
                 t0, c0 = time.perf_counter(), time.process_time()
