@@ -174,3 +174,12 @@ def test_beam_width_one_is_greedy(case, max_length):
     assert beam_search(chain, objects, beam_width=1, max_length=max_length) == greedy(
         chain, objects, max_length=max_length
     )
+
+
+def test_decoding_can_continue_from_an_object_already_packed():
+    # from objB the level table is objC (0.4), objA (0.3), objB (0.3)
+    assert greedy(SECTION_3_4, ["objA", "objC"], start="objB", max_length=1) == ["objC"]
+    assert beam_search(SECTION_3_4, ["objA", "objB"], start="objB", max_length=1) == ["objA"]  # tie: state order
+    assert sample(SECTION_3_4, ["objA"], start="objC", seed=0) == ["objA"]
+    with pytest.raises(KeyError):
+        greedy(SECTION_3_4, ["objA"], start="nowhere")

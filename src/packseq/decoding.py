@@ -59,14 +59,17 @@ class Query:
     """A chain restricted to one multiset of objects (names as the chain spells them).
 
     ``names[j]`` is the j-th distinct object (first-seen order) and ``counts[j]`` its copies. Names the chain
-    has no state for are kept: no level table reaches them. Level tables are grown only as far as the
+    has no state for are kept: no level table reaches them. ``start`` is ``<start>`` unless the order
+    continues from an object already packed (same tables, same tie-breaks). Level tables are grown only as far as the
     decoder needs (the first level holding a remaining object), so a query on a huge chain stays cheap.
     """
 
-    def __init__(self, chain: MarkovChain, objects: Sequence[str]) -> None:
+    def __init__(self, chain: MarkovChain, objects: Sequence[str], *, start: str = START) -> None:
         if isinstance(objects, str):
             raise InputError(f"objects must be a list of names, got the string {objects!r}")
         self.chain = chain
+        self.start = chain.index(start)
+        """State the decoders begin in (``<start>``; another state continues an order already begun)."""
         position: dict[str, int] = {}
         counts: list[int] = []
         for name in objects:
@@ -89,14 +92,14 @@ class Query:
     def _row(self, source: int) -> _Row:
         row = self._rows.get(source)
         if row is None and self._small:
-            state = 0 if source == _START else self._state[source]
+            state = self.start if source == _START else self._state[source]
             row = _Row(None, self._target_states[:0])
             local = self._local
             row.entries = [(local[j], k, p) for j, k, p in self.chain.ordered(state) if j in local]
             row.done = True
             self._rows[source] = row
         elif row is None:
-            state = 0 if source == _START else self._state[source]
+            state = self.start if source == _START else self._state[source]
             reach = self.chain.reach(state, lazy=True) if state >= 0 and self._targets else None
             row = _Row(reach, self._target_states if reach is not None else self._target_states[:0])
             row.done = reach is None
@@ -279,15 +282,22 @@ def sample_decode(
 
 
 def beam_search(
-    chain: MarkovChain, objects: Sequence[str], *, beam_width: int = 5, max_length: int | None = None
+    chain: MarkovChain,
+    objects: Sequence[str],
+    *,
+    beam_width: int = 5,
+    max_length: int | None = None,
+    start: str = START,
 ) -> list[str]:
     """Algorithm 4.1: one prediction for ``objects`` (may hold fewer objects than given)."""
-    return beam_decode(Query(chain, objects), beam_width=beam_width, max_length=max_length).sequence
+    return beam_decode(Query(chain, objects, start=start), beam_width=beam_width, max_length=max_length).sequence
 
 
-def greedy(chain: MarkovChain, objects: Sequence[str], *, max_length: int | None = None) -> list[str]:
+def greedy(
+    chain: MarkovChain, objects: Sequence[str], *, max_length: int | None = None, start: str = START
+) -> list[str]:
     """Greedy decoding over the level tables (equals ``beam_search(..., beam_width=1)``)."""
-    return greedy_decode(Query(chain, objects), max_length=max_length).sequence
+    return greedy_decode(Query(chain, objects, start=start), max_length=max_length).sequence
 
 
 def sample(
@@ -297,10 +307,12 @@ def sample(
     temperature: float = 1.0,
     seed: int | np.random.Generator | None = None,
     max_length: int | None = None,
+    start: str = START,
 ) -> list[str]:
     """Sample an order from the chain at ``temperature`` (deterministic for a given ``seed``)."""
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    return sample_decode(Query(chain, objects), temperature=temperature, rng=rng, max_length=max_length).sequence
+    query = Query(chain, objects, start=start)
+    return sample_decode(query, temperature=temperature, rng=rng, max_length=max_length).sequence
 
 
 def random_order(objects: Sequence[str], *, seed: int | np.random.Generator | None = None) -> list[str]:
