@@ -145,6 +145,27 @@ def test_chain_only_training(trained):
         train_model([(), ()], families=[])
 
 
+def test_the_default_model_is_current_with_every_family():
+    from packseq import models
+    from packseq.modelfile import DEFAULT_MODEL_COMMAND, default_model_bytes
+
+    try:
+        strict = loads_model(default_model_bytes(), origin="default_model.json")
+    except ModelError as exc:
+        pytest.fail(f"the shipped model is stale ({exc}); retrain it: {DEFAULT_MODEL_COMMAND}")
+    assert sorted(strict.families) == sorted(models.available()), f"retrain it: {DEFAULT_MODEL_COMMAND}"
+
+
+def test_a_stale_family_in_the_default_model_does_not_break_the_chain(trained):
+    doc = _doc(trained)
+    doc["families"]["position"] = {"kind": "position", "garbage": True}
+    with pytest.warns(UserWarning, match=r"family 'position' skipped"):
+        model = loads_model(orjson.dumps(doc), origin="x", strict_families=False)
+    assert "position" not in model.families and "position" in model.unknown_families
+    with pytest.raises(ModelError, match=r"families\['position'\]"):
+        loads_model(orjson.dumps(doc), origin="x")
+
+
 def test_the_default_model_ships_in_the_package_and_loads():
     resource = resources.files("packseq.resources").joinpath("default_model.json")
     assert resource.is_file()

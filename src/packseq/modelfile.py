@@ -210,17 +210,21 @@ def save_model(model: Model, path: str | Path) -> Path:
 # --- reading -----------------------------------------------------------------------------------------
 
 
-def model_from_dict(doc: Any, *, origin: str = "model") -> Model:
-    """Validate and build a model from its JSON document; errors start with ``origin`` and the field path."""
+def model_from_dict(doc: Any, *, origin: str = "model", strict_families: bool = True) -> Model:
+    """Validate and build a model from its JSON document; errors start with ``origin`` and the field path.
+
+    With ``strict_families=False`` a family whose data its class refuses is skipped with a warning (and kept
+    verbatim, like an unknown kind) instead of failing the whole model.
+    """
     from packseq import models
 
     try:
-        return _model_from_dict(doc, models)
+        return _model_from_dict(doc, models, strict_families, origin)
     except ModelError as exc:
         raise ModelError(f"{origin}: {exc}") from None
 
 
-def _model_from_dict(doc: Any, models: Any) -> Model:
+def _model_from_dict(doc: Any, models: Any, strict_families: bool = True, origin: str = "model") -> Model:
     if not isinstance(doc, Mapping):
         raise ModelError(f"expected a JSON object, got {type(doc).__name__}")
     if doc.get("format") != FORMAT:
@@ -270,11 +274,17 @@ def _model_from_dict(doc: Any, models: Any) -> Model:
         if not isinstance(data, Mapping):
             raise ModelError(f"families[{kind!r}]: expected an object, got {type(data).__name__}")
         try:
-            families[kind] = models.get(kind).from_dict(dict(data))
+            try:
+                families[kind] = models.get(kind).from_dict(dict(data))
+            except ModelError as exc:
+                raise ModelError(f"families[{kind!r}]: {exc}") from None
+            except (KeyError, TypeError, ValueError, IndexError) as exc:
+                raise ModelError(f"families[{kind!r}]: invalid ({type(exc).__name__}: {exc})") from None
         except ModelError as exc:
-            raise ModelError(f"families[{kind!r}]: {exc}") from None
-        except (KeyError, TypeError, ValueError, IndexError) as exc:
-            raise ModelError(f"families[{kind!r}]: invalid ({type(exc).__name__}: {exc})") from None
+            if strict_families:
+                raise
+            warnings.warn(f"{origin}: {exc}; family {kind!r} skipped", stacklevel=3)
+            unknown[kind] = data
     return Model(
         chain=chain,
         families=families,
@@ -286,13 +296,13 @@ def _model_from_dict(doc: Any, models: Any) -> Model:
     )
 
 
-def loads_model(data: bytes | str, *, origin: str = "model") -> Model:
+def loads_model(data: bytes | str, *, origin: str = "model", strict_families: bool = True) -> Model:
     """Parse and validate a model file's content."""
     try:
         doc = orjson.loads(data)
     except orjson.JSONDecodeError as exc:
         raise ModelError(f"{origin}: not valid JSON ({exc})") from None
-    return model_from_dict(doc, origin=origin)
+    return model_from_dict(doc, origin=origin, strict_families=strict_families)
 
 
 def load_model(path: str | Path | None = None) -> Model:
@@ -309,9 +319,23 @@ def load_model(path: str | Path | None = None) -> Model:
     return loads_model(data, origin=str(path))
 
 
+DEFAULT_MODEL_COMMAND = "packseq train ../shared/boxed/Dataset -o src/packseq/resources/default_model.json"
+"""How the shipped model is (re)made, from the repository root."""
+
+
+def default_model_bytes() -> bytes:
+    """The shipped model file's content."""
+    return resources.files("packseq.resources").joinpath(DEFAULT_MODEL).read_bytes()
+
+
 @functools.cache
 def default_model() -> Model:
-    """The model shipped in ``packseq/resources`` (loaded once per process; treat it as read-only)."""
+    """The model shipped in ``packseq/resources`` (loaded once per process; treat it as read-only).
+
+    Its families are loaded leniently: a family whose stored data this packseq's class no longer accepts
+    (the model is older than a change to that family) is skipped with a warning naming the command that
+    retrains the model, so the chain methods keep working. ``tests/test_modelfile.py`` loads it strictly.
+    """
     resource = resources.files("packseq.resources").joinpath(DEFAULT_MODEL)
     try:
         data = resource.read_bytes()
@@ -320,4 +344,5 @@ def default_model() -> Model:
             f"the default model {DEFAULT_MODEL} is missing from this packseq installation; "
             "train one with `packseq train BOXED_FOLDER -o model.json` and pass --model"
         ) from None
-    return loads_model(data, origin=f"packseq/resources/{DEFAULT_MODEL}")
+    origin = f"packseq/resources/{DEFAULT_MODEL} (retrain: {DEFAULT_MODEL_COMMAND})"
+    return loads_model(data, origin=origin, strict_families=False)
