@@ -12,7 +12,7 @@ import pytest
 from packseq import models
 from packseq.catalogue import CATALOGUE
 from packseq.errors import DataError, UnknownObjectError
-from packseq.models.attribute_file import default_path, load_attributes, parse_attributes
+from packseq.models.attribute_file import default_path, estimate_volumes, load_attributes, parse_attributes
 
 YCB_MASS_G = {  # B. Calli et al., "The YCB Object and Model Set", IEEE RAM 2015, p. 43
     "002": 414, "003": 411, "004": 514, "005": 349, "006": 603, "007": 171, "008": 187, "010": 370,
@@ -32,7 +32,7 @@ def test_shipped_file_describes_every_boxed_object_with_a_source_for_each_value(
     for obj in table:
         assert set(obj.sources) >= {"mass_g", "dimensions_mm", "shape", "rigidity", "fragility"}
         for field, source in obj.sources.items():
-            assert source.startswith(("judgement: ", "calli2015: ", "dope-bbox: ")), (obj.name, field)
+            assert source.startswith(("judgement: ", "calli2015: ", "dope-bbox: ", "boxed-volume-fit: ")), (obj, field)
 
 
 def test_ycb_masses_are_the_published_ones_and_the_others_are_judgements():
@@ -52,7 +52,38 @@ def test_sourced_sizes_are_the_mesh_bounding_boxes():
     assert table["sugar box"].dimensions_mm == (92.7, 176.3, 45.1)
     assert table["010 potted meat can"].sources["dimensions_mm"].startswith("dope-bbox")
     assert table["apple"].sources["dimensions_mm"].startswith("judgement: ")
-    assert table["003"].volume == pytest.approx(164.0 * 213.4 * 71.8 / 1000)
+
+
+def test_volume_is_the_fitted_asset_volume_where_given_else_the_bounding_box():
+    table = load_attributes()
+    cracker = table["003"]
+    assert cracker.sources["volume_cm3"].startswith("boxed-volume-fit")
+    assert cracker.volume == cracker.volume_cm3
+    # the fit agrees with the published mesh boxes of the five objects that have one (within 15%)
+    for name in ("003", "004", "005", "006", "010"):
+        a, b, c = table[name].dimensions_mm
+        assert table[name].volume == pytest.approx(a * b * c / 1000, rel=0.15)
+    strawberry = table["strawberry"]  # the fit is too uncertain for it: the judged box is used
+    assert strawberry.volume_cm3 is None
+    assert strawberry.volume == pytest.approx(np.prod(strawberry.dimensions_mm) / 1000)
+
+
+def test_estimate_volumes_recovers_planted_volumes():
+    rng = np.random.default_rng(0)
+    truth = {"a": 3000.0, "b": 1000.0, "c": 500.0, "d": 200.0}
+    sets = []
+    while len(sets) < 300:
+        objs = [str(o) for o in rng.choice(list(truth), size=int(rng.integers(3, 12)))]
+        total = sum(truth[o] for o in objs)
+        if 0.7 * 12893 <= total <= 0.9 * 12893:  # the scene-generation rule, box of 12,893 cm³
+            sets.append(objs)
+    est = estimate_volumes(sets)
+    for name in "abc":
+        assert est[name][0] == pytest.approx(truth[name], rel=0.1)
+    # rejection sampling ties a scene's slack to its composition, which biases the smallest object a little
+    assert abs(est["d"][0] - truth["d"]) < 150
+    assert all(0 < se < 60 for _, se in est.values())
+    assert est["a"][0] > est["b"][0] > est["c"][0] > est["d"][0]
 
 
 def test_judgements_agree_with_the_obvious_physical_ordering():

@@ -26,11 +26,13 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from packseq.catalogue import CATALOGUE
 from packseq.errors import DataError, UnknownObjectError
@@ -254,3 +256,40 @@ def _fragility(value: Any, allowed: tuple[int, ...], field: str, fail: Any) -> i
     if isinstance(value, bool) or not isinstance(value, int) or value not in allowed:
         raise fail(field, f"expected one of the declared fragility levels {list(allowed)}, got {value!r}")
     return int(value)
+
+
+BOXED_BOX_M = (0.345987, 0.227554, 0.1637639)
+"""Inner size of the BoxED box in metres (width, length, height), as carried over from the Unity code into
+the public packing simulator GitHub ``NunoDuarte/herb`` (``environment/physics0/simulator/packingGame.py``)."""
+
+BOXED_FILL = 0.8
+"""Middle of the thesis's scene-generation rule: a scene's bounding-box volumes sum to 70-90% of the box."""
+
+
+def estimate_volumes(
+    initial_sets: Sequence[Sequence[str]], *, box_m: Sequence[float] = BOXED_BOX_M, fill: float = BOXED_FILL
+) -> dict[str, tuple[float, float]]:
+    """Bounding-box volume of each object (cm³) and its standard error, from how scenes were generated.
+
+    BoxED drew each scene's objects so that their bounding-box volumes sum to 70-90% of the box (thesis
+    §4.1.1). Reading every scene's initial objects as one equation ``sum(copies * volume) = fill * box``, the
+    least-squares solution estimates the volumes of the objects *as the VR assets were sized*, with no
+    information from the packing orders. The standard error treats the scene totals as uniform on the
+    70-90% band around ``fill``. It ignores that a generator which rejects draws ties a scene's slack to its
+    composition; on simulated scenes this overstates the smallest objects by up to about 100 cm³, which is why
+    the shipped file uses an estimate only where it is at least twice its standard error. Only ratios matter
+    to the attribute model (it uses standardised log volume).
+    """
+    names = sorted({o for s in initial_sets for o in s})
+    if not names:
+        return {}
+    col = {n: j for j, n in enumerate(names)}
+    design = np.zeros((len(initial_sets), len(names)))
+    for i, objects in enumerate(initial_sets):
+        for o in objects:
+            design[i, col[o]] += 1.0
+    box = float(np.prod(box_m)) * 1e6
+    solution, *_ = np.linalg.lstsq(design, np.full(len(initial_sets), fill * box), rcond=None)
+    spread = (0.2 * box) ** 2 / 12.0
+    se = np.sqrt(np.diag(spread * np.linalg.pinv(design.T @ design)))
+    return {n: (float(solution[j]), float(se[j])) for n, j in col.items()}

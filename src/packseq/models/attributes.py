@@ -1,8 +1,10 @@
 """Attribute model: objects described by their properties, so an object never seen in training can be placed.
 
 Every object is a feature vector ``phi(o)`` from the attribute file (:mod:`packseq.models.attribute_file`):
-log mass, log volume, fragility level (standardised over the file's objects), and one-hot rigidity and shape
-classes. At each step the candidate ``o`` among the remaining objects scores
+log mass, log volume and fragility level (standardised over the file's objects) and 0/1 shape-class
+indicators. The file's rigidity class is not used: it nearly repeats fragility and shape, and leaving it out
+placed held-out objects better (``docs/models.md``). At each step the candidate ``o`` among the remaining
+objects scores
 
     s(o | box) = w . phi(o)                           heavy, large, robust objects first (learned, not assumed)
                + v . phi(o) * (progress - 1/2)        how that preference changes as the box fills
@@ -44,12 +46,14 @@ from packseq.models.base import Sequences, register
 
 DEFAULTS: dict[str, float] = {
     "l2": 1.0,
-    "l2_slope": 3.0,
-    "l2_residual": 3.0,
-    "l2_shape_transition": 3.0,
+    "l2_slope": 1.0,
+    "l2_residual": 10.0,
+    "l2_shape_transition": 1.0,
     "beam_width": 3,
 }
-"""Penalties (inverse prior variances) of each parameter group and the decoder's beam width."""
+"""Penalties (inverse prior variances) of each parameter group and the decoder's beam width. ``l2`` = 1 is a
+unit-variance prior on each standardised attribute's weight; the others are what participant-grouped inner
+cross-validation of the next-object log-likelihood chose on BoxED (``docs/models.md``)."""
 
 
 @register
@@ -74,8 +78,9 @@ class AttributeModel(ChoiceModel):
         self.options_ = {**DEFAULTS, **(options or {})}
         self.beam_width_ = int(self.options_["beam_width"])
         self.feature_names_, raw = _raw_features(table, self.objects_)
-        self.center_ = np.asarray(parameters.get("center", raw.mean(axis=0)), dtype=float)
-        self.scale_ = np.asarray(parameters.get("scale", _scale(raw)), dtype=float)
+        center, scale = _standardisation(self.feature_names_, raw)
+        self.center_ = np.asarray(parameters.get("center", center), dtype=float)
+        self.scale_ = np.asarray(parameters.get("scale", scale), dtype=float)
         self.features_ = (raw - self.center_) / self.scale_
         k = len(self.feature_names_)
         s = len(self.shapes_)
@@ -276,8 +281,7 @@ class AttributeModel(ChoiceModel):
 
 def _raw_features(table: AttributeTable, objects: Sequence[str]) -> tuple[list[str], np.ndarray]:
     """Feature names and the unstandardised feature matrix (one row per object)."""
-    names = ["log mass", "log volume", "fragility"]
-    names += [f"rigidity={r}" for r in table.rigidities] + [f"shape={s}" for s in table.shapes]
+    names = [*CONTINUOUS, *(f"shape={s}" for s in table.shapes)]
     rows = [_row(table.objects[o], table) for o in objects]
     return names, np.array(rows, dtype=float).reshape(len(objects), len(names))
 
@@ -287,12 +291,19 @@ def _row(obj: ObjectAttributes, table: AttributeTable) -> list[float]:
         float(np.log(obj.mass_g)),
         float(np.log(obj.volume)),
         float(obj.fragility),
-        *[float(obj.rigidity == r) for r in table.rigidities],
         *[float(obj.shape == s) for s in table.shapes],
     ]
 
 
-def _scale(raw: np.ndarray) -> np.ndarray:
-    """Standard deviations, 1 where a feature is constant (so standardising never divides by zero)."""
+CONTINUOUS = ("log mass", "log volume", "fragility")
+"""Features standardised over the file's objects; class indicators stay 0/1 so each class effect has the
+same prior whether the class has two members or ten."""
+
+
+def _standardisation(names: Sequence[str], raw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Centre and scale of each feature: mean and standard deviation for the continuous ones, (0, 1) otherwise."""
+    continuous = np.array([n in CONTINUOUS for n in names])
     sd = raw.std(axis=0)
-    return np.where(sd > 1e-12, sd, 1.0)
+    center = np.where(continuous, raw.mean(axis=0), 0.0)
+    scale = np.where(continuous & (sd > 1e-12), sd, 1.0)
+    return center, scale

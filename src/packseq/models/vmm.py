@@ -44,8 +44,9 @@ from packseq.models._choice import (
 )
 from packseq.models.base import Sequences, register
 
-DEFAULTS: dict[str, float] = {"depth": 2, "prior": 2.0, "l2": 1.0, "beam_width": 3}
-"""Longest context, Gamma prior strength ``a``, the base model's penalty and the decoder's beam width."""
+DEFAULTS: dict[str, float] = {"depth": 2, "prior": 1.0, "l2": 1.0, "beam_width": 3}
+"""Longest context, Gamma prior strength ``a``, the base model's penalty and the decoder's beam width; depth and
+prior as participant-grouped inner cross-validation of the next-object log-likelihood chose them on BoxED."""
 
 _SEP = "\x1f"
 """Joins a context's object names into one JSON key (the ASCII unit separator cannot occur in a name)."""
