@@ -17,7 +17,8 @@ def test_catalogue_has_the_24_boxed_objects_in_ycb_order() -> None:
 
 
 @pytest.mark.parametrize(
-    "name", ["003", "3", "cracker box", "Cracker Box", "003 cracker box", "  CRACKER   box ", "003 cracker box(Clone)-8620"]
+    "name",
+    ["003", "3", "cracker box", "Cracker Box", "003 cracker box", "  CRACKER   box ", "003 cracker box(Clone)-8620"],
 )
 def test_spellings_of_the_cracker_box(name: str) -> None:
     assert resolve(name) == "003 cracker box"
