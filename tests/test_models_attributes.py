@@ -225,3 +225,18 @@ def test_names_are_returned_as_given():
     objs = ["strawberry", "Bleach Cleanser", "003"]
     assert model.order(objs) == ["Bleach Cleanser", "003", "strawberry"]
     assert set(model.next_distribution(["003"], objs)) == set(objs)
+
+
+def test_a_model_fitted_with_other_features_still_loads_and_predicts_as_fitted():
+    """Model files keep their feature list: one with rigidity indicators (an earlier design) loads unchanged."""
+    model = models.get("attributes").fit(heavy_first_orders(40))
+    data = json.loads(json.dumps(model.to_dict()))
+    data["features"] += ["rigidity=rigid"]
+    for key, extra in (("center", 0.0), ("scale", 1.0), ("weights", 0.0), ("slope_weights", 0.0)):
+        data[key] += [extra]
+    again = models.get("attributes").from_dict(data)
+    objs = ["013 apple", "021 bleach cleanser", "101 bread", "058 golf ball", "003"]
+    assert again.order(objs) == model.order(objs)
+    data["weights"][-1] = 30.0  # now the rigid objects (bleach, golf ball) jump ahead
+    order = models.get("attributes").from_dict(data).order(objs)
+    assert order[:2] == ["021 bleach cleanser", "058 golf ball"]

@@ -41,7 +41,7 @@ from packseq.models._choice import (
     field_strings,
     fit_logit,
 )
-from packseq.models.attribute_file import AttributeTable, ObjectAttributes, load_attributes, parse_attributes
+from packseq.models.attribute_file import AttributeTable, load_attributes, parse_attributes
 from packseq.models.base import Sequences, register
 
 DEFAULTS: dict[str, float] = {
@@ -77,7 +77,8 @@ class AttributeModel(ChoiceModel):
         self.shapes_ = list(table.shapes)
         self.options_ = {**DEFAULTS, **(options or {})}
         self.beam_width_ = int(self.options_["beam_width"])
-        self.feature_names_, raw = _raw_features(table, self.objects_)
+        self.feature_names_ = list(parameters.get("features", default_features(table)))
+        raw = _raw_features(table, self.objects_, self.feature_names_)
         center, scale = _standardisation(self.feature_names_, raw)
         self.center_ = np.asarray(parameters.get("center", center), dtype=float)
         self.scale_ = np.asarray(parameters.get("scale", scale), dtype=float)
@@ -143,6 +144,7 @@ class AttributeModel(ChoiceModel):
         theta = fit_logit(design, steps)
         solved = np.linalg.solve(prior, theta["utility"])
         parameters = {
+            "features": model.feature_names_,
             "center": model.center_,
             "scale": model.scale_,
             "weights": features.T @ solved / opts["l2"],
@@ -253,14 +255,19 @@ class AttributeModel(ChoiceModel):
         except Exception as exc:  # a DataError from the attribute validator, reported as a model problem
             raise ModelError(f"attributes model: {exc}") from None
         n, s = len(table.objects), len(table.shapes)
-        names, _ = _raw_features(table, sorted(table.objects))
-        if data.get("features") != names:
-            raise ModelError(f"attributes model: field 'features' must be {names}, got {data.get('features')!r:.80}")
+        names = field_strings(cls.kind, data, "features")
+        for name in names:
+            if not _known_feature(name, table):
+                raise ModelError(
+                    f"attributes model: field 'features' has {name!r}; expected {list(CONTINUOUS)} or "
+                    f"'shape=<class>' / 'rigidity=<class>' with a class the model declares"
+                )
         k = len(names)
         trained = field_strings(cls.kind, data, "trained")
         if not set(trained) <= set(table.objects):
             raise ModelError(f"attributes model: field 'trained' names objects without attributes: {trained!r:.80}")
         parameters = {
+            "features": names,
             "center": field_array(cls.kind, data, "center", (k,)),
             "scale": field_array(cls.kind, data, "scale", (k,)),
             "weights": field_array(cls.kind, data, "weights", (k,)),
@@ -279,20 +286,40 @@ class AttributeModel(ChoiceModel):
         return cls(table, parameters, options, source=str(data.get("attributes_source", "")))
 
 
-def _raw_features(table: AttributeTable, objects: Sequence[str]) -> tuple[list[str], np.ndarray]:
-    """Feature names and the unstandardised feature matrix (one row per object)."""
-    names = [*CONTINUOUS, *(f"shape={s}" for s in table.shapes)]
-    rows = [_row(table.objects[o], table) for o in objects]
-    return names, np.array(rows, dtype=float).reshape(len(objects), len(names))
+def default_features(table: AttributeTable) -> list[str]:
+    """The features a new fit uses: log mass, log volume, fragility and one indicator per shape class.
+
+    A stored model keeps its own list, so a model fitted with other features (e.g. rigidity indicators, as
+    early versions did) still loads and predicts as it was fitted.
+    """
+    return [*CONTINUOUS, *(f"shape={s}" for s in table.shapes)]
 
 
-def _row(obj: ObjectAttributes, table: AttributeTable) -> list[float]:
-    return [
-        float(np.log(obj.mass_g)),
-        float(np.log(obj.volume)),
-        float(obj.fragility),
-        *[float(obj.shape == s) for s in table.shapes],
-    ]
+def _known_feature(name: str, table: AttributeTable) -> bool:
+    kind, _, value = name.partition("=")
+    if name in CONTINUOUS:
+        return True
+    return (kind == "shape" and value in table.shapes) or (kind == "rigidity" and value in table.rigidities)
+
+
+def _raw_features(table: AttributeTable, objects: Sequence[str], names: Sequence[str]) -> np.ndarray:
+    """The unstandardised feature matrix (one row per object, one column per feature name)."""
+    columns = []
+    for name in names:
+        kind, _, value = name.partition("=")
+        if name == "log mass":
+            columns.append([np.log(table.objects[o].mass_g) for o in objects])
+        elif name == "log volume":
+            columns.append([np.log(table.objects[o].volume) for o in objects])
+        elif name == "fragility":
+            columns.append([float(table.objects[o].fragility) for o in objects])
+        elif kind == "shape":
+            columns.append([float(table.objects[o].shape == value) for o in objects])
+        elif kind == "rigidity":
+            columns.append([float(table.objects[o].rigidity == value) for o in objects])
+        else:
+            raise ModelError(f"attributes model: unknown feature {name!r}")
+    return np.array(columns, dtype=float).T.reshape(len(objects), len(names))
 
 
 CONTINUOUS = ("log mass", "log volume", "fragility")
