@@ -126,26 +126,29 @@ class VariableOrderMarkovModel(ChoiceModel):
     def _scorer(self, types: list[str], context: list[str]) -> Scorer:
         base = np.array([self.base_utility_[self.index_[c]] if c in self.index_ else 0.0 for c in types])
         names = [*context, START]
-        cache: dict[tuple[str, ...], np.ndarray] = {}
+        depth = self.depth_
 
-        def log_multipliers(ctx: tuple[str, ...]) -> np.ndarray:
-            vector = cache.get(ctx)
-            if vector is None:
-                row = self.multipliers_[len(ctx) - 1].get(ctx, {})
-                vector = np.log([row.get(t, 1.0) for t in types]) if row else np.zeros(len(types))
-                cache[ctx] = vector
-            return vector
+        def vector(ctx: tuple[int, ...]) -> np.ndarray:
+            row = self.multipliers_[len(ctx) - 1].get(tuple(names[j] for j in ctx))
+            return np.log([row.get(t, 1.0) for t in types]) if row else np.zeros(len(types))
+
+        # one context back is looked up for every beam at every step: a dense table over the context names
+        first = np.array([vector((j,)) for j in range(len(names))]) if depth else None
+        deeper: dict[tuple[int, ...], np.ndarray] = {}
 
         def score(counts: np.ndarray, back: np.ndarray, progress: float) -> np.ndarray:
             s = base + self.copies_ * np.log(np.maximum(counts, 1.0))
-            if self.depth_:
-                extra = np.array(
-                    [
-                        sum(log_multipliers(tuple(names[j] for j in b[:k])) for k in range(1, self.depth_ + 1))
-                        for b in back.tolist()
-                    ]
-                )
-                s = s + extra
+            if first is None:
+                return s
+            s = s + first[back[:, 0]]
+            for k in range(2, depth + 1):
+                rows = []
+                for ctx in map(tuple, back[:, :k].tolist()):
+                    v = deeper.get(ctx)
+                    if v is None:
+                        v = deeper[ctx] = vector(ctx)
+                    rows.append(v)
+                s = s + np.array(rows)
             return s
 
         return score
