@@ -169,11 +169,15 @@ def run_phase(
 
 def in_process_plan(repeat: int) -> tuple[float, float]:
     """p50 and p99 (ms) of ``Planner.plan`` on the 24 objects, as the server calls it."""
+    import gc
+
     from packseq.modelfile import load_model
     from packseq.planner import Planner
 
     planner = Planner(load_model(None))
     planner.plan(OBJECTS_24)
+    gc.collect()
+    gc.freeze()  # as the server does after start-up: gen-2 collections then skip the model
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -213,7 +217,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--concurrency", type=int, default=8, help="connections in the throughput phase")
     parser.add_argument("--time-cap", type=float, default=60.0, help="seconds per phase at most")
     parser.add_argument("--json", action="store_true", help="print the figures as JSON")
+    parser.add_argument(
+        "--nice",
+        type=int,
+        default=0,
+        help="niceness increment for this client and the server (negative needs root): on a shared machine, "
+        "-10 approximates a dedicated one",
+    )
     args = parser.parse_args(argv)
+    if args.nice:
+        os.nice(args.nice)  # the server subprocess inherits it
 
     port = free_port()
     rng = random.Random(0)
@@ -254,6 +267,7 @@ def main(argv: list[str] | None = None) -> int:
     summary: dict = {
         "workers": args.workers,
         "load_average_1min": round(os.getloadavg()[0], 2),
+        "niceness": os.nice(0),
         "concurrency": args.concurrency,
         "phases": [asdict(p) for p in phases],
         "in_process_plan_ms": {"p50": round(in_p50, 3), "p99": round(in_p99, 3)},
@@ -277,7 +291,10 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     print(f"packseq serve on 127.0.0.1, {args.workers} worker(s); /v1/plan with the 24 BoxED objects, Beam-3")
     load = os.getloadavg()[0]
-    print(f"  machine: {os.cpu_count()} cores, load average {load:.2f} at the end (other processes skew p99 and req/s)")
+    print(
+        f"  machine: {os.cpu_count()} cores, load average {load:.2f} at the end (other processes skew p99 and "
+        f"req/s), niceness {os.nice(0)}"
+    )
     print(f"  {PLAN_SAME}: the same body every time (answered from the server's cache after the first)")
     print(f"  {PLAN_NEW}: the 24 objects in a new order every request (never cached: a full plan each time)")
     header = f"{'route':<22} {'phase':<11} {'conn':>4} {'requests':>8} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8}"
