@@ -123,9 +123,10 @@ class Catalogue:
             raise UnknownObjectError(repr(name), where="catalogue (expected a string)")
         key = self._lookup.get(_norm(name))
         if key is None:
-            # dataset ids such as "003 cracker box(Clone)-8620" or "058 golf ball-23680"
-            stripped = re.sub(r"(\(clone\))?\s*[- ]\d+$", "", _norm(name))
-            key = self._lookup.get(stripped.strip())
+            # dataset and Unity ids: "003 cracker box(Clone)-8620", "003 cracker box(Clone)", "058 golf ball-23680"
+            stripped = re.sub(r"\s*\(clone\)\s*", " ", _norm(name))
+            stripped = re.sub(r"\s*[- ]\d+$", "", stripped.strip())
+            key = self._lookup.get(_norm(stripped))
         if key is None:
             raise UnknownObjectError(name, self.suggest(name))
         return key
