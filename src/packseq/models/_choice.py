@@ -20,6 +20,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy.optimize import minimize
+from threadpoolctl import threadpool_limits
 
 from packseq.errors import ModelError
 from packseq.models.base import OrderModel
@@ -210,7 +212,7 @@ def _scores(theta: np.ndarray, design: Design) -> np.ndarray:
         values = b.table(p)
         s += values[b.index] if b.weight is None else values[b.index] * b.weight
     if design.dense is not None:
-        for j, column in enumerate(design.columns):  # element-wise on purpose: no BLAS call (see minimise_lbfgs)
+        for j, column in enumerate(design.columns):  # element-wise: no BLAS call on tiny arrays
             s += beta[j] * column
     return s
 
@@ -308,70 +310,23 @@ def _hessian_diagonal(design: Design, steps: Steps) -> np.ndarray:
     return np.concatenate(out) if out else np.zeros(0)
 
 
-def _dot(a: np.ndarray, b: np.ndarray) -> float:
-    return float((a * b).sum())
-
-
 def minimise_lbfgs(
     fun: Callable[[np.ndarray], tuple[float, np.ndarray]],
     x0: np.ndarray,
     *,
-    memory: int = 10,
     max_iter: int = 1000,
     gtol: float = 1e-6,
 ) -> np.ndarray:
-    """Minimise a smooth convex function given its value and gradient (L-BFGS, backtracking Armijo search).
+    """Minimise a smooth convex function given its value and gradient (scipy's L-BFGS-B).
 
-    Written with element-wise numpy only, on purpose: scipy's L-BFGS-B calls BLAS on tiny matrices, and a
-    multi-threaded OpenBLAS on a busy machine made each of those calls cost milliseconds of spinning threads
-    (a 50-fold slowdown measured on the shared 2-core CI machine). Stops when the largest gradient component
-    is below ``gtol * max(1, |f|)`` or the objective stops decreasing.
+    BLAS is held to one thread while it runs: the matrices are tiny, and a multi-threaded OpenBLAS on a busy
+    machine spends milliseconds spinning threads on each call (a 50-fold slowdown measured on 2 shared cores).
     """
-    x = np.asarray(x0, dtype=float).copy()
-    f, g = fun(x)
-    history: list[tuple[np.ndarray, np.ndarray, float]] = []
-    for _ in range(max_iter):
-        if float(np.abs(g).max(initial=0.0)) <= gtol * max(1.0, abs(f)):
-            break
-        q = g.copy()
-        alphas = []
-        for s, y, rho in reversed(history):
-            a = rho * _dot(s, q)
-            q -= a * y
-            alphas.append(a)
-        if history:
-            s, y, _ = history[-1]
-            q *= _dot(s, y) / _dot(y, y)
-        else:
-            q /= max(1.0, float(np.sqrt(_dot(g, g))))
-        for (s, y, rho), a in zip(history, reversed(alphas), strict=True):
-            q += s * (a - rho * _dot(y, q))
-        d = -q
-        slope = _dot(g, d)
-        if slope >= 0:  # not a descent direction (numerical trouble): restart from steepest descent
-            history.clear()
-            d = -g / max(1.0, float(np.sqrt(_dot(g, g))))
-            slope = _dot(g, d)
-        step = 1.0
-        while True:
-            x_new = x + step * d
-            f_new, g_new = fun(x_new)
-            if np.isfinite(f_new) and f_new <= f + 1e-4 * step * slope:
-                break
-            step *= 0.5
-            if step < 1e-12:
-                return x
-        s_vec, y_vec = x_new - x, g_new - g
-        sy = _dot(s_vec, y_vec)
-        if sy > 1e-12:
-            history.append((s_vec, y_vec, 1.0 / sy))
-            if len(history) > memory:
-                history.pop(0)
-        decrease = f - f_new
-        x, f, g = x_new, f_new, g_new
-        if decrease <= 1e-12 * max(1.0, abs(f)):
-            break
-    return x
+    with threadpool_limits(limits=1, user_api="blas"):
+        result = minimize(
+            fun, np.asarray(x0, dtype=float), jac=True, method="L-BFGS-B", options={"maxiter": max_iter, "gtol": gtol}
+        )
+    return np.asarray(result.x)
 
 
 def softmax(scores: np.ndarray) -> np.ndarray:
