@@ -61,7 +61,9 @@ def test_model_describes_what_is_served(client, model) -> None:
     assert body["provenance"]["source"] == "tests"
     assert body["methods"][:4] == ["beam", "greedy", "random", "sample"]
     assert set(model.families) <= set(body["methods"])
-    assert body["defaults"] == {"method": "beam", "beam_width": 5, "max_length": 3, "seed": None, "temperature": 1.0}
+    expected = {"method": model.default_method, "beam_width": 5, "max_length": 3, "seed": None, "temperature": 1.0}
+    assert body["defaults"] == expected
+    assert model.default_method == "attributes"  # the fixture's model has the attribute family
     assert body["limits"]["max_objects"] == 50
     assert body["auth"] is False
 
@@ -290,11 +292,16 @@ def test_plan_orders_every_object(client, model) -> None:
     from packseq.planner import Planner
 
     objects = [*OBJECTS, "banana", "tomato soup can"]  # a copy, and an object the model never saw
-    body = client.post("/v1/plan", json={"objects": objects}).json()
-    expected = Planner(model).plan(objects)
+    body = client.post("/v1/plan", json={"objects": objects, "method": "beam"}).json()
+    expected = Planner(model, method="beam").plan(objects)
     assert body["plan"] == expected.plan
     assert body["chunks"] == expected.chunks
     assert body["unreachable"] == expected.unreachable == ["005 tomato soup can"]
+    assert sorted(body["plan"]) == sorted(model.resolve(o) for o in objects)
+    # the default method (attributes) places the unseen object by what it is, so nothing is unreachable
+    body = client.post("/v1/plan", json={"objects": objects}).json()
+    expected = Planner(model).plan(objects)
+    assert body["plan"] == expected.plan and body["unreachable"] == expected.unreachable == []
     assert sorted(body["plan"]) == sorted(model.resolve(o) for o in objects)
     assert [o for c in body["chunks"] for o in c] == body["plan"]
     assert all(len(c) <= 3 for c in body["chunks"])

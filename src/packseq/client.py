@@ -187,7 +187,7 @@ class Client:
         self,
         objects: Sequence[str],
         *,
-        method: str = "beam",
+        method: str | None = None,
         beam_width: int = 5,
         max_length: int | None = 3,
         seed: int | None = None,
@@ -202,7 +202,7 @@ class Client:
         self,
         objects: Sequence[str],
         *,
-        method: str = "beam",
+        method: str | None = None,
         beam_width: int = 5,
         max_length: int | None = 3,
         seed: int | None = None,
@@ -217,7 +217,7 @@ class Client:
         self,
         objects: Sequence[str],
         *,
-        method: str = "beam",
+        method: str | None = None,
         beam_width: int = 5,
         max_length: int | None = 3,
         seed: int | None = None,
@@ -260,7 +260,12 @@ class Client:
 
 
 def _options(
-    objects: Sequence[str], method: str, beam_width: int, max_length: int | None, seed: int | None, temperature: float
+    objects: Sequence[str],
+    method: str | None,
+    beam_width: int,
+    max_length: int | None,
+    seed: int | None,
+    temperature: float,
 ) -> dict[str, Any]:
     if isinstance(objects, str):
         raise InputError(f"objects must be a list of names, not the string {objects!r}")

@@ -38,6 +38,13 @@ SCHEMA_VERSION = 1
 CHAIN_METHODS = ("beam", "greedy", "random", "sample")
 """Planner methods that use the chain (every registered family kind is a method too)."""
 
+METHOD_ALIASES: dict[str, int | None] = {"beam-3": 3, "beam-n": None}
+"""The thesis's two conditions by name: beam search with chunks of 3 (Beam-3) or unlimited (Beam-N)."""
+
+PREFERRED_METHOD = "attributes"
+"""The default method when the model has it: it ties the best whole-order baseline, predicts the next object
+best and is the only one that places objects never seen in training (docs/models.md); else ``beam``."""
+
 DEFAULT_MODEL = "default_model.json"
 
 
@@ -60,20 +67,30 @@ class Model:
     @property
     def methods(self) -> list[str]:
         """Every value ``Planner(method=...)`` accepts for this model."""
-        return [*CHAIN_METHODS, *sorted(self.families)]
+        return [*CHAIN_METHODS, *METHOD_ALIASES, *sorted(self.families)]
+
+    @property
+    def default_method(self) -> str:
+        """``attributes`` when this model has that family, else the thesis's ``beam``."""
+        return PREFERRED_METHOD if PREFERRED_METHOD in self.families else "beam"
 
     def resolve(self, name: str) -> str:
         """The model's spelling of ``name``: canonical catalogue key, or vocabulary entry.
 
-        For a catalogue model any catalogue object resolves, trained on or not. For a vocabulary model a
-        name outside the vocabulary is still accepted, as given, when a family says it knows it (a family
+        For a catalogue model any catalogue object resolves, trained on or not. For either kind of model a
+        name that does not resolve is still accepted, as given, when a family says it knows it (a family
         may define ``knows(name) -> bool``, e.g. one that describes objects by attributes).
         """
         if self.names == "catalogue":
             cache = self.__dict__.setdefault("_resolved", {})
             key = cache.get(name)
             if key is None:
-                key = resolve(name)
+                try:
+                    key = resolve(name)
+                except UnknownObjectError:
+                    if self._family_knows(name):
+                        return name
+                    raise
                 if len(cache) < 10_000:
                     cache[name] = key
             return key
@@ -85,11 +102,17 @@ class Model:
         try:
             return resolve_in_vocabulary(name, self.vocabulary)
         except UnknownObjectError:
-            for family in self.families.values():
-                knows = getattr(family, "knows", None)
-                if callable(knows) and knows(name):
-                    return name
+            if self._family_knows(name):
+                return name
             raise
+
+    def _family_knows(self, name: str) -> bool:
+        """Whether a family describes ``name`` although training never saw it (e.g. by its attributes)."""
+        for family in self.families.values():
+            knows = getattr(family, "knows", None)
+            if callable(knows) and knows(name):
+                return True
+        return False
 
     def __repr__(self) -> str:
         source = self.provenance.get("source", "?")

@@ -27,7 +27,7 @@ import numpy as np
 
 from packseq.decoding import Query, beam_decode, greedy_decode, sample_decode
 from packseq.errors import InputError, ModelError
-from packseq.modelfile import CHAIN_METHODS, Model, load_model
+from packseq.modelfile import CHAIN_METHODS, METHOD_ALIASES, Model, load_model
 
 DEFAULT_STACK_HEIGHT = 0.8
 """Box-normalised height at or above which a placement counts as topping a stack (see docs/planning.md).
@@ -62,8 +62,10 @@ def _positive_int(value: Any, name: str, *, allow_none: bool = False) -> None:
 class Planner:
     """Orders objects with one model and one method; cheap to build, safe to reuse across requests.
 
-    ``method`` is ``beam``, ``greedy``, ``random``, ``sample`` or a family kind stored in the model
-    (``model.methods``). ``max_length=None`` gives one chunk as long as the chain allows (Beam-N).
+    ``method`` is ``beam``, ``greedy``, ``random``, ``sample``, ``beam-3`` / ``beam-n`` (beam search with
+    ``max_length`` fixed to 3 / None, the thesis's conditions) or a family kind stored in the model
+    (``model.methods``); ``None`` takes ``model.default_method`` (``attributes`` when the model has it,
+    else ``beam``). ``max_length=None`` gives one chunk as long as the chain allows (Beam-N).
     Randomness (``random``, ``sample``, families that use it) is seeded afresh from ``seed`` by every call,
     so a given seed always gives the same answer.
     """
@@ -72,7 +74,7 @@ class Planner:
         self,
         model: Model | str | Path | None = None,
         *,
-        method: str = "beam",
+        method: str | None = None,
         beam_width: int = 5,
         max_length: int | None = 3,
         seed: int | None = None,
@@ -80,6 +82,10 @@ class Planner:
         stack_height: float = DEFAULT_STACK_HEIGHT,
     ) -> None:
         self.model = model if isinstance(model, Model) else load_model(model)
+        if method is None:
+            method = self.model.default_method
+        if method in METHOD_ALIASES:  # the thesis's conditions by name: exact, whatever max_length says
+            method, max_length = "beam", METHOD_ALIASES[method]
         if method not in self.model.methods:
             raise InputError(f"unknown method {method!r}; expected one of {', '.join(self.model.methods)}")
         _positive_int(beam_width, "beam_width")

@@ -147,7 +147,9 @@ def _print_trained(console: Any, model: Any, output: Path, report: Any) -> None:
 # --- predict / plan ----------------------------------------------------------------------------------
 
 
-def _planner_options(method: str, beam_width: int, max_length: int, seed: int | None, temperature: float) -> dict:
+def _planner_options(
+    method: str | None, beam_width: int, max_length: int, seed: int | None, temperature: float
+) -> dict:
     from packseq.errors import InputError
 
     if max_length < 0:
@@ -325,7 +327,10 @@ def _print_plan(console: Any, result: Any) -> None:
 
 
 _MODEL_HELP = "Model file (default: the model shipped with packseq, trained on BoxED)."
-_METHOD_HELP = "beam, greedy, random, sample, or a model family stored in the model file."
+_METHOD_HELP = (
+    "attributes (the default when the model has it), beam, beam-3, beam-n, greedy, random, sample, or another "
+    "model family stored in the model file (position, precedence, plackett-luce, vmm)."
+)
 _MAXLEN_HELP = "Longest chunk (3 = Beam-3, as in the thesis); 0 = no limit (Beam-N)."
 _BATCH_HELP = 'JSON lines {"objects": [...], options...} from FILE (- for stdin); JSON lines out.'
 
@@ -333,7 +338,7 @@ _BATCH_HELP = 'JSON lines {"objects": [...], options...} from FILE (- for stdin)
 def predict_command(
     objects: list[str] | None = typer.Argument(None, help="Objects to pack (copies allowed)."),
     model: Path | None = typer.Option(None, "--model", "-m", help=_MODEL_HELP),
-    method: str = typer.Option("beam", "--method", help=_METHOD_HELP),
+    method: str | None = typer.Option(None, "--method", help=_METHOD_HELP),
     beam_width: int = typer.Option(5, "--beam-width", help="Beams kept by beam search."),
     max_length: int = typer.Option(3, "--max-length", help=_MAXLEN_HELP),
     seed: int | None = typer.Option(None, "--seed", help="Seed for random and sample."),
@@ -348,7 +353,7 @@ def predict_command(
 def plan_command(
     objects: list[str] | None = typer.Argument(None, help="Objects to pack (copies allowed)."),
     model: Path | None = typer.Option(None, "--model", "-m", help=_MODEL_HELP),
-    method: str = typer.Option("beam", "--method", help=_METHOD_HELP),
+    method: str | None = typer.Option(None, "--method", help=_METHOD_HELP),
     beam_width: int = typer.Option(5, "--beam-width", help="Beams kept by beam search."),
     max_length: int = typer.Option(3, "--max-length", help=_MAXLEN_HELP),
     seed: int | None = typer.Option(None, "--seed", help="Seed for random and sample."),

@@ -39,11 +39,13 @@ class _Request(BaseModel):
 class PlanOptions(_Request):
     """How to order objects; the same options for `/v1/predict`, `/v1/plan` and `/v1/sessions`."""
 
-    method: str = Field(
-        "beam",
+    method: str | None = Field(
+        None,
         min_length=1,
         max_length=64,
-        description="`beam`, `greedy`, `random`, `sample`, or a model family in the model file (see `GET /v1/model`).",
+        description="`attributes`, `beam`, `beam-3`, `beam-n`, `greedy`, `random`, `sample`, or another model family "
+        "in the model file (see `GET /v1/model`); null = the model's default (`attributes` when it has it, else "
+        "`beam`).",
     )
     beam_width: int = Field(5, ge=1, le=64, description="Beams kept by `beam`.")
     max_length: int | None = Field(

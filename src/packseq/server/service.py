@@ -33,7 +33,9 @@ CHAIN_METHODS = ("beam", "greedy", "random", "sample")
 _PLANNER_CACHE = 64
 _RESULT_CACHE = 4096
 """Answers kept for repeated deterministic requests (a lab asks for the same object sets again and again)."""
-DETERMINISTIC_METHODS = frozenset({"beam", "greedy"})
+DETERMINISTIC_METHODS = frozenset(
+    {"beam", "beam-3", "beam-n", "greedy", "attributes", "plackett-luce", "vmm", "position", "precedence"}
+)
 _INLINE_OBJECTS = 48
 """Requests with at most this many objects (and a beam of at most 16) run on the event loop."""
 
@@ -140,6 +142,7 @@ class Service:
         """A planner for these options (cached; the planner itself refuses a method the model lacks)."""
         from packseq.planner import Planner
 
+        options = self.normalise(options)
         key = tuple(sorted(options.items()))
         with self._cache_lock:
             planner = self._planners.get(key)
@@ -178,8 +181,16 @@ class Service:
             self._keep(key, result)
         return {**result, "elapsed_ms": _ms(start)}
 
+    def normalise(self, options: dict[str, Any]) -> dict[str, Any]:
+        """The options with ``method: null`` replaced by the model's default method."""
+        if options.get("method") is None:
+            default = getattr(self.model, "default_method", "beam")
+            options = {**options, "method": default}
+        return options
+
     def _result_key(self, route: str, objects: list[str], options: dict[str, Any]) -> tuple[Any, ...] | None:
         """Cache key of a request whose answer is fixed (deterministic method, or a seed); None otherwise."""
+        options = self.normalise(options)
         if options.get("seed") is None and options.get("method") not in DETERMINISTIC_METHODS:
             return None
         return (route, tuple(objects), tuple(sorted(options.items())))

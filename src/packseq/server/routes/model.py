@@ -21,9 +21,9 @@ async def model(request: Request) -> Response:
     """Provenance and vocabulary of the model, the planning methods, request defaults and limits."""
     service = service_of(request)
     settings = service.settings
-    defaults: dict[str, Any] = {
-        name: field.default for name, field in PredictRequest.model_fields.items() if name != "objects"
-    }
+    defaults: dict[str, Any] = service.normalise(
+        {name: field.default for name, field in PredictRequest.model_fields.items() if name != "objects"}
+    )
     body = {
         "provenance": dict(getattr(service.model, "provenance", {}) or {}),
         "vocabulary": list(service.vocabulary),
