@@ -150,10 +150,17 @@ def test_batch_file_one_line_per_request_with_errors_by_line(tmp_path, model, ca
     captured = capsys.readouterr()
     lines = [json.loads(line) for line in captured.out.splitlines()]
     assert len(lines) == 6  # the blank line is skipped, every other line answered in order
-    assert lines[0] == {"plan": [CRACKER, BANANA], "chunks": [[CRACKER, BANANA]], "unreachable": []}
-    assert lines[1]["line"] == 2 and "unknown object 'bananna'" in lines[1]["error"]
+    # every output line names its physical input line, so the blank line 4 leaves a gap rather than a shift
+    assert [line["line"] for line in lines] == [1, 2, 3, 5, 6, 7]
+    assert lines[0] == {"line": 1, "plan": [CRACKER, BANANA], "chunks": [[CRACKER, BANANA]], "unreachable": []}
+    assert set(lines[1]) == {"line", "error"} and "unknown object 'bananna'" in lines[1]["error"]
     assert lines[2]["line"] == 3 and "not valid JSON" in lines[2]["error"]
-    assert lines[3]["chunks"] == [[CRACKER], [SUGAR], [BREAD]]
+    assert lines[3] == {
+        "line": 5,
+        "plan": [CRACKER, SUGAR, BREAD],
+        "chunks": [[CRACKER], [SUGAR], [BREAD]],
+        "unreachable": [],
+    }
     assert lines[4]["line"] == 6 and "unknown key(s) beamwidth" in lines[4]["error"]
     assert lines[5]["line"] == 7 and "max_length" in lines[5]["error"]
     assert "4 line(s) failed" in captured.err
@@ -164,7 +171,7 @@ def test_batch_from_stdin_predict(monkeypatch, model, capsys):
     monkeypatch.setattr("sys.stdin", io.TextIOWrapper(io.BytesIO(data.encode())))
     assert main(["predict", "--batch", "-", "--model", str(model)]) == 0
     lines = _lines(capsys)
-    assert lines == [{"sequence": [CRACKER, BANANA, BREAD]}] * 50
+    assert lines == [{"line": n, "sequence": [CRACKER, BANANA, BREAD]} for n in range(1, 51)]
 
 
 def test_batch_and_objects_together_is_an_error(model, capsys):

@@ -218,13 +218,14 @@ def _parse_line(raw: bytes, lineno: int) -> tuple[list[str], dict[str, Any]]:
 
 
 def _batch_lines(handle: BinaryIO) -> Iterator[tuple[int, bytes]]:
+    """Non-blank lines with their physical (1-based) line number, so output lines name the input line."""
     for lineno, raw in enumerate(handle, start=1):
         if raw.strip():
             yield lineno, raw
 
 
 def _run_batch(batch: str, planners: _Planners, kind: str) -> int:
-    """JSON lines in, JSON lines out (same order); a bad line gives an error line, not a crash."""
+    """JSON lines in, JSON lines out (same order, each with its input ``line``); a bad line gives an error line."""
     import orjson
 
     from packseq.errors import PackseqError
@@ -238,9 +239,9 @@ def _run_batch(batch: str, planners: _Planners, kind: str) -> int:
                 objects, overrides = _parse_line(raw, lineno)
                 planner = planners.get(overrides)
                 if kind == "predict":
-                    result: dict[str, Any] = {"sequence": planner.predict(objects)}
+                    result: dict[str, Any] = {"line": lineno, "sequence": planner.predict(objects)}
                 else:
-                    result = planner.plan(objects).to_dict()
+                    result = {"line": lineno, **planner.plan(objects).to_dict()}
             except (PackseqError, TypeError) as exc:
                 failed += 1
                 result = {"line": lineno, "error": f"line {lineno}: {exc}"}
@@ -332,7 +333,10 @@ _METHOD_HELP = (
     "model family stored in the model file (position, precedence, plackett-luce, vmm)."
 )
 _MAXLEN_HELP = "Longest chunk (3 = Beam-3, as in the thesis); 0 = no limit (Beam-N)."
-_BATCH_HELP = 'JSON lines {"objects": [...], options...} from FILE (- for stdin); JSON lines out.'
+_BATCH_HELP = (
+    'JSON lines {"objects": [...], options...} from FILE (- for stdin); one JSON line out per request, with its '
+    'input "line" number (blank lines skipped). See docs/planning.md.'
+)
 
 
 def predict_command(
