@@ -117,10 +117,31 @@ def test_errors_are_one_line_with_exit_code_1(model, capsys):
     err = capsys.readouterr().err
     assert err.startswith("error: unknown object 'crackr box'") and "003 cracker box" in err
     assert main(["plan", "banana", "--model", str(model), "--method", "nope"]) == 1
-    assert "unknown method 'nope'" in capsys.readouterr().err
+    assert "--method must be one of beam, " in capsys.readouterr().err
     assert main(["plan", "--model", str(model)]) == 1
     assert main(["plan", "banana", "--model", str(model.parent / "absent.json")]) == 1
     assert "no such model file" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", ["plan", "predict"])
+@pytest.mark.parametrize(
+    ("option", "message"),
+    [
+        (["--beam-width", "0"], "error: --beam-width must be a positive integer, got 0"),
+        (["--seed", "-1"], "error: --seed must be a non-negative integer, got -1"),
+        (["--temperature", "0"], "error: --temperature must be a positive number, got 0"),
+        (["--max-length", "-1"], "error: --max-length must be 0 (no limit) or a positive integer, got -1"),
+        (["--method", "nope"], "error: --method must be one of beam, "),
+    ],
+)
+def test_bad_options_are_named_as_typed(tmp_path, model, capsys, command, option, message):
+    batch = tmp_path / "one.jsonl"
+    batch.write_text(json.dumps({"objects": ["banana"]}) + "\n")
+    for args in (["banana"], ["--batch", str(batch)]):  # the batch stops before its first line, too
+        assert main([command, *args, "--model", str(model), *option]) == 1
+        captured = capsys.readouterr()
+        assert captured.err.startswith(message), captured.err
+        assert captured.out == ""
 
 
 def test_default_model_is_used_without_model(capsys):

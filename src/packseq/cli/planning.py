@@ -150,10 +150,17 @@ def _print_trained(console: Any, model: Any, output: Path, report: Any) -> None:
 def _planner_options(
     method: str | None, beam_width: int, max_length: int, seed: int | None, temperature: float
 ) -> dict:
+    """Planner options from the command line, checked here so errors name the options as typed (--beam-width)."""
     from packseq.errors import InputError
 
+    if beam_width < 1:
+        raise InputError(f"--beam-width must be a positive integer, got {beam_width}")
     if max_length < 0:
         raise InputError(f"--max-length must be 0 (no limit) or a positive integer, got {max_length}")
+    if seed is not None and seed < 0:
+        raise InputError(f"--seed must be a non-negative integer, got {seed}")
+    if not temperature > 0:
+        raise InputError(f"--temperature must be a positive number, got {temperature:g}")
     return {
         "method": method,
         "beam_width": beam_width,
@@ -269,8 +276,11 @@ def _common(
     from packseq.errors import InputError
     from packseq.modelfile import load_model
 
+    options = _planner_options(method, beam_width, max_length, seed, temperature)
     model = load_model(model_path)
-    planners = _Planners(model, _planner_options(method, beam_width, max_length, seed, temperature))
+    if method is not None and method not in model.methods:
+        raise InputError(f"--method must be one of {', '.join(model.methods)}, got {method!r}")
+    planners = _Planners(model, options)
     if batch is not None:
         if objects:
             raise InputError("give objects either as arguments or with --batch, not both")
