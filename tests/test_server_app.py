@@ -180,7 +180,7 @@ def test_chunked_body_within_limit_is_read(client) -> None:
         ({"objects": OBJECTS, "beam_width": "5"}, "body.beam_width", "int_type"),
         ({"objects": OBJECTS, "beam_width": True}, "body.beam_width", "int_type"),
         ({"objects": OBJECTS, "beam_width": 2.5}, "body.beam_width", "int_type"),
-        ({"objects": OBJECTS, "max_length": 0}, "body.max_length", "greater_than_equal"),
+        ({"objects": OBJECTS, "max_length": -1}, "body.max_length", "greater_than_equal"),
         ({"objects": OBJECTS, "seed": -1}, "body.seed", "greater_than_equal"),
         ({"objects": OBJECTS, "temperature": 0}, "body.temperature", "greater_than"),
         ({"objects": OBJECTS, "beamwidth": 3}, "body.beamwidth", "extra_forbidden"),
@@ -305,6 +305,20 @@ def test_plan_orders_every_object(client, model) -> None:
     assert sorted(body["plan"]) == sorted(model.resolve(o) for o in objects)
     assert [o for c in body["chunks"] for o in c] == body["plan"]
     assert all(len(c) <= 3 for c in body["chunks"])
+
+
+def test_max_length_zero_means_no_limit_as_on_the_command_line(client) -> None:
+    objects = [*OBJECTS, "banana", "tomato soup can"]
+    for route in ("/v1/predict", "/v1/plan"):
+        zero = client.post(route, json={"objects": objects, "method": "beam", "max_length": 0})
+        assert zero.status_code == 200, zero.text
+        none = client.post(route, json={"objects": objects, "method": "beam", "max_length": None}).json()
+        three = client.post(route, json={"objects": objects, "method": "beam", "max_length": 3}).json()
+        key = "sequence" if route == "/v1/predict" else "chunks"
+        assert zero.json()[key] == none[key] != three[key]
+    session = client.post("/v1/sessions", json={"objects": objects, "method": "beam", "max_length": 0})
+    assert session.status_code == 201, session.text
+    assert session.json()["options"]["max_length"] is None
 
 
 @pytest.mark.parametrize("method", ["position", "precedence"])

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field, StringConstraints
+from pydantic import BaseModel, ConfigDict, Field, StringConstraints, field_validator
 
 MAX_NAME_LENGTH = 100
 """Longest object name accepted (bounds the cost of fuzzy suggestions for a wrong name)."""
@@ -49,10 +49,20 @@ class PlanOptions(_Request):
     )
     beam_width: int = Field(5, ge=1, le=64, description="Beams kept by `beam`.")
     max_length: int | None = Field(
-        3, ge=1, le=1000, description="Longest chunk (Beam-3 is 3); null = one chunk as long as the chain allows."
+        3,
+        ge=0,
+        le=1000,
+        description="Longest chunk (Beam-3 is 3); null or 0 = no limit, one chunk as long as the chain allows "
+        "(Beam-N; 0 as on the command line and in `--batch` lines).",
     )
     seed: int | None = Field(None, ge=0, le=2**63 - 1, description="Seed for `random` and `sample`.")
     temperature: float = Field(1.0, gt=0.0, le=100.0, allow_inf_nan=False, description="Temperature for `sample`.")
+
+    @field_validator("max_length")
+    @classmethod
+    def _zero_is_no_limit(cls, value: int | None) -> int | None:
+        """0 means no limit, as ``--max-length 0`` does; stored as None so both spellings are one option set."""
+        return value or None
 
     def options(self) -> dict[str, Any]:
         """Keyword arguments for :class:`packseq.planner.Planner`."""
