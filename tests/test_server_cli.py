@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import socket
+
 import pytest
 
 from packseq.cli.main import main
@@ -43,3 +45,20 @@ def test_loopback_or_token_does_not_warn(capsys, settings) -> None:
     err = capsys.readouterr().err
     assert "warning" not in err
     assert "packseq serving on http://" in err
+
+
+def test_busy_port_is_one_error_line_before_the_banner(capsys) -> None:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        assert main(["serve", "--port", str(port)]) == 1
+    err = capsys.readouterr().err
+    assert err == f"error: cannot listen on 127.0.0.1:{port}: address already in use\n"
+
+
+def test_host_that_is_not_this_machine_is_one_error_line(capsys) -> None:
+    assert main(["serve", "--host", "192.0.2.1"]) == 1  # TEST-NET-1: never an address of this machine
+    err = capsys.readouterr().err
+    assert err.startswith("error: cannot listen on 192.0.2.1:8000: ") and "serving" not in err
+    assert err.count("\n") == 1

@@ -73,6 +73,7 @@ def serve(
             study_db=study,
         )
         loaded = load_model(model)  # fail here, once, on a bad model file, not in every worker
+        check_can_listen(host, port)  # before the banner, so a busy port is one error line, not a banner and a log
         _announce(settings)
         common = {"host": host, "port": port, "log_level": log_level, "access_log": access_log}
         if workers == 1:
@@ -85,6 +86,25 @@ def serve(
     finally:
         if temp_dir is not None:
             shutil.rmtree(temp_dir, ignore_errors=True)
+
+
+def check_can_listen(host: str, port: int) -> None:
+    """Bind ``host:port`` the way uvicorn will (SO_REUSEADDR) and release it; raise one clear error if it can't."""
+    import socket
+
+    from packseq.errors import InputError
+
+    shown = f"[{host}]" if ":" in host else host
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    try:
+        with socket.socket(family, socket.SOCK_STREAM) as sock:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            sock.bind((host.strip("[]"), port))
+    except socket.gaierror as exc:
+        raise InputError(f"cannot listen on {shown}:{port}: unknown host ({exc.strerror})") from None
+    except OSError as exc:
+        reason = (exc.strerror or str(exc)).lower()
+        raise InputError(f"cannot listen on {shown}:{port}: {reason}") from None
 
 
 def _announce(settings: object) -> None:
