@@ -116,7 +116,7 @@ def _announce(settings: object) -> None:
     sessions = f"sessions in {settings.session_db}" if settings.session_db else "sessions in memory"
     err_console.print(
         f"packseq serving on http://{shown}:{settings.port} ({settings.workers} worker(s), {auth}, {sessions}); "
-        "API docs at /docs",
+        "schema at /openapi.json, docs at /docs (the docs page needs internet access for its scripts)",
         highlight=False,
         soft_wrap=True,
     )
