@@ -10,6 +10,7 @@ import pytest
 
 from factories import write_dataset, write_scene
 from packseq.cli.main import main
+from packseq.data import layout
 
 
 @pytest.fixture
@@ -68,10 +69,22 @@ def test_check_lists_skipped_and_anomalies(root: Path, capsys: pytest.CaptureFix
     write_scene(root, 7, 1, broken="truncated_trajectory")
     (root / "notes").mkdir()
     code, out, _ = run(capsys, "data", "check", str(root), "--json")
-    assert code == 0
+    assert code == 1  # skipped entries would be missing from every analysis
     result = json.loads(out)
     assert {s["scene"] for s in result["skipped"]} == {"p7_s1", "notes"}
     assert result["scenes"] == 6
+    code, out, _ = run(capsys, "data", "check", str(root))
+    assert code == 1 and "6 scenes load; 2 skipped" in out and "p7_s1" in out
+
+
+def test_check_exit_code_is_0_with_anomalies_only(root: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    folder = root / "p1_s1"
+    events = json.loads((folder / layout.PICKPLACE).read_text())
+    events[0]["placeTranslation"] = [0.2, 1.3, -0.1]
+    (folder / layout.PICKPLACE).write_text(json.dumps(events))
+    for flags in ([], ["--json"]):
+        code, out, _ = run(capsys, "data", "check", str(root), *flags)
+        assert code == 0 and "place_out_of_range" in out
 
 
 def test_missing_root_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

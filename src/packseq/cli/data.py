@@ -176,7 +176,11 @@ def check_command(
         True, "--trajectories/--no-trajectories", help="Also read every trajectory (strictly, with orjson)."
     ),
 ) -> None:
-    """Validate every scene: list what would be skipped and every anomaly kept as recorded."""
+    """Validate every scene: list what would be skipped and every anomaly kept as recorded.
+
+    Exit code 1 when any entry of the folder is skipped (it would be missing from every analysis); anomalies
+    alone are data kept as recorded and exit 0.
+    """
     from packseq.cli._output import console, print_json
     from packseq.data import Dataset
 
@@ -192,7 +196,13 @@ def check_command(
     }
     if as_json:
         print_json(result)
-        return
+    else:
+        _print_check(console, ds)
+    if ds.skipped:
+        raise typer.Exit(1)
+
+
+def _print_check(console: Any, ds: Dataset) -> None:
     from rich.table import Table
 
     console.print(f"{len(ds)} scenes load; {len(ds.skipped)} skipped; {len(ds.anomalies)} anomalies")
