@@ -89,4 +89,7 @@ def test_check_exit_code_is_0_with_anomalies_only(root: Path, capsys: pytest.Cap
 
 def test_missing_root_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     code, _, err = run(capsys, "data", "stats", str(tmp_path / "nope"))
-    assert code == 1 and err.startswith("error:") and "not a folder" in err
+    assert (
+        code == 1
+        and err == f"error: {tmp_path / 'nope'}: does not exist (expected a BoxED root with p<P>_s<S> scene folders)\n"
+    )

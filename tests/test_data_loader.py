@@ -299,8 +299,12 @@ def test_duplicate_scene_numbers_are_reported(tmp_path: Path) -> None:
 
 
 def test_open_rejects_a_missing_or_empty_root(tmp_path: Path) -> None:
-    with pytest.raises(DataError, match="not a folder"):
+    with pytest.raises(DataError, match="nope: does not exist"):
         Dataset.open(tmp_path / "nope")
+    (tmp_path / "file.txt").write_text("x")
+    with pytest.raises(DataError, match=r"file\.txt: not a folder"):
+        Dataset.open(tmp_path / "file.txt")
+    (tmp_path / "file.txt").unlink()
     with pytest.raises(DataError, match="no scene folders"):
         Dataset.open(tmp_path)
 

@@ -63,6 +63,8 @@ class Dataset:
     def open(cls, root: str | os.PathLike[str], *, skip_invalid: bool = False) -> Dataset:
         """Open a BoxED root. Invalid scenes raise :class:`DataError`, or are skipped and listed if asked."""
         root = Path(root)
+        if not root.exists():
+            raise DataError("does not exist (expected a BoxED root with p<P>_s<S> scene folders)", path=root)
         if not root.is_dir():
             raise DataError("not a folder (expected a BoxED root with p<P>_s<S> scene folders)", path=root)
         scenes: list[Scene] = []
