@@ -187,3 +187,57 @@ def test_plot_real_placements_three(boxed_root: Path, tmp_path: Path, capsys: py
     assert list(doc) == ["012 strawberry", "008 pudding box", "021 bleach cleanser"]
     assert all(np.isfinite(v["mean_m"]["x"]) for v in doc.values())
     assert_png_not_blank(tmp_path / "p.png")
+
+
+# --- the output's folder -------------------------------------------------------------------------------
+
+OUTPUT_COMMANDS = {
+    "durations": lambda data, out: ["plot", "durations", str(data), "-o", str(out)],
+    "chain": lambda data, out: ["plot", "chain", str(data), "--min-support", "0.2", "-o", str(out.with_suffix(".dot"))],
+    "report": lambda data, out: ["report", str(data), "-o", str(out.with_suffix(".html"))],
+}
+
+
+@pytest.mark.parametrize("command", sorted(OUTPUT_COMMANDS))
+def test_missing_output_folder_is_an_error(
+    command: str, synthetic: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    folder = tmp_path / "nonexistent" / "dir"
+    code, out, err = run(capsys, *OUTPUT_COMMANDS[command](synthetic, folder / "x.png"))
+    assert code == 1, err
+    assert f"folder '{folder}' does not exist" in err and "wrote" not in out
+    assert len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "nonexistent").exists()  # no folder was made
+
+
+@pytest.mark.parametrize("command", sorted(OUTPUT_COMMANDS))
+def test_output_folder_that_is_a_file(
+    command: str, synthetic: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    somefile = tmp_path / "somefile"
+    somefile.write_text("not a folder")
+    for out in (somefile / "x.png", somefile / "deeper" / "x.png"):
+        code, _, err = run(capsys, *OUTPUT_COMMANDS[command](synthetic, out))
+        assert code == 1, err
+        assert f"'{somefile}' is a file, not a folder" in err and "internal error" not in err
+        assert len(err.strip().splitlines()) == 1
+    assert somefile.read_text() == "not a folder"
+
+
+def test_output_that_is_a_folder(synthetic: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    folder = tmp_path / "looks-like.png"
+    folder.mkdir()
+    code, _, err = run(capsys, "plot", "durations", str(synthetic), "-o", str(folder))
+    assert code == 1 and "is a folder, not a file" in err and "internal error" not in err
+
+
+def test_display_save_does_not_create_folders(tmp_path: Path) -> None:
+    from packseq.errors import InputError
+    from packseq.plots import DurationsDisplay
+
+    display = DurationsDisplay.from_durations([50.0, 70.0, 90.0], [5, 6, 8])
+    with pytest.raises(InputError, match="does not exist"):
+        display.save(tmp_path / "new" / "d.png", dpi=20)
+    assert not (tmp_path / "new").exists()
+    assert display.save(tmp_path / "d.png", dpi=20) == tmp_path / "d.png"
+    assert_png_not_blank(tmp_path / "d.png", min_colours=5)

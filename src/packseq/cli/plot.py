@@ -83,10 +83,13 @@ def _finish(display: Any, output: Path, dpi: int, figure: str, as_json: bool, ro
     console.print(table)
 
 
-def _check_output(output: Path, allowed: tuple[str, ...] | None = None) -> None:
+def _check_output(output: Path, allowed: tuple[str, ...] | None = None) -> str:
+    """Fail before any work when the output's extension or folder is wrong; the format's name."""
     from packseq.plots import style
 
-    style.image_format(output, allowed or style.FORMATS)
+    fmt = style.image_format(output, allowed or style.FORMATS)
+    style.check_output(output)
+    return fmt
 
 
 # --- dataset figures ---------------------------------------------------------------------------------
@@ -260,7 +263,7 @@ def chain_command(
     from packseq.cli._output import console, print_json
     from packseq.plots import chain as chain_plot
 
-    fmt = chain_plot.style.image_format(output, chain_plot.FORMATS)
+    fmt = _check_output(output, chain_plot.FORMATS)
     if fmt != "dot" and not chain_plot.dot_available():
         raise InputError(f"{output}: {chain_plot.INSTALL_HINT}")
     display = _load_chain_display(model, min_support, min_probability)
@@ -319,10 +322,12 @@ def report_command(
 ) -> None:
     """One self-contained HTML page: dataset statistics, every figure, the chain, optionally the evaluation."""
     from packseq.cli._output import console, print_json
+    from packseq.plots import style
     from packseq.plots.report import build_report
 
     if output.suffix.lower() not in (".html", ".htm"):
         raise InputError(f"{output}: the report is HTML; expected a .html output")
+    style.check_output(output)
     if figures not in ("png", "svg"):
         raise InputError(f"--figures {figures!r}: expected png or svg")
     ds = _open(dataset, skip_invalid)
@@ -349,15 +354,12 @@ def report_command(
             dpi=dpi,
             title=f"packseq report: {dataset.name}",
         )
-    output.parent.mkdir(parents=True, exist_ok=True)
-    try:
-        output.write_text(html, encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"{output}: cannot write the report ({exc.strerror or exc})") from None
+    data = html.encode("utf-8")
+    style.write_bytes(output, data)
     if as_json:
-        print_json({"output": str(output), "bytes": len(html.encode()), **summary})
+        print_json({"output": str(output), "bytes": len(data), **summary})
         return
-    console.print(f"report: wrote {output} ({len(html.encode()) / 1e6:.1f} MB, {len(summary['figures'])} figures)")
+    console.print(f"report: wrote {output} ({len(data) / 1e6:.1f} MB, {len(summary['figures'])} figures)")
 
 
 def _evaluate(dataset: Path, folds: int, methods: str | None, skip_invalid: bool, show: bool) -> dict[str, Any]:

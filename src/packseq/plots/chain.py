@@ -190,13 +190,10 @@ class ChainDisplay:
         return self.render(fmt)
 
     def save(self, path: str | Path) -> Path:
-        """Write ``.dot`` source, or an ``.svg``/``.png`` laid out by Graphviz."""
+        """Write ``.dot`` source, or an ``.svg``/``.png`` laid out by Graphviz, into an existing folder."""
         fmt = style.image_format(path, FORMATS)
-        data = self.render(fmt)
-        out = Path(path)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_bytes(data)
-        return out
+        style.check_output(path)  # before Graphviz runs
+        return style.write_bytes(path, self.render(fmt))
 
     def summary(self) -> dict[str, Any]:
         """States per layer, edges and what is unreachable, as plain data."""

@@ -119,14 +119,39 @@ def image_format(path: str | Path, allowed: tuple[str, ...] = FORMATS) -> str:
     return suffix[1:]
 
 
-def save_figure(fig: Figure, path: str | Path, *, dpi: float | None = None) -> Path:
-    """Write ``fig`` as PNG or SVG according to the extension; makes the parent folder."""
-    fmt = image_format(path)
+def check_output(path: str | Path) -> Path:
+    """``path`` as a Path once its folder is known to exist, or a clear error.
+
+    Folders are never created: a typo in ``-o`` should fail, not leave a new directory tree behind.
+    """
     out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with style():
-        fig.savefig(out, format=fmt, dpi=dpi or RC["savefig.dpi"])
+    if out.is_dir():
+        raise InputError(f"{out}: is a folder, not a file; give a file name such as {out / 'figure.png'}")
+    folder = out.parent
+    if folder.is_dir():
+        return out
+    for ancestor in (folder, *folder.parents):
+        if ancestor.exists() and not ancestor.is_dir():
+            raise InputError(f"{out}: '{ancestor}' is a file, not a folder")
+        if ancestor.is_dir():
+            break
+    raise InputError(f"{out}: folder '{folder}' does not exist (packseq does not create folders)")
+
+
+def write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` (whose folder must exist); OS errors become an :class:`InputError`."""
+    out = check_output(path)
+    try:
+        out.write_bytes(data)
+    except OSError as exc:
+        raise InputError(f"{out}: cannot write ({exc.strerror or exc})") from None
     return out
+
+
+def save_figure(fig: Figure, path: str | Path, *, dpi: float | None = None) -> Path:
+    """Write ``fig`` as PNG or SVG according to the extension, into an existing folder."""
+    fmt = image_format(path)
+    return write_bytes(path, figure_bytes(fig, fmt, dpi=dpi))
 
 
 def figure_bytes(fig: Figure, fmt: str = "svg", *, dpi: float | None = None) -> bytes:
