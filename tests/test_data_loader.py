@@ -89,6 +89,16 @@ def test_out_of_range_place_translation_is_reported_not_dropped(tmp_path: Path) 
     assert np.allclose(scene.placements[1].place.translation, [0.2, 1.3, -0.1])
 
 
+def test_out_of_range_message_shows_the_value_as_written(tmp_path: Path) -> None:
+    folder = write_scene(tmp_path, 1, 1, order=["apple", "pear"])
+    events = events_of(folder)
+    events[1]["placeTranslation"] = [0.367, 1.0000003, 0.445]  # rounded to 3 places it would look inside
+    (folder / layout.PICKPLACE).write_text(json.dumps(events))
+    (anomaly,) = Dataset.open(tmp_path)[(1, 1)].anomalies
+    assert "(0.367, 1.0000003, 0.445)" in anomaly.message
+    assert anomaly.message.endswith("y in [0, 1]): y = 1.0000003")
+
+
 def test_orphan_trajectory_and_stray_files_are_reported(tmp_path: Path) -> None:
     folder = write_scene(tmp_path, 1, 1, order=["apple"])
     (folder / "017 orange(Clone)-5_trajectory.json").write_text("[]")

@@ -252,13 +252,17 @@ def _pose_anomalies(name: str, events: tuple[Event, ...]) -> list[Anomaly]:
     outside = (np.abs(place[:, 0]) > 1.0) | (place[:, 1] < 0.0) | (place[:, 1] > 1.0) | (np.abs(place[:, 2]) > 1.0)
     for i in np.flatnonzero(outside):
         e = events[i]
-        x, y, z = e.place.translation
+        x, y, z = (float(v) for v in e.place.translation)
+        # the values as written (shortest round-trip repr): y = 1.0000003 must not print as an in-range 1.000
+        off = [
+            f"{axis} = {v!r}" for axis, v, lo in (("x", x, -1.0), ("y", y, 0.0), ("z", z, -1.0)) if not lo <= v <= 1.0
+        ]
         out.append(
             Anomaly(
                 name,
                 "place_out_of_range",
-                f"event {e.index} ({e.id!r}) placeTranslation ({x:.3f}, {y:.3f}, {z:.3f}) is outside the box "
-                "frame (x, z in [-1, 1], y in [0, 1])",
+                f"event {e.index} ({e.id!r}) placeTranslation ({x!r}, {y!r}, {z!r}) is outside the box frame "
+                f"(x, z in [-1, 1], y in [0, 1]): {', '.join(off)}",
             )
         )
     for label, attr in (("pickRotation", "pick"), ("placeRotation", "place")):
