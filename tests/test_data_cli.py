@@ -93,3 +93,13 @@ def test_missing_root_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[
         code == 1
         and err == f"error: {tmp_path / 'nope'}: does not exist (expected a BoxED root with p<P>_s<S> scene folders)\n"
     )
+
+
+@pytest.mark.parametrize("command", ["stats", "check", "export"])
+def test_nothing_on_stderr_when_it_is_not_a_terminal(
+    root: Path, tmp_path: Path, command: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    extra = ["-o", str(tmp_path / "out.csv")] if command == "export" else []
+    for flags in ([], ["--json"]):
+        code, _, err = run(capsys, "data", command, str(root), *extra, *flags)
+        assert code == 0 and err == ""  # a transient progress bar used to leave an empty line

@@ -166,3 +166,12 @@ def test_next_when_done(tmp_path: Path, data: tuple[Path, Path], capsys: pytest.
     run(capsys, "study", "answer", str(db), "1", "human")
     code, out, _ = run(capsys, "study", "next", str(db))
     assert code == 0 and "all 1 trials are answered" in out
+
+
+def test_create_writes_no_stray_line_to_stderr(
+    tmp_path: Path, data: tuple[Path, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = ["--scenes", str(data[0]), "--trials", "4", "--model", str(data[1]), "--seed", "3"]
+    code, out, err = run(capsys, "study", "create", str(tmp_path / "a.db"), *args)
+    assert code == 0 and "created study" in out
+    assert err == ""  # not a terminal: no (transient) progress bar, so not even an empty line

@@ -31,13 +31,16 @@ EXPORT_FORMATS = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}
 
 @contextmanager
 def _progress(description: str, total: int, enabled: bool) -> Iterator[Callable[[int], None] | None]:
-    """A rich progress bar on stderr, so stdout stays clean for ``--json`` and pipes."""
-    if not enabled or total == 0:
+    """A rich progress bar on stderr, so stdout stays clean for ``--json`` and pipes.
+
+    Only on a terminal: a transient bar on a file or pipe would leave a stray empty line in it.
+    """
+    from packseq.cli._output import err_console
+
+    if not enabled or total == 0 or not err_console.is_terminal:
         yield None
         return
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    from packseq.cli._output import err_console
 
     with Progress(
         TextColumn(description),

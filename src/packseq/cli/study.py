@@ -64,7 +64,8 @@ def create_command(
     from packseq.cli._output import console, err_console, print_json
     from packseq.study.create import create_study
 
-    with Progress(console=err_console, transient=True, disable=as_json) as bar:
+    # only on a terminal: a transient bar on a file or pipe leaves a stray empty line in it
+    with Progress(console=err_console, transient=True, disable=as_json or not err_console.is_terminal) as bar:
         task = bar.add_task("making trial orders", total=None)
 
         def progress(done: int, total: int) -> None:
