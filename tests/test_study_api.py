@@ -72,7 +72,10 @@ def test_next_answer_flow(client: TestClient, db: Path) -> None:
 
     twice = client.post(url, json={"judgement": "computer", "participant": "P1"})
     assert twice.status_code == 409 and twice.json()["error"]["code"] == "already_answered"
-    amended = client.post(url, json={"answer": "computer", "amend": True})
+    unnamed = client.post(url, json={"answer": "computer", "amend": True})
+    assert unnamed.status_code == 409 and unnamed.json()["error"]["code"] == "handed_to_other"
+    assert '"participant": "P1"' in unnamed.json()["error"]["message"]
+    amended = client.post(url, json={"answer": "computer", "participant": "P1", "amend": True})
     assert amended.status_code == 200 and amended.json()["revision"] == 2 and amended.json()["amended"]
     assert StudyStore(db).export()["audit"][0]["judgement"] == "human"
 
@@ -153,8 +156,9 @@ def test_mounted_by_the_server(db: Path, data: tuple[Path, Path]) -> None:
     app = create_app(load_model(data[1]), settings=Settings(study_db=db))
     with TestClient(app) as client:
         trial = client.get("/v1/studies/lab-1/next", params={"participant": "S"}).json()["trial_id"]
-        assert client.post(f"/v1/trials/{trial}/answer", json={"judgement": "computer"}).status_code == 200
-        again = client.post(f"/v1/trials/{trial}/answer", json={"judgement": "computer"})
+        answer = {"judgement": "computer", "participant": "S"}
+        assert client.post(f"/v1/trials/{trial}/answer", json=answer).status_code == 200
+        again = client.post(f"/v1/trials/{trial}/answer", json=answer)
         assert again.status_code == 409
         assert again.json()["error"]["code"] == "already_answered"
         assert client.get("/study").status_code == 200

@@ -154,7 +154,7 @@ def test_page_shows_a_refusal(chromium: Path, server: tuple[str, Path]) -> None:
             page.click("#load")
             expect(page.locator("#trial-id")).to_have_text(re.compile(r"^\d+$"))
             trial = int(page.locator("#trial-id").inner_text())
-            StudyStore(db).answer(trial, "computer", amend=False)  # recorded elsewhere first (e.g. the CLI)
+            StudyStore(db).answer(trial, "computer", participant="R1")  # recorded elsewhere first (e.g. the CLI)
             page.click("#answer-human")
             expect(page.locator("#message")).to_contain_text("already answered")
             assert StudyStore(db).trial(trial)["judgement"] == "computer"

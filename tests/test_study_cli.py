@@ -65,9 +65,9 @@ def test_full_cycle(tmp_path: Path, data: tuple[Path, Path], capsys: pytest.Capt
     trial = str(handed["trial_id"])
     code, out, _ = run(capsys, "study", "answer", str(db), trial, "human", "--participant", "P1")
     assert code == 0 and f"recorded: trial {trial} = human" in out
-    code, _, err = run(capsys, "study", "answer", str(db), trial, "computer")
+    code, _, err = run(capsys, "study", "answer", str(db), trial, "computer", "-p", "P1")
     assert code == 1 and "already answered" in err and err.count("\n") == 1
-    code, out, _ = run(capsys, "study", "answer", str(db), trial, "computer", "--amend", "--json")
+    code, out, _ = run(capsys, "study", "answer", str(db), trial, "computer", "--amend", "-p", "P1", "--json")
     assert code == 0 and json.loads(out)["revision"] == 2
 
     code, _, err = run(capsys, "study", "answer", str(db), "999", "human")
@@ -175,3 +175,24 @@ def test_create_writes_no_stray_line_to_stderr(
     code, out, err = run(capsys, "study", "create", str(tmp_path / "a.db"), *args)
     assert code == 0 and "created study" in out
     assert err == ""  # not a terminal: no (transient) progress bar, so not even an empty line
+
+
+def test_answer_without_participant_for_a_handed_trial(
+    tmp_path: Path, data: tuple[Path, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    db = tmp_path / "p.db"
+    create(capsys, db, data)
+    code, out, _ = run(capsys, "study", "next", str(db), "--participant", "P08")
+    assert code == 0
+    trial = out.split()[1]
+    # the hint is the command to type, participant included
+    assert f"record with: packseq study answer {db} {trial} human|computer --participant P08" in out
+    code, out, err = run(capsys, "study", "answer", str(db), trial, "human")
+    assert code == 1 and out == "" and err.count("\n") == 1
+    assert err.startswith(f"error: trial {trial} was handed to participant P08; repeat with --participant P08")
+    assert StudyStore(db).trial(int(trial))["judgement"] is None
+    code, out, _ = run(capsys, "study", "answer", str(db), trial, "human", "--participant", "P08")
+    assert code == 0 and f"recorded: trial {trial} = human" in out
+    # an anonymous hand-out needs no participant, and its hint names none
+    code, out, _ = run(capsys, "study", "next", str(db))
+    assert "human|computer\n" in out and "--participant" not in out

@@ -168,9 +168,9 @@ def test_answers_and_refusals(store: StudyStore) -> None:
 def test_amend_keeps_the_earlier_answer(store: StudyStore) -> None:
     trial = store.next_trial("P1").trial_id
     store.answer(trial, "human", participant="P1")
-    amended = store.answer(trial, "computer", amend=True)
+    amended = store.answer(trial, "computer", participant="P1", amend=True)
     assert amended.amended and amended.revision == 2 and amended.participant == "P1"
-    store.answer(trial, "human", amend=True)
+    store.answer(trial, "human", participant="P1", amend=True)
     export = store.export()
     assert export["trials"][0]["judgement"] == "human" and export["trials"][0]["revision"] == 3
     audit = export["audit"]
@@ -180,6 +180,23 @@ def test_amend_keeps_the_earlier_answer(store: StudyStore) -> None:
     ]
     assert store.status()["amendments"] == 2
     assert store.counts()[store.trial(trial)["condition"]]["human"] == 1  # counted once, as the latest answer
+
+
+def test_an_answer_naming_nobody_is_refused_for_a_trial_handed_to_a_participant(store: StudyStore) -> None:
+    held = store.next_trial("P08").trial_id
+    message = f"trial {held} was handed to participant P08; repeat with --participant P08"
+    with pytest.raises(HandedToOtherError, match=message):
+        store.answer(held, "human")
+    assert store.trial(held)["judgement"] is None
+    assert store.answer(held, "human", participant="P08").participant == "P08"
+    with pytest.raises(HandedToOtherError, match=message):  # an amendment must name the participant too
+        store.answer(held, "computer", amend=True)
+    assert store.trial(held)["judgement"] == "human"
+
+
+def test_anonymous_handout_needs_no_participant(store: StudyStore) -> None:
+    trial = store.next_trial().trial_id
+    assert store.answer(trial, "human").participant is None
 
 
 def test_anonymous_handout_accepts_a_named_answer(store: StudyStore) -> None:
@@ -207,7 +224,7 @@ def test_release(store: StudyStore) -> None:
     assert store.next_trial("P2").trial_id == trial
     with pytest.raises(NotHandedOutError):
         store.release(5)
-    store.answer(trial, "human")
+    store.answer(trial, "human", participant="P2")
     with pytest.raises(AlreadyAnsweredError):
         store.release(trial)
 
@@ -217,8 +234,8 @@ def test_done_and_waiting(tmp_path: Path, data: tuple[Path, Path]) -> None:
     a, b = store.next_trial("A"), store.next_trial("B")
     waiting = store.next_trial("C")
     assert waiting.trial_id is None and not waiting.done and waiting.remaining == 2
-    store.answer(a.trial_id, "human")
-    store.answer(b.trial_id, "computer")
+    store.answer(a.trial_id, "human", participant="A")
+    store.answer(b.trial_id, "computer", participant="B")
     done = store.next_trial("C")
     assert done.trial_id is None and done.done and done.remaining == 0 and done.total == 2
 

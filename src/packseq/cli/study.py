@@ -9,6 +9,7 @@ packseq study report turing.db --pair beam-3:beam-n --alternative greater
 from __future__ import annotations
 
 import csv
+import shlex
 import sys
 from enum import StrEnum
 from pathlib import Path
@@ -132,7 +133,13 @@ def next_command(
         console.print(f"condition: {handout.condition}   scene: {handout.scene}")
     for step, obj in enumerate(handout.order, start=1):
         console.print(f"  {step:2d}. {obj}")
-    console.print(f"record with: packseq study answer {db} {handout.trial_id} human|computer")
+    who = f" --participant {shlex.quote(participant)}" if participant else ""
+    console.print(
+        f"record with: packseq study answer {shlex.quote(str(db))} {handout.trial_id} human|computer{who}",
+        highlight=False,
+        markup=False,
+        soft_wrap=True,
+    )
 
 
 @study_app.command("answer")

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import os
+import shlex
 import sqlite3
 import tempfile
 from collections.abc import Iterator, Sequence
@@ -529,7 +530,8 @@ class StudyStore:
         """Record ``human`` or ``computer`` for a handed-out trial; committed when this returns.
 
         A second answer raises :class:`AlreadyAnsweredError` unless ``amend``; an amendment keeps the
-        replaced answer in the audit table. Naming a participant other than the trial's holder is refused.
+        replaced answer in the audit table. Naming a participant other than the trial's holder is refused, and
+        so is naming none for a trial handed to a named participant (both catch mistyped trial ids).
         """
         judgement = judgement.strip().lower() if isinstance(judgement, str) else judgement
         if judgement not in JUDGEMENTS:
@@ -547,6 +549,11 @@ class StudyStore:
             if participant and holder and participant != holder:
                 raise HandedToOtherError(
                     f"trial {trial_id} is handed to participant {holder!r}, not {participant!r} (is the id mistyped?)"
+                )
+            if not participant and holder:  # naming nobody must not bypass the mistyped-id check above
+                raise HandedToOtherError(
+                    f"trial {trial_id} was handed to participant {holder}; repeat with --participant "
+                    f'{shlex.quote(holder)} (HTTP: "participant": {json.dumps(holder)}), or check the trial id'
                 )
             who = participant or holder or None
             old = conn.execute("SELECT * FROM answers WHERE trial_id = ?", (trial_id,)).fetchone()
