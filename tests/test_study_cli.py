@@ -196,3 +196,46 @@ def test_answer_without_participant_for_a_handed_trial(
     # an anonymous hand-out needs no participant, and its hint names none
     code, out, _ = run(capsys, "study", "next", str(db))
     assert "human|computer\n" in out and "--participant" not in out
+
+
+def test_create_lists_every_skipped_scene(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from factories import write_scene
+
+    dataset = make_dataset(tmp_path / "Dataset")
+    write_scene(dataset, 9, 1, broken="truncated_json")
+    write_scene(dataset, 9, 2, order=["013 apple"])  # loads, but one object is no order to judge
+    (dataset / "notes").mkdir()
+    args = ["--scenes", str(dataset), "--conditions", "real,random", "--trials", "2", "--seed", "1"]
+    code, out, err = run(capsys, "study", "create", str(tmp_path / "a.db"), *args)
+    assert code == 0 and "created study" in out
+    warnings = err.splitlines()
+    assert len(warnings) == 3 and all(line.startswith("warning: skipped scene ") for line in warnings)
+    assert {line.split()[3].rstrip(":") for line in warnings} == {"p9_s1", "p9_s2", "notes"}
+    assert "1 packed object(s); a trial needs at least 2" in err
+    code, out, err = run(capsys, "study", "create", str(tmp_path / "b.db"), *args, "--json")
+    assert code == 0 and err == ""
+    skipped = json.loads(out)["skipped"]
+    assert {s["scene"] for s in skipped} == {"p9_s1", "p9_s2", "notes"} and all(s["reason"] for s in skipped)
+    assert StudyStore(tmp_path / "b.db").info.config["scenes_skipped"] == skipped
+
+
+def test_create_with_no_usable_scene_says_why(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from factories import write_scene
+
+    write_scene(tmp_path / "bad", 1, 1, broken="truncated_json")
+    write_scene(tmp_path / "bad", 1, 2, order=["013 apple"])
+    code, out, err = run(
+        capsys,
+        "study",
+        "create",
+        str(tmp_path / "c.db"),
+        "--scenes",
+        str(tmp_path / "bad"),
+        "--conditions",
+        "real",
+        "--trials",
+        "1",
+    )
+    assert code == 1 and out == "" and err.count("\n") == 1
+    assert "no scene has at least 2 packed objects" in err and "p1_s1: " in err and "p1_s2: 1 packed object" in err
+    assert not (tmp_path / "c.db").exists()

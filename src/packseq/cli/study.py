@@ -85,9 +85,14 @@ def create_command(
             progress=progress,
         )
     info, status = store.info, store.status()
+    skipped = info.config.get("scenes_skipped", [])
     if as_json:
-        print_json({"study": info.to_dict(), "path": str(store.path), "trials": status["trials"]})
+        print_json({"study": info.to_dict(), "path": str(store.path), "trials": status["trials"], "skipped": skipped})
         return
+    for s in skipped:  # every scene left out, and why: nothing is dropped silently
+        err_console.print(
+            f"warning: skipped scene {s['scene']}: {s['reason']}", highlight=False, markup=False, soft_wrap=True
+        )
     console.print(
         f"created study [bold]{info.id}[/] in {store.path}: {status['trials']} trials, "
         f"{info.trials_per_condition} per condition ({', '.join(info.condition_names)}), seed {info.seed}"

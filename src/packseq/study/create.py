@@ -82,8 +82,17 @@ def create_study(
 
     dataset = Dataset.open(scenes, skip_invalid=True)
     eligible = {s.name: s for s in dataset if len(s.order) >= MIN_OBJECTS}
+    skipped = [{"scene": s.scene, "reason": s.reason} for s in dataset.skipped]
+    skipped += [
+        {"scene": s.name, "reason": f"{len(s.order)} packed object(s); a trial needs at least {MIN_OBJECTS}"}
+        for s in dataset
+        if s.name not in eligible
+    ]
     if not eligible:
-        raise StudyConfigError(f"{scenes}: no scene has at least {MIN_OBJECTS} packed objects")
+        listed = "; ".join(f"{s['scene']}: {s['reason']}" for s in skipped[:5]) + ("; ..." if len(skipped) > 5 else "")
+        raise StudyConfigError(
+            f"{scenes}: no scene has at least {MIN_OBJECTS} packed objects" + (f" (skipped {listed})" if listed else "")
+        )
     rng = random.Random(seed)
     schedule = make_schedule(list(eligible), [c.name for c in parsed], trials_per_condition, rng)
 
@@ -103,7 +112,7 @@ def create_study(
     config = {
         "dataset": str(Path(scenes).resolve()),
         "scenes_in_dataset": len(dataset),
-        "scenes_skipped": [{"scene": s.scene, "reason": s.reason} for s in dataset.skipped],
+        "scenes_skipped": skipped,
         "scenes_eligible": len(eligible),
         "min_objects": MIN_OBJECTS,
         "beam_width": beam_width,
