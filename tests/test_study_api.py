@@ -111,7 +111,8 @@ def test_bad_bodies(client: TestClient) -> None:
 
 def test_release_route(client: TestClient) -> None:
     trial = client.get("/v1/studies/lab-1/next", params={"participant": "gone"}).json()["trial_id"]
-    assert client.post(f"/v1/trials/{trial}/release").json() == {"trial_id": trial, "released": True}
+    released = client.post(f"/v1/trials/{trial}/release").json()
+    assert released == {"trial_id": trial, "released": True, "previous": "gone"}
     assert client.get("/v1/studies/lab-1/next", params={"participant": "new"}).json()["trial_id"] == trial
 
 

@@ -239,3 +239,17 @@ def test_create_with_no_usable_scene_says_why(tmp_path: Path, capsys: pytest.Cap
     assert code == 1 and out == "" and err.count("\n") == 1
     assert "no scene has at least 2 packed objects" in err and "p1_s1: " in err and "p1_s2: 1 packed object" in err
     assert not (tmp_path / "c.db").exists()
+
+
+def test_release_json(tmp_path: Path, data: tuple[Path, Path], capsys: pytest.CaptureFixture[str]) -> None:
+    db = tmp_path / "r.db"
+    create(capsys, db, data)
+    trial = json.loads(run(capsys, "study", "next", str(db), "-p", "P08", "--json")[1])["trial_id"]
+    code, out, _ = run(capsys, "study", "release", str(db), str(trial), "--json")
+    assert code == 0 and json.loads(out) == {"trial_id": trial, "released": True, "previous": "P08"}
+    assert StudyStore(db).trial(trial)["handed_to"] is None
+    code, out, err = run(capsys, "study", "release", str(db), str(trial), "--json")
+    assert code == 1 and out == "" and "not handed out" in err
+    trial = json.loads(run(capsys, "study", "next", str(db), "--json")[1])["trial_id"]
+    code, out, _ = run(capsys, "study", "release", str(db), str(trial))
+    assert code == 0 and out == f"released trial {trial}\n"

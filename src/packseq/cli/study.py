@@ -169,13 +169,19 @@ def answer_command(
 
 
 @study_app.command("release")
-def release_command(db: Path = DB, trial: int = typer.Argument(..., help="An unanswered trial id.")) -> None:
+def release_command(
+    db: Path = DB, trial: int = typer.Argument(..., help="An unanswered trial id."), as_json: bool = JSON
+) -> None:
     """Give a handed-out but unanswered trial back to the pool."""
-    from packseq.cli._output import console
+    from packseq.cli._output import console, print_json
     from packseq.study.store import StudyStore
 
-    StudyStore(db).release(trial)
-    console.print(f"released trial {trial}")
+    previous = StudyStore(db).release(trial)
+    if as_json:
+        print_json({"trial_id": trial, "released": True, "previous": previous})
+        return
+    held = f" (was handed to participant {previous})" if previous else ""
+    console.print(f"released trial {trial}{held}", highlight=False, markup=False)
 
 
 @study_app.command("status")

@@ -7,7 +7,8 @@
   the same participant gets the same trial back until it is answered.
 * ``POST /v1/trials/{id}/answer`` — ``{"judgement": "human"|"computer", "participant": P, "amend": false}``;
   200 only once the answer is committed.
-* ``POST /v1/trials/{id}/release`` — give an unanswered trial back to the pool.
+* ``POST /v1/trials/{id}/release`` — give an unanswered trial back to the pool:
+  ``{"trial_id", "released": true, "previous"}`` (who held it; null for the anonymous experimenter).
 * ``GET  /v1/studies/{id}/status`` — overall progress (no per-condition numbers: they would unblind).
 * ``GET  /v1/studies/{id}/report`` — Table 4.2 and the comparisons (reveals conditions: after the study).
 * ``GET  /study`` — the experimenter's page (plain HTML and JavaScript).
@@ -112,8 +113,8 @@ def create_router(db_path: str | Path, *, include_page: bool = True) -> APIRoute
     @router.post("/v1/trials/{trial_id}/release")
     def release_trial(trial_id: int) -> dict[str, Any]:
         """Give an unanswered trial back to the pool."""
-        store.release(trial_id)
-        return {"trial_id": trial_id, "released": True}
+        previous = store.release(trial_id)
+        return {"trial_id": trial_id, "released": True, "previous": previous}
 
     if include_page:
         router.include_router(create_page_router(db_path, store=store))

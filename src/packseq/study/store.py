@@ -510,8 +510,11 @@ class StudyStore:
             scene=row["scene"],
         )
 
-    def release(self, trial_id: int) -> None:
-        """Give an unanswered trial back to the pool (its participant left without judging it)."""
+    def release(self, trial_id: int) -> str | None:
+        """Give an unanswered trial back to the pool (its participant left without judging it).
+
+        Returns who held it (``None`` for the anonymous experimenter).
+        """
         with self._write() as conn:
             row = conn.execute("SELECT * FROM trials WHERE id = ?", (trial_id,)).fetchone()
             if row is None:
@@ -525,6 +528,7 @@ class StudyStore:
                 "INSERT INTO handouts (trial_id, participant, handed_at, reason, previous) VALUES (?, '', ?, ?, ?)",
                 (trial_id, _stamp(utc_now()), "released", row["handed_to"]),
             )
+        return row["handed_to"] or None
 
     def answer(self, trial_id: int, judgement: str, *, participant: str | None = None, amend: bool = False) -> Answer:
         """Record ``human`` or ``computer`` for a handed-out trial; committed when this returns.
