@@ -1,26 +1,161 @@
-"""Fit and decode times of the order-model families on BoxED-sized data.
+"""Fit and decode times of the order-model families, and the choice families' decoder against its old version.
 
-    .venv/bin/python bench/models.py [--dataset ../shared/boxed/Dataset] [--repeats 300]
+    .venv/bin/python bench/models.py [--dataset ../shared/boxed/Dataset] [--repeats 300] [--skip-fit]
 
-Targets (issue 8): a family's fit well under a second, so that ``packseq evaluate`` (5 folds x every
-family) and ``--unseen`` (24 objects x 5 folds) stay quick; ``order`` of 24 objects under 5 ms at the 99th
-percentile, for the service. The baseline, measured in the same run, is the ``position`` family (sorting
-by mean position: the cheapest thing that uses the data). Without the dataset, synthetic orders of the
-24 catalogue objects with the same lengths are used (timings depend on sizes, not on the contents).
+Targets: a family's fit well under a second (issue 8), so that ``packseq evaluate`` (5 folds x every family)
+and ``--unseen`` stay quick; a 24-object ``Planner(method="attributes").plan`` at most 0.6 ms at the median
+(``attributes`` is the default method of ``packseq plan`` and of the service, whose budget is p99 < 5 ms per
+request including HTTP). Two baselines, measured in the same run: for fitting, the ``position`` family (sorting
+by mean position: the cheapest thing that uses the data); for decoding, the choice families' previous decoder
+(below, as it was: every step rebuilds every beam's scores from the parameters and concatenates the paths),
+run on the same requests alternately with the current one, and checked to give the same orders.
+Without the dataset, synthetic orders of the 24 catalogue objects with the same lengths are used for the fits
+(timings depend on sizes, not on the contents); the decoding part always uses the shipped default model.
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from collections import Counter
 from pathlib import Path
+from types import MethodType
 
 import numpy as np
 
 from packseq import models
-from packseq.catalogue import CATALOGUE
+from packseq.catalogue import CATALOGUE, START
+from packseq.modelfile import load_model
+from packseq.models.attributes import AttributeModel
+from packseq.models.ranking import PlackettLuceModel
+from packseq.models.vmm import VariableOrderMarkovModel
+from packseq.planner import Planner
 
 FAMILIES = ("position", "vmm", "plackett-luce", "attributes")
+CHOICE = ("attributes", "plackett-luce", "vmm")
+
+
+# --- the previous decoder of the choice families (baseline) ----------------------------------------------
+
+
+def _old_attributes(self, types, context):
+    idx = np.array([self.index_[self._key(c)] for c in types])
+    phi = self.features_[idx]
+    static = phi @ self.weights_ + self.residual_[idx]
+    drift = phi @ self.slope_weights_
+    n_shapes = len(self.shapes_)
+    table = np.vstack([self.shape_transition_[:n_shapes], np.zeros((1, n_shapes)), self.shape_transition_[n_shapes]])
+    rows = []
+    for c in context:
+        key = self.table_.key(c)
+        rows.append(n_shapes if key is None else int(self.shape_of_[self.index_[key]]))
+    rows.append(n_shapes + 1)
+    transition = table[np.array(rows)][:, self.shape_of_[idx]]
+    own = np.arange(len(types))
+
+    def score(counts, back, progress):
+        last = back[:, 0]
+        return (
+            static
+            + drift * (progress - 0.5)
+            + transition[last]
+            + self.same_ * (last[:, None] == own)
+            + self.copies_ * np.log(np.maximum(counts, 1.0))
+        )
+
+    return score
+
+
+def _old_ranking(self, types, context):
+    n = len(self.vocabulary_)
+    kinds = np.array([self.index_.get(c, n) for c in types])
+    rows = np.array([self.index_.get(c, n) for c in context] + [n + 1])
+    utility, slope = self.utility_[kinds], self.slope_[kinds]
+    transition = self.transition_[rows][:, kinds]
+    own = np.arange(len(types))
+
+    def score(counts, back, progress):
+        last = back[:, 0]
+        return (
+            utility
+            + slope * (progress - 0.5)
+            + transition[last]
+            + self.same_ * (last[:, None] == own)
+            + self.copies_ * np.log(np.maximum(counts, 1.0))
+        )
+
+    return score
+
+
+def _old_vmm(self, types, context):
+    base = np.array([self.base_utility_[self.index_[c]] if c in self.index_ else 0.0 for c in types])
+    names = [*context, START]
+    depth = self.depth_
+
+    def vector(ctx):
+        row = self.multipliers_[len(ctx) - 1].get(tuple(names[j] for j in ctx))
+        return np.log([row.get(t, 1.0) for t in types]) if row else np.zeros(len(types))
+
+    first = np.array([vector((j,)) for j in range(len(names))]) if depth else None
+    deeper = {}
+
+    def score(counts, back, progress):
+        s = base + self.copies_ * np.log(np.maximum(counts, 1.0))
+        if first is None:
+            return s
+        s = s + first[back[:, 0]]
+        for k in range(2, depth + 1):
+            rows = []
+            for ctx in map(tuple, back[:, :k].tolist()):
+                v = deeper.get(ctx)
+                if v is None:
+                    v = deeper[ctx] = vector(ctx)
+                rows.append(v)
+            s = s + np.array(rows)
+        return s
+
+    return score
+
+
+OLD_SCORERS = {AttributeModel: _old_attributes, PlackettLuceModel: _old_ranking, VariableOrderMarkovModel: _old_vmm}
+
+
+def old_order(self, objects, *, history=(), rng=None):
+    """``ChoiceModel.order`` before the speed-up (bound to a model instance as its ``order``)."""
+    if not objects:
+        return []
+    width = max(1, int(self.beam_width_))
+    left = Counter(objects)
+    types = sorted(set(objects))
+    depth = max(1, int(self.context_depth_))
+    recent = list(history[-depth:])
+    context = types + [h for h in dict.fromkeys(recent) if h not in set(types)]
+    where = {name: i for i, name in enumerate(context)}
+    back0 = [where[h] for h in reversed(recent)] + [len(context)] * (depth - len(recent))
+    scorer = OLD_SCORERS[type(self)](self, types, context)
+    n_types, total, done = len(types), len(objects), len(history)
+    counts = np.array([[left[t] for t in types]], dtype=float)
+    back = np.asarray(back0, dtype=np.int64)[None, :]
+    logp = np.zeros(1)
+    picks = np.zeros((1, 0), dtype=np.int64)
+    for t in range(total):
+        s = scorer(counts, back, (done + t) / (done + total))
+        s = np.where(counts > 0, s, -np.inf)
+        peak = s.max(axis=1, keepdims=True)
+        step = s - peak - np.log(np.exp(s - peak).sum(axis=1, keepdims=True))
+        grown = (logp[:, None] + step).ravel()
+        alive = np.flatnonzero(np.isfinite(grown))
+        best = alive[np.argsort(-grown[alive], kind="stable")[:width]]
+        beam, pick = np.divmod(best, n_types)
+        logp = grown[best]
+        counts = counts[beam].copy()
+        counts[np.arange(len(best)), pick] -= 1
+        back = np.concatenate([pick[:, None], back[beam, :-1]], axis=1)
+        picks = np.concatenate([picks[beam], pick[:, None]], axis=1)
+    return [types[i] for i in picks[0]]
+
+
+# --- measurement -----------------------------------------------------------------------------------------
 
 
 def orders(dataset: Path | None) -> list[tuple[str, ...]]:
@@ -34,16 +169,12 @@ def orders(dataset: Path | None) -> list[tuple[str, ...]]:
     return [tuple(rng.choice(keys, size=int(rng.integers(6, 26)))) for _ in range(207)]
 
 
-def percentile_ms(samples: list[float], q: float) -> float:
+def ms(samples: list[float], q: float) -> float:
     return float(np.percentile(samples, q)) * 1000
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--dataset", type=Path, default=Path(__file__).resolve().parents[1] / "../shared/boxed/Dataset")
-    parser.add_argument("--repeats", type=int, default=300)
-    args = parser.parse_args()
-    data = orders(args.dataset)
+def fit_table(data: list[tuple[str, ...]], repeats: int) -> None:
+    """Fit times, and ``order`` / ``next_distribution`` of the freshly fitted models (baseline: position)."""
     objects = list(CATALOGUE.keys)  # 24 distinct objects, the largest BoxED scene has 25 items
     rng = np.random.default_rng(1)
     rows = []
@@ -54,20 +185,18 @@ def main() -> None:
             t = time.perf_counter()
             model = cls.fit(data)
             fits.append(time.perf_counter() - t)
-        times = []
-        for _ in range(args.repeats):
+        times, dist = [], []
+        for _ in range(repeats):
             objs = list(rng.permutation(objects))
             t = time.perf_counter()
             model.order(objs)
             times.append(time.perf_counter() - t)
-        dist = []
-        for _ in range(args.repeats):
             t = time.perf_counter()
             model.next_distribution(objects[:4], objects[4:])
             dist.append(time.perf_counter() - t)
-        rows.append((kind, float(np.median(fits)), percentile_ms(times, 50), percentile_ms(times, 99), dist))
+        rows.append((kind, float(np.median(fits)), ms(times, 50), ms(times, 99), dist))
     base_fit, base_order = rows[0][1], rows[0][2]
-    print(f"{len(data)} training orders; order() of {len(objects)} objects, {args.repeats} repeats")
+    print(f"{len(data)} training orders; order() of {len(objects)} objects, {repeats} repeats")
     print(
         f"{'family':15s} {'fit (s)':>8s} {'x base':>7s} {'order p50 (ms)':>15s} {'p99 (ms)':>9s} {'x base':>7s}"
         f" {'next_dist p50 (us)':>19s}"
@@ -77,8 +206,85 @@ def main() -> None:
             f"{kind:15s} {fit:8.3f} {fit / base_fit:7.1f} {p50:15.2f} {p99:9.2f} {p50 / base_order:7.1f}"
             f" {np.median(dist) * 1e6:19.0f}"
         )
-    worst = max(r[3] for r in rows[1:])
-    print(f"target: order p99 < 5 ms for 24 objects -> worst family {worst:.2f} ms: {'met' if worst < 5 else 'MISSED'}")
+    print()
+
+
+def requests(rng: np.random.Generator, n: int, kind: str) -> list[list[str]]:
+    """``kind`` "24": permutations of the 24 catalogue objects; "mixed": 1-30 objects of a random subset."""
+    keys = list(CATALOGUE.keys)
+    if kind == "24":
+        return [list(rng.permutation(keys)) for _ in range(n)]
+    out = []
+    for _ in range(n):
+        pool = rng.choice(keys, size=int(rng.integers(1, 25)), replace=False)
+        out.append(rng.choice(pool, size=int(rng.integers(1, 31))).tolist())
+    return out
+
+
+def time_plans(planner: Planner, family: models.base.OrderModel, batch: list[list[str]], *, cold: bool):
+    """Per-request seconds of ``planner.plan``, current decoder and old decoder alternately; and the plans."""
+    new, old, plans = [], [], []
+    legacy = MethodType(old_order, family)
+    for objects in batch:
+        if cold:
+            family.__dict__.pop("_cached_tables", None)
+        t = time.perf_counter()
+        got = planner.plan(objects).plan
+        new.append(time.perf_counter() - t)
+        family.order = legacy  # an instance attribute shadows the class's decoder
+        try:
+            t = time.perf_counter()
+            want = planner.plan(objects).plan
+            old.append(time.perf_counter() - t)
+        finally:
+            del family.order
+        plans.append(got == want)
+    return new, old, all(plans)
+
+
+def decode_table(repeats: int) -> float:
+    """``Planner.plan`` with each choice family of the shipped model, current vs old decoder; worst p50 (ms)."""
+    model = load_model(None)
+    rng = np.random.default_rng(2)
+    print(f"Planner(load_model(None), method=...).plan, {repeats} requests each, current vs old decoder")
+    print(
+        f"{'family':14s} {'requests':22s} {'p50 (ms)':>9s} {'p99 (ms)':>9s} {'old p50':>8s} {'old p99':>8s}"
+        f" {'x faster (p50)':>15s}  same plans"
+    )
+    worst = 0.0
+    for kind in CHOICE:
+        planner = Planner(model, method=kind, max_length=None)
+        family = model.families[kind]
+        for label, batch_kind, cold in (
+            ("24 objects", "24", False),
+            ("1-30 mixed", "mixed", False),
+            ("1-30 mixed, no cache", "mixed", True),
+        ):
+            batch = requests(rng, repeats, batch_kind)
+            for objects in batch[:20]:  # warm up both decoders (and the cache when it is used)
+                planner.plan(objects)
+            new, old, same = time_plans(planner, family, batch, cold=cold)
+            p50, p99, o50, o99 = ms(new, 50), ms(new, 99), ms(old, 50), ms(old, 99)
+            if batch_kind == "24":
+                worst = max(worst, p50) if kind == "attributes" else worst
+            print(
+                f"{kind:14s} {label:22s} {p50:9.3f} {p99:9.3f} {o50:8.3f} {o99:8.3f} {o50 / p50:15.1f}  "
+                f"{'yes' if same else 'NO'}"
+            )
+    return worst
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--dataset", type=Path, default=Path(__file__).resolve().parents[1] / "../shared/boxed/Dataset")
+    parser.add_argument("--repeats", type=int, default=300)
+    parser.add_argument("--skip-fit", action="store_true", help="only the decoder comparison")
+    args = parser.parse_args()
+    if not args.skip_fit:
+        fit_table(orders(args.dataset), args.repeats)
+    p50 = decode_table(args.repeats)
+    verdict = "met" if p50 <= 0.6 else "MISSED"
+    print(f"target: attributes plan of 24 objects p50 <= 0.6 ms -> {p50:.3f} ms: {verdict}")
 
 
 if __name__ == "__main__":

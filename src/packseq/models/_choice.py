@@ -14,10 +14,12 @@ candidate row (optionally times a weight), and *dense* columns are shared coeffi
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
+from bisect import bisect_left
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from scipy.optimize import minimize
@@ -335,45 +337,139 @@ def softmax(scores: np.ndarray) -> np.ndarray:
     return w / w.sum()
 
 
-Scorer = Callable[[np.ndarray, np.ndarray, float], np.ndarray]
-"""``scorer(counts (B, K), back (B, D), progress) -> scores (B, K)`` for ``B`` partial orders at once."""
+StepScorer = Callable[[int, np.ndarray, list[np.ndarray]], np.ndarray]
+"""``score(t, copies, back) -> scores (B, K)``, a new array, for ``B`` partial orders at decoding step ``t``.
+
+``copies`` (shape ``(B, K)``) is the copies term ``copies_ * log(copies left)`` of every type, ``-inf`` for a
+type with no copy left (which so scores ``-inf``); the family adds it where its sum of terms has it.
+``back[k]`` (shape ``(B,)``) holds the context index of the object placed ``k + 1`` steps before.
+"""
+
+
+class Tables(ABC):
+    """What a family precomputes for one set of candidate types and context names (cached per set)."""
+
+    @abstractmethod
+    def scorer(self, progress: np.ndarray, distinct: bool) -> StepScorer:
+        """The step scorer when step ``t`` is at fill level ``progress[t]``.
+
+        ``distinct``: every type has a single copy, so from step 1 on the object just placed has none left and
+        a term that only changes its own type's score may be skipped (that score is ``-inf`` whatever it adds).
+        """
+
+
+TABLE_CELLS = 1 << 16
+"""Largest number of cells of a table precomputed for one call (512 KiB of float64)."""
+
+
+class ProgressTables(Tables):
+    """``s = static + drift * (progress - 1/2) + transition[last] + same[last] + copies``.
+
+    The score of the ranking and attribute families, summed in that order (so every score is the same float
+    as the term-by-term sum). The first two terms are computed for every step at once; ``same[last]`` is zero
+    except in the last object's own column, so for a multiset of distinct objects it is skipped after step 0.
+    """
+
+    def __init__(self, static: np.ndarray, drift: np.ndarray, transition: np.ndarray, same: float) -> None:
+        self.static = static
+        self.drift = drift
+        self.transition = transition
+        """``(C + 1, K)``: the row of each context index (the last row is ``<start>``)."""
+        own = np.arange(len(static))
+        self.same = same * (np.arange(len(transition))[:, None] == own)
+
+    def scorer(self, progress: np.ndarray, distinct: bool) -> StepScorer:
+        """Look-ups of the last object's rows on top of the step's context-free scores."""
+        head = self.static + self.drift * (progress[:, None] - 0.5)
+        transition, same = self.transition, self.same
+
+        def score(t: int, copies: np.ndarray, back: list[np.ndarray]) -> np.ndarray:
+            last = back[0]
+            s = transition.take(last, axis=0)
+            s += head[t]
+            if t == 0 or not distinct:
+                s += same.take(last, axis=0)
+            s += copies
+            return s
+
+        return score
 
 
 class ChoiceModel(OrderModel):
     """Shared behaviour of the conditional-logit families: distributions from scores, beam decoding.
 
-    A subclass implements :meth:`_scorer`: given the distinct candidate ``types`` and the ``context`` names
-    (``types`` first, then any other object of the recent history), it returns a vectorised function that
-    scores every type for a batch of partial orders, each described by how many copies of each type are left
-    and by the context indices of its last ``context_depth_`` objects (``len(context)`` = before the start).
+    A subclass implements :meth:`_tables`: given the distinct candidate ``types`` and the ``context`` names
+    (``types`` first, then any other object of the recent history), it returns the :class:`Tables` that score
+    every type for a batch of partial orders, each described by how many copies of each type are left and by
+    the context indices of its last ``context_depth_`` objects (``len(context)`` = before the start). Tables
+    are cached per (types, context), so a repeated object set skips that work (fitted parameters never change).
     ``order`` runs a beam search over the model's own log-probabilities (width ``beam_width_``; 1 = greedy),
-    all beams scored in one call per step, so decoding 24 objects takes about a millisecond.
+    all beams scored at once per step and followed by back-pointers, so 24 objects take a few tenths of a ms.
     """
 
     beam_width_: int = 3
     context_depth_: int = 1
+    copies_: float = 0.0
 
-    def _scorer(self, types: list[str], context: list[str]) -> Scorer:
+    CACHE_SIZE: ClassVar[int] = 512
+    """Object sets whose tables are kept (each a few kB for BoxED-sized sets)."""
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickled and copied without the derived look-ups (``_cached_*``), which are rebuilt on demand."""
+        return {k: v for k, v in self.__dict__.items() if not k.startswith("_cached_")}
+
+    def _cached(self, name: str, build: Callable[[], Any]) -> Any:
+        """A derived look-up kept on the instance as ``_cached_<name>`` (fitted parameters never change)."""
+        key = "_cached_" + name
+        value = self.__dict__.get(key)
+        if value is None:
+            value = self.__dict__[key] = build()
+        return value
+
+    def _tables(self, types: tuple[str, ...], context: tuple[str, ...]) -> Tables:
         raise NotImplementedError
 
-    def _prepare(self, objects: Sequence[str], history: Sequence[str]) -> tuple[list[str], Scorer, np.ndarray]:
-        types = sorted(set(objects))
+    def _log_copies(self, most: int) -> np.ndarray:
+        """``copies_ * log(c)`` for ``c = 0..most`` with ``-inf`` at 0 (no copy left: not a candidate)."""
+        cached = self.__dict__.get("_cached_log_copies")
+        if cached is None or len(cached) <= most:
+            size = max(64, 2 * most + 1)
+            cached = np.empty(size)
+            cached[0] = -np.inf
+            cached[1:] = self.copies_ * np.log(np.arange(1, size, dtype=float))
+            self.__dict__["_cached_log_copies"] = cached
+        return cached
+
+    def _prepare(
+        self, objects: Sequence[str], history: Sequence[str]
+    ) -> tuple[list[str], Tables, list[int], list[int]]:
+        """Sorted distinct types, their tables, their copies, and the context indices of the recent history."""
+        left = Counter(objects)
+        types = tuple(sorted(left))
         depth = max(1, int(self.context_depth_))
         recent = list(history[-depth:])
-        chosen = set(types)
-        context = types + [h for h in dict.fromkeys(recent) if h not in chosen]
-        where = {name: i for i, name in enumerate(context)}
-        back = [where[h] for h in reversed(recent)] + [len(context)] * (depth - len(recent))
-        return types, self._scorer(types, context), np.asarray(back, dtype=np.int64)
+        extra = tuple(h for h in dict.fromkeys(recent) if h not in left)
+        n = len(types)
+        back = [bisect_left(types, h) if h in left else n + extra.index(h) for h in reversed(recent)]
+        back += [n + len(extra)] * (depth - len(recent))
+        cache = self._cached("tables", dict)
+        key = (types, extra)
+        tables = cache.get(key)
+        if tables is None:
+            tables = self._tables(types, types + extra)
+            if len(cache) >= self.CACHE_SIZE:
+                cache.clear()
+            cache[key] = tables
+        return list(types), tables, [left[t] for t in types], back
 
     def next_distribution(self, history: Sequence[str], remaining: Sequence[str]) -> dict[str, float]:
         """P(next = o) over the distinct remaining objects (positive, sums to 1)."""
         if not remaining:
             raise ModelError(f"{self.kind} model: next_distribution needs at least one remaining object")
-        left = Counter(remaining)
-        types, scorer, back = self._prepare(remaining, history)
-        counts = np.array([[left[t] for t in types]], dtype=float)
-        s = scorer(counts, back[None, :], len(history) / (len(history) + len(remaining)))[0]
+        types, tables, copies, back = self._prepare(remaining, history)
+        progress = np.array([len(history) / (len(history) + len(remaining))])
+        score = tables.scorer(progress, max(copies) == 1)
+        s = score(0, self._log_copies(max(copies))[np.array([copies])], [np.array([b]) for b in back])[0]
         p = np.maximum(softmax(s), 1e-300)
         p /= p.sum()
         return dict(zip(types, p.tolist(), strict=True))
@@ -385,32 +481,81 @@ class ChoiceModel(OrderModel):
         history: Sequence[str] = (),
         rng: np.random.Generator | None = None,
     ) -> list[str]:
-        """The most probable order the beam finds (deterministic; ``rng`` is not used)."""
+        """The most probable order the beam finds (deterministic; ``rng`` is not used).
+
+        Each step keeps the ``width`` best extensions of the beams, ties going to the earlier beam and then to
+        the earlier type (a stable sort of the flattened scores). Once every beam has a single type left, the
+        remaining steps have log-probability 0 and cannot reorder the beams, so the best beam is finished
+        with that type's copies without scoring them (for distinct objects: the last step is never scored).
+        """
         if not objects:
             return []
         width = max(1, int(self.beam_width_))
-        left = Counter(objects)
-        types, scorer, back0 = self._prepare(objects, history)
+        types, tables, copies, back0 = self._prepare(objects, history)
         n_types, total, done = len(types), len(objects), len(history)
-        counts = np.array([[left[t] for t in types]], dtype=float)
-        back = back0[None, :]
-        logp = np.zeros(1)
-        picks = np.zeros((1, 0), dtype=np.int64)
+        most = max(copies)
+        distinct = most == 1
+        log_copies = self._log_copies(most)
+        score = tables.scorer(np.arange(done, done + total) / (done + total), distinct)
+        beam_of, pick_of, offsets = self._beam_indices(width, n_types)
+        counts = np.array([copies])
+        term = log_copies[counts]
+        back = [np.array([b]) for b in back0]
+        deep = len(back) > 1
+        # cost = -log P of each beam's prefix; (lse - z) + cost is exactly the negated log-probability of an
+        # extension, (z - lse) + logp, so an ascending stable sort ranks extensions as a descending one would
+        cost = np.zeros((1, 1))
+        steps: list[list[int]] = []
         for t in range(total):
-            s = scorer(counts, back, (done + t) / (done + total))
-            s = np.where(counts > 0, s, -np.inf)
-            peak = s.max(axis=1, keepdims=True)
-            step = s - peak - np.log(np.exp(s - peak).sum(axis=1, keepdims=True))
-            grown = (logp[:, None] + step).ravel()
-            alive = np.flatnonzero(np.isfinite(grown))
-            best = alive[np.argsort(-grown[alive], kind="stable")[:width]]
-            beam, pick = np.divmod(best, n_types)
-            logp = grown[best]
-            counts = counts[beam].copy()
-            counts[np.arange(len(best)), pick] -= 1
-            back = np.concatenate([pick[:, None], back[beam, :-1]], axis=1)
-            picks = np.concatenate([picks[beam], pick[:, None]], axis=1)
-        return [types[i] for i in picks[0]]
+            if total - t <= most and (distinct or np.count_nonzero(counts) == len(counts)):
+                break  # every beam has copies of one type left
+            s = score(t, term, back)
+            s -= np.maximum.reduce(s, 1, None, None, True)
+            grown = np.log(np.add.reduce(np.exp(s), 1, None, None, True)) - s
+            grown += cost
+            flat = grown.ravel()
+            best = flat.argsort(kind="stable")[:width] if width > 1 else flat.argmin(keepdims=True)
+            value = flat[best]
+            if (not distinct or len(s) * (total - t) < width) and value[-1] == np.inf:
+                keep = value < np.inf  # fewer than `width` extensions are possible
+                best, value = best[keep], value[keep]
+            beam, pick = beam_of[best], pick_of[best]
+            cost = value[:, None]
+            if distinct:
+                term = term.take(beam, axis=0)  # contiguous, so ravel() is a view
+                term.ravel()[offsets[len(best)] + pick] = -np.inf
+            else:
+                counts = counts.take(beam, axis=0)
+                counts.ravel()[offsets[len(best)] + pick] -= 1
+                term = log_copies[counts]
+            back = [pick, *(b.take(beam) for b in back[:-1])] if deep else [pick]
+            steps.append(best.tolist())
+        row = 0
+        path: list[int] = []
+        for cells in reversed(steps):
+            row, pick = divmod(cells[row], n_types)
+            path.append(pick)
+        path.reverse()
+        if distinct:  # the one type not on the path
+            path.append(n_types * (n_types - 1) // 2 - sum(path))
+        else:
+            rest = counts[0]
+            for i in np.flatnonzero(rest).tolist():
+                path.extend([i] * int(rest[i]))
+        return [types[i] for i in path]
+
+    def _beam_indices(self, width: int, n_types: int) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
+        """Beam and type of each flattened (beam, type) cell, and the first cell of each row for ``n`` beams."""
+        cache = self._cached("beams", dict)
+        key = (width, n_types)
+        found = cache.get(key)
+        if found is None:
+            cells = np.arange(width * n_types)
+            found = cells // n_types, cells % n_types, [np.arange(n) * n_types for n in range(width + 1)]
+            if len(cache) >= 64:
+                cache.clear()
+            cache[key] = found
+        return found
 
 
 def field_strings(kind: str, data: Mapping[str, Any], field: str) -> list[str]:

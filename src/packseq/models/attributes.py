@@ -34,7 +34,7 @@ from packseq.models._choice import (
     Block,
     ChoiceModel,
     Design,
-    Scorer,
+    ProgressTables,
     build_steps,
     field_array,
     field_scalar,
@@ -171,36 +171,33 @@ class AttributeModel(ChoiceModel):
         i = self.index_[self._key(obj)]
         return float(self.features_[i] @ self.weights_ + self.residual_[i])
 
-    def _scorer(self, types: list[str], context: list[str]) -> Scorer:
-        idx = np.array([self.index_[self._key(c)] for c in types])
+    def _tables(self, types: tuple[str, ...], context: tuple[str, ...]) -> ProgressTables:
+        known = self._cached("known", dict)  # name -> row of the object in the model (None: no attributes)
+        if len(known) > 10_000:  # names come from requests: keep the map bounded
+            known.clear()
+        for c in context:  # `types` come first in `context`
+            if c not in known:
+                key = self.table_.key(c)
+                known[c] = None if key is None else self.index_[key]
+        idx = np.array([known[c] if known[c] is not None else self.index_[self._key(c)] for c in types])
         phi = self.features_[idx]
-        static = phi @ self.weights_ + self.residual_[idx]
-        drift = phi @ self.slope_weights_
         n_shapes = len(self.shapes_)
         # rows of the shape-transition table: each context object's shape, then a zero row for an object
         # without attributes (history only), then <start>
-        table = np.vstack(
-            [self.shape_transition_[:n_shapes], np.zeros((1, n_shapes)), self.shape_transition_[n_shapes]]
+        table = self._cached(
+            "shape_rows",
+            lambda: np.vstack(
+                [self.shape_transition_[:n_shapes], np.zeros((1, n_shapes)), self.shape_transition_[n_shapes]]
+            ),
         )
-        rows = []
-        for c in context:
-            key = self.table_.key(c)
-            rows.append(n_shapes if key is None else int(self.shape_of_[self.index_[key]]))
+        rows = [n_shapes if known[c] is None else int(self.shape_of_[known[c]]) for c in context]
         rows.append(n_shapes + 1)
-        transition = table[np.array(rows)][:, self.shape_of_[idx]]
-        own = np.arange(len(types))
-
-        def score(counts: np.ndarray, back: np.ndarray, progress: float) -> np.ndarray:
-            last = back[:, 0]
-            return (
-                static
-                + drift * (progress - 0.5)
-                + transition[last]
-                + self.same_ * (last[:, None] == own)
-                + self.copies_ * np.log(np.maximum(counts, 1.0))
-            )
-
-        return score
+        return ProgressTables(
+            static=phi @ self.weights_ + self.residual_[idx],
+            drift=phi @ self.slope_weights_,
+            transition=table[np.array(rows)][:, self.shape_of_[idx]],
+            same=self.same_,
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """Attributes of every object, the class vocabularies, standardisation, every weight and the options."""

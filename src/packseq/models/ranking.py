@@ -31,7 +31,7 @@ from packseq.models._choice import (
     Block,
     ChoiceModel,
     Design,
-    Scorer,
+    ProgressTables,
     build_steps,
     field_array,
     field_scalar,
@@ -110,25 +110,16 @@ class PlackettLuceModel(ChoiceModel):
             opts,
         )
 
-    def _scorer(self, types: list[str], context: list[str]) -> Scorer:
+    def _tables(self, types: tuple[str, ...], context: tuple[str, ...]) -> ProgressTables:
         n = len(self.vocabulary_)
         kinds = np.array([self.index_.get(c, n) for c in types])
         rows = np.array([self.index_.get(c, n) for c in context] + [n + 1])  # last row: <start>
-        utility, slope = self.utility_[kinds], self.slope_[kinds]
-        transition = self.transition_[rows][:, kinds]
-        own = np.arange(len(types))
-
-        def score(counts: np.ndarray, back: np.ndarray, progress: float) -> np.ndarray:
-            last = back[:, 0]
-            return (
-                utility
-                + slope * (progress - 0.5)
-                + transition[last]
-                + self.same_ * (last[:, None] == own)
-                + self.copies_ * np.log(np.maximum(counts, 1.0))
-            )
-
-        return score
+        return ProgressTables(
+            static=self.utility_[kinds],
+            drift=self.slope_[kinds],
+            transition=self.transition_[rows][:, kinds],
+            same=self.same_,
+        )
 
     def utility(self, obj: str) -> float:
         """The context-free utility of ``obj`` (higher = packed earlier; 0 for an unseen object)."""

@@ -22,7 +22,7 @@ context, down to the neutral base.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, Self
 
 import numpy as np
@@ -30,10 +30,12 @@ import numpy as np
 from packseq.catalogue import START
 from packseq.errors import ModelError
 from packseq.models._choice import (
+    TABLE_CELLS,
     Block,
     ChoiceModel,
     Design,
-    Scorer,
+    StepScorer,
+    Tables,
     build_steps,
     field_array,
     field_scalar,
@@ -44,12 +46,60 @@ from packseq.models._choice import (
 )
 from packseq.models.base import Sequences, register
 
+MODEL_CELLS = 1 << 22
+"""Largest dense table of one context order a model keeps for decoding (32 MiB; BoxED's order 2: 17,000 cells)."""
+
 DEFAULTS: dict[str, float] = {"depth": 2, "prior": 1.0, "l2": 1.0, "beam_width": 3}
 """Longest context, Gamma prior strength ``a``, the base model's penalty and the decoder's beam width; depth and
 prior as participant-grouped inner cross-validation of the next-object log-likelihood chose them on BoxED."""
 
 _SEP = "\x1f"
 """Joins a context's object names into one JSON key (the ASCII unit separator cannot occur in a name)."""
+
+
+class BackoffTables(Tables):
+    """``s = base + log_copies[counts] + sum over k of log m_k(context of the last k objects)``.
+
+    The first orders are dense tables over the call's context indices when small enough (a step is then one
+    look-up per order); longer contexts are looked up per beam, as they are reached, and kept for the call.
+    """
+
+    def __init__(
+        self,
+        base: np.ndarray,
+        dense: list[np.ndarray],
+        depth: int,
+        vector: Callable[[tuple[int, ...]], np.ndarray],
+    ) -> None:
+        self.base = base
+        self.dense = dense
+        self.depth = depth
+        self.vector = vector
+
+    def scorer(self, progress: np.ndarray, distinct: bool) -> StepScorer:
+        """Scores do not depend on the fill level: ``progress`` is not used."""
+        base, dense, depth, vector = self.base, self.dense, self.depth, self.vector
+        seen: dict[tuple[int, ...], np.ndarray] = {}
+
+        def score(t: int, copies: np.ndarray, back: list[np.ndarray]) -> np.ndarray:
+            s = base + copies
+            for k in range(1, depth + 1):
+                if k == 1 and dense:
+                    s += dense[0].take(back[0], axis=0)
+                    continue
+                if k <= len(dense):
+                    s += dense[k - 1][tuple(back[:k])]
+                    continue
+                rows = []
+                for key in zip(*(b.tolist() for b in back[:k]), strict=True):
+                    v = seen.get(key)
+                    if v is None:
+                        v = seen[key] = vector(key)
+                    rows.append(v)
+                s += np.array(rows)
+            return s
+
+        return score
 
 
 @register
@@ -123,35 +173,52 @@ class VariableOrderMarkovModel(ChoiceModel):
             multipliers.append(table)
         return cls(vocabulary, utility, copies, multipliers, opts)
 
-    def _scorer(self, types: list[str], context: list[str]) -> Scorer:
-        base = np.array([self.base_utility_[self.index_[c]] if c in self.index_ else 0.0 for c in types])
+    def _tables(self, types: tuple[str, ...], context: tuple[str, ...]) -> BackoffTables:
+        n = len(self.vocabulary_)
+        kinds = np.array([self.index_.get(c, n) for c in types])  # n: an unseen object (base 0, multipliers 1)
+        base = self._dense(0)[kinds]
         names = [*context, START]
-        depth = self.depth_
+        where = self._cached("where", lambda: {**self.index_, START: n})
+        ctx = np.array([where.get(c, n + 1) for c in names])  # n + 1: a name the model never saw
+        dense = []
+        for k in range(1, min(self.depth_, 2) + 1):
+            full = self._dense(k)
+            if full is None or len(names) ** k * len(types) > TABLE_CELLS:
+                break
+            code = ctx  # row of each k-tuple of context indices in `full` viewed as (contexts, objects)
+            for _ in range(k - 1):
+                code = (code[:, None] * (n + 2) + ctx).ravel()
+            rows = full.reshape(-1, n + 1).take(code, axis=0)[:, kinds]
+            dense.append(rows.reshape((len(names),) * k + (len(types),)))
 
-        def vector(ctx: tuple[int, ...]) -> np.ndarray:
-            row = self.multipliers_[len(ctx) - 1].get(tuple(names[j] for j in ctx))
+        def vector(back: tuple[int, ...]) -> np.ndarray:
+            row = self.multipliers_[len(back) - 1].get(tuple(names[j] for j in back))
             return np.log([row.get(t, 1.0) for t in types]) if row else np.zeros(len(types))
 
-        # one context back is looked up for every beam at every step: a dense table over the context names
-        first = np.array([vector((j,)) for j in range(len(names))]) if depth else None
-        deeper: dict[tuple[int, ...], np.ndarray] = {}
+        return BackoffTables(base, dense, self.depth_, vector)
 
-        def score(counts: np.ndarray, back: np.ndarray, progress: float) -> np.ndarray:
-            s = base + self.copies_ * np.log(np.maximum(counts, 1.0))
-            if first is None:
-                return s
-            s = s + first[back[:, 0]]
-            for k in range(2, depth + 1):
-                rows = []
-                for ctx in map(tuple, back[:, :k].tolist()):
-                    v = deeper.get(ctx)
-                    if v is None:
-                        v = deeper[ctx] = vector(ctx)
-                    rows.append(v)
-                s = s + np.array(rows)
-            return s
+    def _dense(self, k: int) -> np.ndarray | None:
+        """Order ``k``'s log-multipliers as one array over (context names..., object), built on first use.
 
-        return score
+        Axes of names have ``<start>`` at index ``n`` and a zero row ``n + 1`` for a name the model never saw;
+        the object axis a zero column ``n`` for an unseen object; absent entries are 0 (= log 1). Order 0 is
+        the base utilities with that extra 0. ``None`` when the array would exceed :data:`MODEL_CELLS`.
+        """
+        cache = self._cached("levels", dict)
+        if k not in cache:
+            n = len(self.vocabulary_)
+            if (n + 2) ** k * (n + 1) > MODEL_CELLS:
+                cache[k] = None
+            elif k == 0:
+                cache[k] = np.append(self.base_utility_, 0.0)
+            else:
+                table = np.zeros((n + 2,) * k + (n + 1,))
+                where = {**self.index_, START: n}
+                for context, row in self.multipliers_[k - 1].items():
+                    at = tuple(where[c] for c in context)
+                    table[at][[self.index_[o] for o in row]] = np.log(list(row.values()))
+                cache[k] = table
+        return cache[k]
 
     def to_dict(self) -> dict[str, Any]:
         """Vocabulary, base utilities, copies coefficient, multipliers per order (contexts joined by U+001F)."""
