@@ -87,3 +87,51 @@ def relative_rotations_from_files(root: Path, key: str) -> np.ndarray:
             if _key(e["id"]) == key:
                 out.append(np.array(e["placeRotation"], dtype=float) @ start[key].T)
     return np.array(out)
+
+
+def _drawn(fig):
+    """Lay out and draw ``fig`` as it is saved (packseq's style, Agg) and return the renderer."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from packseq.plots import style
+
+    canvas = FigureCanvasAgg(fig)
+    with style.style():
+        canvas.draw()
+    return canvas.get_renderer()
+
+
+def assert_nothing_clipped(fig, *, tolerance_px: float = 0.5) -> None:
+    """Everything drawn — each panel with its ticks, labels, title and legend, and the figure's own title, notes
+    and legends — lies inside the figure's edges (matplotlib's tight boxes of what is actually drawn)."""
+    renderer = _drawn(fig)
+    parts = [(f"panel {i} {ax.get_title()!r}", ax.get_tightbbox(renderer)) for i, ax in enumerate(fig.axes)]
+    parts += [(f"text {t.get_text()!r}", t.get_window_extent(renderer)) for t in fig.texts if t.get_text()]
+    parts += [(f"figure legend {i}", legend.get_window_extent(renderer)) for i, legend in enumerate(fig.legends)]
+    width, height = fig.bbox.width, fig.bbox.height
+
+    def inside(box) -> bool:
+        low, high = -tolerance_px, tolerance_px
+        return box.x0 >= low and box.y0 >= low and box.x1 <= width + high and box.y1 <= height + high
+
+    cut = [
+        f"{name} at x {box.x0:.0f}..{box.x1:.0f}, y {box.y0:.0f}..{box.y1:.0f}"
+        for name, box in parts
+        if box is not None and not inside(box)
+    ]
+    assert not cut, f"cut at the edge of the {width:.0f} x {height:.0f} px figure: {cut}"
+
+
+def assert_legends_clear_of_panels(fig) -> None:
+    """No legend covers any panel's plotting area (so no curve or marked line runs through one)."""
+    from matplotlib.legend import Legend
+
+    renderer = _drawn(fig)
+    panels = [ax for ax in fig.axes if ax.get_visible()]
+    for legend in fig.findobj(Legend):
+        box = legend.get_window_extent(renderer)
+        for ax in panels:
+            area = ax.bbox
+            overlap_x = min(box.x1, area.x1) - max(box.x0, area.x0)
+            overlap_y = min(box.y1, area.y1) - max(box.y0, area.y0)
+            assert overlap_x <= 1 or overlap_y <= 1, f"a legend covers a panel: {[t.get_text() for t in legend.texts]}"

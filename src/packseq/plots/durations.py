@@ -95,8 +95,8 @@ class DurationsDisplay(Display):
         ax_hist.set_xlim(0, grid[-1])
         ax_hist.set_xlabel("scene duration (s)")
         ax_hist.set_ylabel("scenes")
-        ax_hist.set_title(f"(a) Scene durations, {len(d)} scenes (SD {self.std_s_:.0f} s)")
-        ax_hist.legend(loc="upper right")
+        style.settle(fig)
+        style.panel_legend(ax_hist, f"(a) Scene durations, {len(d)} scenes (SD {self.std_s_:.0f} s)")
 
         ax_line.scatter(n, d, s=18, color=style.PRIMARY, alpha=0.55, edgecolor="none", label="scene")
         if np.isfinite(self.slope_):
@@ -109,11 +109,10 @@ class DurationsDisplay(Display):
             )
         ax_line.set_xlabel("objects packed (count)")
         ax_line.set_ylabel("scene duration (s)")
-        ax_line.set_title("(b) Duration against objects packed")
         ax_line.xaxis.get_major_locator().set_params(integer=True)
         ax_line.set_ylim(bottom=0)
-        ax_line.legend(loc="upper left")
-        fig.suptitle("How long packing a box took")
+        style.panel_legend(ax_line, "(b) Duration against objects packed")
+        style.suptitle(fig, "How long packing a box took")
 
     def summary(self) -> dict[str, Any]:
         """The fitted numbers and the per-scene data."""

@@ -148,12 +148,11 @@ class OrientationsDisplay(Display):
             "initial": "relative to the pose on the table at the start",
             "world": "as recorded, world frame",
         }.get(self.reference_, "")
-        fig.suptitle("Placement orientations: the rotation about each axis, one segment per placement")
-        fig.supxlabel(
+        style.suptitle(fig, "Placement orientations: the rotation about each axis, one segment per placement")
+        style.footnote(
+            fig,
             "Unity Euler angles (intrinsic Y-X-Z, left-handed, Y up), degrees, positive = clockwise seen from the "
             f"axis's positive end{'; ' + ref if ref else ''}",
-            fontsize=9,
-            color=style.MUTED,
         )
 
     def summary(self) -> dict[str, Any]:

@@ -87,6 +87,7 @@ class PlacementsDisplay(Display):
         hx, hz = BOX_WIDTH_M / 2, BOX_LENGTH_M / 2
         lim_x, lim_z = self._limits()
         flat = list(axes.flat)
+        titles: list[str] = []
         for ax, key in zip(flat, self.objects_, strict=False):
             pos, mean, sd = self.positions_m_[key], self.means_m_[key], self.stds_m_[key]
             ax.add_patch(Rectangle((-hx, -hz), 2 * hx, 2 * hz, fill=False, edgecolor=style.MUTED, lw=2, zorder=1))
@@ -111,7 +112,7 @@ class PlacementsDisplay(Display):
             ax.set_ylim(-lim_z, lim_z)
             ax.set_aspect("equal")
             ax.grid(False)
-            ax.set_title(f"{label(key)} (n = {self.counts_[key]}" + (f", {off} off view)" if off else ")"))
+            titles.append(f"{label(key)} (n = {self.counts_[key]}" + (f", {off} off view)" if off else ")"))
             ax.set_xlabel("x, along box width (m)")
             ax.set_ylabel("z, along length (m)")
         for ax in flat[len(self.objects_) :]:
@@ -124,8 +125,14 @@ class PlacementsDisplay(Display):
             Line2D([], [], ls="--", marker="o", ms=8, color=style.ACCENT, mec="white", label="mean ± 1 SD per axis"),
             Rectangle((0, 0), 1, 1, fill=False, edgecolor=style.MUTED, lw=2, label="box inner walls (to scale)"),
         ]
-        fig.legend(handles=handles, loc="outside lower center", ncols=3)
-        fig.suptitle("Where objects were placed in the box, seen from above (centre = 0 m)")
+        columns = style.legend_columns(
+            [h.get_label() for h in handles], 0.96 * fig.get_figwidth(), size=style.RC["legend.fontsize"]
+        )
+        fig.legend(handles=handles, loc="outside lower center", ncols=columns)
+        style.settle(fig)
+        for ax, title in zip(flat, titles, strict=False):
+            style.panel_title(ax, title)
+        style.suptitle(fig, "Where objects were placed in the box, seen from above (centre = 0 m)")
 
     def summary(self) -> dict[str, Any]:
         """Per object: count, mean and SD (m) per axis."""

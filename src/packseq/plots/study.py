@@ -95,11 +95,12 @@ class StudyDisplay(Display):
         ax.set_yticks(np.arange(0, 101, 20))
         ax.set_ylabel("share of answers (%)")
         ax.set_xlabel("sequence shown (condition)")
-        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.22), ncols=2)
         where = f" ({self.study_id_})" if self.study_id_ else ""
-        ax.set_title(
+        style.settle(fig)
+        style.panel_legend(
+            ax,
             f"How participants judged each kind of sequence{where}\n"
-            "error bars: 95% Wilson intervals; labels: share (answers)"
+            "error bars: 95% Wilson intervals; labels: share (answers)",
         )
 
     def summary(self) -> dict[str, Any]:

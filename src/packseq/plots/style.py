@@ -109,6 +109,133 @@ def new_figure(nrows: int = 1, ncols: int = 1, *, figsize: tuple[float, float], 
     return fig, axes
 
 
+def text_width(text: str, *, size: float, weight: str = "normal") -> float:
+    """Width in points of one line of ``text`` in the current font (no renderer needed, so PNG and SVG agree)."""
+    from matplotlib.font_manager import FontProperties
+    from matplotlib.textpath import text_to_path
+
+    prop = FontProperties(size=size, weight=weight)
+    return float(text_to_path.get_text_width_height_descent(text, prop, ismath=False)[0])
+
+
+def wrap(text: str, width_in: float, *, size: float, weight: str = "normal") -> str:
+    """``text`` with line breaks between words so that no line is wider than ``width_in`` inches.
+
+    matplotlib's constrained layout makes room for a figure title's height but not its width: a title wider
+    than the figure is cut at both edges. Existing line breaks are kept; a single word is never split.
+    """
+    return "\n".join(_wrap_balanced(p, width_in * 72.0, size, weight) for p in text.split("\n"))
+
+
+def _wrap_greedy(words: list[str], limit: float, size: float, weight: str) -> list[str]:
+    lines: list[str] = []
+    line = ""
+    for word in words:
+        candidate = f"{line} {word}" if line else word
+        if line and text_width(candidate, size=size, weight=weight) > limit:
+            lines.append(line)
+            line = word
+        else:
+            line = candidate
+    return [*lines, line]
+
+
+def _wrap_balanced(paragraph: str, limit: float, size: float, weight: str) -> str:
+    """As few lines as a greedy wrap at ``limit`` points gives, but of similar lengths (no orphan word)."""
+    words = paragraph.split(" ")
+    lines = _wrap_greedy(words, limit, size, weight)
+    if len(lines) == 1:
+        return paragraph
+    low, high = 0.0, limit
+    for _ in range(12):  # the narrowest width that needs no more lines
+        middle = (low + high) / 2
+        if len(_wrap_greedy(words, middle, size, weight)) <= len(lines):
+            high = middle
+        else:
+            low = middle
+    return "\n".join(_wrap_greedy(words, high, size, weight))
+
+
+def suptitle(fig: Any, text: str) -> Any:
+    """The figure's title, wrapped to its width."""
+    import matplotlib
+
+    size = matplotlib.rcParams["figure.titlesize"]
+    return fig.suptitle(wrap(text, 0.96 * fig.get_figwidth(), size=size, weight="bold"))
+
+
+def footnote(fig: Any, text: str) -> Any:
+    """A small grey note under every panel (conventions, units), wrapped to the figure's width."""
+    return fig.supxlabel(wrap(text, 0.96 * fig.get_figwidth(), size=9), fontsize=9, color=MUTED)
+
+
+def settle(fig: Any) -> None:
+    """Run the figure's layout once on what is drawn so far (ticks, axis labels), so that panel widths are final.
+
+    Constrained layout otherwise runs only when the figure is saved; titles and legends added above the
+    panels afterwards (:func:`panel_title`, :func:`panel_legend`) are wrapped to these widths and change only
+    the heights. A figure without a layout engine (the caller's own axes) keeps its positions.
+    """
+    engine = fig.get_layout_engine()
+    if engine is not None:
+        engine.execute(fig)
+
+
+def _panel_width_in(ax: Any) -> float:
+    """The width of a panel's plotting area in inches (final once :func:`settle` has run)."""
+    return ax.get_position().width * ax.figure.get_figwidth()
+
+
+def panel_title(ax: Any, text: str, **kwargs: Any) -> Any:
+    """A panel's title, wrapped to about the panel's width."""
+    import matplotlib
+
+    size = kwargs.get("fontsize", matplotlib.rcParams["axes.titlesize"])
+    return ax.set_title(wrap(text, _panel_width_in(ax), size=size, weight="bold"), **kwargs)
+
+
+def legend_columns(labels: list[str], width_in: float, *, size: float) -> int:
+    """The most columns (up to one per entry) that keep a legend of ``labels`` within ``width_in`` inches."""
+    widths = [text_width(t, size=size) for t in labels]
+    handle = (2.0 + 0.8) * size  # handlelength + handletextpad, in font sizes
+    for ncols in range(len(labels), 1, -1):
+        rows, long_columns = divmod(len(labels), ncols)  # matplotlib's split: the first columns get one more
+        sizes = [rows + 1] * long_columns + [rows] * (ncols - long_columns)
+        starts = [sum(sizes[:i]) for i in range(ncols)]
+        columns = [widths[a : a + n] for a, n in zip(starts, sizes, strict=True) if n]
+        total = sum(max(c) + handle for c in columns) + (len(columns) - 1) * 2.0 * size + 2 * 0.4 * size
+        if total <= width_in * 72.0:
+            return ncols
+    return 1
+
+
+def panel_legend(ax: Any, title: str, handles: list[Any] | None = None, labels: list[str] | None = None) -> Any:
+    """The panel's title with its legend right under it, both above the plotting area.
+
+    A legend inside the axes hides data (and the marked threshold line runs through it); above the axes,
+    constrained layout makes room for it and nothing overlaps. The legend's title is the panel's title.
+    """
+    import matplotlib
+
+    if handles is None or labels is None:
+        handles, labels = ax.get_legend_handles_labels()
+    width = 0.92 * _panel_width_in(ax)
+    size = matplotlib.rcParams["legend.fontsize"]
+    title_size = matplotlib.rcParams["axes.titlesize"]
+    return ax.legend(
+        handles,
+        labels,
+        title=wrap(title, width, size=title_size, weight="bold"),
+        title_fontproperties={"size": title_size, "weight": "bold"},
+        alignment="left",
+        loc="lower left",
+        bbox_to_anchor=(0.0, 1.01),
+        borderaxespad=0.0,
+        ncols=legend_columns(labels, width, size=size),
+        frameon=False,
+    )
+
+
 def image_format(path: str | Path, allowed: tuple[str, ...] = FORMATS) -> str:
     """The format named by ``path``'s extension (``"png"``/``"svg"``), or a clear error."""
     suffix = Path(path).suffix.lower()

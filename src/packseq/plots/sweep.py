@@ -108,7 +108,6 @@ class SweepDisplay(Display):
         ax_t.plot(x, self.transitions_, marker="o", ms=3, color=style.PRIMARY, label="transitions kept")
         ax_t.plot(x, self.self_loops_, marker="o", ms=3, color=style.SECONDARY, ls="--", label="of them self-loops")
         ax_t.set_ylabel("transitions (count)")
-        ax_t.set_title("(a) Transitions kept in the chain")
 
         total = int(self.objects_.max())
         ax_o.axhline(total, color=style.MUTED, lw=1, ls=":", label=f"objects in the data ({total})")
@@ -124,14 +123,20 @@ class SweepDisplay(Display):
         )
         ax_o.set_ylabel("objects (count)")
         ax_o.set_ylim(bottom=0)
-        ax_o.set_title("(b) Objects covered (guideline 1: all of them)")
 
         ax_c.plot(x, self.cyclic_transitions_, marker="o", ms=3, color=style.PRIMARY, label="transitions on a cycle")
         ax_c.set_ylabel("transitions on a cycle (count)", color=style.PRIMARY)
-        ax_c.set_title("(c) Cycles other than self-loops (guideline 2: few)")
         ax_c.set_xlabel("minimum support threshold (fraction of sequences)")
         twin = ax_c.twinx()
-        twin.plot(x, self.cyclic_components_, marker="s", ms=3, color=style.SECONDARY, ls="--", label="separate cycles")
+        twin.plot(
+            x,
+            self.cyclic_components_,
+            marker="s",
+            ms=3,
+            color=style.SECONDARY,
+            ls="--",
+            label="separate cycles (right axis)",
+        )
         twin.set_ylabel("separate cycles (count)", color=style.SECONDARY)
         twin.set_ylim(0, max(int(self.cyclic_components_.max()), 1) * 1.15 + 0.5)
         twin.yaxis.get_major_locator().set_params(integer=True)
@@ -143,16 +148,23 @@ class SweepDisplay(Display):
                 ax.axvline(self.chosen_, color=style.ACCENT, lw=1.5, label=f"chosen threshold {self.chosen_:g}")
             ax.set_xlim(0, x.max() * 1.03)
             ax.set_ylim(bottom=0)
-        ax_t.legend(loc="upper right")
         ax_o.set_ylim(0, total * 1.12)
-        ax_o.legend(loc="lower left")
+        # legends above each panel, under its title: the threshold line and the curves stay clear of them
+        style.settle(fig)
+        style.panel_legend(ax_t, "(a) Transitions kept in the chain")
+        style.panel_legend(ax_o, "(b) Objects covered (guideline 1: all of them)")
         handles, labels = ax_c.get_legend_handles_labels()
         more, more_labels = twin.get_legend_handles_labels()
-        ax_c.legend(handles[:1] + more + handles[1:], labels[:1] + more_labels + labels[1:], loc="upper right")
+        style.panel_legend(
+            ax_c,
+            "(c) Cycles other than self-loops (guideline 2: few)",
+            handles[:1] + more + handles[1:],
+            labels[:1] + more_labels + labels[1:],
+        )
         for ax in (ax_t, ax_o):
             ax.tick_params(labelbottom=False)
         where = f", {self.n_sequences_} sequences from {self.source_}" if getattr(self, "source_", None) else ""
-        fig.suptitle(f"Effect of the support threshold on the chain{where}")
+        style.suptitle(fig, f"Effect of the support threshold on the chain{where}")
 
     def summary(self) -> dict[str, Any]:
         """The sweep table and the chosen threshold's row."""

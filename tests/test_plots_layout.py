@@ -1,0 +1,86 @@
+"""Layout of every matplotlib figure: nothing is cut at the figure's edges (titles, notes, legends, tick labels)
+and no legend sits on a plotting area, where it would hide data or have the marked threshold run through it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from factories import write_dataset
+from packseq.data import Dataset
+from packseq.plots import DurationsDisplay, OrientationsDisplay, PlacementsDisplay, StudyDisplay, SweepDisplay
+from test_plots_support import assert_legends_clear_of_panels, assert_nothing_clipped
+
+THREE = "strawberry,pudding box,bleach cleanser"
+
+
+@pytest.fixture(scope="module")
+def synthetic(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    # a realistic folder name: the sweep's title names it
+    root = tmp_path_factory.mktemp("layout") / "BoxED-Dataset"
+    return write_dataset(root, participants=3, scenes_per_participant=3, seed=6)
+
+
+def _first_object(root: Path) -> str:
+    return next(o for s in Dataset.open(root) for o in s.order)
+
+
+def test_sweep_title_fits_and_legends_leave_the_threshold_line_alone(synthetic: Path) -> None:
+    display = SweepDisplay.from_source(synthetic, "0.05:0.5:0.05", chosen=0.1).plot()
+    assert_nothing_clipped(display.figure_)
+    assert_legends_clear_of_panels(display.figure_)
+    renderer = display.figure_.canvas.get_renderer()
+    for ax in np.ravel(display.axes_):
+        (chosen,) = [line for line in ax.lines if "chosen threshold" in line.get_label()]
+        line_box = chosen.get_window_extent(renderer)
+        legend_box = ax.get_legend().get_window_extent(renderer)
+        assert not line_box.overlaps(legend_box), "the chosen threshold runs through the legend"
+
+
+def test_durations_layout(synthetic: Path) -> None:
+    display = DurationsDisplay.from_dataset(Dataset.open(synthetic)).plot()
+    assert_nothing_clipped(display.figure_)
+    assert_legends_clear_of_panels(display.figure_)
+
+
+@pytest.mark.parametrize("how_many", [1, 3])
+def test_orientations_footnote_fits(synthetic: Path, how_many: int) -> None:
+    keys = list(dict.fromkeys(o for s in Dataset.open(synthetic) for o in s.order))[:how_many]
+    display = OrientationsDisplay.from_dataset(Dataset.open(synthetic), objects=keys).plot()
+    assert_nothing_clipped(display.figure_)
+
+
+def test_placements_layout_one_object_and_all(synthetic: Path) -> None:
+    ds = Dataset.open(synthetic)
+    for display in (
+        PlacementsDisplay.from_dataset(ds, objects=[_first_object(synthetic)]),
+        PlacementsDisplay.from_dataset(ds),
+    ):
+        display.plot()
+        assert_nothing_clipped(display.figure_)
+        assert_legends_clear_of_panels(display.figure_)
+
+
+def test_study_layout() -> None:
+    report = {
+        "study_id": "pilot-study-with-a-long-name",
+        "conditions": {"real": {"human": 3, "computer": 1}},
+    }
+    display = StudyDisplay.from_report(report).plot()
+    assert_nothing_clipped(display.figure_)
+    assert_legends_clear_of_panels(display.figure_)
+
+
+@pytest.mark.realdata
+def test_real_figures_layout(boxed_root: Path) -> None:
+    ds = Dataset.open(boxed_root)
+    sweep = SweepDisplay.from_source(boxed_root).plot()
+    assert_nothing_clipped(sweep.figure_)
+    assert_legends_clear_of_panels(sweep.figure_)
+    orientations = OrientationsDisplay.from_dataset(ds, objects=THREE).plot()
+    assert_nothing_clipped(orientations.figure_)
+    placements = PlacementsDisplay.from_dataset(ds, objects=THREE).plot()
+    assert_nothing_clipped(placements.figure_)
+    assert_legends_clear_of_panels(placements.figure_)
