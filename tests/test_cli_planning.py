@@ -70,6 +70,27 @@ def test_train_sweep_table_and_json(source, capsys):
     assert "support threshold sweep" in capsys.readouterr().out
 
 
+def test_sweep_table_is_readable_at_80_columns():
+    from pathlib import Path
+
+    from rich.console import Console
+
+    from packseq import mining
+    from packseq.cli.planning import _SWEEP_COLUMNS, _sweep_table
+
+    orders = [[f"o{i}" for i in range(j, j + 30)] for j in range(40)]  # 69 objects: "69/69" and 4-digit counts
+    table = mining.count_support(orders)
+    rows = mining.sweep(table, mining.parse_range("0.005:0.1:0.005"), self_loops=True)
+    console = Console(width=80, record=True)
+    console.print(_sweep_table(rows, Path("a/very/long/path/to/the/Dataset"), 40, marked=0.03))
+    text = console.export_text()
+    assert "…" not in text and max(len(line) for line in text.splitlines()) <= 80
+    words = set(text.split())
+    for header in _SWEEP_COLUMNS:
+        assert set(header.split()) <= words, header
+    assert "unreach.: no path from <start>" in " ".join(text.split())
+
+
 def test_train_needs_an_output_or_a_sweep(source, capsys):
     assert main(["train", str(source)]) == 1
     assert "give -o MODEL.json" in capsys.readouterr().err

@@ -84,27 +84,22 @@ def train_command(
         print_json(result)
 
 
+_SWEEP_COLUMNS = ("support", "items", "trans.", "loops", "no out", "no in", "unreach.", "SCCs", "in SCCs", "SCC trans.")
+_SWEEP_LEGEND = (
+    "support: min support; items: kept / all; trans.: transitions kept; loops: self-loops; no out / no in: "
+    "objects without a transition to / from another state; unreach.: no path from <start>; SCCs: strongly "
+    "connected components of two or more states (cycles, self-loops ignored); in SCCs: states in them; "
+    "SCC trans.: transitions inside them"
+)
+
+
 def _sweep_table(rows: list[Any], source: Path, n: int, *, marked: float) -> Any:
+    """The sweep as a table that fits 80 columns: short headers (never cut), explained in the caption."""
+    from rich import box
     from rich.table import Table
 
-    table = Table(title=f"support threshold sweep: {source} ({n} sequences)")
-    for name, tip in (
-        ("min support", ""),
-        ("items kept", ""),
-        ("transitions", ""),
-        ("self-loops", ""),
-        ("no outgoing", ""),
-        ("no incoming", ""),
-        ("unreachable", ""),
-        ("cyclic SCCs", ""),
-        ("states in cycles", ""),
-        ("cyclic transitions", ""),
-    ):
-        table.add_column(name, justify="right")
-        del tip
-    for r in rows:
-        style = "bold" if abs(r.min_support - marked) < 1e-12 else None
-        table.add_row(
+    cells = [
+        [
             f"{r.min_support:g}",
             f"{r.items_kept}/{r.objects}",
             str(r.transitions),
@@ -115,12 +110,23 @@ def _sweep_table(rows: list[Any], source: Path, n: int, *, marked: float) -> Any
             str(r.cyclic_components),
             str(r.cyclic_states),
             str(r.cyclic_transitions),
-            style=style,
-        )
-    table.caption = (
-        "no outgoing/incoming: objects without a transition to/from another state; unreachable: no path from "
-        "<start>; cycles ignore self-loops (strongly connected components of two or more states)"
+        ]
+        for r in rows
+    ]
+    table = Table(
+        title=f"support threshold sweep: {source} ({n} sequences)",
+        box=box.SIMPLE_HEAD,
+        show_edge=False,
+        pad_edge=False,
+        caption=_SWEEP_LEGEND,
+        caption_justify="left",
     )
+    for i, name in enumerate(_SWEEP_COLUMNS):
+        # as wide as the longest header word or value: headers wrap between words but are never cut short
+        width = max([len(word) for word in name.split()] + [len(row[i]) for row in cells])
+        table.add_column(name, justify="right", width=width, overflow="fold")
+    for r, row in zip(rows, cells, strict=True):
+        table.add_row(*row, style="bold" if abs(r.min_support - marked) < 1e-12 else None)
     return table
 
 
