@@ -13,9 +13,10 @@ from pathlib import Path
 import pytest
 
 from factories import write_dataset
+from packseq.chain import MarkovChain
 from packseq.cli.main import main
 from packseq.data import Dataset
-from packseq.plots import DurationsDisplay, build_report
+from packseq.plots import ChainDisplay, DurationsDisplay, build_report
 from packseq.plots.report import _embed, _evaluation_html
 from test_plots_support import assert_png_not_blank, durations_from_files
 
@@ -37,7 +38,7 @@ def cli_report(synthetic: Path, tmp_path_factory: pytest.TempPathFactory) -> tup
         mp.setattr(sys, "stdout", stdout)
         code = main([*argv, "--methods", "position,random"])
         stdout.flush()
-    return code, json.loads(stdout.buffer.getvalue()), out.read_text()
+    return code, json.loads(stdout.buffer.getvalue()), out.read_text(encoding="utf-8")
 
 
 def _assert_self_contained(page: str) -> None:
@@ -51,10 +52,10 @@ def test_report_cli_page(cli_report: tuple[int, dict, str], synthetic: Path) -> 
     code, doc, page = cli_report
     assert code == 0
     _assert_self_contained(page)
-    assert doc["figures"] == FIGURES and doc["evaluation"] is True
+    assert doc["figures"] == FIGURES
     assert doc["dataset"]["scenes"] == len(Dataset.open(synthetic))
     durations, _ = durations_from_files(synthetic)
-    assert doc["durations"]["mean_s"] == pytest.approx(durations.mean())
+    assert doc["dataset"]["duration_s"]["mean"] == pytest.approx(durations.mean(), abs=1e-4)
     images = re.findall(r'src="data:image/png;base64,([^"]+)"', page)
     assert len(images) == 5  # the chain is inline SVG (or Graphviz source where dot is missing)
     for data in images:
@@ -64,6 +65,35 @@ def test_report_cli_page(cli_report: tuple[int, dict, str], synthetic: Path) -> 
         assert page.count("<svg") == 1
     assert 'id="evaluation"' in page and ">position<" in page and ">random<" in page
     assert f"{doc['dataset']['placements']}" in page
+
+
+def test_report_json_is_a_compact_summary(cli_report: tuple[int, dict, str], synthetic: Path) -> None:
+    """--json gives the output, its size, the dataset statistics, the chain's size and the evaluation's numbers."""
+    _, doc, page = cli_report
+    assert set(doc) == {"output", "bytes", "figures", "dataset", "chain", "evaluation"}
+    assert doc["bytes"] == len(page.encode("utf-8")) == Path(doc["output"]).stat().st_size
+    chain = ChainDisplay.from_chain(MarkovChain.fit(Dataset.open(synthetic).orders(), min_support=0.032))
+    assert doc["chain"] == {
+        "states": len(chain.states_),
+        "transitions": len(chain.edges_),
+        "layers": len(chain.layers_),
+        "unreachable": len(chain.unreachable_),
+        "back_edges": len(chain.back_edges_),
+    }
+    evaluation = doc["evaluation"]
+    assert evaluation["folds"] == 3 and evaluation["scenes"] == doc["dataset"]["scenes"]
+    assert set(evaluation["methods"]) == {"position", "random"}
+    for figures in evaluation["methods"].values():
+        tau = figures["kendall_tau"]
+        assert -1 <= tau["mean"] <= 1 and tau["ci95"][0] <= tau["mean"] <= tau["ci95"][1]
+        assert f"{tau['mean']:.3f} [{tau['ci95'][0]:.3f}, {tau['ci95'][1]:.3f}]" in page  # the numbers shown
+    assert len(json.dumps(doc)) < 4000  # no edge lists, no per-scene data
+
+
+def test_report_json_without_evaluation(synthetic: Path) -> None:
+    ds = Dataset.open(synthetic).load_trajectories()
+    _, summary = build_report(ds, dpi=20)
+    assert summary["evaluation"] is None and summary["chain"]["layers"] >= 2
 
 
 def test_report_rejects_other_extensions(synthetic: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -101,5 +131,6 @@ def test_report_real(boxed_root: Path) -> None:
     page, summary = build_report(ds, dpi=30)
     _assert_self_contained(page)
     assert summary["figures"] == FIGURES
-    assert summary["dataset"]["scenes"] == len(ds) and summary["chain"]["unreachable"] == []
+    assert summary["dataset"]["scenes"] == len(ds) and summary["chain"]["unreachable"] == 0
+    assert summary["chain"]["states"] == 25 and summary["chain"]["layers"] >= 2  # <start> and BoxED's 24 objects
     assert ">Strawberry<" in page  # the per-object table

@@ -203,10 +203,13 @@ def build_report(
     title: str = "packseq report",
     dpi: float = 110,
 ) -> tuple[str, dict[str, Any]]:
-    """The HTML page and a summary of what went in it.
+    """The HTML page and a compact summary of what went in it.
 
     ``model`` (a :class:`packseq.modelfile.Model`) supplies the chain; without it a chain is trained on the
     dataset's orders at ``min_support``. ``evaluation`` is the JSON of :meth:`packseq.evaluation.Evaluation.to_json`.
+    The summary: ``figures`` (section names), ``dataset`` (:func:`dataset_statistics`), ``chain`` (counts of
+    states, transitions, layers, unreachable states and edges back up; ``None`` without orders) and
+    ``evaluation`` (the numbers given, or ``None``). The chain's edges are in the page, not in the summary.
     """
     from packseq.chain import MarkovChain
     from packseq.errors import PackseqError
@@ -367,12 +370,17 @@ def build_report(
     summary = {
         "figures": figures,
         "dataset": stats,
-        "durations": durations.summary() if durations is not None else None,
-        "chain": chain_summary,
-        "evaluation": evaluation is not None,
+        "chain": None
+        if chain_summary is None
+        else {
+            "states": chain_summary["states"],
+            "transitions": chain_summary["transitions"],
+            "layers": len(chain_summary["layers"]),
+            "unreachable": len(chain_summary["unreachable"]),
+            "back_edges": len(chain_summary["back_edges"]),
+        },
+        "evaluation": dict(evaluation) if evaluation is not None else None,
     }
-    if summary["durations"] is not None:
-        summary["durations"].pop("durations_s", None)
     return page, summary
 
 
