@@ -253,3 +253,51 @@ def test_release_json(tmp_path: Path, data: tuple[Path, Path], capsys: pytest.Ca
     trial = json.loads(run(capsys, "study", "next", str(db), "--json")[1])["trial_id"]
     code, out, _ = run(capsys, "study", "release", str(db), str(trial))
     assert code == 0 and out == f"released trial {trial}\n"
+
+
+def _rendered(counts: dict, width: int) -> str:
+    from rich.console import Console
+
+    from packseq.cli.study import _report_tables
+    from packseq.study.report import report_from_counts
+
+    report = {**report_from_counts(counts, alternative="greater"), "study_id": "turing", "answered": 96, "trials": 96}
+    console = Console(width=width, record=True)
+    for table in _report_tables(report, width):
+        console.print(table)
+    text = console.export_text()
+    assert "…" not in text and max(len(line) for line in text.splitlines()) <= width
+    return text
+
+
+FULL = ("z p", "Fisher p", "Boschloo p", "Holm p", "power", "n for 80%")
+
+
+def test_report_tables_fit_80_columns_with_every_header_word() -> None:
+    thesis = {
+        "real": {"human": 26, "computer": 7},
+        "random": {"human": 2, "computer": 28},
+        "beam-n": {"human": 8, "computer": 8},
+        "beam-3": {"human": 15, "computer": 2},
+    }
+    text = _rendered(thesis, 80)
+    words = set(text.split())
+    for header in ("sequence type", "human generated", "computer generated", "number of evaluations", *FULL):
+        assert set(header.split()) <= words, header
+    assert "beam-3" in words and "4.37e-09" in words  # the real-vs-random z-test p is shown
+
+
+def test_report_with_long_condition_names_drops_columns_not_letters() -> None:
+    long = {
+        "plackett-luce-n": {"human": 8, "computer": 8},
+        "precedence-3": {"human": 10, "computer": 3},
+        "real": {"human": 26, "computer": 7},
+    }
+    text = _rendered(long, 80)
+    words = set(text.split())
+    assert {"plackett-luce-n", "precedence-3", "Boschloo", "Holm", "power"} <= words
+    header = next(line for line in text.splitlines() if line.startswith("A "))
+    assert "Holm" in header and "Fisher" not in header and "z p" not in header
+    assert "Fisher p: --json or packseq stats compare" in " ".join(text.split())  # says where the rest is
+    wide = set(_rendered(long, 120).split())
+    assert {"Fisher", "z"} <= wide

@@ -229,13 +229,27 @@ def report_command(
     if as_json:
         print_json(report)
         return
-    for table in _report_tables(report):
+    for table in _report_tables(report, console.width):
         console.print(table)
     for skipped in report["not_compared"]:
         console.print(f"not compared: {skipped['a']} vs {skipped['b']} ({skipped['reason']})")
 
 
-def _report_tables(report: dict[str, Any]) -> list[Any]:
+_COMPARISON_LEGEND = (
+    "Boschloo p: Boschloo's exact test (the thesis's); Holm p: Boschloo p Holm-adjusted over the pairs shown; "
+    "h: Cohen's h; power: at the observed sizes; n for 80%: per condition, for 80% power"
+)
+_FULL_ONLY = ("z p", "Fisher p")
+
+
+def _report_tables(report: dict[str, Any], width: int = 80) -> list[Any]:
+    """Table 4.2 and the comparisons, readable in ``width`` columns: no header is ever cut short.
+
+    The comparison table leaves out the z-test and Fisher p-values when all columns would not fit side by
+    side (they stay in ``--json`` and ``packseq stats compare``), rather than squeezing condition names.
+    """
+    from rich import box
+    from rich.console import Console
     from rich.table import Table
 
     def pct(value: float | None) -> str:
@@ -244,19 +258,34 @@ def _report_tables(report: dict[str, Any]) -> list[Any]:
     def p(value: float) -> str:
         return f"{value:.2e}" if value < 1e-4 else f"{value:.4f}"
 
-    main = Table(title=f"study {report['study_id']}: {report['answered']} of {report['trials']} trials answered")
-    for column in ("sequence type", "human generated", "computer generated", "number of evaluations"):
-        main.add_column(column, justify="left" if column == "sequence type" else "right")
-    for name, c in report["conditions"].items():
-        main.add_row(name, pct(c["human_pct"]), pct(c["computer_pct"]), str(c["n"]))
-    tables = [main]
+    style = {"box": box.SIMPLE_HEAD, "show_edge": False, "pad_edge": False, "collapse_padding": True}
+
+    def build(title: str, headers: tuple[str, ...], rows: list[list[str]], names: int, caption: str | None) -> Any:
+        # Each column is as wide as its whole header when everything fits on one line, else as its longest
+        # header word: headers then wrap between words but are never truncated. Values never wrap.
+        content = [max([len(row[i]) for row in rows], default=0) for i in range(len(headers))]
+        whole = [max(len(h), c) for h, c in zip(headers, content, strict=True)]
+        words = [max([len(w) for w in h.split()] + [c]) for h, c in zip(headers, content, strict=True)]
+        widths = whole if sum(whole) + 2 * (len(headers) - 1) <= width else words
+        table = Table(title=title, caption=caption, caption_justify="left", **style)
+        for i, header in enumerate(headers):
+            table.add_column(header, justify="left" if i < names else "right", width=widths[i], overflow="fold")
+        for row in rows:
+            table.add_row(*row)
+        return table
+
+    rows = [
+        [name, pct(c["human_pct"]), pct(c["computer_pct"]), str(c["n"])] for name, c in report["conditions"].items()
+    ]
+    title = f"study {report['study_id']}: {report['answered']} of {report['trials']} trials answered"
+    headers = ("sequence type", "human generated", "computer generated", "number of evaluations")
+    tables = [build(title, headers, rows, 1, None)]
     if report["comparisons"]:
         relation = {"two-sided": "≠", "greater": ">", "less": "<"}[report["alternative"]]
-        comp = Table(title=f"P(judged human): H1 A {relation} B, α = {report['alpha']:g}")
-        for column in ("A", "B", "z p", "Fisher p", "Boschloo p", "Holm p", "h", "power", "n for 80%"):
-            comp.add_column(column, justify="left" if column in ("A", "B") else "right")
-        for c in report["comparisons"]:
-            comp.add_row(
+        title = f"P(judged human): H1 A {relation} B, α = {report['alpha']:g}"
+        headers = ("A", "B", "z p", "Fisher p", "Boschloo p", "Holm p", "h", "power", "n for 80%")
+        rows = [
+            [
                 c["a"],
                 c["b"],
                 p(c["z_p"]),
@@ -266,8 +295,17 @@ def _report_tables(report: dict[str, Any]) -> list[Any]:
                 f"{c['cohens_h']:+.2f}",
                 f"{c['power']:.0%}",
                 "—" if c["n_for_80_power"] is None else str(c["n_for_80_power"]),
-            )
-        tables.append(comp)
+            ]
+            for c in report["comparisons"]
+        ]
+        full = build(
+            title, headers, rows, 2, "z p: two-proportion z-test; Fisher p: Fisher's exact test; " + _COMPARISON_LEGEND
+        )
+        if Console(width=10_000).measure(full).maximum > width:
+            keep = [i for i, h in enumerate(headers) if h not in _FULL_ONLY]
+            legend = _COMPARISON_LEGEND + "; z-test and Fisher p: --json or packseq stats compare"
+            full = build(title, tuple(headers[i] for i in keep), [[r[i] for i in keep] for r in rows], 2, legend)
+        tables.append(full)
     return tables
 
 
