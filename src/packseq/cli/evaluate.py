@@ -51,11 +51,15 @@ def _write_report(path: Path, text: str) -> None:
 
 
 def _rich_table(title: str, header: list[str], rows: list[list[str]]) -> object:
+    """Method names are never cut (``precede…``): their column does not wrap, the figures wrap instead."""
     from rich.table import Table
 
     table = Table(title=title)
     for i, column in enumerate(header):
-        table.add_column(column, justify="left" if i == 0 else "right")
+        if i == 0:
+            table.add_column(column, justify="left", no_wrap=True)
+        else:
+            table.add_column(column, justify="right")
     for row in rows:
         table.add_row(*row)
     return table
