@@ -85,7 +85,7 @@ def test_durations_synthetic(synthetic: Path, tmp_path: Path) -> None:
     _check_durations(display, synthetic)
     # the factory makes every event last 4 s, so duration = 4 s x events (re-placements included)
     assert display.slope_ > 0
-    assert display.plot() is display and display.figure_ is not None and len(display.axes_.flat) == 2
+    assert display.plot() is display and display.figure_ is not None and len(display.axes_) == 2
     assert_png_not_blank(display.save(tmp_path / "d.png", dpi=DPI))
     assert_svg_not_blank(display.save(tmp_path / "d.svg"))
 
@@ -165,8 +165,10 @@ def test_placements_synthetic_all_objects(synthetic: Path, tmp_path: Path) -> No
     assert set(display.objects_) == present
     _check_placements(display, synthetic)
     display.plot()
-    assert display.axes_.shape[1] == 4  # small multiples, four to a row
-    assert sum(ax.get_visible() for ax in display.axes_.flat) == len(present)
+    assert display.ax_.get_subplotspec().get_gridspec().ncols == 4  # small multiples, four to a row
+    assert len(display.axes_) == len(present) and all(ax.get_visible() for ax in display.axes_)
+    hidden = [ax for ax in display.figure_.axes if not ax.get_visible()]
+    assert len(hidden) == -len(present) % 4  # the empty cells of the last row, not listed in axes_
     assert_png_not_blank(display.save(tmp_path / "p.png", dpi=DPI))
 
 
@@ -226,8 +228,8 @@ def test_orientations_synthetic(synthetic: Path, tmp_path: Path) -> None:
     world = OrientationsDisplay.from_dataset(ds, objects=keys[:1], reference="world")
     assert not np.allclose(world.angles_deg_[keys[0]], display.angles_deg_[keys[0]])
     display.plot()
-    assert display.axes_.shape == (3, 3)
-    assert all(ax.name == "polar" for ax in display.axes_.flat)
+    assert len(display.axes_) == 9 and display.ax_.get_subplotspec().get_geometry()[:2] == (3, 3)
+    assert all(ax.name == "polar" for ax in display.axes_)
     assert_png_not_blank(display.save(tmp_path / "o.png", dpi=DPI))
     with pytest.raises(InputError, match="reference"):
         OrientationsDisplay.from_dataset(ds, reference="body")

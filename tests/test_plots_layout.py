@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from factories import write_dataset
@@ -32,7 +31,7 @@ def test_sweep_title_fits_and_legends_leave_the_threshold_line_alone(synthetic: 
     assert_nothing_clipped(display.figure_)
     assert_legends_clear_of_panels(display.figure_)
     renderer = display.figure_.canvas.get_renderer()
-    for ax in np.ravel(display.axes_):
+    for ax in display.axes_:
         (chosen,) = [line for line in ax.lines if "chosen threshold" in line.get_label()]
         line_box = chosen.get_window_extent(renderer)
         legend_box = ax.get_legend().get_window_extent(renderer)

@@ -42,8 +42,8 @@ def test_sweep_equals_mining(synthetic: Path, tmp_path: Path) -> None:
     assert display.chosen_row_ == rows[grid.index(0.12)].as_dict()
     assert np.all(np.diff(display.transitions_) <= 0)  # a higher threshold never keeps more
     display.plot()
-    assert len(display.axes_.flat) == 3
-    assert any(line.get_xdata()[0] == 0.12 for line in display.axes_.flat[0].lines)  # the chosen mark
+    assert len(display.axes_) == 3
+    assert any(line.get_xdata()[0] == 0.12 for line in display.axes_[0].lines)  # the chosen mark
     assert_png_not_blank(display.save(tmp_path / "s.png", dpi=DPI))
 
 

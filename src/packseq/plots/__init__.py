@@ -1,8 +1,9 @@
 """Figures of the dataset and the model as scikit-learn-style Display objects (matplotlib imported lazily).
 
 Each ``XDisplay.from_*`` computes the plotted numbers (trailing-underscore attributes); ``.plot(ax=None)``
-draws them and returns the display with ``figure_`` and ``ax_`` set; ``.save(path)`` writes PNG or SVG by
-extension. :class:`ChainDisplay` is laid out by Graphviz instead. See docs/figures.md.
+draws them and returns the display with ``figure_``, ``axes_`` (a flat list of every panel) and ``ax_`` (the
+first panel) set; ``.save(path)`` writes PNG or SVG by extension. :class:`ChainDisplay` is laid out by Graphviz
+instead (no matplotlib figure or axes). See docs/figures.md.
 """
 
 from __future__ import annotations

@@ -2,7 +2,9 @@
 
 A Display holds the plotted numbers as trailing-underscore attributes as soon as it is built, so tests and
 notebooks read the data without drawing. ``plot(ax=None)`` draws on the caller's axes when given, else on a
-new figure, stores ``figure_`` and ``ax_`` (``axes_`` for every panel) and returns ``self``.
+new figure, and returns ``self`` with, on every Display alike: ``figure_`` (the Figure), ``axes_`` (a flat list
+of every panel drawn, in reading order: row by row, left to right) and ``ax_`` (the first, main panel, which is
+``axes_[0]``). Grid cells left empty (small multiples that do not fill the last row) are hidden and not listed.
 """
 
 from __future__ import annotations
@@ -25,8 +27,11 @@ class Display:
     subplot_kw: ClassVar[dict[str, Any] | None] = None
 
     figure_: Any
+    """The matplotlib Figure drawn on (after :meth:`plot`)."""
     ax_: Any
-    axes_: Any
+    """The first (main) panel's Axes, ``axes_[0]``."""
+    axes_: list[Any]
+    """Every panel's Axes, flat, in reading order (hidden empty grid cells left out)."""
 
     def _grid(self) -> tuple[tuple[int, int], tuple[float, float]]:
         """Rows/columns and size of a new figure; displays whose panel count depends on the data override it."""
@@ -46,8 +51,8 @@ class Display:
         with style.style():
             self._draw(axes, fig)
         self.figure_ = fig
-        self.axes_ = axes
-        self.ax_ = axes.flat[0] if axes.size == 1 else axes
+        self.axes_ = [a for a in axes.flat if a.get_visible()]
+        self.ax_ = self.axes_[0]
         return self
 
     def _draw(self, axes: np.ndarray, fig: Any) -> None:  # pragma: no cover - abstract
