@@ -269,3 +269,18 @@ def test_models_with_warm_caches_still_pickle_and_copy(default_model):
     want = model.order(objects)
     for other in (pickle.loads(pickle.dumps(model)), copy.deepcopy(model)):
         assert other.order(objects) == want == ref_order(other, objects)
+
+
+def test_the_paths_for_large_sets_decode_exactly_too(default_model, monkeypatch):
+    """Without room for the precomputed tables, contexts are looked up per beam and fill levels broadcast."""
+    from packseq.models import _choice, vmm
+
+    monkeypatch.setattr(_choice, "TABLE_CELLS", 16)
+    monkeypatch.setattr(vmm, "TABLE_CELLS", 16)
+    monkeypatch.setattr(vmm, "MODEL_CELLS", 16)
+    for kind in FAMILIES:
+        model = copy.copy(default_model.families[kind])  # a copy starts without cached tables
+        assert not any(key.startswith("_cached_") for key in vars(model))
+        if kind == "vmm":
+            assert model._tables(tuple(KEYS), tuple(KEYS)).dense == []  # every context order looked up lazily
+        assert_same_decoding(model, random_cases(40, seed=30, unknown=kind != "attributes"))

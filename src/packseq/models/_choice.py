@@ -337,6 +337,9 @@ def softmax(scores: np.ndarray) -> np.ndarray:
     return w / w.sum()
 
 
+_max_at, _row_sum, _exp, _log = np.maximum.reduceat, np.add.reduce, np.exp, np.log
+"""The decoder's per-step ufuncs, bound once (each step calls them on a few dozen numbers)."""
+
 StepScorer = Callable[[int, np.ndarray, list[np.ndarray]], np.ndarray]
 """``score(t, copies, back) -> scores (B, K)``, a new array, for ``B`` partial orders at decoding step ``t``.
 
@@ -350,8 +353,8 @@ class Tables(ABC):
     """What a family precomputes for one set of candidate types and context names (cached per set)."""
 
     @abstractmethod
-    def scorer(self, progress: np.ndarray, distinct: bool) -> StepScorer:
-        """The step scorer when step ``t`` is at fill level ``progress[t]``.
+    def scorer(self, progress: np.ndarray, distinct: bool, width: int) -> StepScorer:
+        """The step scorer when step ``t`` is at fill level ``progress[t]``, for at most ``width`` beams.
 
         ``distinct``: every type has a single copy, so from step 1 on the object just placed has none left and
         a term that only changes its own type's score may be skipped (that score is ``-inf`` whatever it adds).
@@ -366,7 +369,8 @@ class ProgressTables(Tables):
     """``s = static + drift * (progress - 1/2) + transition[last] + same[last] + copies``.
 
     The score of the ranking and attribute families, summed in that order (so every score is the same float
-    as the term-by-term sum). The first two terms are computed for every step at once; ``same[last]`` is zero
+    as the term-by-term sum). The first two terms are computed for every step at once, one row per beam (an
+    addition of equal shapes is twice as fast as a broadcast one on arrays this small); ``same[last]`` is zero
     except in the last object's own column, so for a multiset of distinct objects it is skipped after step 0.
     """
 
@@ -378,15 +382,17 @@ class ProgressTables(Tables):
         own = np.arange(len(static))
         self.same = same * (np.arange(len(transition))[:, None] == own)
 
-    def scorer(self, progress: np.ndarray, distinct: bool) -> StepScorer:
+    def scorer(self, progress: np.ndarray, distinct: bool, width: int) -> StepScorer:
         """Look-ups of the last object's rows on top of the step's context-free scores."""
-        head = self.static + self.drift * (progress[:, None] - 0.5)
+        head = (self.static + self.drift * (progress[:, None] - 0.5))[:, None, :]
+        if head.size * width <= TABLE_CELLS:
+            head = np.repeat(head, width, axis=1)
         transition, same = self.transition, self.same
 
         def score(t: int, copies: np.ndarray, back: list[np.ndarray]) -> np.ndarray:
             last = back[0]
             s = transition.take(last, axis=0)
-            s += head[t]
+            s += head[t] if len(last) == width else head[t, : len(last)]
             if t == 0 or not distinct:
                 s += same.take(last, axis=0)
             s += copies
@@ -444,13 +450,14 @@ class ChoiceModel(OrderModel):
         self, objects: Sequence[str], history: Sequence[str]
     ) -> tuple[list[str], Tables, list[int], list[int]]:
         """Sorted distinct types, their tables, their copies, and the context indices of the recent history."""
-        left = Counter(objects)
-        types = tuple(sorted(left))
+        kinds = set(objects)
+        left = Counter(objects) if len(kinds) < len(objects) else None
+        types = tuple(sorted(kinds))
         depth = max(1, int(self.context_depth_))
         recent = list(history[-depth:])
-        extra = tuple(h for h in dict.fromkeys(recent) if h not in left)
+        extra = tuple(h for h in dict.fromkeys(recent) if h not in kinds)
         n = len(types)
-        back = [bisect_left(types, h) if h in left else n + extra.index(h) for h in reversed(recent)]
+        back = [bisect_left(types, h) if h in kinds else n + extra.index(h) for h in reversed(recent)]
         back += [n + len(extra)] * (depth - len(recent))
         cache = self._cached("tables", dict)
         key = (types, extra)
@@ -460,7 +467,8 @@ class ChoiceModel(OrderModel):
             if len(cache) >= self.CACHE_SIZE:
                 cache.clear()
             cache[key] = tables
-        return list(types), tables, [left[t] for t in types], back
+        copies = [1] * n if left is None else [left[t] for t in types]
+        return list(types), tables, copies, back
 
     def next_distribution(self, history: Sequence[str], remaining: Sequence[str]) -> dict[str, float]:
         """P(next = o) over the distinct remaining objects (positive, sums to 1)."""
@@ -468,7 +476,7 @@ class ChoiceModel(OrderModel):
             raise ModelError(f"{self.kind} model: next_distribution needs at least one remaining object")
         types, tables, copies, back = self._prepare(remaining, history)
         progress = np.array([len(history) / (len(history) + len(remaining))])
-        score = tables.scorer(progress, max(copies) == 1)
+        score = tables.scorer(progress, max(copies) == 1, 1)
         s = score(0, self._log_copies(max(copies))[np.array([copies])], [np.array([b]) for b in back])[0]
         p = np.maximum(softmax(s), 1e-300)
         p /= p.sum()
@@ -496,7 +504,7 @@ class ChoiceModel(OrderModel):
         most = max(copies)
         distinct = most == 1
         log_copies = self._log_copies(most)
-        score = tables.scorer(np.arange(done, done + total) / (done + total), distinct)
+        score = tables.scorer(np.arange(done, done + total) / (done + total), distinct, width)
         beam_of, pick_of, offsets = self._beam_indices(width, n_types)
         counts = np.array([copies])
         term = log_copies[counts]
@@ -510,8 +518,8 @@ class ChoiceModel(OrderModel):
             if total - t <= most and (distinct or np.count_nonzero(counts) == len(counts)):
                 break  # every beam has copies of one type left
             s = score(t, term, back)
-            s -= np.maximum.reduce(s, 1, None, None, True)
-            grown = np.log(np.add.reduce(np.exp(s), 1, None, None, True)) - s
+            s -= _max_at(s.reshape(-1), offsets[len(s)]).reshape(-1, 1)  # the max is exact in any order
+            grown = _log(_row_sum(_exp(s), 1, None, None, True)) - s
             grown += cost
             flat = grown.ravel()
             best = flat.argsort(kind="stable")[:width] if width > 1 else flat.argmin(keepdims=True)
@@ -519,6 +527,9 @@ class ChoiceModel(OrderModel):
             if (not distinct or len(s) * (total - t) < width) and value[-1] == np.inf:
                 keep = value < np.inf  # fewer than `width` extensions are possible
                 best, value = best[keep], value[keep]
+            steps.append(best.tolist())
+            if distinct and t == total - 2:
+                break  # every new beam has a single object left
             beam, pick = beam_of[best], pick_of[best]
             cost = value[:, None]
             if distinct:
@@ -529,7 +540,6 @@ class ChoiceModel(OrderModel):
                 counts.ravel()[offsets[len(best)] + pick] -= 1
                 term = log_copies[counts]
             back = [pick, *(b.take(beam) for b in back[:-1])] if deep else [pick]
-            steps.append(best.tolist())
         row = 0
         path: list[int] = []
         for cells in reversed(steps):

@@ -76,7 +76,7 @@ class BackoffTables(Tables):
         self.depth = depth
         self.vector = vector
 
-    def scorer(self, progress: np.ndarray, distinct: bool) -> StepScorer:
+    def scorer(self, progress: np.ndarray, distinct: bool, width: int) -> StepScorer:
         """Scores do not depend on the fill level: ``progress`` is not used."""
         base, dense, depth, vector = self.base, self.dense, self.depth, self.vector
         seen: dict[tuple[int, ...], np.ndarray] = {}
@@ -176,7 +176,7 @@ class VariableOrderMarkovModel(ChoiceModel):
     def _tables(self, types: tuple[str, ...], context: tuple[str, ...]) -> BackoffTables:
         n = len(self.vocabulary_)
         kinds = np.array([self.index_.get(c, n) for c in types])  # n: an unseen object (base 0, multipliers 1)
-        base = self._dense(0)[kinds]
+        base = self._cached("base", lambda: np.append(self.base_utility_, 0.0))[kinds]
         names = [*context, START]
         where = self._cached("where", lambda: {**self.index_, START: n})
         ctx = np.array([where.get(c, n + 1) for c in names])  # n + 1: a name the model never saw
@@ -201,16 +201,14 @@ class VariableOrderMarkovModel(ChoiceModel):
         """Order ``k``'s log-multipliers as one array over (context names..., object), built on first use.
 
         Axes of names have ``<start>`` at index ``n`` and a zero row ``n + 1`` for a name the model never saw;
-        the object axis a zero column ``n`` for an unseen object; absent entries are 0 (= log 1). Order 0 is
-        the base utilities with that extra 0. ``None`` when the array would exceed :data:`MODEL_CELLS`.
+        the object axis a zero column ``n`` for an unseen object; absent entries are 0 (= log 1). ``None`` when
+        the array would exceed :data:`MODEL_CELLS` (such contexts are then looked up as they are reached).
         """
         cache = self._cached("levels", dict)
         if k not in cache:
             n = len(self.vocabulary_)
             if (n + 2) ** k * (n + 1) > MODEL_CELLS:
                 cache[k] = None
-            elif k == 0:
-                cache[k] = np.append(self.base_utility_, 0.0)
             else:
                 table = np.zeros((n + 2,) * k + (n + 1,))
                 where = {**self.index_, START: n}
