@@ -7,14 +7,9 @@ than Fisher's and is the one the thesis used.
 
 Effect size is Cohen's h as Cohen (1988) defines it, ``h = 2·asin(√p1) − 2·asin(√p2)``. The thesis (eq. 3.7)
 prints it without the factor 2, but its reported value (h ≈ 0.86 for 15/17 vs 8/16) is Cohen's, with the 2.
-We report the signed value (positive when p1 > p2) and its magnitude. Power is statsmodels'
+We report the signed value (positive when p1 > p2) and its magnitude. Power uses statsmodels'
 ``NormalIndPower`` with that h, i.e. the normal approximation on the arcsine scale, which is how G*Power and
 Cohen's tables compute it.
-
-The z-test, the power and Holm's adjustment are closed formulas computed here with the standard library
-(tests check them against statsmodels' ``proportions_ztest``, ``NormalIndPower`` and ``multipletests``):
-importing statsmodels pulls in pandas and costs most of a second on every ``stats compare`` and
-``study report``. Only the exact tests need scipy, imported when :func:`compare` first runs.
 """
 
 from __future__ import annotations
@@ -29,6 +24,8 @@ from packseq.errors import InputError
 
 Alternative = Literal["two-sided", "greater", "less"]
 ALTERNATIVES: tuple[str, ...] = ("two-sided", "greater", "less")
+# statsmodels names the one-sided alternatives differently from scipy.
+_STATSMODELS_ALTERNATIVE = {"two-sided": "two-sided", "greater": "larger", "less": "smaller"}
 _PROPORTION = re.compile(r"^\s*(\d+)\s*/\s*(\d+)\s*$")
 
 __all__ = [
@@ -36,7 +33,6 @@ __all__ = [
     "Comparison",
     "cohens_h",
     "compare",
-    "holm",
     "magnitude",
     "n_per_group",
     "parse_proportion",
@@ -91,35 +87,18 @@ def magnitude(h: float) -> str:
     return "negligible"
 
 
-def _sf(x: float) -> float:
-    """Upper tail of the standard normal, accurate far out (1 - cdf would round tiny tails to 0)."""
-    return 0.5 * math.erfc(x / math.sqrt(2.0))
-
-
-def _cdf(x: float) -> float:
-    return 0.5 * math.erfc(-x / math.sqrt(2.0))
-
-
 def power(h: float, n1: int, n2: int, *, alpha: float = 0.05, alternative: str = "two-sided") -> float:
-    """Power of the two-proportion comparison with effect size ``h`` (signed) and groups of n1 and n2.
+    """Power of the two-proportion comparison with effect size ``h`` (signed) and groups of n1 and n2."""
+    from statsmodels.stats.power import NormalIndPower
 
-    As statsmodels' ``NormalIndPower().power(h, nobs1=n1, ratio=n2/n1)``: with ``n = 1/(1/n1 + 1/n2)``,
-    ``sf(z_{1-a} - h·√n)`` for ``greater``, ``cdf(z_a - h·√n)`` for ``less``, their sum at ``a = α/2``
-    for ``two-sided``.
-    """
     _check_alternative(alternative)
     _check_alpha(alpha)
     if n1 < 1 or n2 < 1:
         raise InputError(f"group sizes must be at least 1, got {n1} and {n2}")
-    shift = h * math.sqrt(1.0 / (1.0 / n1 + 1.0 / n2))
-    tail = alpha / 2 if alternative == "two-sided" else alpha
-    crit = NormalDist().inv_cdf(1.0 - tail)
-    value = 0.0
-    if alternative in ("two-sided", "greater"):
-        value += _sf(crit - shift)
-    if alternative in ("two-sided", "less"):
-        value += _cdf(-crit - shift)
-    return value
+    value = NormalIndPower().power(
+        effect_size=h, nobs1=n1, alpha=alpha, ratio=n2 / n1, alternative=_STATSMODELS_ALTERNATIVE[alternative]
+    )
+    return float(value)
 
 
 def n_per_group(
@@ -174,28 +153,15 @@ class Comparison:
 
 
 def _z_test(k1: int, n1: int, k2: int, n2: int, alternative: str) -> tuple[float, float]:
-    """Pooled two-proportion z-test (as statsmodels' ``proportions_ztest``). When the pooled proportion is 0
-    or 1 both groups are identical, the statistic is 0/0 and there is no evidence against H0: z = 0, p = 1."""
+    """Pooled two-proportion z-test (statsmodels). When the pooled proportion is 0 or 1 both groups are
+    identical, the statistic is 0/0 and there is no evidence against H0: report z = 0, p = 1."""
+    from statsmodels.stats.proportion import proportions_ztest
+
     pooled = (k1 + k2) / (n1 + n2)
     if pooled in (0.0, 1.0):
         return 0.0, 1.0
-    z = (k1 / n1 - k2 / n2) / math.sqrt(pooled * (1 - pooled) * (1 / n1 + 1 / n2))
-    if alternative == "greater":
-        return z, _sf(z)
-    if alternative == "less":
-        return z, _cdf(z)
-    return z, min(1.0, 2 * _sf(abs(z)))
-
-
-def holm(pvalues: list[float]) -> list[float]:
-    """Holm's step-down adjusted p-values, in the given order (as statsmodels' ``multipletests(method="holm")``)."""
-    m = len(pvalues)
-    adjusted = [0.0] * m
-    running = 0.0
-    for rank, i in enumerate(sorted(range(m), key=lambda j: pvalues[j])):
-        running = max(running, min(1.0, (m - rank) * pvalues[i]))
-        adjusted[i] = running
-    return adjusted
+    z, p = proportions_ztest([k1, k2], [n1, n2], alternative=_STATSMODELS_ALTERNATIVE[alternative])
+    return float(z), float(p)
 
 
 def compare(k1: int, n1: int, k2: int, n2: int, *, alternative: str = "two-sided", alpha: float = 0.05) -> Comparison:

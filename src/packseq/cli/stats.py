@@ -34,12 +34,11 @@ def compare_command(
 ) -> None:
     """Compare two proportions: z-test, Fisher, Boschloo, Cohen's h, power and the n for 80% power."""
     from packseq import stats
-    from packseq.cli._output import console, err_console, print_json
+    from packseq.cli._output import console, print_json
 
     k1, n1 = stats.parse_proportion(first)
     k2, n2 = stats.parse_proportion(second)
-    with err_console.status("exact tests (loading scipy) ..."):  # shown on a terminal only
-        result = stats.compare(k1, n1, k2, n2, alternative=alternative.value, alpha=alpha)
+    result = stats.compare(k1, n1, k2, n2, alternative=alternative.value, alpha=alpha)
     if as_json:
         print_json(result.to_dict())
         return

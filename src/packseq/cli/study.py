@@ -220,12 +220,11 @@ def report_command(
     as_json: bool = JSON,
 ) -> None:
     """Thesis Table 4.2 (judged human / computer per condition) and pairwise tests, h and power."""
-    from packseq.cli._output import console, err_console, print_json
+    from packseq.cli._output import console, print_json
     from packseq.study.report import build_report
     from packseq.study.store import StudyStore
 
-    with err_console.status("exact tests (loading scipy) ..."):  # shown on a terminal only
-        report = build_report(StudyStore(db), alternative=alternative.value, alpha=alpha, pairs=pair)
+    report = build_report(StudyStore(db), alternative=alternative.value, alpha=alpha, pairs=pair)
     if as_json:
         print_json(report)
         return

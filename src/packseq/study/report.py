@@ -41,6 +41,8 @@ def report_from_counts(
     pairs: Sequence[tuple[str, str]] | None = None,
 ) -> dict[str, Any]:
     """Table 4.2 and comparisons from ``{condition: {"human": k, "computer": m, ...}}`` (order kept)."""
+    from statsmodels.stats.multitest import multipletests
+
     conditions: dict[str, dict[str, Any]] = {}
     for name, c in counts.items():
         human, computer = int(c.get("human", 0)), int(c.get("computer", 0))
@@ -73,7 +75,7 @@ def report_from_counts(
         )
         comparisons.append({"a": a, "b": b, **result.to_dict()})
     if comparisons:
-        adjusted = stats.holm([c["boschloo_p"] for c in comparisons])
+        adjusted = multipletests([c["boschloo_p"] for c in comparisons], alpha=alpha, method="holm")[1]
         for comparison, p in zip(comparisons, adjusted, strict=True):
             comparison["boschloo_p_holm"] = float(p)
     return {
