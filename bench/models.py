@@ -120,22 +120,38 @@ def _old_vmm(self, types, context):
 OLD_SCORERS = {AttributeModel: _old_attributes, PlackettLuceModel: _old_ranking, VariableOrderMarkovModel: _old_vmm}
 
 
+def _old_prepare(self, objects, history):
+    types = sorted(set(objects))
+    depth = max(1, int(self.context_depth_))
+    recent = list(history[-depth:])
+    context = types + [h for h in dict.fromkeys(recent) if h not in set(types)]
+    where = {name: i for i, name in enumerate(context)}
+    back = [where[h] for h in reversed(recent)] + [len(context)] * (depth - len(recent))
+    return types, OLD_SCORERS[type(self)](self, types, context), np.asarray(back, dtype=np.int64)
+
+
+def old_next_distribution(self, history, remaining):
+    """``ChoiceModel.next_distribution`` before the speed-up."""
+    left = Counter(remaining)
+    types, scorer, back = _old_prepare(self, remaining, history)
+    counts = np.array([[left[t] for t in types]], dtype=float)
+    s = scorer(counts, back[None, :], len(history) / (len(history) + len(remaining)))[0]
+    w = np.exp(s - s.max())
+    p = np.maximum(w / w.sum(), 1e-300)
+    p /= p.sum()
+    return dict(zip(types, p.tolist(), strict=True))
+
+
 def old_order(self, objects, *, history=(), rng=None):
     """``ChoiceModel.order`` before the speed-up (bound to a model instance as its ``order``)."""
     if not objects:
         return []
     width = max(1, int(self.beam_width_))
     left = Counter(objects)
-    types = sorted(set(objects))
-    depth = max(1, int(self.context_depth_))
-    recent = list(history[-depth:])
-    context = types + [h for h in dict.fromkeys(recent) if h not in set(types)]
-    where = {name: i for i, name in enumerate(context)}
-    back0 = [where[h] for h in reversed(recent)] + [len(context)] * (depth - len(recent))
-    scorer = OLD_SCORERS[type(self)](self, types, context)
+    types, scorer, back0 = _old_prepare(self, objects, history)
     n_types, total, done = len(types), len(objects), len(history)
     counts = np.array([[left[t] for t in types]], dtype=float)
-    back = np.asarray(back0, dtype=np.int64)[None, :]
+    back = back0[None, :]
     logp = np.zeros(1)
     picks = np.zeros((1, 0), dtype=np.int64)
     for t in range(total):
@@ -271,6 +287,24 @@ def decode_table(repeats: int) -> float:
                 f"{kind:14s} {label:22s} {p50:9.3f} {p99:9.3f} {o50:8.3f} {o99:8.3f} {o50 / p50:15.1f}  "
                 f"{'yes' if same else 'NO'}"
             )
+    print()
+    print("next_distribution(history, remaining) of the shipped model, 1-30 mixed remaining, 0-3 placed before")
+    print(f"{'family':14s} {'p50 (us)':>9s} {'old p50':>8s} {'x faster':>9s}  same values (1e-12)")
+    keys = list(CATALOGUE.keys)
+    for kind in CHOICE:
+        family = model.families[kind]
+        new, old, same = [], [], True
+        for objects in requests(rng, repeats, "mixed"):
+            history = rng.choice(keys, size=int(rng.integers(0, 4))).tolist()
+            t = time.perf_counter()
+            got = family.next_distribution(history, objects)
+            new.append(time.perf_counter() - t)
+            t = time.perf_counter()
+            want = old_next_distribution(family, history, objects)
+            old.append(time.perf_counter() - t)
+            same &= list(got) == list(want) and np.allclose(list(got.values()), list(want.values()), atol=1e-12)
+        p50, o50 = ms(new, 50) * 1000, ms(old, 50) * 1000
+        print(f"{kind:14s} {p50:9.0f} {o50:8.0f} {o50 / p50:9.1f}  {'yes' if same else 'NO'}")
     return worst
 
 

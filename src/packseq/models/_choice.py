@@ -352,6 +352,10 @@ type with no copy left (which so scores ``-inf``); the family adds it where its 
 class Tables(ABC):
     """What a family precomputes for one set of candidate types and context names (cached per set)."""
 
+    def row(self, progress: float, copies: np.ndarray, back: list[int]) -> np.ndarray:
+        """The scores ``(K,)`` of one partial order at fill level ``progress`` (``copies``: shape ``(K,)``)."""
+        return self.scorer(np.array([progress]), False, 1)(0, copies[None, :], [np.array([b]) for b in back])[0]
+
     @abstractmethod
     def scorer(self, progress: np.ndarray, distinct: bool, width: int) -> StepScorer:
         """The step scorer when step ``t`` is at fill level ``progress[t]``, for at most ``width`` beams.
@@ -379,26 +383,45 @@ class ProgressTables(Tables):
         self.drift = drift
         self.transition = transition
         """``(C + 1, K)``: the row of each context index (the last row is ``<start>``)."""
-        own = np.arange(len(static))
-        self.same = same * (np.arange(len(transition))[:, None] == own)
+        self.same = same
+        self._same_rows: np.ndarray | None = None
+
+    @property
+    def same_rows(self) -> np.ndarray:
+        """``same[j]``: the same-object bonus in context ``j``'s own column, zero elsewhere (built when needed)."""
+        if self._same_rows is None:
+            own = np.arange(len(self.static))
+            self._same_rows = self.same * (np.arange(len(self.transition))[:, None] == own)
+        return self._same_rows
 
     def scorer(self, progress: np.ndarray, distinct: bool, width: int) -> StepScorer:
         """Look-ups of the last object's rows on top of the step's context-free scores."""
         head = (self.static + self.drift * (progress[:, None] - 0.5))[:, None, :]
         if head.size * width <= TABLE_CELLS:
             head = np.repeat(head, width, axis=1)
-        transition, same = self.transition, self.same
+        transition, n_types = self.transition, len(self.static)
 
         def score(t: int, copies: np.ndarray, back: list[np.ndarray]) -> np.ndarray:
             last = back[0]
             s = transition.take(last, axis=0)
             s += head[t] if len(last) == width else head[t, : len(last)]
-            if t == 0 or not distinct:
-                s += same.take(last, axis=0)
+            # after <start> or an object not in the set, the bonus row is all zeros and adding it changes nothing
+            if not distinct or (t == 0 and last[0] < n_types):
+                s += self.same_rows.take(last, axis=0)
             s += copies
             return s
 
         return score
+
+    def row(self, progress: float, copies: np.ndarray, back: list[int]) -> np.ndarray:
+        """The scores of one partial order (``next_distribution``): the same sum, on vectors."""
+        s = self.static + self.drift * (progress - 0.5)
+        last = back[0]
+        s += self.transition[last]
+        if last < len(self.static):
+            s += self.same_rows[last]
+        s += copies
+        return s
 
 
 class ChoiceModel(OrderModel):
@@ -475,9 +498,8 @@ class ChoiceModel(OrderModel):
         if not remaining:
             raise ModelError(f"{self.kind} model: next_distribution needs at least one remaining object")
         types, tables, copies, back = self._prepare(remaining, history)
-        progress = np.array([len(history) / (len(history) + len(remaining))])
-        score = tables.scorer(progress, max(copies) == 1, 1)
-        s = score(0, self._log_copies(max(copies))[np.array([copies])], [np.array([b]) for b in back])[0]
+        progress = len(history) / (len(history) + len(remaining))
+        s = tables.row(progress, self._log_copies(max(copies))[copies], back)
         p = np.maximum(softmax(s), 1e-300)
         p /= p.sum()
         return dict(zip(types, p.tolist(), strict=True))

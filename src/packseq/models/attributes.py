@@ -172,14 +172,14 @@ class AttributeModel(ChoiceModel):
         return float(self.features_[i] @ self.weights_ + self.residual_[i])
 
     def _tables(self, types: tuple[str, ...], context: tuple[str, ...]) -> ProgressTables:
-        known = self._cached("known", dict)  # name -> row of the object in the model (None: no attributes)
+        known = self._cached("known", dict)  # name -> (row of the object, its shape), None: no attributes
         if len(known) > 10_000:  # names come from requests: keep the map bounded
             known.clear()
         for c in context:  # `types` come first in `context`
             if c not in known:
                 key = self.table_.key(c)
-                known[c] = None if key is None else self.index_[key]
-        idx = np.array([known[c] if known[c] is not None else self.index_[self._key(c)] for c in types])
+                known[c] = None if key is None else (self.index_[key], int(self.shape_of_[self.index_[key]]))
+        idx = np.array([known[c][0] if known[c] is not None else self.index_[self._key(c)] for c in types])
         phi = self.features_[idx]
         n_shapes = len(self.shapes_)
         # rows of the shape-transition table: each context object's shape, then a zero row for an object
@@ -190,7 +190,7 @@ class AttributeModel(ChoiceModel):
                 [self.shape_transition_[:n_shapes], np.zeros((1, n_shapes)), self.shape_transition_[n_shapes]]
             ),
         )
-        rows = [n_shapes if known[c] is None else int(self.shape_of_[known[c]]) for c in context]
+        rows = [n_shapes if known[c] is None else known[c][1] for c in context]
         rows.append(n_shapes + 1)
         return ProgressTables(
             static=phi @ self.weights_ + self.residual_[idx],

@@ -76,6 +76,13 @@ class BackoffTables(Tables):
         self.depth = depth
         self.vector = vector
 
+    def row(self, progress: float, copies: np.ndarray, back: list[int]) -> np.ndarray:
+        """The scores of one partial order (``next_distribution``): the same sum, on vectors."""
+        s = self.base + copies
+        for k in range(1, self.depth + 1):
+            s += self.dense[k - 1][tuple(back[:k])] if k <= len(self.dense) else self.vector(tuple(back[:k]))
+        return s
+
     def scorer(self, progress: np.ndarray, distinct: bool, width: int) -> StepScorer:
         """Scores do not depend on the fill level: ``progress`` is not used."""
         base, dense, depth, vector = self.base, self.dense, self.depth, self.vector
