@@ -259,17 +259,21 @@ def time_plans(planner: Planner, family: models.base.OrderModel, batch: list[lis
 
 
 def decode_table(repeats: int) -> float:
-    """``Planner.plan`` with each choice family of the shipped model, current vs old decoder; worst p50 (ms)."""
+    """``Planner.plan`` with each choice family of the shipped model, current vs old decoder.
+
+    Returns the p50 (ms) of 24-object ``attributes`` plans. ``min`` is the fastest request: what an idle
+    machine gives (the percentiles move with whatever else runs; the ratio much less).
+    """
     model = load_model(None)
     rng = np.random.default_rng(2)
-    print(f"Planner(load_model(None), method=...).plan, {repeats} requests each, current vs old decoder")
+    print(f"Planner(load_model(None), method=...).plan, {repeats} requests each, current vs old decoder (ms)")
     print(
-        f"{'family':14s} {'requests':22s} {'p50 (ms)':>9s} {'p99 (ms)':>9s} {'old p50':>8s} {'old p99':>8s}"
-        f" {'x faster (p50)':>15s}  same plans"
+        f"{'family':14s} {'requests':21s} {'min':>6s} {'p50':>6s} {'p99':>6s} {'old min':>8s} {'old p50':>8s}"
+        f" {'old p99':>8s} {'x faster (p50)':>15s}  same plans"
     )
-    worst = 0.0
+    target = 0.0
     for kind in CHOICE:
-        planner = Planner(model, method=kind, max_length=None)
+        planner = Planner(model, method=kind)
         family = model.families[kind]
         for label, batch_kind, cold in (
             ("24 objects", "24", False),
@@ -280,12 +284,12 @@ def decode_table(repeats: int) -> float:
             for objects in batch[:20]:  # warm up both decoders (and the cache when it is used)
                 planner.plan(objects)
             new, old, same = time_plans(planner, family, batch, cold=cold)
-            p50, p99, o50, o99 = ms(new, 50), ms(new, 99), ms(old, 50), ms(old, 99)
-            if batch_kind == "24":
-                worst = max(worst, p50) if kind == "attributes" else worst
+            p50, o50 = ms(new, 50), ms(old, 50)
+            if kind == "attributes" and batch_kind == "24":
+                target = p50
             print(
-                f"{kind:14s} {label:22s} {p50:9.3f} {p99:9.3f} {o50:8.3f} {o99:8.3f} {o50 / p50:15.1f}  "
-                f"{'yes' if same else 'NO'}"
+                f"{kind:14s} {label:21s} {ms(new, 0):6.3f} {p50:6.3f} {ms(new, 99):6.3f} {ms(old, 0):8.3f}"
+                f" {o50:8.3f} {ms(old, 99):8.3f} {o50 / p50:15.1f}  {'yes' if same else 'NO'}"
             )
     print()
     print("next_distribution(history, remaining) of the shipped model, 1-30 mixed remaining, 0-3 placed before")
@@ -305,7 +309,7 @@ def decode_table(repeats: int) -> float:
             same &= list(got) == list(want) and np.allclose(list(got.values()), list(want.values()), atol=1e-12)
         p50, o50 = ms(new, 50) * 1000, ms(old, 50) * 1000
         print(f"{kind:14s} {p50:9.0f} {o50:8.0f} {o50 / p50:9.1f}  {'yes' if same else 'NO'}")
-    return worst
+    return target
 
 
 def main() -> None:
