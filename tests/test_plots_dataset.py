@@ -18,6 +18,7 @@ from packseq.plots import DurationsDisplay, OrientationsDisplay, PlacementsDispl
 from test_plots_support import (
     HALF_LENGTH_M,
     HALF_WIDTH_M,
+    assert_clean_layout,
     assert_png_not_blank,
     assert_svg_not_blank,
     durations_from_files,
@@ -169,6 +170,7 @@ def test_placements_synthetic_all_objects(synthetic: Path, tmp_path: Path) -> No
     assert len(display.axes_) == len(present) and all(ax.get_visible() for ax in display.axes_)
     hidden = [ax for ax in display.figure_.axes if not ax.get_visible()]
     assert len(hidden) == -len(present) % 4  # the empty cells of the last row, not listed in axes_
+    assert_clean_layout(display.figure_)
     assert_png_not_blank(display.save(tmp_path / "p.png", dpi=DPI))
 
 

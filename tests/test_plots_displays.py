@@ -23,7 +23,7 @@ def _displays(ds: Dataset) -> dict[str, tuple[object, int]]:
     return {
         "durations": (DurationsDisplay.from_dataset(ds), 2),  # histogram, duration against objects
         "placements, one object": (PlacementsDisplay.from_dataset(ds, objects=objects[:1]), 1),
-        "placements, every object": (PlacementsDisplay.from_dataset(ds), len(objects)),  # a last row not full
+        "placements, five objects": (PlacementsDisplay.from_dataset(ds, objects=objects[:5]), 5),  # 4 + 1 of 8
         "orientations": (OrientationsDisplay.from_dataset(ds, objects=objects[:2]), 2 * 3),  # X, Y, Z per object
         "sweep": (SweepDisplay.from_sequences(ds.orders(), "0.1:0.5:0.1"), 3),  # (a), (b), (c); the twin is no panel
         "study": (StudyDisplay.from_report(report), 1),
@@ -31,7 +31,7 @@ def _displays(ds: Dataset) -> dict[str, tuple[object, int]]:
 
 
 def test_every_display_lists_its_panels_alike(dataset: Dataset) -> None:
-    assert len({o for s in dataset for o in s.order}) % 4, "want small multiples with a last row not full"
+    assert len({o for s in dataset for o in s.order}) >= 5, "want small multiples with a last row not full"
     for name, (display, panels) in _displays(dataset).items():
         assert display.plot() is display, name
         assert isinstance(display.axes_, list), f"{name}: axes_ is {type(display.axes_).__name__}"

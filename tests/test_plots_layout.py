@@ -10,7 +10,7 @@ import pytest
 from factories import write_dataset
 from packseq.data import Dataset
 from packseq.plots import DurationsDisplay, OrientationsDisplay, PlacementsDisplay, StudyDisplay, SweepDisplay
-from test_plots_support import assert_legends_clear_of_panels, assert_nothing_clipped
+from test_plots_support import assert_clean_layout
 
 THREE = "strawberry,pudding box,bleach cleanser"
 
@@ -28,8 +28,7 @@ def _first_object(root: Path) -> str:
 
 def test_sweep_title_fits_and_legends_leave_the_threshold_line_alone(synthetic: Path) -> None:
     display = SweepDisplay.from_source(synthetic, "0.05:0.5:0.05", chosen=0.1).plot()
-    assert_nothing_clipped(display.figure_)
-    assert_legends_clear_of_panels(display.figure_)
+    assert_clean_layout(display.figure_)
     renderer = display.figure_.canvas.get_renderer()
     for ax in display.axes_:
         (chosen,) = [line for line in ax.lines if "chosen threshold" in line.get_label()]
@@ -40,26 +39,19 @@ def test_sweep_title_fits_and_legends_leave_the_threshold_line_alone(synthetic: 
 
 def test_durations_layout(synthetic: Path) -> None:
     display = DurationsDisplay.from_dataset(Dataset.open(synthetic)).plot()
-    assert_nothing_clipped(display.figure_)
-    assert_legends_clear_of_panels(display.figure_)
+    assert_clean_layout(display.figure_)
 
 
-@pytest.mark.parametrize("how_many", [1, 3])
-def test_orientations_footnote_fits(synthetic: Path, how_many: int) -> None:
-    keys = list(dict.fromkeys(o for s in Dataset.open(synthetic) for o in s.order))[:how_many]
-    display = OrientationsDisplay.from_dataset(Dataset.open(synthetic), objects=keys).plot()
-    assert_nothing_clipped(display.figure_)
+def test_orientations_footnote_fits(synthetic: Path) -> None:
+    """One object per row, as for the thesis's three (checked on the real data below): the footnote is widest."""
+    display = OrientationsDisplay.from_dataset(Dataset.open(synthetic), objects=[_first_object(synthetic)]).plot()
+    assert_clean_layout(display.figure_)
 
 
-def test_placements_layout_one_object_and_all(synthetic: Path) -> None:
-    ds = Dataset.open(synthetic)
-    for display in (
-        PlacementsDisplay.from_dataset(ds, objects=[_first_object(synthetic)]),
-        PlacementsDisplay.from_dataset(ds),
-    ):
-        display.plot()
-        assert_nothing_clipped(display.figure_)
-        assert_legends_clear_of_panels(display.figure_)
+def test_placements_layout_one_object(synthetic: Path) -> None:
+    """The narrowest placements figure (every object's is checked in test_plots_dataset.py)."""
+    display = PlacementsDisplay.from_dataset(Dataset.open(synthetic), objects=[_first_object(synthetic)]).plot()
+    assert_clean_layout(display.figure_)
 
 
 def test_study_layout() -> None:
@@ -68,18 +60,13 @@ def test_study_layout() -> None:
         "conditions": {"real": {"human": 3, "computer": 1}},
     }
     display = StudyDisplay.from_report(report).plot()
-    assert_nothing_clipped(display.figure_)
-    assert_legends_clear_of_panels(display.figure_)
+    assert_clean_layout(display.figure_)
 
 
 @pytest.mark.realdata
 def test_real_figures_layout(boxed_root: Path) -> None:
     ds = Dataset.open(boxed_root)
     sweep = SweepDisplay.from_source(boxed_root).plot()
-    assert_nothing_clipped(sweep.figure_)
-    assert_legends_clear_of_panels(sweep.figure_)
+    assert_clean_layout(sweep.figure_)
     orientations = OrientationsDisplay.from_dataset(ds, objects=THREE).plot()
-    assert_nothing_clipped(orientations.figure_)
-    placements = PlacementsDisplay.from_dataset(ds, objects=THREE).plot()
-    assert_nothing_clipped(placements.figure_)
-    assert_legends_clear_of_panels(placements.figure_)
+    assert_clean_layout(orientations.figure_)

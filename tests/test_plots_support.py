@@ -101,9 +101,15 @@ def _drawn(fig):
     return canvas.get_renderer()
 
 
-def assert_nothing_clipped(fig, *, tolerance_px: float = 0.5) -> None:
-    """Everything drawn — each panel with its ticks, labels, title and legend, and the figure's own title, notes
-    and legends — lies inside the figure's edges (matplotlib's tight boxes of what is actually drawn)."""
+def assert_clean_layout(fig, *, legends_clear: bool = True, tolerance_px: float = 0.5) -> None:
+    """Draw ``fig`` once as it is saved and check its layout.
+
+    Nothing is cut: everything drawn — each panel with its ticks, labels, title and legend, and the figure's own
+    title, notes and legends — lies inside the figure's edges (matplotlib's tight boxes of what is drawn).
+    With ``legends_clear``, no legend covers a panel's plotting area (so no curve or marked line runs through one).
+    """
+    from matplotlib.legend import Legend
+
     renderer = _drawn(fig)
     parts = [(f"panel {i} {ax.get_title()!r}", ax.get_tightbbox(renderer)) for i, ax in enumerate(fig.axes)]
     parts += [(f"text {t.get_text()!r}", t.get_window_extent(renderer)) for t in fig.texts if t.get_text()]
@@ -120,13 +126,8 @@ def assert_nothing_clipped(fig, *, tolerance_px: float = 0.5) -> None:
         if box is not None and not inside(box)
     ]
     assert not cut, f"cut at the edge of the {width:.0f} x {height:.0f} px figure: {cut}"
-
-
-def assert_legends_clear_of_panels(fig) -> None:
-    """No legend covers any panel's plotting area (so no curve or marked line runs through one)."""
-    from matplotlib.legend import Legend
-
-    renderer = _drawn(fig)
+    if not legends_clear:
+        return
     panels = [ax for ax in fig.axes if ax.get_visible()]
     for legend in fig.findobj(Legend):
         box = legend.get_window_extent(renderer)

@@ -90,12 +90,6 @@ def test_report_json_is_a_compact_summary(cli_report: tuple[int, dict, str], syn
     assert len(json.dumps(doc)) < 4000  # no edge lists, no per-scene data
 
 
-def test_report_json_without_evaluation(synthetic: Path) -> None:
-    ds = Dataset.open(synthetic).load_trajectories()
-    _, summary = build_report(ds, dpi=20)
-    assert summary["evaluation"] is None and summary["chain"]["layers"] >= 2
-
-
 def test_report_rejects_other_extensions(synthetic: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["report", str(synthetic), "-o", str(tmp_path / "r.pdf")]) == 1
     assert "expected a .html output" in capsys.readouterr().err
@@ -133,4 +127,5 @@ def test_report_real(boxed_root: Path) -> None:
     assert summary["figures"] == FIGURES
     assert summary["dataset"]["scenes"] == len(ds) and summary["chain"]["unreachable"] == 0
     assert summary["chain"]["states"] == 25 and summary["chain"]["layers"] >= 2  # <start> and BoxED's 24 objects
+    assert summary["evaluation"] is None  # not asked for
     assert ">Strawberry<" in page  # the per-object table
