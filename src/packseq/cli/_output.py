@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 import orjson
@@ -10,6 +12,9 @@ from rich.console import Console
 
 console = Console()
 err_console = Console(stderr=True)
+
+Advance = Callable[..., None]
+"""``advance(n, description=None)``: what :func:`progress` yields."""
 
 
 def _default(obj: Any) -> Any:
@@ -38,3 +43,31 @@ def print_json(obj: Any, *, indent: bool = True) -> None:
     """Write one JSON document to stdout."""
     sys.stdout.buffer.write(dumps(obj, indent=indent) + b"\n")
     sys.stdout.buffer.flush()
+
+
+@contextmanager
+def progress(description: str, total: int, enabled: bool = True) -> Iterator[Advance | None]:
+    """A rich progress bar on stderr, so stdout stays clean for ``--json`` and pipes; yields ``advance``.
+
+    ``advance(n, description=None)`` moves the bar by ``n`` (and may relabel it). Only on a terminal: a
+    transient bar on a file or pipe would leave a stray empty line in it. Yields ``None`` when disabled.
+    """
+    if not enabled or total <= 0 or not err_console.is_terminal:
+        yield None
+        return
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    with Progress(
+        TextColumn("{task.description:<40}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=err_console,
+        transient=True,
+    ) as bar:
+        task = bar.add_task(description, total=total)
+
+        def advance(n: int = 1, description: str | None = None) -> None:
+            bar.update(task, advance=n, description=description)
+
+        yield advance

@@ -9,13 +9,12 @@ packseq data check ../shared/boxed/Dataset                 # what the loader ski
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import typer
 
+from packseq.cli._output import progress
 from packseq.errors import InputError
 
 if TYPE_CHECKING:
@@ -29,31 +28,6 @@ JSON = typer.Option(False, "--json", help="Print JSON.")
 EXPORT_FORMATS = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}
 
 
-@contextmanager
-def _progress(description: str, total: int, enabled: bool) -> Iterator[Callable[[int], None] | None]:
-    """A rich progress bar on stderr, so stdout stays clean for ``--json`` and pipes.
-
-    Only on a terminal: a transient bar on a file or pipe would leave a stray empty line in it.
-    """
-    from packseq.cli._output import err_console
-
-    if not enabled or total == 0 or not err_console.is_terminal:
-        yield None
-        return
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    with Progress(
-        TextColumn(description),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        console=err_console,
-        transient=True,
-    ) as bar:
-        task = bar.add_task(description, total=total)
-        yield lambda n: bar.update(task, advance=n)
-
-
 def _open_with_trajectories(root: Path, skip_invalid: bool, show_progress: bool, strict: bool = False) -> Dataset:
     from packseq.cli._output import err_console
     from packseq.data import Dataset
@@ -61,7 +35,7 @@ def _open_with_trajectories(root: Path, skip_invalid: bool, show_progress: bool,
     with err_console.status(f"opening {root} ..."):
         ds = Dataset.open(root, skip_invalid=skip_invalid)
     total = sum(len(s.placements) for s in ds)
-    with _progress("reading trajectories", total, show_progress) as bar:
+    with progress("reading trajectories", total, show_progress) as bar:
         return ds.load_trajectories(skip_invalid=skip_invalid, progress=bar, strict=strict)
 
 

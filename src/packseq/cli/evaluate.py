@@ -8,39 +8,13 @@ packseq evaluate Dataset --unseen
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from pathlib import Path
 
 import typer
 
+from packseq.cli._output import progress as progress_bar
 from packseq.errors import InputError
-
-
-@contextmanager
-def _progress(total: int, enabled: bool) -> Iterator[Callable[[str, int], None] | None]:
-    """A rich progress bar on stderr (stdout stays clean for ``--json``)."""
-    if not enabled:
-        yield None
-        return
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    from packseq.cli._output import err_console
-
-    with Progress(
-        TextColumn("{task.description:<48}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        console=err_console,
-        transient=True,
-    ) as bar:
-        task = bar.add_task("evaluating", total=total)
-
-        def advance(description: str, step: int) -> None:
-            bar.update(task, advance=step, description=description)
-
-        yield advance
 
 
 def _write_report(path: Path, text: str) -> None:
@@ -114,8 +88,10 @@ def evaluate_command(
 
     if unseen:
         n_objects = len({o for f in splits for s in f.test for o in s.order})
-        with _progress((n_objects + 1) * len(splits) * len(names), progress) as bar:
-            found = evaluation.evaluate_unseen(splits, names, seed=seed, chain_options=chain_options, progress=bar)
+        with progress_bar("evaluating", (n_objects + 1) * len(splits) * len(names), progress) as bar:
+            found = evaluation.evaluate_unseen(
+                splits, names, seed=seed, chain_options=chain_options, progress=_relabel(bar)
+            )
         if report is not None:
             _write_report(report, md.unseen_markdown(found, dataset=label))
         if as_json:
@@ -131,8 +107,8 @@ def evaluate_command(
         console.print(f"{found.seconds:.1f} s; per-object tables with --report FILE.md or --json")
         return
 
-    with _progress(len(splits) * len(names), progress) as bar:
-        result = evaluation.evaluate(splits, names, seed=seed, chain_options=chain_options, progress=bar)
+    with progress_bar("evaluating", len(splits) * len(names), progress) as bar:
+        result = evaluation.evaluate(splits, names, seed=seed, chain_options=chain_options, progress=_relabel(bar))
     if report is not None:
         _write_report(report, md.evaluation_markdown(result, dataset=label, design=design))
     if as_json:
@@ -150,3 +126,10 @@ def evaluate_command(
 def register(app: typer.Typer) -> None:
     """Add this module's commands to the root app."""
     app.command("evaluate")(evaluate_command)
+
+
+def _relabel(advance: Callable[..., None] | None) -> Callable[[str, int], None] | None:
+    """The evaluation's ``progress(description, step)`` callback on a shared progress bar."""
+    if advance is None:
+        return None
+    return lambda description, step: advance(step, description)

@@ -14,13 +14,12 @@ The image format follows the output's extension (.png or .svg; .dot too for the 
 from __future__ import annotations
 
 import sys
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import typer
 
+from packseq.cli._output import progress
 from packseq.errors import InputError
 
 plot_app = typer.Typer(name="plot", help="Figures of the dataset, the model and the study.", no_args_is_help=True)
@@ -33,28 +32,6 @@ OBJECTS = typer.Option(
     None, "--objects", help="Comma-separated object names (default: every object, as small multiples)."
 )
 DATASET = typer.Argument(..., help="A BoxED folder (one sub-folder per scene).")
-
-
-@contextmanager
-def _progress(description: str, total: int, enabled: bool) -> Iterator[Callable[[int], None] | None]:
-    """A rich progress bar on stderr (stdout stays clean for ``--json``)."""
-    if not enabled:
-        yield None
-        return
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    from packseq.cli._output import err_console
-
-    with Progress(
-        TextColumn(description),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        console=err_console,
-        transient=True,
-    ) as bar:
-        task = bar.add_task(description, total=total)
-        yield lambda n: bar.update(task, advance=n)
 
 
 def _open(root: Path, skip_invalid: bool) -> Any:
@@ -105,7 +82,7 @@ def durations_command(
     _check_output(output)
     ds = _open(dataset, skip_invalid)
     total = sum(len(s.placements) for s in ds)
-    with _progress("reading trajectories", total, not as_json) as bar:
+    with progress("reading trajectories", total, not as_json) as bar:
         display = DurationsDisplay.from_dataset(ds, skip_invalid=skip_invalid, progress=bar)
     _finish(
         display,
@@ -332,7 +309,7 @@ def report_command(
         raise InputError(f"--figures {figures!r}: expected png or svg")
     ds = _open(dataset, skip_invalid)
     total = sum(len(s.placements) for s in ds)
-    with _progress("reading trajectories", total, not as_json) as bar:
+    with progress("reading trajectories", total, not as_json) as bar:
         ds = ds.load_trajectories(skip_invalid=skip_invalid, progress=bar)
     chain_model = None
     if model is not None:
@@ -368,24 +345,10 @@ def _evaluate(dataset: Path, folds: int, methods: str | None, skip_invalid: bool
 
     names = evaluation.resolve_methods(methods)
     splits = evaluation.grouped_folds(api.load_scenes(dataset, skip_invalid=skip_invalid), folds, seed=0)
-    if not show:
-        return evaluation.evaluate(splits, names, seed=0).to_json()
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from packseq.cli._output import err_console
-
-    with Progress(
-        TextColumn("{task.description:<40}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        console=err_console,
-        transient=True,
-    ) as bar:
-        task = bar.add_task("evaluating", total=len(splits) * len(names))
-        result = evaluation.evaluate(
-            splits, names, seed=0, progress=lambda d, n: bar.update(task, advance=n, description=d)
-        )
+    with progress("evaluating", len(splits) * len(names), show) as bar:
+        relabel = None if bar is None else (lambda d, n: bar(n, d))
+        result = evaluation.evaluate(splits, names, seed=0, progress=relabel)
     return result.to_json()
 
 
