@@ -167,14 +167,14 @@ def run_phase(
     )
 
 
-def in_process_plan(repeat: int) -> tuple[float, float]:
+def in_process_plan(repeat: int, method: str | None) -> tuple[float, float]:
     """p50 and p99 (ms) of ``Planner.plan`` on the 24 objects, as the server calls it."""
     import gc
 
     from packseq.modelfile import load_model
     from packseq.planner import Planner
 
-    planner = Planner(load_model(None))
+    planner = Planner(load_model(None), method=method)
     planner.plan(OBJECTS_24)
     gc.collect()
     gc.freeze()  # as the server does after start-up: gen-2 collections then skip the model
@@ -212,6 +212,7 @@ def start_server(workers: int, port: int) -> tuple[subprocess.Popen[bytes], set[
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--method", default=None, help="planning method in every request (default: the model's)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--requests", type=int, default=4000, help="requests per phase")
     parser.add_argument("--concurrency", type=int, default=8, help="connections in the throughput phase")
@@ -231,8 +232,10 @@ def main(argv: list[str] | None = None) -> int:
     port = free_port()
     rng = random.Random(0)
 
+    options = {} if args.method is None else {"method": args.method}
+
     def plan_request(objects: list[str]) -> bytes:
-        return request_bytes("POST", "/v1/plan", json.dumps({"objects": objects}).encode(), port)
+        return request_bytes("POST", "/v1/plan", json.dumps({"objects": objects, **options}).encode(), port)
 
     def shuffled() -> list[str]:
         return rng.sample(OBJECTS_24, len(OBJECTS_24))
@@ -247,7 +250,7 @@ def main(argv: list[str] | None = None) -> int:
     phases: list[Phase] = []
     try:
         # check the answer once, properly
-        answer = httpx.post(f"http://127.0.0.1:{port}/v1/plan", json={"objects": OBJECTS_24}).json()
+        answer = httpx.post(f"http://127.0.0.1:{port}/v1/plan", json={"objects": OBJECTS_24, **options}).json()
         if sorted(answer["plan"]) != sorted(OBJECTS_24):
             raise SystemExit(f"/v1/plan did not order the 24 objects: {answer}")
         for route, (raws, warm) in routes.items():
@@ -260,12 +263,13 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         proc.terminate()
         proc.wait(20)
-    in_p50, in_p99 = in_process_plan(2000)
+    in_p50, in_p99 = in_process_plan(2000, args.method)
 
     by = {(p.route, p.phase): p for p in phases}
     health_lat, health_tp = by[(HEALTH, "latency")], by[(HEALTH, "throughput")]
     summary: dict = {
         "workers": args.workers,
+        "method": args.method,
         "load_average_1min": round(os.getloadavg()[0], 2),
         "niceness": os.nice(0),
         "concurrency": args.concurrency,
@@ -289,7 +293,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(summary, indent=2))
         return 0
-    print(f"packseq serve on 127.0.0.1, {args.workers} worker(s); /v1/plan with the 24 BoxED objects, Beam-3")
+    method = args.method or "the model's default (attributes)"
+    print(f"packseq serve on 127.0.0.1, {args.workers} worker(s); /v1/plan with the 24 BoxED objects, method {method}")
     load = os.getloadavg()[0]
     print(
         f"  machine: {os.cpu_count()} cores, load average {load:.2f} at the end (other processes skew p99 and "

@@ -50,7 +50,7 @@ def serve(
 
     from packseq.errors import InputError
     from packseq.modelfile import load_model
-    from packseq.server.app import create_app, freeze_startup_objects
+    from packseq.server.app import create_app, freeze_startup_objects, single_threaded_blas
     from packseq.server.settings import Settings
 
     if study is not None and not study.exists():
@@ -78,6 +78,7 @@ def serve(
         common = {"host": host, "port": port, "log_level": log_level, "access_log": access_log}
         if workers == 1:
             app = create_app(loaded, settings=settings)
+            single_threaded_blas()
             freeze_startup_objects()
             uvicorn.run(app, **common)
         else:

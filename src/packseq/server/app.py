@@ -113,8 +113,21 @@ def _mount(app: FastAPI, router: APIRouter, dependencies: list[Any]) -> None:
 def create_app_from_env() -> FastAPI:
     """The app for one uvicorn worker, configured by ``PACKSEQ_*`` environment variables."""
     app = create_app(settings=Settings.from_env())
+    single_threaded_blas()
     freeze_startup_objects()
     return app
+
+
+def single_threaded_blas() -> None:
+    """One BLAS thread per server process: the workers are the parallelism, and the models' arrays are tiny.
+
+    A multi-threaded OpenBLAS in each of two workers on two cores spins threads against each other; measured
+    by ``bench/serve.py`` with new 24-object plans: 889 requests/s, 1,161 with one BLAS thread. For a server
+    process only; a library call must not change the process's thread pools.
+    """
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(limits=1, user_api="blas")
 
 
 def freeze_startup_objects() -> None:
