@@ -101,7 +101,7 @@ def batch_seconds(lines: list[str], tmp: Path) -> tuple[float, float]:
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run(
-        [sys.executable, "-m", "packseq.cli.main", "plan", "--batch", str(path)],
+        [sys.executable, "-m", "packseq.cli.main", "plan", "--method", "beam-3", "--batch", str(path)],
         check=True,
         stdout=subprocess.DEVNULL,
     )
