@@ -7,7 +7,7 @@ and ``--unseen`` stay quick; a 24-object ``Planner(method="attributes").plan`` a
 (``attributes`` is the default method of ``packseq plan`` and of the service, whose budget is p99 < 5 ms per
 request including HTTP). Two baselines, measured in the same run: for fitting, the ``position`` family (sorting
 by mean position: the cheapest thing that uses the data); for decoding, the choice families' previous decoder
-(below, as it was: every step rebuilds every beam's scores from the parameters and concatenates the paths),
+(`tests/reference_decoder.py`, as it was: every step rebuilds every beam's scores from the parameters and concatenates the paths),
 run on the same requests alternately with the current one, and checked to give the same orders.
 Without the dataset, synthetic orders of the 24 catalogue objects with the same lengths are used for the fits
 (timings depend on sizes, not on the contents); the decoding part always uses the shipped default model.
@@ -16,159 +16,32 @@ Without the dataset, synthetic orders of the 24 catalogue objects with the same 
 from __future__ import annotations
 
 import argparse
+import sys
 import time
-from collections import Counter
 from pathlib import Path
 from types import MethodType
 
 import numpy as np
 
 from packseq import models
-from packseq.catalogue import CATALOGUE, START
+from packseq.catalogue import CATALOGUE
 from packseq.modelfile import load_model
-from packseq.models.attributes import AttributeModel
-from packseq.models.ranking import PlackettLuceModel
-from packseq.models.vmm import VariableOrderMarkovModel
 from packseq.planner import Planner
 
 FAMILIES = ("position", "vmm", "plackett-luce", "attributes")
 CHOICE = ("attributes", "plackett-luce", "vmm")
 
 
-# --- the previous decoder of the choice families (baseline) ----------------------------------------------
+# --- the previous decoder of the choice families (baseline): kept once, in tests/reference_decoder.py -----
 
-
-def _old_attributes(self, types, context):
-    idx = np.array([self.index_[self._key(c)] for c in types])
-    phi = self.features_[idx]
-    static = phi @ self.weights_ + self.residual_[idx]
-    drift = phi @ self.slope_weights_
-    n_shapes = len(self.shapes_)
-    table = np.vstack([self.shape_transition_[:n_shapes], np.zeros((1, n_shapes)), self.shape_transition_[n_shapes]])
-    rows = []
-    for c in context:
-        key = self.table_.key(c)
-        rows.append(n_shapes if key is None else int(self.shape_of_[self.index_[key]]))
-    rows.append(n_shapes + 1)
-    transition = table[np.array(rows)][:, self.shape_of_[idx]]
-    own = np.arange(len(types))
-
-    def score(counts, back, progress):
-        last = back[:, 0]
-        return (
-            static
-            + drift * (progress - 0.5)
-            + transition[last]
-            + self.same_ * (last[:, None] == own)
-            + self.copies_ * np.log(np.maximum(counts, 1.0))
-        )
-
-    return score
-
-
-def _old_ranking(self, types, context):
-    n = len(self.vocabulary_)
-    kinds = np.array([self.index_.get(c, n) for c in types])
-    rows = np.array([self.index_.get(c, n) for c in context] + [n + 1])
-    utility, slope = self.utility_[kinds], self.slope_[kinds]
-    transition = self.transition_[rows][:, kinds]
-    own = np.arange(len(types))
-
-    def score(counts, back, progress):
-        last = back[:, 0]
-        return (
-            utility
-            + slope * (progress - 0.5)
-            + transition[last]
-            + self.same_ * (last[:, None] == own)
-            + self.copies_ * np.log(np.maximum(counts, 1.0))
-        )
-
-    return score
-
-
-def _old_vmm(self, types, context):
-    base = np.array([self.base_utility_[self.index_[c]] if c in self.index_ else 0.0 for c in types])
-    names = [*context, START]
-    depth = self.depth_
-
-    def vector(ctx):
-        row = self.multipliers_[len(ctx) - 1].get(tuple(names[j] for j in ctx))
-        return np.log([row.get(t, 1.0) for t in types]) if row else np.zeros(len(types))
-
-    first = np.array([vector((j,)) for j in range(len(names))]) if depth else None
-    deeper = {}
-
-    def score(counts, back, progress):
-        s = base + self.copies_ * np.log(np.maximum(counts, 1.0))
-        if first is None:
-            return s
-        s = s + first[back[:, 0]]
-        for k in range(2, depth + 1):
-            rows = []
-            for ctx in map(tuple, back[:, :k].tolist()):
-                v = deeper.get(ctx)
-                if v is None:
-                    v = deeper[ctx] = vector(ctx)
-                rows.append(v)
-            s = s + np.array(rows)
-        return s
-
-    return score
-
-
-OLD_SCORERS = {AttributeModel: _old_attributes, PlackettLuceModel: _old_ranking, VariableOrderMarkovModel: _old_vmm}
-
-
-def _old_prepare(self, objects, history):
-    types = sorted(set(objects))
-    depth = max(1, int(self.context_depth_))
-    recent = list(history[-depth:])
-    context = types + [h for h in dict.fromkeys(recent) if h not in set(types)]
-    where = {name: i for i, name in enumerate(context)}
-    back = [where[h] for h in reversed(recent)] + [len(context)] * (depth - len(recent))
-    return types, OLD_SCORERS[type(self)](self, types, context), np.asarray(back, dtype=np.int64)
-
-
-def old_next_distribution(self, history, remaining):
-    """``ChoiceModel.next_distribution`` before the speed-up."""
-    left = Counter(remaining)
-    types, scorer, back = _old_prepare(self, remaining, history)
-    counts = np.array([[left[t] for t in types]], dtype=float)
-    s = scorer(counts, back[None, :], len(history) / (len(history) + len(remaining)))[0]
-    w = np.exp(s - s.max())
-    p = np.maximum(w / w.sum(), 1e-300)
-    p /= p.sum()
-    return dict(zip(types, p.tolist(), strict=True))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from reference_decoder import ref_next_distribution as old_next_distribution  # noqa: E402
+from reference_decoder import ref_order  # noqa: E402
 
 
 def old_order(self, objects, *, history=(), rng=None):
     """``ChoiceModel.order`` before the speed-up (bound to a model instance as its ``order``)."""
-    if not objects:
-        return []
-    width = max(1, int(self.beam_width_))
-    left = Counter(objects)
-    types, scorer, back0 = _old_prepare(self, objects, history)
-    n_types, total, done = len(types), len(objects), len(history)
-    counts = np.array([[left[t] for t in types]], dtype=float)
-    back = back0[None, :]
-    logp = np.zeros(1)
-    picks = np.zeros((1, 0), dtype=np.int64)
-    for t in range(total):
-        s = scorer(counts, back, (done + t) / (done + total))
-        s = np.where(counts > 0, s, -np.inf)
-        peak = s.max(axis=1, keepdims=True)
-        step = s - peak - np.log(np.exp(s - peak).sum(axis=1, keepdims=True))
-        grown = (logp[:, None] + step).ravel()
-        alive = np.flatnonzero(np.isfinite(grown))
-        best = alive[np.argsort(-grown[alive], kind="stable")[:width]]
-        beam, pick = np.divmod(best, n_types)
-        logp = grown[best]
-        counts = counts[beam].copy()
-        counts[np.arange(len(best)), pick] -= 1
-        back = np.concatenate([pick[:, None], back[beam, :-1]], axis=1)
-        picks = np.concatenate([picks[beam], pick[:, None]], axis=1)
-    return [types[i] for i in picks[0]]
+    return ref_order(self, objects, history)
 
 
 # --- measurement -----------------------------------------------------------------------------------------
