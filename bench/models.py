@@ -7,8 +7,8 @@ and ``--unseen`` stay quick; a 24-object ``Planner(method="attributes").plan`` a
 (``attributes`` is the default method of ``packseq plan`` and of the service, whose budget is p99 < 5 ms per
 request including HTTP). Two baselines, measured in the same run: for fitting, the ``position`` family (sorting
 by mean position: the cheapest thing that uses the data); for decoding, the choice families' previous decoder
-(`tests/reference_decoder.py`, as it was: every step rebuilds every beam's scores from the parameters and concatenates the paths),
-run on the same requests alternately with the current one, and checked to give the same orders.
+(`tests/reference_decoder.py`, as it was: every step rebuilds every beam's scores from the parameters and
+concatenates the paths), run on the same requests alternately with the current one, and checked to give the same orders.
 Without the dataset, synthetic orders of the 24 catalogue objects with the same lengths are used for the fits
 (timings depend on sizes, not on the contents); the decoding part always uses the shipped default model.
 """
