@@ -64,3 +64,15 @@ def test_resolution_either_succeeds_or_raises_unknown_object(text: str) -> None:
         assert exc.suggestions  # always something to suggest
     else:
         assert key in CATALOGUE.keys
+
+
+@pytest.mark.parametrize(
+    ("typed", "expected"),
+    [
+        ("cracker", ["003 cracker box"]),
+        ("strawbery", ["012 strawberry"]),
+        ("ball", ["058 golf ball", "057 racquetball"]),
+    ],
+)
+def test_suggestions_are_the_close_names_only(typed: str, expected: list[str]) -> None:
+    assert CATALOGUE.suggest(typed) == expected

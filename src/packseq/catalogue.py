@@ -107,15 +107,19 @@ class Catalogue:
         return tuple(e.key for e in self._entries)
 
     def suggest(self, name: str, n: int = 3) -> list[str]:
-        """The closest canonical keys to a name that did not resolve."""
+        """The closest canonical keys to a name that did not resolve (a shared word counts most)."""
         target = _norm(name)
+        words = {w for w in target.split() if len(w) >= 3}
         scores: dict[str, float] = {}
         for spelling, key in self._lookup.items():
-            ratio = difflib.SequenceMatcher(None, target, spelling).ratio()
-            if ratio > scores.get(key, -1.0):
-                scores[key] = ratio
+            score = difflib.SequenceMatcher(None, target, spelling).ratio()
+            if any(w in spelling for w in words):
+                score += 1.0
+            if score > scores.get(key, -1.0):
+                scores[key] = score
         ranked = sorted(scores.items(), key=lambda kv: (-kv[1], kv[0]))
-        return [k for k, r in ranked[:n] if r >= 0.4] or [k for k, _ in ranked[:n]]
+        close = [k for k, score in ranked[:n] if score >= 0.6]
+        return close or [k for k, _ in ranked[:n]]
 
     def resolve(self, name: str) -> str:
         """The canonical key of ``name``; raises :class:`UnknownObjectError` with suggestions."""
