@@ -11,7 +11,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Annotated, Any, BinaryIO
 
 import typer
 
@@ -355,31 +355,41 @@ _BATCH_HELP = (
 )
 
 
+Objects = Annotated[list[str] | None, typer.Argument(help="Objects to pack (copies allowed).")]
+ModelOption = Annotated[Path | None, typer.Option("--model", "-m", help=_MODEL_HELP)]
+MethodOption = Annotated[str | None, typer.Option("--method", help=_METHOD_HELP)]
+BeamWidthOption = Annotated[int, typer.Option("--beam-width", help="Beams kept by beam search.")]
+MaxLengthOption = Annotated[int, typer.Option("--max-length", help=_MAXLEN_HELP)]
+SeedOption = Annotated[int | None, typer.Option("--seed", help="Seed for random and sample.")]
+TemperatureOption = Annotated[float, typer.Option("--temperature", help="Temperature for sample.")]
+BatchOption = Annotated[str | None, typer.Option("--batch", metavar="FILE", help=_BATCH_HELP)]
+
+
 def predict_command(
-    objects: list[str] | None = typer.Argument(None, help="Objects to pack (copies allowed)."),
-    model: Path | None = typer.Option(None, "--model", "-m", help=_MODEL_HELP),
-    method: str | None = typer.Option(None, "--method", help=_METHOD_HELP),
-    beam_width: int = typer.Option(5, "--beam-width", help="Beams kept by beam search."),
-    max_length: int = typer.Option(3, "--max-length", help=_MAXLEN_HELP),
-    seed: int | None = typer.Option(None, "--seed", help="Seed for random and sample."),
-    temperature: float = typer.Option(1.0, "--temperature", help="Temperature for sample."),
-    batch: str | None = typer.Option(None, "--batch", metavar="FILE", help=_BATCH_HELP),
-    as_json: bool = typer.Option(False, "--json", help='Print JSON: {"sequence": [...]}.'),
+    objects: Objects = None,
+    model: ModelOption = None,
+    method: MethodOption = None,
+    beam_width: BeamWidthOption = 5,
+    max_length: MaxLengthOption = 3,
+    seed: SeedOption = None,
+    temperature: TemperatureOption = 1.0,
+    batch: BatchOption = None,
+    as_json: Annotated[bool, typer.Option("--json", help='Print JSON: {"sequence": [...]}.')] = False,
 ) -> None:
     """One prediction from <start>: the next chunk to pack (may hold fewer objects than given)."""
     _common("predict", objects, model, method, beam_width, max_length, seed, temperature, batch, as_json)
 
 
 def plan_command(
-    objects: list[str] | None = typer.Argument(None, help="Objects to pack (copies allowed)."),
-    model: Path | None = typer.Option(None, "--model", "-m", help=_MODEL_HELP),
-    method: str | None = typer.Option(None, "--method", help=_METHOD_HELP),
-    beam_width: int = typer.Option(5, "--beam-width", help="Beams kept by beam search."),
-    max_length: int = typer.Option(3, "--max-length", help=_MAXLEN_HELP),
-    seed: int | None = typer.Option(None, "--seed", help="Seed for random and sample."),
-    temperature: float = typer.Option(1.0, "--temperature", help="Temperature for sample."),
-    batch: str | None = typer.Option(None, "--batch", metavar="FILE", help=_BATCH_HELP),
-    as_json: bool = typer.Option(False, "--json", help='Print JSON: {"plan", "chunks", "unreachable"}.'),
+    objects: Objects = None,
+    model: ModelOption = None,
+    method: MethodOption = None,
+    beam_width: BeamWidthOption = 5,
+    max_length: MaxLengthOption = 3,
+    seed: SeedOption = None,
+    temperature: TemperatureOption = 1.0,
+    batch: BatchOption = None,
+    as_json: Annotated[bool, typer.Option("--json", help='Print JSON: {"plan", "chunks", "unreachable"}.')] = False,
 ) -> None:
     """The whole episode: chunk after chunk from <start> until every object is ordered."""
     _common("plan", objects, model, method, beam_width, max_length, seed, temperature, batch, as_json)
