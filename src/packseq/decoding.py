@@ -29,7 +29,7 @@ list look-ups however large the chain is.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -222,8 +222,13 @@ def beam_decode(
     return Decoded([query.names[j] for j in seq], prob)
 
 
-def greedy_decode(query: Query, remaining: Sequence[int] | None = None, *, max_length: int | None = None) -> Decoded:
-    """The most probable next object at the smallest valid level, step by step."""
+def _walk(
+    query: Query,
+    remaining: Sequence[int] | None,
+    max_length: int | None,
+    choose: Callable[[list[tuple[int, float]]], tuple[int, float]],
+) -> Decoded:
+    """One object at a time: ``choose`` picks among the candidates at the smallest valid level."""
     _check_length(max_length)
     left = list(query.counts if remaining is None else remaining)
     seq: list[int] = []
@@ -233,12 +238,17 @@ def greedy_decode(query: Query, remaining: Sequence[int] | None = None, *, max_l
         k, cand = query.frontier(last, left)
         if not k:
             break
-        j, p = max(cand, key=lambda c: c[1])
+        j, p = choose(cand)
         seq.append(j)
         prob *= p
         left[j] -= 1
         last = j
     return Decoded([query.names[j] for j in seq], prob)
+
+
+def greedy_decode(query: Query, remaining: Sequence[int] | None = None, *, max_length: int | None = None) -> Decoded:
+    """The most probable next object at the smallest valid level, step by step."""
+    return _walk(query, remaining, max_length, lambda cand: max(cand, key=lambda c: c[1]))
 
 
 def sample_decode(
@@ -254,14 +264,8 @@ def sample_decode(
     if isinstance(temperature, bool) or not isinstance(temperature, int | float) or not temperature > 0:
         raise InputError(f"temperature must be a positive number, got {temperature!r}")
     rng = rng if rng is not None else np.random.default_rng()
-    left = list(query.counts if remaining is None else remaining)
-    seq: list[int] = []
-    prob = 1.0
-    last = _START
-    while max_length is None or len(seq) < max_length:
-        k, cand = query.frontier(last, left)
-        if not k:
-            break
+
+    def draw(cand: list[tuple[int, float]]) -> tuple[int, float]:
         probs = np.array([p for _, p in cand])
         if probs.max() > 0:  # p ** (1/T), scaled by the largest so that a low temperature cannot underflow
             with np.errstate(divide="ignore"):
@@ -269,13 +273,9 @@ def sample_decode(
         else:
             weights = np.ones(len(cand))
         weights /= weights.sum()
-        pick = int(rng.choice(len(cand), p=weights)) if len(cand) > 1 else 0
-        j, p = cand[pick]
-        seq.append(j)
-        prob *= p
-        left[j] -= 1
-        last = j
-    return Decoded([query.names[j] for j in seq], prob)
+        return cand[int(rng.choice(len(cand), p=weights)) if len(cand) > 1 else 0]
+
+    return _walk(query, remaining, max_length, draw)
 
 
 # --- the public, name-based interface (docs/architecture.md) -------------------------------------------
