@@ -26,7 +26,7 @@ import numpy as np
 from packseq import models
 from packseq.catalogue import CATALOGUE
 from packseq.modelfile import load_model
-from packseq.planner import Planner
+from packseq.planning.planner import Planner
 
 FAMILIES = ("position", "vmm", "plackett-luce", "attributes")
 CHOICE = ("attributes", "plackett-luce", "vmm")

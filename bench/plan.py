@@ -26,9 +26,9 @@ from pathlib import Path
 import numpy as np
 
 from packseq.catalogue import CATALOGUE, START
-from packseq.chain import MarkovChain
+from packseq.markov.chain import MarkovChain
 from packseq.modelfile import load_model
-from packseq.planner import Planner
+from packseq.planning.planner import Planner
 
 
 def naive_level(chain: MarkovChain, state: str, remaining: Counter) -> tuple[int, list[tuple[str, float]]]:

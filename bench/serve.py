@@ -172,7 +172,7 @@ def in_process_plan(repeat: int, method: str | None) -> tuple[float, float]:
     import gc
 
     from packseq.modelfile import load_model
-    from packseq.planner import Planner
+    from packseq.planning.planner import Planner
 
     planner = Planner(load_model(None), method=method)
     planner.plan(OBJECTS_24)

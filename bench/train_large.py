@@ -138,10 +138,10 @@ def main() -> None:
             f"model file {model_path.stat().st_size / 2**20:.0f} MB"
         )
 
-        from packseq.chain import MarkovChain
-        from packseq.mining import Encoded
+        from packseq.markov.chain import MarkovChain
+        from packseq.markov.mining import Encoded
         from packseq.modelfile import load_model
-        from packseq.planner import Planner
+        from packseq.planning.planner import Planner
 
         t0 = time.perf_counter()
         model = load_model(model_path)

@@ -27,7 +27,7 @@ OBJECTS = ["cracker box", "banana", "strawberry", "bleach cleanser", "sugar box"
 
 def make_model():
     """A model trained in a fraction of a second on :data:`ORDERS`."""
-    from packseq.modelfile import train_model
+    from packseq.training import train_model
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

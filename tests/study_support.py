@@ -6,8 +6,9 @@ from pathlib import Path
 
 from factories import write_dataset
 from packseq.data import Dataset
-from packseq.modelfile import save_model, train_model
+from packseq.modelfile import save_model
 from packseq.study import StudyStore, create_study
+from packseq.training import train_model
 
 CONDITIONS = "real,random,beam-n,beam-3"
 

@@ -10,8 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from packseq.catalogue import START
-from packseq.chain import MarkovChain
 from packseq.errors import ModelError, UnknownObjectError
+from packseq.markov.chain import MarkovChain
 
 # Figure 4.15: the bleach cleanser has two children; the masterchef can is a grandchild via the soup can
 FIG_4_15 = {

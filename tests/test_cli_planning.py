@@ -75,8 +75,8 @@ def test_sweep_table_is_readable_at_80_columns():
 
     from rich.console import Console
 
-    from packseq import mining
-    from packseq.cli.planning import _SWEEP_COLUMNS, _sweep_table
+    from packseq.markov import mining
+    from packseq.cli.train import _SWEEP_COLUMNS, _sweep_table
 
     orders = [[f"o{i}" for i in range(j, j + 30)] for j in range(40)]  # 69 objects: "69/69" and 4-digit counts
     table = mining.count_support(orders)

@@ -8,7 +8,7 @@ import pytest
 
 from packseq.client import Client, PlanResult, Prediction, ServiceError, SessionState
 from packseq.errors import InputError, PackseqError, SessionError, UnknownObjectError
-from packseq.planner import Planner
+from packseq.planning.planner import Planner
 from packseq.server import Settings, create_app
 from server_support import OBJECTS, ServerProcess, make_model
 

@@ -9,8 +9,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from packseq.catalogue import START
-from packseq.chain import MarkovChain
-from packseq.decoding import (
+from packseq.errors import InputError
+from packseq.markov.chain import MarkovChain
+from packseq.markov.decoding import (
     Query,
     beam_decode,
     beam_search,
@@ -20,7 +21,6 @@ from packseq.decoding import (
     sample,
     sequence_probability,
 )
-from packseq.errors import InputError
 
 # Thesis §3.4, Table 3.3 and Figure 3.4: first step A 0.2, B 0.5, C 0.3; after B the best is C (0.4);
 # after C the best is A (0.8).

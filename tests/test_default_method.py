@@ -10,8 +10,9 @@ import pytest
 from packseq.catalogue import CATALOGUE
 from packseq.cli.main import main
 from packseq.errors import UnknownObjectError
-from packseq.modelfile import load_model, train_model
-from packseq.planner import Planner
+from packseq.modelfile import load_model
+from packseq.planning.planner import Planner
+from packseq.training import train_model
 
 OBJECTS = ["cracker box", "sugar box", "bleach cleanser", "banana", "strawberry", "tomato soup can", "orange", "orange"]
 
@@ -39,7 +40,7 @@ def test_thesis_conditions_are_exact_whatever_max_length_says(default_model, ali
     reference = Planner(default_model, method="beam", max_length=max_length).plan(objects)
     for given in (1, 7, None):
         planner = Planner(default_model, method=alias, max_length=given)
-        assert (planner.method, planner.max_length) == ("beam", max_length)
+        assert (planner.method, planner.spec.decoder, planner.max_length) == (alias, "beam", max_length)
         assert planner.plan(objects) == reference
     if max_length == 3:
         assert all(len(chunk) <= 3 for chunk in reference.chunks)

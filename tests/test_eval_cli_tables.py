@@ -7,7 +7,7 @@ from rich.console import Console
 
 from packseq import evaluation
 from packseq.cli.evaluate import _rich_table
-from packseq.evaluation import report as md
+from packseq.report import evaluation as md
 
 
 @pytest.mark.parametrize("columns", [md.COLUMNS, md.UNSEEN_COLUMNS])

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from packseq.catalogue import CATALOGUE, START
-from packseq.chain import MarkovChain
-from packseq.decoding import beam_search
 from packseq.errors import ModelError
-from packseq.legacy import dumps_tables, import_legacy, safe_loads
+from packseq.markov.chain import MarkovChain
+from packseq.markov.decoding import beam_search
+from packseq.markov.thesis_pickle import dumps_tables, import_legacy, safe_loads
 from packseq.modelfile import load_model, save_model
 
 STATES = [START, *CATALOGUE.keys]

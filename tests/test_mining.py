@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from packseq.catalogue import START
 from packseq.errors import InputError
-from packseq.mining import count_support, encode, graph_report, parse_range, sweep
+from packseq.markov.mining import count_support, encode, graph_report, parse_range, sweep
 
 SEQS = [
     ("a", "b", "a", "b"),  # a→b twice in one sequence: count 2, one sequence

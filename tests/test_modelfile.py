@@ -22,9 +22,9 @@ from packseq.modelfile import (
     loads_model,
     model_to_dict,
     save_model,
-    train_model,
 )
 from packseq.sequences import content_hash, read_sequences
+from packseq.training import train_model
 
 KEYS = CATALOGUE.keys
 SEQS = [(KEYS[1], KEYS[2], KEYS[8]), (KEYS[1], KEYS[8]), (KEYS[2], KEYS[2], KEYS[8])] * 4

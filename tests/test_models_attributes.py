@@ -11,8 +11,8 @@ import pytest
 
 from packseq import models
 from packseq.catalogue import CATALOGUE
+from packseq.catalogue.attributes import default_path, estimate_volumes, load_attributes, parse_attributes
 from packseq.errors import DataError, UnknownObjectError
-from packseq.models.attribute_file import default_path, estimate_volumes, load_attributes, parse_attributes
 
 YCB_MASS_G = {  # B. Calli et al., "The YCB Object and Model Set", IEEE RAM 2015, p. 43
     "002": 414, "003": 411, "004": 514, "005": 349, "006": 603, "007": 171, "008": 187, "010": 370,

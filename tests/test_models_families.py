@@ -204,8 +204,9 @@ def test_vmm_multipliers_are_estimated_against_availability():
 
 
 def test_planner_and_model_file_use_the_families(tmp_path):
-    from packseq.modelfile import load_model, save_model, train_model
-    from packseq.planner import Planner
+    from packseq.modelfile import load_model, save_model
+    from packseq.planning.planner import Planner
+    from packseq.training import train_model
 
     model = train_model(planted_orders(), families=KINDS)
     path = tmp_path / "model.json"

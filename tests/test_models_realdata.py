@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from packseq import models
+from packseq.catalogue.attributes import estimate_volumes, load_attributes
 from packseq.data import Dataset
 from packseq.evaluation.metrics import kendall_tau, normalised_position
-from packseq.models.attribute_file import estimate_volumes, load_attributes
 
 pytestmark = pytest.mark.realdata
 KINDS = ["vmm", "plackett-luce", "attributes"]

@@ -12,11 +12,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from packseq.catalogue import CATALOGUE, START
-from packseq.chain import MarkovChain
 from packseq.errors import InputError, UnknownObjectError
-from packseq.modelfile import Model, train_model
+from packseq.markov.chain import MarkovChain
+from packseq.model import Model
 from packseq.models.base import OrderModel
-from packseq.planner import DEFAULT_STACK_HEIGHT, Plan, Planner
+from packseq.planning.planner import DEFAULT_STACK_HEIGHT, Plan, Planner
+from packseq.training import train_model
 
 CRACKER, SUGAR, SOUP, BANANA, STRAWBERRY, BREAD = (
     "003 cracker box",
@@ -136,7 +137,7 @@ def test_sample_method_is_seeded(model):
     [
         {"method": "nope"},
         {"beam_width": 0},
-        {"max_length": 0},
+        {"max_length": -1},
         {"temperature": -1.0},
         {"stack_height": 0},
         {"seed": -3},

@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 
 from packseq.catalogue import CATALOGUE
-from packseq.modelfile import load_model, train_model
-from packseq.planner import DEFAULT_STACK_HEIGHT, Planner
+from packseq.modelfile import load_model
+from packseq.planning.planner import DEFAULT_STACK_HEIGHT, Planner
 from packseq.sequences import content_hash, read_sequences
+from packseq.training import train_model
 
 pytestmark = pytest.mark.realdata
 

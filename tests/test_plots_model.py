@@ -1,4 +1,4 @@
-"""Sweep and chain figures: the sweep's numbers are packseq.mining's, the chain's layers are breadth-first
+"""Sweep and chain figures: the sweep's numbers are packseq.markov.mining's, the chain's layers are breadth-first
 depths, and Graphviz renders (or, where it is missing, only .dot works and the error says how to get it)."""
 
 from __future__ import annotations
@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from factories import write_dataset
-from packseq import mining
-from packseq.chain import MarkovChain
+from packseq.markov import mining
 from packseq.data import Dataset
 from packseq.errors import InputError
+from packseq.markov.chain import MarkovChain
 from packseq.modelfile import load_model
 from packseq.plots import ChainDisplay, SweepDisplay
 from test_plots_support import assert_png_not_blank, assert_svg_not_blank

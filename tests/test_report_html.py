@@ -13,11 +13,12 @@ from pathlib import Path
 import pytest
 
 from factories import write_dataset
-from packseq.chain import MarkovChain
 from packseq.cli.main import main
 from packseq.data import Dataset
-from packseq.plots import ChainDisplay, DurationsDisplay, build_report
-from packseq.plots.report import _embed, _evaluation_html
+from packseq.markov.chain import MarkovChain
+from packseq.plots import ChainDisplay, DurationsDisplay
+from packseq.report import build_report
+from packseq.report.html import _embed, _evaluation_html
 from test_plots_support import assert_png_not_blank, durations_from_files
 
 FIGURES = ["durations", "placements", "placements-all", "orientations", "sweep", "chain"]

@@ -265,7 +265,7 @@ def test_apps_share_no_state(model) -> None:
 
 
 def test_predict_matches_the_planner(client, model) -> None:
-    from packseq.planner import Planner
+    from packseq.planning.planner import Planner
 
     response = client.post("/v1/predict", json={"objects": OBJECTS})
     assert response.status_code == 200, response.text
@@ -276,7 +276,7 @@ def test_predict_matches_the_planner(client, model) -> None:
 
 
 def test_predict_options_reach_the_planner(client, model) -> None:
-    from packseq.planner import Planner
+    from packseq.planning.planner import Planner
 
     for options in (
         {"method": "greedy", "max_length": None},
@@ -289,7 +289,7 @@ def test_predict_options_reach_the_planner(client, model) -> None:
 
 
 def test_plan_orders_every_object(client, model) -> None:
-    from packseq.planner import Planner
+    from packseq.planning.planner import Planner
 
     objects = [*OBJECTS, "banana", "tomato soup can"]  # a copy, and an object the model never saw
     body = client.post("/v1/plan", json={"objects": objects, "method": "beam"}).json()
@@ -367,7 +367,7 @@ def test_answer_cache_only_serves_fixed_answers(model) -> None:
         again = c.post("/v1/plan", json={"objects": OBJECTS}).json()
         assert again["plan"] == first["plan"] and again["chunks"] == first["chunks"]
         # the same objects in another order are planned afresh, and match the planner on that order
-        from packseq.planner import Planner
+        from packseq.planning.planner import Planner
 
         reordered = list(reversed(OBJECTS))
         assert c.post("/v1/plan", json={"objects": reordered}).json()["plan"] == Planner(model).plan(reordered).plan

@@ -9,7 +9,7 @@ import warnings
 import httpx
 import pytest
 
-from packseq.planner import Planner
+from packseq.planning.planner import Planner
 from packseq.server import Settings, create_app
 from server_support import OBJECTS, make_model
 

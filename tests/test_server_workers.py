@@ -6,7 +6,7 @@ import httpx
 import pytest
 
 from packseq.modelfile import load_model
-from packseq.planner import Planner
+from packseq.planning.planner import Planner
 from server_support import ServerProcess
 
 pytestmark = pytest.mark.slow

@@ -10,8 +10,8 @@ from fastapi.responses import JSONResponse
 from fastapi.testclient import TestClient
 
 from packseq.errors import PackseqError
+from packseq.server.routes.study import create_router
 from packseq.study import StudyStore
-from packseq.study.api import create_router
 from study_support import make_dataset, make_model, make_study
 
 

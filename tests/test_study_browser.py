@@ -36,7 +36,7 @@ import uvicorn
 from fastapi import FastAPI, Request
 from fastapi.responses import JSONResponse
 from packseq.errors import PackseqError
-from packseq.study.api import create_router
+from packseq.server.routes.study import create_router
 
 app = FastAPI()
 

@@ -11,7 +11,7 @@ import pytest
 
 from packseq.data import Dataset
 from packseq.modelfile import load_model
-from packseq.planner import Planner
+from packseq.planning.planner import Planner
 from packseq.study import StudyStore, build_report, create_study
 from packseq.study.create import trial_seed
 from packseq.study.errors import (

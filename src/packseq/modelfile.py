@@ -1,7 +1,7 @@
 """Versioned JSON model files: the chain, every order-model family, the vocabulary and provenance.
 
-``train_model`` fits the chain and every registered family (:func:`packseq.models.available`) on the same
-sequences; ``save_model`` / ``load_model`` write and read the file described in docs/model-format.md, and
+``save_model`` / ``load_model`` write and read the file described in docs/model-format.md (the model itself
+is :class:`packseq.model.Model`, trained by :func:`packseq.training.train_model`), and
 ``load_model(None)`` returns the default model shipped inside the package (trained by ``packseq train`` on
 BoxED). Loading validates everything and names the field that is wrong, e.g.
 ``model.json: chain.transitions[12][4]: expected a number in [0.0, 1.0], got 1.5``.
@@ -12,11 +12,9 @@ installed) is skipped with a warning and kept verbatim, so saving the model agai
 
 from __future__ import annotations
 
-import datetime as _dt
 import functools
 import warnings
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Mapping
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -24,168 +22,29 @@ from typing import Any
 import orjson
 
 from packseq import __version__
-from packseq.catalogue import CATALOGUE, START, resolve, resolve_in_vocabulary
-from packseq.chain import MarkovChain
-from packseq.errors import ModelError, PackseqError, UnknownObjectError
-from packseq.mining import Encoded, count_support
+from packseq.catalogue import START
+from packseq.errors import ModelError
+from packseq.markov.chain import MarkovChain
+from packseq.model import Model
 from packseq.models.base import OrderModel
-from packseq.sequences import SequenceSource, content_hash
+
+__all__ = [
+    "DEFAULT_MODEL_COMMAND",
+    "default_model",
+    "default_model_bytes",
+    "dumps_model",
+    "load_model",
+    "loads_model",
+    "model_from_dict",
+    "model_to_dict",
+    "save_model",
+]
 
 FORMAT = "packseq-model"
 SCHEMA_VERSION = 1
 """Bumped whenever the file layout changes incompatibly; this packseq reads versions up to this one."""
 
-CHAIN_METHODS = ("beam", "greedy", "random", "sample")
-"""Planner methods that use the chain (every registered family kind is a method too)."""
-
-METHOD_ALIASES: dict[str, int | None] = {"beam-3": 3, "beam-n": None}
-"""The thesis's two conditions by name: beam search with chunks of 3 (Beam-3) or unlimited (Beam-N)."""
-
-PREFERRED_METHOD = "attributes"
-"""The default method when the model has it: it ties the best whole-order baseline, predicts the next object
-best and is the only one that places objects never seen in training (docs/models.md); else ``beam``."""
-
 DEFAULT_MODEL = "default_model.json"
-
-
-@dataclass(eq=False)
-class Model:
-    """Everything ``packseq predict`` / ``plan`` need, as stored in one model file."""
-
-    chain: MarkovChain
-    families: dict[str, OrderModel] = field(default_factory=dict)
-    provenance: dict[str, Any] = field(default_factory=dict)
-    vocabulary: tuple[str, ...] = ()
-    """Every object seen in training (pruned ones included), sorted."""
-    options: dict[str, Any] = field(default_factory=dict)
-    """Training options: ``min_support``, ``self_loops`` and the family options."""
-    names: str = "vocabulary"
-    """``"catalogue"``: names resolve through the BoxED catalogue; ``"vocabulary"``: through the vocabulary."""
-    unknown_families: dict[str, Any] = field(default_factory=dict)
-    """Families of kinds this packseq does not know, kept verbatim so re-saving loses nothing."""
-
-    @property
-    def methods(self) -> list[str]:
-        """Every value ``Planner(method=...)`` accepts for this model."""
-        return [*CHAIN_METHODS, *METHOD_ALIASES, *sorted(self.families)]
-
-    @property
-    def default_method(self) -> str:
-        """``attributes`` when this model has that family, else the thesis's ``beam``."""
-        return PREFERRED_METHOD if PREFERRED_METHOD in self.families else "beam"
-
-    def resolve(self, name: str) -> str:
-        """The model's spelling of ``name``: canonical catalogue key, or vocabulary entry.
-
-        For a catalogue model any catalogue object resolves, trained on or not. For either kind of model a
-        name that does not resolve is still accepted, as given, when a family says it knows it (a family
-        may define ``knows(name) -> bool``, e.g. one that describes objects by attributes).
-        """
-        if self.names == "catalogue":
-            cache = self.__dict__.setdefault("_resolved", {})
-            key = cache.get(name)
-            if key is None:
-                try:
-                    key = resolve(name)
-                except UnknownObjectError:
-                    if self._family_knows(name):
-                        return name
-                    raise
-                if len(cache) < 10_000:
-                    cache[name] = key
-            return key
-        known = self.__dict__.get("_known")
-        if known is None or len(known) != len(self.vocabulary):
-            known = self.__dict__["_known"] = frozenset(self.vocabulary)
-        if name in known:
-            return name
-        try:
-            return resolve_in_vocabulary(name, self.vocabulary)
-        except UnknownObjectError:
-            if self._family_knows(name):
-                return name
-            raise
-
-    def _family_knows(self, name: str) -> bool:
-        """Whether a family describes ``name`` although training never saw it (e.g. by its attributes)."""
-        for family in self.families.values():
-            knows = getattr(family, "knows", None)
-            if callable(knows) and knows(name):
-                return True
-        return False
-
-    def __repr__(self) -> str:
-        source = self.provenance.get("source", "?")
-        families = sorted(self.families)
-        return f"Model({len(self.vocabulary)} objects, {self.chain!r}, families={families}, source={source!r})"
-
-
-def _names_mode(vocabulary: Sequence[str], kind: str) -> str:
-    if kind in ("boxed", "legacy-pickle"):
-        return "catalogue"
-    keys = set(CATALOGUE.keys)
-    return "catalogue" if vocabulary and all(v in keys for v in vocabulary) else "vocabulary"
-
-
-def train_model(
-    sequences: Sequence[Sequence[str]] | SequenceSource | Encoded,
-    *,
-    min_support: float = 0.032,
-    self_loops: bool = True,
-    source: str | SequenceSource = "sequences",
-    families: Sequence[str] | None = None,
-    **family_options: Any,
-) -> Model:
-    """Fit the chain and the families (all registered ones, or those named in ``families``).
-
-    ``family_options`` (e.g. ``attributes=path``) go to every family's ``fit``. A family that refuses to fit
-    (raises a :class:`PackseqError`) is left out with a warning, and the reason is recorded under
-    ``provenance["families_skipped"]``.
-    """
-    from packseq import models
-
-    if isinstance(sequences, SequenceSource):
-        source = sequences
-    elif isinstance(sequences, Encoded):
-        source = SequenceSource(None, str(source), "sequences", encoded=sequences)
-    else:
-        source = SequenceSource([tuple(s) for s in sequences], str(getattr(source, "name", source)), "sequences")
-    table = count_support(source.encoded)
-    if not table.n_sequences:
-        raise ModelError(f"cannot train on {source.name!r}: it holds no non-empty sequence")
-    chain = MarkovChain.fit(table, min_support=min_support, self_loops=self_loops)
-    kinds = models.available() if families is None else list(families)
-    seqs = [s for s in source.sequences if s] if kinds else []
-    fitted: dict[str, OrderModel] = {}
-    skipped: dict[str, str] = {}
-    for k in kinds:
-        if k in CHAIN_METHODS:
-            raise ModelError(f"family kind {k!r} clashes with a chain method ({', '.join(CHAIN_METHODS)})")
-        try:
-            fitted[k] = models.get(k).fit(seqs, **family_options)
-        except PackseqError as exc:
-            if families is not None:
-                raise
-            skipped[k] = str(exc)
-            warnings.warn(f"model family {k!r} not trained: {exc}", stacklevel=2)
-    vocabulary = chain.vocabulary
-    kind = source.kind
-    provenance: dict[str, Any] = {
-        "source": source.name,
-        "source_kind": kind,
-        "sequences": table.n_sequences,
-        "content_hash": content_hash(source),
-        "packseq_version": __version__,
-        "created": _dt.datetime.now(_dt.UTC).replace(microsecond=0).isoformat(),
-    }
-    if skipped:
-        provenance["families_skipped"] = skipped
-    options = {"min_support": min_support, "self_loops": self_loops, **_jsonable_options(family_options)}
-    return Model(chain, fitted, provenance, vocabulary, options, _names_mode(vocabulary, kind))
-
-
-def _jsonable_options(options: Mapping[str, Any]) -> dict[str, Any]:
-    return {k: (str(v) if isinstance(v, Path) else v) for k, v in options.items()}
 
 
 # --- writing -----------------------------------------------------------------------------------------

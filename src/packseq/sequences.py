@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from packseq.errors import InputError
-from packseq.mining import Encoded, encode
+from packseq.markov.mining import Encoded, encode
 
 SEQUENCE_SUFFIXES = (".jsonl", ".csv", ".parquet")
 
@@ -25,7 +25,7 @@ SEQUENCE_SUFFIXES = (".jsonl", ".csv", ".parquet")
 class SequenceSource:
     """Sequences plus where they came from (for model provenance).
 
-    Held either as tuples of names or integer-coded (:class:`packseq.mining.Encoded`, what big sequence
+    Held either as tuples of names or integer-coded (:class:`packseq.markov.mining.Encoded`, what big sequence
     files are read into); each form is derived from the other on first use.
     """
 

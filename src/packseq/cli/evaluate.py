@@ -59,7 +59,7 @@ def evaluate_command(
     from packseq import evaluation
     from packseq.cli._output import console, print_json
     from packseq.evaluation import api
-    from packseq.evaluation import report as md
+    from packseq.report import evaluation as md
     from packseq.evaluation.splits import grouped_folds
 
     if (train is None) != (test is None):

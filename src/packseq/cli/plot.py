@@ -206,7 +206,7 @@ def _load_chain_display(model: str | None, min_support: float, min_probability: 
     if model is not None and model != "-":
         path = Path(model)
         if path.is_dir() or path.suffix.lower() in (".jsonl", ".csv", ".parquet"):
-            from packseq.chain import MarkovChain
+            from packseq.markov.chain import MarkovChain
             from packseq.sequences import read_sequences
 
             data = read_sequences(path)
@@ -300,7 +300,7 @@ def report_command(
     """One self-contained HTML page: dataset statistics, every figure, the chain, optionally the evaluation."""
     from packseq.cli._output import console, print_json
     from packseq.plots import style
-    from packseq.plots.report import build_report
+    from packseq.report.html import build_report
 
     if output.suffix.lower() not in (".html", ".htm"):
         raise InputError(f"{output}: the report is HTML; expected a .html output")

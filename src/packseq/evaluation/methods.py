@@ -5,7 +5,7 @@ teacher forcing, rank the distinct remaining objects given the person's true his
 probabilities, give their distribution). The names are
 
 * ``random``: a uniformly random order; scored by its *expected* value (see :class:`RandomMethod`);
-* ``greedy``, ``beam-n``, ``beam-3``: decoders of the thesis's Markov chain (``packseq.planner``);
+* ``greedy``, ``beam-n``, ``beam-3``: decoders of the thesis's Markov chain (``packseq.planning.planner``);
 * every registered :mod:`packseq.models` family by its ``kind`` (``position``, ``precedence`` and whatever
   else is registered), fitted with ``fit(sequences)`` and asked through the ``OrderModel`` interface, so a
   new family is evaluated with no change here.
@@ -270,7 +270,7 @@ class ChainMethod(FittedMethod):
         seed: int,
         from_state: dict[str, Any] | None = None,
     ) -> None:
-        from packseq.planner import Planner
+        from packseq.planning.planner import Planner
 
         self.name = name
         self.model = model
@@ -347,7 +347,7 @@ def restarted_chain(chain: Any, state: str) -> Any:
     so the level table of the new ``<start>`` is the level table of ``state`` (same states, same order, so
     the same tie-breaks). Built only from the chain's public API.
     """
-    from packseq.chain import MarkovChain
+    from packseq.markov.chain import MarkovChain
 
     rows = {a: chain.successors(a) for a in chain.states if a != START}
     rows[START] = chain.successors(state)
@@ -358,7 +358,7 @@ def plan_from(
     chain: Any, objects: Sequence[str], *, beam_width: int | None, max_length: int | None = None
 ) -> list[str]:
     """The decoder's plan of ``objects`` from ``<start>`` of ``chain`` (greedy when ``beam_width`` is None)."""
-    from packseq import decoding
+    from packseq.markov import decoding
 
     if beam_width is None:
         return list(decoding.greedy(chain, list(objects), max_length=max_length))
@@ -366,7 +366,7 @@ def plan_from(
 
 
 def _chain_model(ctx: FitContext) -> Any:
-    from packseq.modelfile import train_model
+    from packseq.training import train_model
 
     return ctx.cached("chain-model", lambda: train_model(ctx.sequences, families=[], **ctx.chain_options))
 

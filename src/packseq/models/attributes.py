@@ -1,6 +1,6 @@
 """Attribute model: objects described by their properties, so an object never seen in training can be placed.
 
-Every object is a feature vector ``phi(o)`` from the attribute file (:mod:`packseq.models.attribute_file`):
+Every object is a feature vector ``phi(o)`` from the attribute file (:mod:`packseq.catalogue.attributes`):
 log mass, log volume and fragility level (standardised over the file's objects) and 0/1 shape-class
 indicators. The file's rigidity class is not used: it nearly repeats fragility and shape, and leaving it out
 placed held-out objects better (``docs/models.md``). At each step the candidate ``o`` among the remaining
@@ -29,6 +29,7 @@ from typing import Any, Self
 
 import numpy as np
 
+from packseq.catalogue.attributes import AttributeTable, load_attributes, parse_attributes
 from packseq.errors import ModelError
 from packseq.models._choice import (
     Block,
@@ -41,7 +42,6 @@ from packseq.models._choice import (
     field_strings,
     fit_logit,
 )
-from packseq.models.attribute_file import AttributeTable, load_attributes, parse_attributes
 from packseq.models.base import Sequences, register
 
 DEFAULTS: dict[str, float] = {

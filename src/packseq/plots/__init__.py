@@ -18,7 +18,6 @@ _EXPORTS = {
     "SweepDisplay": "packseq.plots.sweep",
     "ChainDisplay": "packseq.plots.chain",
     "StudyDisplay": "packseq.plots.study",
-    "build_report": "packseq.plots.report",
 }
 
 __all__ = sorted(_EXPORTS)

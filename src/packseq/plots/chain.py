@@ -74,7 +74,7 @@ class ChainDisplay:
 
     @classmethod
     def from_chain(cls, chain: Any, *, title: str | None = None, min_probability: float = 0.0) -> ChainDisplay:
-        """Lay out a :class:`packseq.chain.MarkovChain` (anything with ``states`` and ``successors(state)``)."""
+        """Lay out a :class:`packseq.markov.chain.MarkovChain` (anything with ``states`` and ``successors(state)``)."""
         self = cls(title=title)
         states = list(chain.states)
         if START not in states:
@@ -103,7 +103,7 @@ class ChainDisplay:
 
     @classmethod
     def from_model(cls, model: Any, *, title: str | None = None, min_probability: float = 0.0) -> ChainDisplay:
-        """Lay out a :class:`packseq.modelfile.Model`'s chain; the title names its threshold when known."""
+        """Lay out a :class:`packseq.model.Model`'s chain; the title names its threshold when known."""
         if title is None:
             provenance = getattr(model, "provenance", {}) or {}
             options = provenance.get("options", {}) if isinstance(provenance, dict) else {}

@@ -1,7 +1,7 @@
 """What the support threshold does to the chain (thesis Figure 4.13 and its two guidelines): transitions
 kept, objects covered and cycles against the threshold, with the chosen threshold marked.
 
-The numbers are :func:`packseq.mining.sweep`'s, the same table ``packseq train SOURCE --sweep`` prints.
+The numbers are :func:`packseq.markov.mining.sweep`'s, the same table ``packseq train SOURCE --sweep`` prints.
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ class SweepDisplay(Display):
 
     @classmethod
     def from_rows(cls, rows: Iterable[Any], *, chosen: float | None = DEFAULT_THRESHOLD) -> SweepDisplay:
-        """From sweep rows (:class:`packseq.mining.SweepRow` or dicts with its fields)."""
+        """From sweep rows (:class:`packseq.markov.mining.SweepRow` or dicts with its fields)."""
         table = [r.as_dict() if hasattr(r, "as_dict") else dict(r) for r in rows]
         if not table:
             raise InputError("the sweep has no threshold")
@@ -77,7 +77,7 @@ class SweepDisplay(Display):
         self_loops: bool = True,
     ) -> SweepDisplay:
         """Sweep ``thresholds`` (a list or ``"START:STOP:STEP"``) over plain sequences; ``chosen`` is swept too."""
-        from packseq import mining
+        from packseq.markov import mining
 
         grid = mining.parse_range(thresholds) if isinstance(thresholds, str) else [float(t) for t in thresholds]
         if chosen is not None and not np.any(np.isclose(grid, chosen)):

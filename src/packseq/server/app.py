@@ -80,7 +80,7 @@ def _mount_study(app: FastAPI, settings: Settings, guarded: list[Any]) -> None:
     With a token the page itself stays open (it holds nothing secret; a browser cannot send a header to
     load it): the experimenter opens ``/study#token=...`` and the page sends the token with each call.
     """
-    from packseq.study.api import create_page_router, create_router
+    from packseq.server.routes.study import create_page_router, create_router
 
     assert settings.study_db is not None
     if settings.token is None:

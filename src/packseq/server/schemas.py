@@ -65,7 +65,7 @@ class PlanOptions(_Request):
         return value or None
 
     def options(self) -> dict[str, Any]:
-        """Keyword arguments for :class:`packseq.planner.Planner`."""
+        """Keyword arguments for :class:`packseq.planning.planner.Planner`."""
         return {
             "method": self.method,
             "beam_width": self.beam_width,
@@ -113,7 +113,7 @@ class SessionCreate(PlanOptions):
     )
 
     def options(self) -> dict[str, Any]:
-        """Keyword arguments for :class:`packseq.planner.Planner`."""
+        """Keyword arguments for :class:`packseq.planning.planner.Planner`."""
         return {**super().options(), "stack_height": self.stack_height}
 
 

@@ -140,7 +140,7 @@ class Service:
 
     def planner(self, options: dict[str, Any]) -> Any:
         """A planner for these options (cached; the planner itself refuses a method the model lacks)."""
-        from packseq.planner import Planner
+        from packseq.planning.planner import Planner
 
         options = self.normalise(options)
         key = tuple(sorted(options.items()))

@@ -167,7 +167,7 @@ def _order_for(
         order = objects[:]
         random.Random(seed).shuffle(order)
         return order, {"seed": seed}
-    from packseq.planner import Planner
+    from packseq.planning.planner import Planner
 
     planner = Planner(model, method=condition.method, beam_width=beam_width, max_length=condition.max_length, seed=seed)
     plan = planner.plan(objects)

@@ -1,7 +1,7 @@
 """The packing-order Markov chain (thesis §4.3.1) and its level tables (§4.3.2).
 
 A state is the last object packed; ``<start>`` means the box is empty. Transitions are the consecutive pairs
-kept by :mod:`packseq.mining`, with probability ``count / (sum of kept outgoing counts of the state)``.
+kept by :mod:`packseq.markov.mining`, with probability ``count / (sum of kept outgoing counts of the state)``.
 
 **Level tables.** For a state ``s``, level ``k`` holds the states whose shortest path from ``s`` has exactly
 ``k`` transitions (breadth-first layers; a state appears once, at its shortest distance, and ``s`` itself
@@ -11,7 +11,7 @@ states are ordered by that probability, highest first, then by state index (posi
 
 Tables are computed lazily, one state at a time, and cached (bounded): memory grows with the states
 actually used, never with ``len(states) ** 2`` up front. A chain imported from the thesis's pickle
-(:mod:`packseq.legacy`) instead carries *explicit* levels, used exactly as given.
+(:mod:`packseq.markov.thesis_pickle`) instead carries *explicit* levels, used exactly as given.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from scipy.sparse import csr_matrix
 
 from packseq.catalogue import START
 from packseq.errors import ModelError, UnknownObjectError
-from packseq.mining import Encoded, SupportTable, count_support
+from packseq.markov.mining import DEFAULT_MIN_SUPPORT, Encoded, SupportTable, count_support
 
 SMALL_CHAIN = 256
 """Chains with at most this many states keep complete level tables as Python lists (see :meth:`ordered`)."""
@@ -60,7 +60,7 @@ class MarkovChain:
     """States, transition counts and probabilities, and level tables.
 
     Build with :meth:`fit` (from sequences), :meth:`from_probabilities` (hand-made chains),
-    :meth:`from_dict` (a model file) or :func:`packseq.legacy.import_legacy`.
+    :meth:`from_dict` (a model file) or :func:`packseq.markov.thesis_pickle.import_legacy`.
     """
 
     def __init__(
@@ -106,10 +106,10 @@ class MarkovChain:
         cls,
         sequences: Iterable[Sequence[str]] | Encoded | SupportTable,
         *,
-        min_support: float = 0.032,
+        min_support: float = DEFAULT_MIN_SUPPORT,
         self_loops: bool = True,
     ) -> MarkovChain:
-        """Mine items and pairs (see :mod:`packseq.mining`), prune at ``min_support``, normalise."""
+        """Mine items and pairs (see :mod:`packseq.markov.mining`), prune at ``min_support``, normalise."""
         if not 0.0 <= min_support <= 1.0:
             raise ModelError(f"min_support must be between 0 and 1, got {min_support}")
         table = sequences if isinstance(sequences, SupportTable) else count_support(sequences)
@@ -256,8 +256,8 @@ class MarkovChain:
             yield states[i], states[j], prob, c, s
 
     def report(self) -> Any:
-        """Guideline check of this chain (:class:`packseq.mining.SweepRow`): reachability and cycles."""
-        from packseq.mining import transition_report
+        """Guideline check of this chain (:class:`packseq.markov.mining.SweepRow`): reachability and cycles."""
+        from packseq.markov.mining import transition_report
 
         coo = self._p.tocoo()
         return transition_report(

@@ -29,8 +29,8 @@ from scipy.sparse import csr_matrix
 
 from packseq import __version__
 from packseq.catalogue import CATALOGUE, START
-from packseq.chain import MarkovChain
 from packseq.errors import ModelError
+from packseq.markov.chain import MarkovChain
 
 _SCALAR = ("numpy.core.multiarray", "numpy._core.multiarray")
 _NUMERIC_KINDS = "biuf"
@@ -163,8 +163,8 @@ def chain_from_tables(tables: list[list[list[tuple[int, float]]]], states: list[
 
 
 def import_legacy(path: str | Path) -> Any:
-    """Read a legacy pickle into a :class:`packseq.modelfile.Model` (BoxED catalogue names)."""
-    from packseq.modelfile import Model
+    """Read a legacy pickle into a :class:`packseq.model.Model` (BoxED catalogue names)."""
+    from packseq.model import Model
 
     path = Path(path)
     try:

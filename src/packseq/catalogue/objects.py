@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 
 from packseq.errors import UnknownObjectError
 
+__all__ = ["CATALOGUE", "START", "Catalogue", "ObjectInfo", "resolve", "resolve_in_vocabulary"]
+
 START = "<start>"
 """The chain's initial state; never an object."""
 

@@ -25,17 +25,13 @@ from typing import Any
 
 import numpy as np
 
-from packseq.decoding import Query, beam_decode, greedy_decode, sample_decode
 from packseq.errors import InputError, ModelError
-from packseq.modelfile import CHAIN_METHODS, METHOD_ALIASES, Model, load_model
+from packseq.markov.decoding import Query, beam_decode, greedy_decode, sample_decode
+from packseq.model import Model
+from packseq.modelfile import load_model
+from packseq.planning.options import DEFAULT_STACK_HEIGHT, Method, PlanOptions
 
-DEFAULT_STACK_HEIGHT = 0.8
-"""Box-normalised height at or above which a placement counts as topping a stack (see docs/planning.md).
-
-In BoxED a placement followed by one at least 0.4 box heights lower (the next object starts again lower,
-beside the stack) sits at a median height of 0.80; above 0.8 such a drop follows 34% of placements, below it
-6%. Checked against the data by ``tests/test_planner_realdata.py``.
-"""
+__all__ = ["DEFAULT_STACK_HEIGHT", "Plan", "Planner", "PlanningSession"]
 
 
 @dataclass(frozen=True)
@@ -51,57 +47,44 @@ class Plan:
         return {"plan": self.plan, "chunks": self.chunks, "unreachable": self.unreachable}
 
 
-def _positive_int(value: Any, name: str, *, allow_none: bool = False) -> None:
-    if value is None and allow_none:
-        return
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-        expected = "a positive integer" + (" or None" if allow_none else "")
-        raise InputError(f"{name} must be {expected}, got {value!r}")
-
-
 class Planner:
     """Orders objects with one model and one method; cheap to build, safe to reuse across requests.
 
-    ``method`` is ``beam``, ``greedy``, ``random``, ``sample``, ``beam-3`` / ``beam-n`` (beam search with
-    ``max_length`` fixed to 3 / None, the thesis's conditions) or a family kind stored in the model
-    (``model.methods``); ``None`` takes ``model.default_method`` (``attributes`` when the model has it,
-    else ``beam``). ``max_length=None`` gives one chunk as long as the chain allows (Beam-N).
+    ``Planner(model, options)`` with a :class:`~packseq.planning.options.PlanOptions`; keyword arguments
+    (``Planner(model, method="beam-3")``) replace single options. The method names one entry of the method
+    registry (:mod:`packseq.planning.options`): a chain decoder, ``random``, or a family kind stored in the
+    model (``model.methods``); ``None`` takes ``model.default_method``.
     Randomness (``random``, ``sample``, families that use it) is seeded afresh from ``seed`` by every call,
     so a given seed always gives the same answer.
     """
 
     def __init__(
-        self,
-        model: Model | str | Path | None = None,
-        *,
-        method: str | None = None,
-        beam_width: int = 5,
-        max_length: int | None = 3,
-        seed: int | None = None,
-        temperature: float = 1.0,
-        stack_height: float = DEFAULT_STACK_HEIGHT,
+        self, model: Model | str | Path | None = None, options: PlanOptions | None = None, **changes: Any
     ) -> None:
         self.model = model if isinstance(model, Model) else load_model(model)
-        if method is None:
-            method = self.model.default_method
-        if method in METHOD_ALIASES:  # the thesis's conditions by name: exact, whatever max_length says
-            method, max_length = "beam", METHOD_ALIASES[method]
-        if method not in self.model.methods:
-            raise InputError(f"unknown method {method!r}; expected one of {', '.join(self.model.methods)}")
-        _positive_int(beam_width, "beam_width")
-        _positive_int(max_length, "max_length", allow_none=True)
-        if isinstance(temperature, bool) or not isinstance(temperature, int | float) or not temperature > 0:
-            raise InputError(f"temperature must be a positive number, got {temperature!r}")
-        if isinstance(stack_height, bool) or not isinstance(stack_height, int | float) or not stack_height > 0:
-            raise InputError(f"stack_height must be a positive number (box heights), got {stack_height!r}")
-        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0):
-            raise InputError(f"seed must be a non-negative integer or None, got {seed!r}")
-        self.method = method
-        self.beam_width = int(beam_width)
-        self.max_length = None if max_length is None else int(max_length)
-        self.seed = seed
-        self.temperature = float(temperature)
-        self.stack_height = float(stack_height)
+        options = options or PlanOptions()
+        if changes:
+            options = options.replace(**changes)
+        self.options = options
+        self.spec: Method = options.method_for(self.model)
+        self.method = self.spec.name
+        self.max_length = self.spec.chunk_length(options)
+
+    @property
+    def beam_width(self) -> int:
+        return self.options.beam_width
+
+    @property
+    def seed(self) -> int | None:
+        return self.options.seed
+
+    @property
+    def temperature(self) -> float:
+        return self.options.temperature
+
+    @property
+    def stack_height(self) -> float:
+        return self.options.stack_height
 
     def __repr__(self) -> str:
         return (
@@ -111,7 +94,7 @@ class Planner:
 
     @property
     def uses_chain(self) -> bool:
-        return self.method in CHAIN_METHODS and self.method != "random"
+        return self.spec.source == "chain"
 
     def resolve(self, objects: Sequence[str]) -> list[str]:
         """The model's spelling of each name (copies kept); unknown names raise with suggestions."""
@@ -121,16 +104,16 @@ class Planner:
 
     def _rng(self) -> np.random.Generator | None:
         """A fresh generator from ``seed`` (None for the deterministic methods: seeding costs ~0.1 ms)."""
-        if self.method in ("beam", "greedy"):
+        if self.spec.source == "chain" and self.spec.deterministic:
             return None
         return np.random.default_rng(self.seed)
 
     # --- one chunk ----------------------------------------------------------------------------------
 
     def _chain_chunk(self, query: Query, remaining: Sequence[int], rng: np.random.Generator | None) -> list[str]:
-        if self.method == "beam":
+        if self.spec.decoder == "beam":
             return beam_decode(query, remaining, beam_width=self.beam_width, max_length=self.max_length).sequence
-        if self.method == "greedy":
+        if self.spec.decoder == "greedy":
             return greedy_decode(query, remaining, max_length=self.max_length).sequence
         return sample_decode(
             query, remaining, temperature=self.temperature, rng=rng, max_length=self.max_length
@@ -139,7 +122,7 @@ class Planner:
     def _full_order(self, objects: list[str], history: Sequence[str], rng: np.random.Generator | None) -> list[str]:
         """Non-chain methods: the whole multiset in order."""
         assert rng is not None
-        if self.method == "random":
+        if self.spec.source == "random":
             return [objects[i] for i in rng.permutation(len(objects)).tolist()]
         family = self.model.families[self.method]
         order = family.order(objects, history=tuple(history), rng=rng)

@@ -205,14 +205,14 @@ def build_report(
 ) -> tuple[str, dict[str, Any]]:
     """The HTML page and a compact summary of what went in it.
 
-    ``model`` (a :class:`packseq.modelfile.Model`) supplies the chain; without it a chain is trained on the
+    ``model`` (a :class:`packseq.model.Model`) supplies the chain; without it a chain is trained on the
     dataset's orders at ``min_support``. ``evaluation`` is the JSON of :meth:`packseq.evaluation.Evaluation.to_json`.
     The summary: ``figures`` (section names), ``dataset`` (:func:`dataset_statistics`), ``chain`` (counts of
     states, transitions, layers, unreachable states and edges back up; ``None`` without orders) and
     ``evaluation`` (the numbers given, or ``None``). The chain's edges are in the page, not in the summary.
     """
-    from packseq.chain import MarkovChain
     from packseq.errors import PackseqError
+    from packseq.markov.chain import MarkovChain
     from packseq.plots.chain import ChainDisplay, dot_available
     from packseq.plots.durations import DurationsDisplay
     from packseq.plots.orientations import OrientationsDisplay

@@ -30,6 +30,9 @@ from packseq.errors import InputError
 
 _EPS = 1e-12
 
+DEFAULT_MIN_SUPPORT = 0.032
+"""The thesis's support threshold for items and pairs (§4.3.1): 3.2% of the sequences."""
+
 
 @dataclass(frozen=True, eq=False)
 class Encoded:

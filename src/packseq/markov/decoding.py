@@ -36,10 +36,16 @@ from typing import Any
 import numpy as np
 
 from packseq.catalogue import START
-from packseq.chain import SMALL_CHAIN, MarkovChain
 from packseq.errors import InputError
+from packseq.markov.chain import SMALL_CHAIN, MarkovChain
 
 _START = -1
+
+DEFAULT_BEAM_WIDTH = 5
+"""Beams kept by Algorithm 4.1, as in the thesis (§4.3.2)."""
+
+DEFAULT_TEMPERATURE = 1.0
+"""Sampling temperature: 1 draws from the model's own probabilities."""
 
 
 class _Row:
@@ -180,7 +186,11 @@ def _check_length(max_length: int | None) -> None:
 
 
 def beam_decode(
-    query: Query, remaining: Sequence[int] | None = None, *, beam_width: int = 5, max_length: int | None = None
+    query: Query,
+    remaining: Sequence[int] | None = None,
+    *,
+    beam_width: int = DEFAULT_BEAM_WIDTH,
+    max_length: int | None = None,
 ) -> Decoded:
     """Algorithm 4.1 on a :class:`Query` (``remaining``: copies left per distinct object; default all)."""
     if isinstance(beam_width, bool) or not isinstance(beam_width, int) or beam_width < 1:
@@ -255,7 +265,7 @@ def sample_decode(
     query: Query,
     remaining: Sequence[int] | None = None,
     *,
-    temperature: float = 1.0,
+    temperature: float = DEFAULT_TEMPERATURE,
     rng: np.random.Generator | None = None,
     max_length: int | None = None,
 ) -> Decoded:
@@ -285,7 +295,7 @@ def beam_search(
     chain: MarkovChain,
     objects: Sequence[str],
     *,
-    beam_width: int = 5,
+    beam_width: int = DEFAULT_BEAM_WIDTH,
     max_length: int | None = None,
     start: str = START,
 ) -> list[str]:
@@ -304,7 +314,7 @@ def sample(
     chain: MarkovChain,
     objects: Sequence[str],
     *,
-    temperature: float = 1.0,
+    temperature: float = DEFAULT_TEMPERATURE,
     seed: int | np.random.Generator | None = None,
     max_length: int | None = None,
     start: str = START,
