@@ -34,9 +34,9 @@ CHOICE = ("attributes", "plackett-luce", "vmm")
 
 # --- the previous decoder of the choice families (baseline): kept once, in tests/reference_decoder.py -----
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from reference_decoder import ref_next_distribution as old_next_distribution  # noqa: E402
-from reference_decoder import ref_order  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from tests.fixtures.reference_decoder import ref_next_distribution as old_next_distribution  # noqa: E402
+from tests.fixtures.reference_decoder import ref_order  # noqa: E402
 
 
 def old_order(self, objects, *, history=(), rng=None):

@@ -59,8 +59,8 @@ def evaluate_command(
     from packseq import evaluation
     from packseq.cli._output import console, print_json
     from packseq.evaluation import api
-    from packseq.report import evaluation as md
     from packseq.evaluation.splits import grouped_folds
+    from packseq.report import evaluation as md
 
     if (train is None) != (test is None):
         raise InputError("--train and --test go together: give both, or neither and a DATASET")

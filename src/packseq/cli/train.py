@@ -31,9 +31,9 @@ def train_command(
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
     """Learn a model from demonstrations (chain + every model family); or --sweep the support threshold."""
-    from packseq.markov import mining
     from packseq.cli._output import console, err_console, print_json
     from packseq.errors import InputError
+    from packseq.markov import mining
     from packseq.modelfile import save_model
     from packseq.sequences import read_sequences
     from packseq.training import train_model

@@ -157,7 +157,7 @@ def _reject_booleans(data: object, path: Path) -> None:
 #   - every line has exactly 13 fields, an integer timestamp and 12 floats,
 #   - timestamps never decrease and every rotation is orthonormal (a swapped key order would not be).
 # Anything else goes through the strict orjson path, which names the bad field; both paths give
-# identical arrays on the real data (tests/test_data_real.py checks this).
+# identical arrays on the real data (tests/data/test_data_real.py checks this).
 
 _NUMBER_CHARS = b"0123456789.-+E"
 _CSV_TABLE = bytes(10 if c == ord("{") else c for c in range(256))
