@@ -33,6 +33,7 @@ __all__ = [
     "default_model",
     "default_model_bytes",
     "dumps_model",
+    "import_legacy",
     "load_model",
     "loads_model",
     "model_from_dict",
@@ -199,6 +200,26 @@ def load_model(path: str | Path | None = None) -> Model:
     except OSError as exc:
         raise ModelError(f"{path}: cannot read the model file ({exc.strerror or exc})") from None
     return loads_model(data, origin=str(path))
+
+
+def import_legacy(path: str | Path) -> Model:
+    """The thesis's own model (a pickle of level tables, :mod:`packseq.markov.thesis_pickle`) as a :class:`Model`."""
+    import datetime as _dt
+    import hashlib
+
+    from packseq.catalogue import CATALOGUE
+    from packseq.markov.thesis_pickle import load_chain
+
+    chain, data = load_chain(path)
+    provenance = {
+        "source": Path(path).name,
+        "source_kind": "legacy-pickle",
+        "sequences": None,
+        "content_hash": "sha256:" + hashlib.sha256(data).hexdigest(),
+        "packseq_version": __version__,
+        "created": _dt.datetime.now(_dt.UTC).replace(microsecond=0).isoformat(),
+    }
+    return Model(chain, {}, provenance, tuple(CATALOGUE.keys), {}, "catalogue")
 
 
 DEFAULT_MODEL_COMMAND = "packseq train ../shared/boxed/Dataset -o src/packseq/resources/default_model.json"

@@ -12,8 +12,8 @@ from packseq.catalogue import CATALOGUE, START
 from packseq.errors import ModelError
 from packseq.markov.chain import MarkovChain
 from packseq.markov.decoding import beam_search
-from packseq.markov.thesis_pickle import dumps_tables, import_legacy, safe_loads
-from packseq.modelfile import load_model, save_model
+from packseq.markov.thesis_pickle import dumps_tables, safe_loads
+from packseq.modelfile import import_legacy, load_model, save_model
 
 STATES = [START, *CATALOGUE.keys]
 
@@ -160,3 +160,21 @@ def test_codecs_encode_is_only_latin1_text():
     assert safe_loads(b"c_codecs\nencode\n(Vab\nVlatin1\ntR.") == b"ab"
     with pytest.raises(ModelError, match=r"refusing _codecs\.encode"):
         safe_loads(b"c_codecs\nencode\n(Vab\nVrot13\ntR.")
+
+
+def test_a_deeply_nested_pickle_is_refused_in_one_line(tmp_path):
+    # a pickle of 100,000 nested lists, built from opcodes (EMPTY_LIST, then APPEND into the outer one)
+    body = b"\x80\x04" + b"]" * 100_000 + b"a" * 99_999 + b"."
+    path = tmp_path / "deep.pkl"
+    path.write_bytes(body)
+    with pytest.raises(ModelError) as info:
+        import_legacy(path)
+    message = str(info.value)
+    assert "\n" not in message and len(message) < 300
+
+
+def test_a_huge_probability_is_refused_without_overflow(tmp_path):
+    tables = _tables()
+    tables[2] = [[(5, 2**2000)]]
+    with pytest.raises(ModelError, match=r"probability must be a number in \[0, 1\]"):
+        import_legacy(_write(tmp_path, tables))

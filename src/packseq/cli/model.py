@@ -19,8 +19,7 @@ def import_legacy_command(
 ) -> None:
     """Convert the thesis's own model (a pickle of level tables) to a packseq model file, levels kept exactly."""
     from packseq.cli._output import console, print_json
-    from packseq.markov.thesis_pickle import import_legacy
-    from packseq.modelfile import save_model
+    from packseq.modelfile import import_legacy, save_model
 
     model = import_legacy(pickle_file)
     save_model(model, output)

@@ -60,7 +60,7 @@ class MarkovChain:
     """States, transition counts and probabilities, and level tables.
 
     Build with :meth:`fit` (from sequences), :meth:`from_probabilities` (hand-made chains),
-    :meth:`from_dict` (a model file) or :func:`packseq.markov.thesis_pickle.import_legacy`.
+    :meth:`from_dict` (a model file) or :func:`packseq.markov.thesis_pickle.load_chain`.
     """
 
     def __init__(
@@ -409,31 +409,35 @@ class MarkovChain:
         reach = self.reach(0, complete=True)
         return frozenset(self.states[j] for j in np.flatnonzero(reach.level).tolist())
 
-    # --- serialisation ------------------------------------------------------------------------------
+    # --- serialisation (the format lives in packseq.markov.serialise) ------------------------------------
+
+    @property
+    def explicit_levels(self) -> list[list[list[tuple[int, float]]]] | None:
+        """The level tables given as data (the thesis's model), or None when they are computed."""
+        return self._explicit
+
+    @property
+    def state_index(self) -> Mapping[str, int]:
+        """Index of each state in :attr:`states` (read-only use; decoders look names up here)."""
+        return self._index
+
+    @property
+    def lock(self) -> threading.RLock:
+        """Guards the shared level-table cache; hold it while reading a :class:`Reach` that may grow."""
+        return self._lock
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form (see docs/model-format.md)."""
-        return {
-            "states": list(self.states),
-            "min_support": self.min_support,
-            "self_loops": self.self_loops,
-            "n_sequences": self.n_sequences,
-            "items": dict(sorted(self.item_sequences.items())),
-            "transitions": [[a, b, c, s, p] for a, b, p, c, s in self.transitions()],
-            "levels": (
-                None
-                if self._explicit is None
-                else {
-                    self.states[i]: [[[self.states[j], p] for j, p in level] for level in table]
-                    for i, table in enumerate(self._explicit)
-                }
-            ),
-        }
+        from packseq.markov.serialise import chain_to_dict
+
+        return chain_to_dict(self)
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], *, where: str = "chain") -> MarkovChain:
         """Inverse of :meth:`to_dict`; raises :class:`ModelError` naming the field that is wrong."""
-        return _chain_from_dict(cls, data, where)
+        from packseq.markov.serialise import chain_from_dict
+
+        return chain_from_dict(data, where=where, cls=cls)
 
 
 def _aligned(matrix: csr_matrix | None, pattern: csr_matrix) -> csr_matrix | None:
@@ -458,134 +462,3 @@ def _normalise(counts: csr_matrix) -> csr_matrix:
     out = csr_matrix(counts.multiply(scale[:, None]))
     out.eliminate_zeros()
     return out
-
-
-def _fail(where: str, message: str) -> ModelError:
-    return ModelError(f"{where}: {message}")
-
-
-def _number(value: Any, where: str, *, lo: float = 0.0, hi: float = 1.0) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not lo <= value <= hi:
-        raise _fail(where, f"expected a number in [{lo}, {hi}], got {value!r}")
-    return float(value)
-
-
-def _count(value: Any, where: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-        raise _fail(where, f"expected a non-negative integer, got {value!r}")
-    return value
-
-
-def _chain_from_dict(cls: type[MarkovChain], data: Any, where: str) -> MarkovChain:
-    if not isinstance(data, Mapping):
-        raise _fail(where, f"expected an object, got {type(data).__name__}")
-    for key in ("states", "transitions"):
-        if key not in data:
-            raise _fail(f"{where}.{key}", "missing")
-    states = data["states"]
-    if not isinstance(states, list) or not states or not all(isinstance(s, str) for s in states):
-        raise _fail(f"{where}.states", "expected a non-empty list of state names")
-    if states[0] != START:
-        raise _fail(f"{where}.states[0]", f"expected {START!r}, got {states[0]!r}")
-    index: dict[str, int] = {}
-    for i, s in enumerate(states):
-        if s in index:
-            raise _fail(f"{where}.states[{i}]", f"duplicate state {s!r}")
-        index[s] = i
-    min_support = data.get("min_support")
-    if min_support is not None:
-        min_support = _number(min_support, f"{where}.min_support")
-    self_loops = data.get("self_loops", True)
-    if not isinstance(self_loops, bool):
-        raise _fail(f"{where}.self_loops", f"expected true or false, got {self_loops!r}")
-    n_seq = data.get("n_sequences")
-    if n_seq is not None:
-        n_seq = _count(n_seq, f"{where}.n_sequences")
-    items = data.get("items") or {}
-    if not isinstance(items, Mapping):
-        raise _fail(f"{where}.items", "expected an object mapping object names to sequence counts")
-    item_sequences = {}
-    for name, c in items.items():
-        item_sequences[name] = _count(c, f"{where}.items[{name!r}]")
-        if n_seq is not None and c > n_seq:
-            raise _fail(f"{where}.items[{name!r}]", f"{c} sequences is more than n_sequences = {n_seq}")
-    transitions = data["transitions"]
-    if not isinstance(transitions, list):
-        raise _fail(f"{where}.transitions", "expected a list of [from, to, count, sequences, probability]")
-    n = len(states)
-    rows, cols, probs, counts, seqs = [], [], [], [], []
-    seen: set[tuple[int, int]] = set()
-    for t, row in enumerate(transitions):
-        at = f"{where}.transitions[{t}]"
-        if not isinstance(row, list) or len(row) != 5:
-            raise _fail(at, f"expected [from, to, count, sequences, probability], got {row!r}")
-        a, b, c, s, p = row
-        for k, name in ((0, a), (1, b)):
-            if name not in index:
-                raise _fail(f"{at}[{k}]", f"{name!r} is not one of {where}.states")
-        if index[b] == 0:
-            raise _fail(f"{at}[1]", f"no transition may lead into {START!r}")
-        if (index[a], index[b]) in seen:
-            raise _fail(at, f"duplicate transition {a!r} -> {b!r}")
-        seen.add((index[a], index[b]))
-        rows.append(index[a])
-        cols.append(index[b])
-        probs.append(_number(p, f"{at}[4]"))
-        counts.append(None if c is None else _count(c, f"{at}[2]"))
-        seqs.append(None if s is None else _count(s, f"{at}[3]"))
-    if len({c is None for c in counts}) > 1:
-        raise _fail(f"{where}.transitions", "counts must be given for every transition or for none")
-    prob_m = csr_matrix((probs, (rows, cols)), shape=(n, n))
-    count_m = seq_m = None
-    sums = np.asarray(prob_m.sum(axis=1)).ravel()
-    if counts and counts[0] is not None:
-        count_m = csr_matrix((counts, (rows, cols)), shape=(n, n), dtype=np.int64)
-        totals = np.asarray(count_m.sum(axis=1)).ravel()
-        for t, (i, c, p) in enumerate(zip(rows, counts, probs, strict=True)):
-            expected = c / totals[i] if totals[i] else 0.0
-            if abs(expected - p) > 1e-9:
-                raise _fail(
-                    f"{where}.transitions[{t}][4]",
-                    f"probability {p} does not match count {c} / {totals[i]} outgoing = {expected:.12g} "
-                    "(set every count to null to use hand-edited probabilities)",
-                )
-        if all(s is not None for s in seqs):
-            seq_m = csr_matrix((seqs, (rows, cols)), shape=(n, n), dtype=np.int64)
-    for i in np.flatnonzero(sums > 1 + 1e-6).tolist():
-        raise _fail(f"{where}.transitions", f"probabilities out of {states[i]!r} sum to {sums[i]:.9g}, more than 1")
-    explicit = None
-    levels = data.get("levels")
-    if levels is not None:
-        if not isinstance(levels, Mapping):
-            raise _fail(f"{where}.levels", "expected null or an object mapping each state to its levels")
-        explicit = [[] for _ in range(n)]
-        for name, table in levels.items():
-            at = f"{where}.levels[{name!r}]"
-            if name not in index:
-                raise _fail(at, f"{name!r} is not one of {where}.states")
-            if not isinstance(table, list):
-                raise _fail(at, "expected a list of levels")
-            parsed = []
-            for k, level in enumerate(table):
-                if not isinstance(level, list):
-                    raise _fail(f"{at}[{k}]", "expected a list of [state, probability]")
-                entries = []
-                for e, entry in enumerate(level):
-                    if not isinstance(entry, list) or len(entry) != 2 or entry[0] not in index:
-                        raise _fail(
-                            f"{at}[{k}][{e}]", f"expected [state, probability] with a known state, got {entry!r}"
-                        )
-                    entries.append((index[entry[0]], _number(entry[1], f"{at}[{k}][{e}][1]")))
-                parsed.append(entries)
-            explicit[index[name]] = parsed
-    return cls(
-        states,
-        prob_m,
-        counts=count_m,
-        pair_sequences=seq_m,
-        item_sequences=item_sequences,
-        n_sequences=n_seq,
-        min_support=min_support,
-        self_loops=self_loops,
-        explicit_levels=explicit,
-    )

@@ -87,7 +87,7 @@ class Query:
         self.position = position
         """Local index of each distinct name."""
         self.counts: tuple[int, ...] = tuple(counts)
-        index = chain._index
+        index = chain.state_index
         self._state = [index.get(n, -1) for n in self.names]
         self._targets = [(j, s) for j, s in enumerate(self._state) if s > 0]
         self._local = {s: j for j, s in self._targets}
@@ -117,7 +117,7 @@ class Query:
     def _refresh(self, row: _Row) -> None:
         """Move the targets the (shared, cached) table now covers into the row."""
         reach = row.reach
-        with self.chain._lock:
+        with self.chain.lock:
             depth, exhausted = reach.depth, reach.exhausted
             if depth > row.depth and row.missing.size:
                 states = row.missing
@@ -342,7 +342,7 @@ def sequence_probability(chain: MarkovChain, sequence: Sequence[str]) -> float:
     prob = 1.0
     prev = 0
     for name in sequence:
-        j = chain._index.get(name)
+        j = chain.state_index.get(name)
         if j is None or j == 0:
             return 0.0
         reach = chain.reach(prev, targets=np.array([j]))

@@ -17,8 +17,6 @@ levels.
 
 from __future__ import annotations
 
-import datetime as _dt
-import hashlib
 import io
 import pickle
 from pathlib import Path
@@ -27,7 +25,6 @@ from typing import Any
 import numpy as np
 from scipy.sparse import csr_matrix
 
-from packseq import __version__
 from packseq.catalogue import CATALOGUE, START
 from packseq.errors import ModelError
 from packseq.markov.chain import MarkovChain
@@ -97,8 +94,19 @@ def safe_loads(data: bytes) -> Any:
         return RestrictedUnpickler(io.BytesIO(data), encoding="latin1").load()
     except ModelError:
         raise
+    except RecursionError:
+        raise ModelError("not a readable pickle (nested too deeply)") from None
     except Exception as exc:  # truncated or corrupt data raise many types
-        raise ModelError(f"not a readable pickle ({type(exc).__name__}: {exc})") from None
+        raise ModelError(f"not a readable pickle ({type(exc).__name__}: {_short(str(exc))})") from None
+
+
+def _short(value: Any) -> str:
+    """``repr`` capped in length and depth: a hostile pickle must not make the error message huge or deep."""
+    try:
+        text = repr(value)
+    except RecursionError:
+        return f"a {type(value).__name__} nested too deeply"
+    return text if len(text) <= 80 else text[:77] + "..."
 
 
 def _is_int(v: Any) -> bool:
@@ -129,12 +137,12 @@ def parse_tables(obj: Any, *, n_states: int) -> list[list[list[tuple[int, float]
             for e, entry in enumerate(level):
                 at = f"state {s} level {k + 1} entry {e}"
                 if not isinstance(entry, list | tuple) or len(entry) != 2:
-                    raise ModelError(f"{at}: expected an (index, probability) pair, got {entry!r}")
+                    raise ModelError(f"{at}: expected an (index, probability) pair, got {_short(entry)}")
                 idx, prob = entry
                 if not _is_int(idx) or not 1 <= int(idx) < n_states:
-                    raise ModelError(f"{at}: state index must be an integer in 1..{n_states - 1}, got {idx!r}")
-                if not _is_number(prob) or not 0.0 <= float(prob) <= 1.0:
-                    raise ModelError(f"{at}: probability must be a number in [0, 1], got {prob!r}")
+                    raise ModelError(f"{at}: state index must be an integer in 1..{n_states - 1}, got {_short(idx)}")
+                if not _is_number(prob) or not 0 <= prob <= 1:  # compared before float(): 2**2000 overflows it
+                    raise ModelError(f"{at}: probability must be a number in [0, 1], got {_short(prob)}")
                 entries.append((int(idx), float(prob)))
             parsed.append(entries)
         tables.append(parsed)
@@ -162,10 +170,8 @@ def chain_from_tables(tables: list[list[list[tuple[int, float]]]], states: list[
     return MarkovChain(states, probs, explicit_levels=tables)
 
 
-def import_legacy(path: str | Path) -> Any:
-    """Read a legacy pickle into a :class:`packseq.model.Model` (BoxED catalogue names)."""
-    from packseq.model import Model
-
+def load_chain(path: str | Path) -> tuple[MarkovChain, bytes]:
+    """Read the thesis's pickle at ``path`` into a chain (BoxED catalogue names); also returns the file's bytes."""
     path = Path(path)
     try:
         data = path.read_bytes()
@@ -176,18 +182,11 @@ def import_legacy(path: str | Path) -> Any:
     states = [START, *CATALOGUE.keys]
     try:
         tables = parse_tables(safe_loads(data), n_states=len(states))
-        chain = chain_from_tables(tables, states)
+        return chain_from_tables(tables, states), data
+    except RecursionError:
+        raise ModelError(f"{path}: the pickle is nested too deeply") from None
     except ModelError as exc:
         raise ModelError(f"{path}: {exc}") from None
-    provenance = {
-        "source": path.name,
-        "source_kind": "legacy-pickle",
-        "sequences": None,
-        "content_hash": "sha256:" + hashlib.sha256(data).hexdigest(),
-        "packseq_version": __version__,
-        "created": _dt.datetime.now(_dt.UTC).replace(microsecond=0).isoformat(),
-    }
-    return Model(chain, {}, provenance, tuple(CATALOGUE.keys), {}, "catalogue")
 
 
 def dumps_tables(chain: MarkovChain, *, numpy_scalars: bool = True) -> bytes:
