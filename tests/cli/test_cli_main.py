@@ -64,3 +64,15 @@ def test_unexpected_errors_are_one_line(capsys, monkeypatch) -> None:
     assert main(["plan", "banana"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "RuntimeError: kaboom" in err
+
+
+def test_names_from_files_are_printed_as_written_never_as_markup(tmp_path, capsys) -> None:
+    from packseq.cli.main import main
+    from tests.fixtures.factories import write_dataset
+
+    write_dataset(tmp_path, participants=1, scenes_per_participant=1)
+    (tmp_path / "[red]p3_s1").mkdir()
+    (tmp_path / "[/x]notes.txt").write_text("")
+    assert main(["data", "stats", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "[red]p3_s1" in out and "[/x]notes.txt" in out

@@ -332,3 +332,21 @@ def test_booleans_are_not_numbers(tmp_path: Path) -> None:
     (folder / layout.PICKPLACE).write_text(json.dumps(events))
     with pytest.raises(DataError, match=r"pickTranslation.*3 numbers"):
         Dataset.open(tmp_path)
+
+
+def test_the_folder_above_the_scenes_is_refused_with_a_pointer(tmp_path: Path) -> None:
+    write_dataset(tmp_path / "Dataset", participants=1, scenes_per_participant=2)
+    (tmp_path / "README.md").write_text("BoxED")
+    with pytest.raises(DataError, match=r"no scene folders in it .* subfolder Dataset/ holds 2 scene folders"):
+        Dataset.open(tmp_path)
+    with pytest.raises(DataError, match="no scene folders"):
+        Dataset.open(tmp_path, skip_invalid=True)
+
+
+def test_a_symlink_loop_among_the_scenes_is_reported(tmp_path: Path) -> None:
+    write_dataset(tmp_path, participants=1, scenes_per_participant=1)
+    (tmp_path / "p9_s1").symlink_to(tmp_path / "p9_s1")
+    with pytest.raises(DataError, match=r"p9_s1: cannot open scene folder"):
+        Dataset.open(tmp_path)
+    ds = Dataset.open(tmp_path, skip_invalid=True)
+    assert len(ds) == 1 and [s.scene for s in ds.skipped] == ["p9_s1"]

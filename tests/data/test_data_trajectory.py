@@ -223,3 +223,33 @@ def test_trajectory_repr_and_properties(tmp_path: Path) -> None:
     assert len(t) == 4 and t.start_ms == t.timestamps_ms[0] and t.end_ms == t.timestamps_ms[-1]
     assert t.duration_s == (t.end_ms - t.start_ms) / 1000
     assert repr(t).startswith("Trajectory(4 samples") and "x_trajectory.json" in repr(t)
+
+
+@pytest.mark.parametrize("stamp", ["1e300", "99999999999999999999999", "9223372036854775807", "-1e300"])
+@pytest.mark.parametrize("strict", [False, True])
+def test_timestamps_beyond_range_are_reported_not_wrapped(tmp_path: Path, stamp: str, strict: bool) -> None:
+    data = samples(5)
+    text = unity(data)
+    last = str(data[-1]["timeStamp"])
+    text = text[::-1].replace(last[::-1], stamp[::-1], 1)[::-1]  # the last sample's timeStamp
+    path = write(tmp_path / "t_trajectory.json", text)
+    (result,) = tj.read_trajectories([path], strict=strict)
+    assert isinstance(result, DataError), result
+    assert "timeStamp" in str(result)
+
+
+def test_only_regular_files_are_read(tmp_path: Path) -> None:
+    import os
+
+    fifo = tmp_path / "fifo_trajectory.json"
+    os.mkfifo(fifo)
+    zero = tmp_path / "zero_trajectory.json"
+    zero.symlink_to("/dev/zero")
+    loop = tmp_path / "loop_trajectory.json"
+    loop.symlink_to(loop)
+    for path in (fifo, zero, loop):
+        with pytest.raises(DataError) as info:
+            tj.read_trajectory_strict(path)
+        assert path.name in str(info.value)
+    for result, path in zip(tj.read_trajectories([fifo, zero, loop]), (fifo, zero, loop), strict=True):
+        assert isinstance(result, DataError) and path.name in str(result)

@@ -71,3 +71,24 @@ def progress(description: str, total: int, enabled: bool = True) -> Iterator[Adv
             bar.update(task, advance=n, description=description)
 
         yield advance
+
+
+def Table(*args: Any, **kwargs: Any) -> Any:
+    """A rich table whose title, caption and cells are shown as written, never read as markup.
+
+    Names come from data and model files (a folder ``[red]p3_s1``, an event id with ``[/x]``): rich would
+    style them, drop them or raise ``MarkupError``. Styling goes through ``style=`` arguments instead.
+    """
+    from rich.table import Table as RichTable
+    from rich.text import Text
+
+    class _LiteralTable(RichTable):
+        def add_row(self, *cells: Any, **options: Any) -> None:
+            super().add_row(*(Text(c) if isinstance(c, str) else c for c in cells), **options)
+
+    for key in ("title", "caption"):
+        if isinstance(kwargs.get(key), str):
+            kwargs[key] = Text(kwargs[key])
+    if args and isinstance(args[0], str):
+        args = (Text(args[0]), *args[1:])
+    return _LiteralTable(*args, **kwargs)

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import typer
+from rich.markup import escape
 
 from packseq.cli._output import progress
 from packseq.errors import InputError
@@ -60,7 +61,8 @@ def stats_command(dataset: Path = DATASET, as_json: bool = JSON, skip_invalid: b
 def render_stats(result: dict[str, Any], title: str) -> Any:
     """Rich renderables for a :func:`packseq.data.stats.dataset_stats` result."""
     from rich.console import Group
-    from rich.table import Table
+
+    from packseq.cli._output import Table
 
     def num(x: float | None, fmt: str = ".2f") -> str:
         return "—" if x is None else format(x, fmt)
@@ -140,9 +142,9 @@ def export_command(
     if as_json:
         print_json(summary)
         return
-    console.print(f"wrote {len(frame)} placements ({len(ds)} scenes) to {output} as {kind}")
+    console.print(f"wrote {len(frame)} placements ({len(ds)} scenes) to {escape(str(output))} as {kind}")
     for s in ds.skipped:
-        console.print(f"[yellow]skipped[/yellow] {s.scene}: {s.reason}")
+        console.print(f"[yellow]skipped[/yellow] {escape(s.scene)}: {escape(s.reason)}")
 
 
 @data_app.command("check")
@@ -180,7 +182,7 @@ def check_command(
 
 
 def _print_check(console: Any, ds: Dataset) -> None:
-    from rich.table import Table
+    from packseq.cli._output import Table
 
     console.print(f"{len(ds)} scenes load; {len(ds.skipped)} skipped; {len(ds.anomalies)} anomalies")
     if ds.skipped:

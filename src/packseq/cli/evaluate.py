@@ -26,7 +26,7 @@ def _write_report(path: Path, text: str) -> None:
 
 def _rich_table(title: str, header: list[str], rows: list[list[str]]) -> object:
     """Method names are never cut (``precede…``): their column does not wrap, the figures wrap instead."""
-    from rich.table import Table
+    from packseq.cli._output import Table
 
     table = Table(title=title)
     for i, column in enumerate(header):

@@ -11,6 +11,7 @@ import typer
 
 model_app = typer.Typer(name="model", help="Model files: import the thesis's own model.", no_args_is_help=True)
 
+
 @model_app.command("import-legacy")
 def import_legacy_command(
     pickle_file: Path = typer.Argument(..., metavar="FILE.pkl", help="The thesis's pickled level tables."),

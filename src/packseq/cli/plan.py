@@ -12,8 +12,10 @@ from pathlib import Path
 from typing import Annotated, Any, BinaryIO
 
 import typer
+from rich.markup import escape
 
 _BATCH_KEYS = ("objects", "method", "beam_width", "max_length", "seed", "temperature")
+
 
 def _planner_options(
     method: str | None, beam_width: int, max_length: int, seed: int | None, temperature: float
@@ -176,13 +178,13 @@ def _common(
 
 def _print_sequence(console: Any, sequence: list[str], given: int) -> None:
     for i, name in enumerate(sequence, start=1):
-        console.print(f"{i:>3}. {name}")
+        console.print(f"{i:>3}. {escape(name)}")
     if len(sequence) < given:
         console.print(f"[dim]({given - len(sequence)} of {given} objects not in this prediction; see `packseq plan`)")
 
 
 def _print_plan(console: Any, result: Any) -> None:
-    from rich.table import Table
+    from packseq.cli._output import Table
 
     table = Table(title="packing plan")
     table.add_column("#", justify="right")

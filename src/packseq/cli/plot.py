@@ -50,7 +50,7 @@ def _finish(display: Any, output: Path, dpi: int, figure: str, as_json: bool, ro
     if as_json:
         print_json({"figure": figure, "output": str(path), **display.summary()})
         return
-    from rich.table import Table
+    from packseq.cli._output import Table
 
     table = Table(title=f"{figure}: wrote {path}", show_header=False)
     table.add_column("what")

@@ -91,8 +91,7 @@ def power_command(
 
 def render_comparison(result: object) -> object:
     """A rich table for one :class:`packseq.stats.Comparison`."""
-    from rich.table import Table
-
+    from packseq.cli._output import Table
     from packseq.stats import Comparison
 
     assert isinstance(result, Comparison)

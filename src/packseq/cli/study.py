@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import typer
+from rich.markup import escape
 
 study_app = typer.Typer(name="study", help="Run the human-likeness (Turing-style) study.", no_args_is_help=True)
 
@@ -135,9 +136,9 @@ def next_command(
     head = f"[bold]trial {handout.trial_id}[/]" + (" (resumed)" if handout.resumed else "")
     console.print(f"{head}   {answered} of {handout.total} answered")
     if reveal:
-        console.print(f"condition: {handout.condition}   scene: {handout.scene}")
+        console.print(f"condition: {escape(str(handout.condition))}   scene: {escape(str(handout.scene))}")
     for step, obj in enumerate(handout.order, start=1):
-        console.print(f"  {step:2d}. {obj}")
+        console.print(f"  {step:2d}. {escape(obj)}")
     who = f" --participant {shlex.quote(participant)}" if participant else ""
     console.print(
         f"record with: packseq study answer {shlex.quote(str(db))} {handout.trial_id} human|computer{who}",
@@ -187,9 +188,7 @@ def release_command(
 @study_app.command("status")
 def status_command(db: Path = DB, as_json: bool = JSON) -> None:
     """Progress: answered, in progress and pending trials, overall and per condition."""
-    from rich.table import Table
-
-    from packseq.cli._output import console, print_json
+    from packseq.cli._output import Table, console, print_json
     from packseq.study.store import StudyStore
 
     store = StudyStore(db)
@@ -249,7 +248,8 @@ def _report_tables(report: dict[str, Any], width: int = 80) -> list[Any]:
     """
     from rich import box
     from rich.console import Console
-    from rich.table import Table
+
+    from packseq.cli._output import Table
 
     def pct(value: float | None) -> str:
         return "—" if value is None else f"{value:.0f}%"

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 import typer
+from rich.markup import escape
 
 from packseq.markov.mining import DEFAULT_MIN_SUPPORT
 
@@ -90,7 +91,8 @@ _SWEEP_LEGEND = (
 def _sweep_table(rows: list[Any], source: Path, n: int, *, marked: float) -> Any:
     """The sweep as a table that fits 80 columns: short headers (never cut), explained in the caption."""
     from rich import box
-    from rich.table import Table
+
+    from packseq.cli._output import Table
 
     cells = [
         [
@@ -126,7 +128,7 @@ def _sweep_table(rows: list[Any], source: Path, n: int, *, marked: float) -> Any
 
 def _print_trained(console: Any, model: Any, output: Path, report: Any) -> None:
     p = model.provenance
-    console.print(f"wrote [bold]{output}[/bold]")
+    console.print(f"wrote [bold]{escape(str(output))}[/bold]")
     console.print(
         f"  trained on {p['sequences']} sequences from {p['source']} ({p['source_kind']}), {p['content_hash'][:19]}…"
     )
@@ -141,7 +143,7 @@ def _print_trained(console: Any, model: Any, output: Path, report: Any) -> None:
     )
     console.print(f"  families: {', '.join(sorted(model.families)) or 'none'}")
     for kind, reason in p.get("families_skipped", {}).items():
-        console.print(f"  [yellow]family {kind} not trained[/yellow]: {reason}")
+        console.print(f"  [yellow]family {escape(kind)} not trained[/yellow]: {escape(reason)}")
 
 
 def register(app: typer.Typer) -> None:

@@ -76,7 +76,16 @@ class Dataset:
                 what = "folder" if entry.is_dir() else "file"
                 skipped.append(SkippedScene(entry.name, f"{what} name does not match p<P>_s<S>; not a scene"))
                 continue
-            if not entry.is_dir():
+            try:
+                is_dir = entry.is_dir()
+                if is_dir:
+                    os.stat(entry.path)  # a symlink loop or a dangling link fails here, not half-way through
+            except OSError as exc:
+                if not skip_invalid:
+                    raise DataError(f"cannot open scene folder ({exc.strerror})", path=Path(entry.path)) from None
+                skipped.append(SkippedScene(entry.name, f"cannot open scene folder ({exc.strerror})"))
+                continue
+            if not is_dir:
                 skipped.append(SkippedScene(entry.name, "is a file, not a scene folder"))
                 continue
             if key in seen:
@@ -89,8 +98,8 @@ class Dataset:
                 if not skip_invalid:
                     raise
                 skipped.append(SkippedScene(entry.name, str(exc)))
-        if not scenes and not skipped:
-            raise DataError("no scene folders (expected p<P>_s<S> folders)", path=root)
+        if not seen:
+            raise DataError(_no_scenes_message(root), path=root)
         return cls(root, scenes, skipped)
 
     # --- container protocol -------------------------------------------------------------------------
@@ -197,6 +206,19 @@ class Dataset:
         from packseq.data.frame import to_frame
 
         return to_frame(self)
+
+
+def _no_scenes_message(root: Path) -> str:
+    """Says where the scenes are when the user named the folder above them (``BoxED/`` for ``BoxED/Dataset``)."""
+    message = "no scene folders in it (expected p<P>_s<S> folders, e.g. BoxED's Dataset/ folder)"
+    try:
+        for sub in sorted(p for p in root.iterdir() if p.is_dir()):
+            n = sum(1 for q in sub.iterdir() if layout.parse_scene_name(q.name) is not None and q.is_dir())
+            if n:
+                return f"{message}; its subfolder {sub.name}/ holds {n} scene folders: use {sub}"
+    except OSError:
+        pass
+    return message
 
 
 def _entry_order(entry: os.DirEntry[str]) -> tuple[bool, str]:

@@ -56,6 +56,10 @@ class Trajectory:
         return (self.end_ms - self.start_ms) / 1000.0
 
 
+MAX_TIMESTAMP_MS = 2**53
+"""Largest |timeStamp| accepted: every such millisecond count is exact as a float and safe to subtract in int64."""
+
+
 def parse_trajectory(data: object, path: Path) -> Trajectory:
     """Build a :class:`Trajectory` from parsed JSON, checking every sample's shape and types."""
     if not isinstance(data, list):
@@ -73,6 +77,12 @@ def parse_trajectory(data: object, path: Path) -> Trajectory:
     tr = _array(translations, (len(data), 3), path, "translation", "3 numbers")
     if ts.dtype.kind == "f" and not np.array_equal(ts, np.round(ts)):
         raise DataError("expected whole milliseconds", path=path, field="timeStamp")
+    out_of_range = np.abs(ts) > MAX_TIMESTAMP_MS  # checked before any arithmetic: int64 would wrap silently
+    if out_of_range.any():
+        bad = int(np.argmax(out_of_range))
+        raise DataError(
+            f"{float(ts[bad]):g} ms is outside ±2**53 ms (about 285,000 years)", path=path, field=f"[{bad}].timeStamp"
+        )
     ts = ts.astype(np.int64)
     if (np.diff(ts) < 0).any():
         bad = int(np.argmax(np.diff(ts) < 0)) + 1
@@ -230,12 +240,9 @@ def read_trajectories(paths: Sequence[Path], *, strict: bool = False) -> list[Tr
     fast: list[tuple[int, bytes, int]] = []
     for i, path in enumerate(paths):
         try:
-            raw = path.read_bytes()
-        except FileNotFoundError:
-            results[i] = DataError("missing file", path=path)
-            continue
-        except OSError as exc:
-            results[i] = DataError(f"cannot read file ({exc.strerror})", path=path)
+            raw = read_bytes(path)
+        except DataError as exc:
+            results[i] = exc
             continue
         csv = _fast_csv(raw)
         if csv is None:
@@ -291,7 +298,7 @@ def _bad_rows(ts: np.ndarray, rot: np.ndarray, tr: np.ndarray, bounds: np.ndarra
         for j in range(i, 3):
             dot = rows[i][:, 0] * rows[j][:, 0] + rows[i][:, 1] * rows[j][:, 1] + rows[i][:, 2] * rows[j][:, 2]
             np.maximum(error, np.abs(dot - (i == j)), out=error)
-    bad = back | ~(error <= ROTATION_TOLERANCE)  # NaN fails the comparison
+    bad = back | ~(error <= ROTATION_TOLERANCE) | (np.abs(ts) > MAX_TIMESTAMP_MS)  # NaN fails the comparison
     if not np.isfinite(tr).all():
         bad |= ~np.isfinite(tr).all(axis=1)
     return bad if bad.any() else None

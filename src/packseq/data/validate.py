@@ -6,6 +6,7 @@ exporter only ever writes numbers; anything else means the file was damaged or h
 
 from __future__ import annotations
 
+import stat
 from pathlib import Path
 from typing import Any
 
@@ -22,9 +23,20 @@ def read_json(path: Path) -> Any:
     return parse_json(read_bytes(path), path)
 
 
+MAX_FILE_BYTES = 256 * 2**20
+"""Largest data file read (BoxED's largest is well under 1 MB): a symlink to ``/dev/zero`` must not eat memory."""
+
+
 def read_bytes(path: Path) -> bytes:
-    """The file's bytes; a missing or unreadable file is a :class:`DataError` naming it."""
+    """The file's bytes; a missing, unreadable, special (FIFO, device) or huge file is a :class:`DataError`."""
     try:
+        info = path.stat()
+        if not stat.S_ISREG(info.st_mode):
+            raise DataError("not a regular file (a FIFO, device or folder cannot be a data file)", path=path)
+        if info.st_size > MAX_FILE_BYTES:
+            raise DataError(
+                f"file is {info.st_size} bytes, more than the {MAX_FILE_BYTES} a data file may have", path=path
+            )
         return path.read_bytes()
     except FileNotFoundError:
         raise DataError("missing file", path=path) from None
