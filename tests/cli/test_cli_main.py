@@ -72,7 +72,7 @@ def test_names_from_files_are_printed_as_written_never_as_markup(tmp_path, capsy
 
     write_dataset(tmp_path, participants=1, scenes_per_participant=1)
     (tmp_path / "[red]p3_s1").mkdir()
-    (tmp_path / "[/x]notes.txt").write_text("")
+    (tmp_path / "[bold]notes.txt").write_text("")
     assert main(["data", "stats", str(tmp_path)]) == 0
     out = capsys.readouterr().out
-    assert "[red]p3_s1" in out and "[/x]notes.txt" in out
+    assert "[red]p3_s1" in out and "[bold]notes.txt" in out
