@@ -70,15 +70,53 @@ class SequenceSource:
         return f"SequenceSource({self.name!r}, kind={self.kind!r}, {len(self)} sequences)"
 
 
-def read_sequences(path: str | Path) -> SequenceSource:
-    """Read a BoxED folder or a sequence file; errors name the file, line or row and what was expected."""
+EVENTS = ("cleaned", "raw")
+"""How a BoxED scene becomes a sequence: ``cleaned`` (each object once, at its final placement) or ``raw``
+(every PickPlace event as recorded, so a re-placed object contributes ``A → A``; what the author trained on)."""
+
+
+def parse_participants(spec: str) -> frozenset[int]:
+    """``"1-69,72"`` -> the participant sessions 1 to 69 and 72."""
+    chosen: set[int] = set()
+    for part in spec.split(","):
+        part = part.strip()
+        lo, sep, hi = part.partition("-")
+        try:
+            a = int(lo)
+            b = int(hi) if sep else a
+        except ValueError:
+            raise InputError(f"participants: expected numbers and ranges such as 1-69,72, got {part!r}") from None
+        if not 1 <= a <= b <= 10**6:
+            raise InputError(f"participants: {part!r} is not a range of participant numbers from 1 up")
+        chosen.update(range(a, b + 1))
+    return frozenset(chosen)
+
+
+def read_sequences(
+    path: str | Path, *, events: str = "cleaned", participants: frozenset[int] | None = None
+) -> SequenceSource:
+    """Read a BoxED folder or a sequence file; errors name the file, line or row and what was expected.
+
+    ``events`` and ``participants`` select what a BoxED folder contributes (see :data:`EVENTS`); a sequence
+    file holds plain sequences, so for it they must stay at their defaults.
+    """
     path = Path(path)
+    if events not in EVENTS:
+        raise InputError(f"events: expected one of {', '.join(EVENTS)}, got {events!r}")
     if not path.exists():
         raise InputError(f"{path}: no such file or folder (expected a BoxED folder or a .jsonl/.csv/.parquet file)")
     if path.is_dir():
         from packseq.data import Dataset
 
-        return SequenceSource([tuple(o) for o in Dataset.open(path).orders()], path.name, "boxed", path)
+        scenes = list(Dataset.open(path))
+        if participants is not None:
+            scenes = [s for s in scenes if s.participant in participants]
+            if not scenes:
+                raise InputError(f"{path}: no scene of the chosen participants")
+        orders = [tuple(s.raw_order if events == "raw" else s.order) for s in scenes]
+        return SequenceSource(orders, path.name, "boxed", path)
+    if events != "cleaned" or participants is not None:
+        raise InputError(f"{path}: --events and --participants select BoxED scenes; a sequence file has none")
     suffix = path.suffix.lower()
     if suffix == ".jsonl":
         return SequenceSource(_read_jsonl(path), path.name, "jsonl", path)

@@ -25,12 +25,18 @@ def train_model(
     *,
     min_support: float = DEFAULT_MIN_SUPPORT,
     self_loops: bool = True,
+    min_direction_ratio: float | None = None,
+    selection: Mapping[str, Any] | None = None,
     source: str | SequenceSource = "sequences",
     families: Sequence[str] | None = None,
     **family_options: Any,
 ) -> Model:
     """Fit the chain and the families (all registered ones, or those named in ``families``).
 
+    ``min_direction_ratio`` adds the author's direction filter to the chain (:meth:`MarkovChain.fit`);
+    ``selection`` (which events and participants a BoxED folder contributed) is recorded in the provenance.
+    ``min_direction_ratio`` adds the author's direction filter to the chain (:meth:`MarkovChain.fit`);
+    ``selection`` (which events and participants a BoxED folder gave) is recorded in the provenance.
     ``family_options`` (e.g. ``attributes=path``) go to every family's ``fit``. A family that refuses to fit
     (raises a :class:`PackseqError`) is left out with a warning, and the reason is recorded under
     ``provenance["families_skipped"]``.
@@ -46,7 +52,9 @@ def train_model(
     table = count_support(source.encoded)
     if not table.n_sequences:
         raise ModelError(f"cannot train on {source.name!r}: it holds no non-empty sequence")
-    chain = MarkovChain.fit(table, min_support=min_support, self_loops=self_loops)
+    chain = MarkovChain.fit(
+        table, min_support=min_support, self_loops=self_loops, min_direction_ratio=min_direction_ratio
+    )
     kinds = models.available() if families is None else list(families)
     seqs = [s for s in source.sequences if s] if kinds else []
     fitted: dict[str, OrderModel] = {}
@@ -73,7 +81,12 @@ def train_model(
     }
     if skipped:
         provenance["families_skipped"] = skipped
-    options = {"min_support": min_support, "self_loops": self_loops, **_jsonable_options(family_options)}
+    if selection:
+        provenance["selection"] = dict(selection)
+    options: dict[str, Any] = {"min_support": min_support, "self_loops": self_loops}
+    if min_direction_ratio is not None:
+        options["min_direction_ratio"] = min_direction_ratio
+    options.update(_jsonable_options(family_options))
     return Model(chain, fitted, provenance, vocabulary, options, names_mode(vocabulary, kind))
 
 

@@ -18,10 +18,29 @@ from packseq.markov.mining import DEFAULT_MIN_SUPPORT
 def train_command(
     source: Path = typer.Argument(..., help="A BoxED folder, or a .jsonl / .csv / .parquet sequence file."),
     output: Path | None = typer.Option(None, "-o", "--output", help="Model file to write (JSON)."),
-    min_support: float = typer.Option(
-        DEFAULT_MIN_SUPPORT, "--min-support", help="Support threshold for items and pairs."
+    min_support: float | None = typer.Option(
+        None, "--min-support", help=f"Support threshold for items and pairs [default: {DEFAULT_MIN_SUPPORT}]."
     ),
     no_self_loops: bool = typer.Option(False, "--no-self-loops", help="Drop A→A transitions (back-to-back copies)."),
+    events: str | None = typer.Option(
+        None,
+        "--events",
+        metavar="cleaned|raw",
+        help="BoxED scenes as cleaned orders (each object once) or raw PickPlace events [default: cleaned].",
+    ),
+    min_direction_ratio: float | None = typer.Option(
+        None, "--min-direction-ratio", metavar="R", help="Keep A→B only if it occurs ≥ R times as often as B→A."
+    ),
+    participants: str | None = typer.Option(
+        None, "--participants", metavar="SPEC", help="Only these participant sessions of a BoxED folder, e.g. 1-69,72."
+    ),
+    preset: str | None = typer.Option(
+        None,
+        "--preset",
+        metavar="thesis",
+        help="thesis = how the author trained the thesis's model: --events raw --min-direction-ratio 2 "
+        "--participants 1-69 --min-support 0.032, self-loops kept (docs/planning.md).",
+    ),
     attributes: Path | None = typer.Option(None, "--attributes", help="Object attribute file for the families."),
     families: str | None = typer.Option(
         None, "--families", metavar="KINDS", help="Families to train, comma-separated (default: all); 'none'."
@@ -36,16 +55,23 @@ def train_command(
     from packseq.errors import InputError
     from packseq.markov import mining
     from packseq.modelfile import save_model
-    from packseq.sequences import read_sequences
+    from packseq.sequences import parse_participants, read_sequences
     from packseq.training import train_model
 
     if output is None and sweep is None:
         raise InputError("train: give -o MODEL.json to write a model, or --sweep START:STOP:STEP for a report")
+    chosen = _preset_options(preset, min_support, events, min_direction_ratio, participants, no_self_loops)
+    min_support = chosen["min_support"]
     if not 0.0 <= min_support <= 1.0:
         raise InputError(f"--min-support must be between 0 and 1, got {min_support}")
+    ratio = chosen["min_direction_ratio"]
+    if ratio is not None and not (0 < ratio < float("inf")):
+        raise InputError(f"--min-direction-ratio must be a positive finite number, got {ratio}")
+    who = parse_participants(chosen["participants"]) if chosen["participants"] is not None else None
     thresholds = mining.parse_range(sweep) if sweep is not None else None
     with err_console.status(f"reading {source} ..."):
-        data = read_sequences(source)
+        data = read_sequences(source, events=chosen["events"], participants=who)
+    selection = {k: v for k, v in chosen.items() if k in ("events", "participants", "preset") and v is not None}
     result: dict[str, Any] = {"source": str(source), "sequences": len(data)}
     if thresholds is not None:
         with err_console.status(f"counting supports over {len(data)} sequences ..."):
@@ -63,7 +89,15 @@ def train_command(
         if families is not None:
             kinds = [] if families.strip().lower() == "none" else [k.strip() for k in families.split(",") if k.strip()]
         with err_console.status(f"training on {len(data)} sequences ..."):
-            model = train_model(data, min_support=min_support, self_loops=not no_self_loops, families=kinds, **options)
+            model = train_model(
+                data,
+                min_support=min_support,
+                self_loops=not no_self_loops,
+                min_direction_ratio=ratio,
+                selection=selection if selection != {"events": "cleaned"} else None,
+                families=kinds,
+                **options,
+            )
         save_model(model, output)
         report = model.chain.report()
         result["model"] = str(output)
@@ -77,6 +111,37 @@ def train_command(
             _print_trained(console, model, output, report)
     if as_json:
         print_json(result)
+
+
+PRESETS: dict[str, dict[str, Any]] = {
+    "thesis": {"events": "raw", "min_direction_ratio": 2.0, "participants": "1-69", "min_support": DEFAULT_MIN_SUPPORT}
+}
+"""Named training setups. ``thesis`` reproduces the model the author trained (all 99 transitions of the
+thesis's pickle, identical probabilities, on the full public BoxED): see docs/planning.md."""
+
+
+def _preset_options(
+    preset: str | None,
+    min_support: float | None,
+    events: str | None,
+    ratio: float | None,
+    participants: str | None,
+    no_self_loops: bool,
+) -> dict[str, Any]:
+    """The options in force: a preset's values, where the command line names none of its own."""
+    from packseq.errors import InputError
+
+    base: dict[str, Any] = {"events": "cleaned", "min_direction_ratio": None, "participants": None}
+    base["min_support"] = DEFAULT_MIN_SUPPORT
+    if preset is not None:
+        if preset.strip().lower() not in PRESETS:
+            raise InputError(f"--preset: unknown preset {preset!r}; expected one of {', '.join(PRESETS)}")
+        if no_self_loops:
+            raise InputError("--preset thesis keeps self-loops; drop --no-self-loops")
+        base.update(PRESETS[preset.strip().lower()], preset=preset.strip().lower())
+    given = {"min_support": min_support, "events": events, "min_direction_ratio": ratio, "participants": participants}
+    base.update({k: v for k, v in given.items() if v is not None})
+    return base
 
 
 _SWEEP_COLUMNS = ("support", "items", "trans.", "loops", "no out", "no in", "unreach.", "SCCs", "in SCCs", "SCC trans.")

@@ -108,13 +108,20 @@ class MarkovChain:
         *,
         min_support: float = DEFAULT_MIN_SUPPORT,
         self_loops: bool = True,
+        min_direction_ratio: float | None = None,
     ) -> MarkovChain:
-        """Mine items and pairs (see :mod:`packseq.markov.mining`), prune at ``min_support``, normalise."""
+        """Mine items and pairs (see :mod:`packseq.markov.mining`), prune at ``min_support``, normalise.
+
+        ``min_direction_ratio`` R keeps ``A → B`` only when it occurs at least R times as often as ``B → A``
+        (the filter the thesis's own model was trained with: ``packseq train --preset thesis``).
+        """
         if not 0.0 <= min_support <= 1.0:
             raise ModelError(f"min_support must be between 0 and 1, got {min_support}")
+        if min_direction_ratio is not None and not (0 < min_direction_ratio < float("inf")):
+            raise ModelError(f"min_direction_ratio must be a positive finite number, got {min_direction_ratio}")
         table = sequences if isinstance(sequences, SupportTable) else count_support(sequences)
         kept_items = table.kept_items(min_support)
-        keep = table.kept_pairs(min_support, self_loops=self_loops)
+        keep = table.kept_pairs(min_support, self_loops=self_loops, min_direction_ratio=min_direction_ratio)
         old_codes = np.concatenate(([0], np.flatnonzero(kept_items) + 1))
         new_code = np.full(len(table.items) + 1, -1, dtype=np.int64)
         new_code[old_codes] = np.arange(old_codes.size)

@@ -108,13 +108,32 @@ class SupportTable:
         """Boolean mask over ``items``."""
         return self.item_support >= min_support - _EPS
 
-    def kept_pairs(self, min_support: float, *, self_loops: bool = True) -> np.ndarray:
-        """Boolean mask over the pairs: frequent pairs whose both ends are kept items or ``<start>``."""
+    def kept_pairs(
+        self, min_support: float, *, self_loops: bool = True, min_direction_ratio: float | None = None
+    ) -> np.ndarray:
+        """Boolean mask over the pairs: frequent pairs whose both ends are kept items or ``<start>``.
+
+        With ``min_direction_ratio`` R, a pair ``A → B`` (``A ≠ B``) is kept only when it occurs at least R
+        times as often as ``B → A`` (the author's rule, see docs/planning.md); self-loops are not affected.
+        """
         state_kept = np.concatenate(([True], self.kept_items(min_support)))
         keep = (self.pair_support >= min_support - _EPS) & state_kept[self.pair_src] & state_kept[self.pair_dst]
         if not self_loops:
             keep &= self.pair_src != self.pair_dst
+        if min_direction_ratio is not None:
+            keep &= self.pair_count >= min_direction_ratio * self.reverse_counts() - _EPS
         return keep
+
+    def reverse_counts(self) -> np.ndarray:
+        """For each pair ``A → B``, the occurrences of ``B → A`` (0 when it never occurs; 0 for self-loops)."""
+        width = len(self.items) + 1
+        keys = self.pair_src.astype(np.int64) * width + self.pair_dst
+        order = np.argsort(keys, kind="stable")
+        sorted_keys = keys[order]
+        reverse = self.pair_dst.astype(np.int64) * width + self.pair_src
+        at = np.clip(np.searchsorted(sorted_keys, reverse), 0, max(len(keys) - 1, 0))
+        found = (sorted_keys[at] == reverse) & (self.pair_src != self.pair_dst) if len(keys) else at.astype(bool)
+        return np.where(found, self.pair_count[order][at] if len(keys) else 0, 0)
 
     def support_of(self, item: str) -> float:
         """Support of one item (0 when absent)."""
