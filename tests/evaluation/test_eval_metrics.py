@@ -129,3 +129,29 @@ def test_bootstrap_interval_contains_mean_and_ignores_nan():
     flat = summarise(np.full(10, 0.3), bootstrap_indices(10, seed=0))
     assert flat.lo == flat.hi == pytest.approx(0.3)
     assert summarise(np.full(4, np.nan), bootstrap_indices(4)).mean is None
+
+
+def test_cluster_bootstrap_resamples_whole_sessions():
+    from packseq.evaluation.bootstrap import cluster_weights
+
+    groups = ["p1"] * 3 + ["p2"] * 3 + ["p3"] * 2
+    w = cluster_weights(groups, resamples=500, seed=1)
+    assert w.shape == (500, 8)
+    assert (w[:, 0] == w[:, 1]).all() and (w[:, 1] == w[:, 2]).all() and (w[:, 6] == w[:, 7]).all()
+    assert (w[:, [0, 3, 6]].sum(axis=1) == 3).all()  # three sessions drawn per resample
+    assert not (w[:, 0] == w[:, 3]).all()
+
+
+def test_correlated_sessions_widen_the_interval():
+    from packseq.evaluation.bootstrap import cluster_weights
+
+    rng = np.random.default_rng(0)
+    session_effect = np.repeat(rng.normal(0, 1, 30), 3)  # three scenes per session share the person's habit
+    values = session_effect + rng.normal(0, 0.1, 90)
+    groups = np.repeat(np.arange(30), 3).tolist()
+    by_scene = summarise(values, bootstrap_indices(90, seed=0))
+    by_session = summarise(values, cluster_weights(groups, seed=0))
+    assert by_session.mean == by_scene.mean
+    assert (by_session.hi - by_session.lo) > 1.3 * (by_scene.hi - by_scene.lo)
+    singletons = summarise(values, cluster_weights(list(range(90)), seed=0))
+    assert abs((singletons.hi - singletons.lo) - (by_scene.hi - by_scene.lo)) < 0.25 * (by_scene.hi - by_scene.lo)

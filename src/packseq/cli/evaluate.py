@@ -120,7 +120,7 @@ def evaluate_command(
         else f"{len(result.scenes)} scenes of {label}, {design}"
     )
     console.print(_rich_table(title, ["method", *md.COLUMNS.values()], md.evaluation_rows(result)))
-    console.print(f"mean [95% bootstrap interval over scenes]; {result.seconds:.1f} s")
+    console.print(f"mean [95% bootstrap interval over participant sessions]; {result.seconds:.1f} s")
 
 
 def register(app: typer.Typer) -> None:

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from packseq.errors import InputError, ModelError, PackseqError
-from packseq.evaluation.bootstrap import Interval, bootstrap_indices, summarise
+from packseq.evaluation.bootstrap import Interval, cluster_weights, summarise
 from packseq.evaluation.methods import METRICS, FitContext, fit_method
 from packseq.evaluation.splits import EvalScene, Fold
 
@@ -48,7 +48,7 @@ class Evaluation:
     """Time spent fitting and scoring each method, over all folds."""
 
     def difference(self, a: str, b: str, metric: str = "kendall_tau") -> Interval:
-        """Mean of ``a - b`` over the scenes both define, with a paired 95% bootstrap interval.
+        """Mean of ``a - b`` over the scenes both define, with a paired 95% session-bootstrap interval.
 
         This is how to say that one method beats another: an interval of the difference that excludes 0,
         not two separate intervals that happen not to overlap.
@@ -59,7 +59,7 @@ class Evaluation:
         if metric not in self.values[a]:
             raise InputError(f"unknown metric {metric!r}; expected one of {', '.join(self.values[a])}")
         diff = self.values[a][metric] - self.values[b][metric]
-        return summarise(diff, bootstrap_indices(len(self.scenes), seed=self.seed))
+        return summarise(diff, cluster_weights([s.group for s in self.scenes], seed=self.seed))
 
     def to_json(self) -> dict[str, Any]:
         """``{"methods": {NAME: {metric: {"mean", "ci95"} | null}}, "folds": n, "scenes": n}``."""
@@ -105,7 +105,7 @@ def evaluate(
             if progress is not None:
                 progress(f"fold {fold.index + 1}/{len(folds)}: {name}", 1)
         offset += len(fold.test)
-    indices = bootstrap_indices(len(scenes), seed=seed)
+    indices = cluster_weights([s.group for s in scenes], seed=seed)
     summary = {
         name: {
             metric: (summarise(values[name][metric], indices) if metric != "nll" or probabilistic[name] else None)

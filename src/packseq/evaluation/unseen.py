@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from packseq.errors import ModelError, PackseqError
-from packseq.evaluation.bootstrap import DEFAULT_RESAMPLES, Interval, bootstrap_indices
+from packseq.evaluation.bootstrap import DEFAULT_RESAMPLES, Interval, cluster_weights
 from packseq.evaluation.methods import FitContext, fit_method
 from packseq.evaluation.runner import method_rng
 from packseq.evaluation.splits import Fold
@@ -61,6 +61,8 @@ class UnseenEvaluation:
     seed: int = 0
     method_seconds: dict[str, float] = field(default_factory=dict)
     """Time spent fitting and scoring each method, over all objects and folds."""
+    groups: dict[str, Any] = field(default_factory=dict)
+    """Participant session of each scene: the unit the intervals resample."""
 
     def per_object(self) -> dict[str, dict[str, Any]]:
         """``{object: {"scenes": n, "methods": {name: {metric: Interval}}}}``."""
@@ -71,7 +73,7 @@ class UnseenEvaluation:
                 rows = [r for r in self.records[name] if r[0] == obj]
                 entry["scenes"] = max(entry["scenes"], len(rows))
                 entry["methods"][name] = {
-                    metric: _summary([r[2 + k] for r in rows], [r[1] for r in rows], self.seed)
+                    metric: _summary([r[2 + k] for r in rows], [r[1] for r in rows], self.seed, self.groups)
                     for k, metric in enumerate(UNSEEN_METRICS)
                 }
             out[obj] = entry
@@ -86,12 +88,14 @@ class UnseenEvaluation:
         for name in self.methods:
             rows = self.records[name]
             figures = {
-                metric: _summary([r[2 + k] for r in rows], [r[1] for r in rows], self.seed)
+                metric: _summary([r[2 + k] for r in rows], [r[1] for r in rows], self.seed, self.groups)
                 for k, metric in enumerate(UNSEEN_METRICS)
             }
             if name in self.seen:
                 ref = self.seen[name]
-                figures["seen_position_mae"] = _summary([r[2] for r in ref], [r[1] for r in ref], self.seed)
+                figures["seen_position_mae"] = _summary(
+                    [r[2] for r in ref], [r[1] for r in ref], self.seed, self.groups
+                )
             out[name] = figures
         return out
 
@@ -120,8 +124,9 @@ class UnseenEvaluation:
         }
 
 
-def _summary(values: list[float], scenes: list[str], seed: int) -> Interval:
-    """Pooled mean of ``values`` and a 95% bootstrap interval over the distinct ``scenes`` they come from."""
+def _summary(values: list[float], scenes: list[str], seed: int, groups: dict[str, Any] | None = None) -> Interval:
+    """Pooled mean of ``values`` and a 95% bootstrap interval over the participant sessions they come from
+    (``groups[scene]``; each scene is its own cluster when it is not listed)."""
     vals = np.asarray(values, dtype=float)
     keep = ~np.isnan(vals)
     vals = vals[keep]
@@ -133,8 +138,9 @@ def _summary(values: list[float], scenes: list[str], seed: int) -> Interval:
     cluster = np.array([where[s] for s in names])
     sums = np.bincount(cluster, weights=vals, minlength=len(unique))
     counts = np.bincount(cluster, minlength=len(unique)).astype(float)
-    idx = bootstrap_indices(len(unique), resamples=DEFAULT_RESAMPLES, seed=seed)
-    means = sums[idx].sum(axis=1) / counts[idx].sum(axis=1)
+    groups = groups or {}
+    weights = cluster_weights([groups.get(s, s) for s in unique], resamples=DEFAULT_RESAMPLES, seed=seed)
+    means = (weights @ sums) / (weights @ counts)
     lo, hi = np.percentile(means, [2.5, 97.5])
     return Interval(round(float(vals.mean()), 6), round(float(lo), 6), round(float(hi), 6))
 
@@ -192,6 +198,8 @@ def evaluate_unseen(
                 spent[name] = spent.get(name, 0.0) + time.perf_counter() - tick
                 if progress is not None:
                     progress(f"{obj}: fold {fold.index + 1}/{len(folds)} {name}", 1)
-    n_scenes = len({s.name for fold in folds for s in fold.test})
+    groups = {s.name: s.group for fold in folds for s in fold.test}
     seconds = time.perf_counter() - started
-    return UnseenEvaluation(list(methods), len(folds), n_scenes, objects, records, seen, notes, seconds, seed, spent)
+    return UnseenEvaluation(
+        list(methods), len(folds), len(groups), objects, records, seen, notes, seconds, seed, spent, groups
+    )

@@ -55,7 +55,8 @@ def evaluation_markdown(result: Evaluation, *, dataset: str = "", design: str = 
             "# packseq evaluation",
             "",
             f"{len(result.scenes)} test scenes{where}, {design}, seed {result.seed}. Each cell is the mean over "
-            "scenes and its 95% percentile-bootstrap interval (2000 resamples of scenes, shared by all methods). "
+            "scenes and its 95% percentile-bootstrap interval (2000 resamples of participant sessions, shared by all "
+            "methods). "
             "Higher is better except NLL. Definitions: docs/evaluation.md.",
             "",
             _table(["method", *COLUMNS.values()], evaluation_rows(result)),
@@ -92,7 +93,7 @@ def unseen_markdown(result: UnseenEvaluation, *, dataset: str = "") -> str:
         f"{len(result.objects)} objects, {n_records} (object, test scene) records over {result.scenes} scenes, "
         f"seed {result.seed}. Position MAE: mean absolute error of the left-out object's normalised position "
         '(0 = first, 1 = last; lower is better); "seen" is the same records with the object kept in training. '
-        "Kendall τ-b: of the whole order. Intervals: 95% bootstrap over scenes.",
+        "Kendall τ-b: of the whole order. Intervals: 95% bootstrap over participant sessions.",
         "",
         "## Overall",
         "",
