@@ -270,7 +270,7 @@ def _rendered(counts: dict, width: int) -> str:
     return text
 
 
-FULL = ("z p", "Fisher p", "Boschloo p", "Holm p", "power", "n for 80%")
+FULL = ("z p", "Fisher p", "Boschloo p", "Holm p", "post-hoc power", "n for 80%")
 
 
 def test_report_tables_fit_80_columns_with_every_header_word() -> None:

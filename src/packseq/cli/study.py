@@ -235,7 +235,9 @@ def report_command(
 
 _COMPARISON_LEGEND = (
     "Boschloo p: Boschloo's exact test (the thesis's); Holm p: Boschloo p Holm-adjusted over the pairs shown; "
-    "h: Cohen's h; power: at the observed sizes; n for 80%: per condition, for 80% power"
+    "h: Cohen's h; post-hoc power: at the observed h and sizes (observed power: it restates the p-value, it is "
+    "no evidence of absence; plan trials with the a-priori `packseq stats power`); n for 80%: per condition, "
+    "for 80% power at the observed h"
 )
 _FULL_ONLY = ("z p", "Fisher p")
 
@@ -282,7 +284,7 @@ def _report_tables(report: dict[str, Any], width: int = 80) -> list[Any]:
     if report["comparisons"]:
         relation = {"two-sided": "≠", "greater": ">", "less": "<"}[report["alternative"]]
         title = f"P(judged human): H1 A {relation} B, α = {report['alpha']:g}"
-        headers = ("A", "B", "z p", "Fisher p", "Boschloo p", "Holm p", "h", "power", "n for 80%")
+        headers = ("A", "B", "z p", "Fisher p", "Boschloo p", "Holm p", "h", "post-hoc power", "n for 80%")
         rows = [
             [
                 c["a"],
