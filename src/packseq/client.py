@@ -9,8 +9,9 @@
             session = api.placed(session.id, obj, height=0.2)
         api.delete_session(session.id)
 
-A 4xx answer is raised as the packseq error it stands for (``UnknownObjectError`` with ``suggestions``,
-``SessionError``, ``InputError``, ...); every raised error also carries ``status``, ``code`` and
+A 4xx answer is raised as the packseq error its code stands for in the server's own table
+(:data:`packseq.server.errors.ERROR_CODES`: ``UnknownObjectError`` with ``suggestions``, ``SessionNotFound``,
+``NotInSession``, ``AlreadyAnsweredError``, ...); every raised error also carries ``status``, ``code`` and
 ``body`` (the server's ``error`` object). Anything else (5xx, no connection, a body that is not the
 service's) is a :class:`ServiceError`.
 """
@@ -23,14 +24,8 @@ from typing import Any
 
 import httpx
 
-from packseq.errors import (
-    InputError,
-    ModelError,
-    PackseqError,
-    SessionError,
-    StudyError,
-    UnknownObjectError,
-)
+from packseq.errors import InputError, PackseqError, UnknownObjectError
+from packseq.server.errors import error_class
 
 __all__ = ["Client", "PlanResult", "Prediction", "ServiceError", "SessionState"]
 
@@ -75,21 +70,8 @@ class SessionState:
     replanned: bool = False
 
 
-_INPUT_CODES = frozenset(
-    {
-        "validation_error",
-        "malformed_json",
-        "too_many_objects",
-        "invalid_input",
-        "not_in_session",
-        "body_too_large",
-        "unsupported_media_type",
-    }
-)
-
-
 def _error_from(response: httpx.Response) -> PackseqError:
-    """The packseq error a non-2xx response stands for."""
+    """The packseq error a non-2xx response stands for (the class is looked up by code in the server's table)."""
     status = response.status_code
     try:
         body = response.json()["error"]
@@ -97,23 +79,16 @@ def _error_from(response: httpx.Response) -> PackseqError:
     except Exception:
         text = response.text[:200]
         return ServiceError(f"{response.request.method} {response.request.url}: HTTP {status}: {text}", status=status)
+    cls = error_class(code) if status < 500 and status not in (401, 403) else None
     exc: PackseqError
-    if status >= 500 or status in (401, 403):
+    if cls is None:
         exc = ServiceError(f"HTTP {status} {code}: {message}", status=status, code=code)
-    elif code == "unknown_object":
-        exc = UnknownObjectError(str(body.get("name", "?")), body.get("suggestions") or ())
-    elif code in ("session_not_found", "too_many_sessions"):
-        exc = SessionError(message)
-    elif code in _INPUT_CODES:
-        exc = InputError(message)
-    elif code == "model_error":
-        exc = ModelError(message)
-    elif code.startswith(("study", "unknown_study", "unknown_trial")) or response.request.url.path.startswith(
-        ("/v1/studies", "/v1/trials")
-    ):
-        exc = StudyError(message)
+    elif issubclass(cls, UnknownObjectError):
+        exc = cls(str(body.get("name", "?")), body.get("suggestions") or ())
     else:
-        exc = ServiceError(f"HTTP {status} {code}: {message}", status=status, code=code)
+        exc = cls(message, **{k: body[k] for k in ("session_id", "limit") if k in body})
+        if "field" in body:
+            exc.field = body["field"]  # type: ignore[attr-defined]
     exc.status = status  # type: ignore[attr-defined]
     exc.code = code  # type: ignore[attr-defined]
     exc.body = body  # type: ignore[attr-defined]

@@ -7,9 +7,17 @@ import warnings
 import pytest
 
 from packseq.catalogue import CATALOGUE
-from packseq.errors import PackseqError, StudyError
+from packseq.errors import NotFittedError, PackseqError, StudyError
 from packseq.server import Settings, create_app
-from packseq.server.errors import status_and_code
+from packseq.server.errors import (
+    ERROR_CODES,
+    NotInSession,
+    SessionLimitError,
+    SessionNotFound,
+    error_class,
+    status_and_code,
+)
+from packseq.study.errors import AlreadyAnsweredError
 from tests.fixtures.server_support import OBJECTS, make_model
 
 with warnings.catch_warnings():
@@ -221,21 +229,47 @@ def test_a_bug_is_a_json_500_and_the_server_keeps_serving(model) -> None:
 # --- error mapping ---------------------------------------------------------------------------------------
 
 
-def test_status_and_code_follow_class_attributes_then_defaults() -> None:
-    class Custom(StudyError):
-        status = 409
-        code = "already_answered"
+def test_status_and_code_come_from_the_one_table_nearest_class_first() -> None:
+    class Custom(AlreadyAnsweredError):
+        pass
 
     class Bare(PackseqError):
         pass
 
-    class Broken(PackseqError):
-        status = 500  # never a 5xx for a packseq error
+    class Proud(PackseqError):
+        status = 500  # a class attribute is not how a status is chosen: only the table decides
 
     assert status_and_code(Custom("x")) == (409, "already_answered")
     assert status_and_code(StudyError("x")) == (400, "study_error")
     assert status_and_code(Bare("x")) == (400, "bare")
-    assert status_and_code(Broken("x")) == (400, "broken")
+    assert status_and_code(Proud("x")) == (400, "proud")
+    assert status_and_code(NotInSession("x")) == (422, "not_in_session")
+    assert status_and_code(NotFittedError("x")) == (422, "model_error")
+
+
+def test_domain_errors_carry_no_http_status() -> None:
+    for row in ERROR_CODES:
+        assert 400 <= row.status < 500, row
+        for klass in row.cls.__mro__:
+            assert "status" not in vars(klass) and "code" not in vars(klass), klass
+
+
+def test_every_code_maps_back_to_the_class_that_produces_it() -> None:
+    for row in ERROR_CODES:
+        if row.code == "bad_request":
+            assert error_class(row.code) is None
+            continue
+        klass = error_class(row.code)
+        # a code shared by several rows (``unsupported_media_type``) stands for the first of them
+        assert klass is next(r.cls for r in ERROR_CODES if r.code == row.code), row
+        # the class the client raises answers with the same code again
+        if klass is SessionNotFound:
+            exc: PackseqError = SessionNotFound("x", session_id="s")
+        elif klass is SessionLimitError:
+            exc = SessionLimitError("x", limit=1)
+        else:
+            exc = klass("x")
+        assert status_and_code(exc)[1] == row.code
 
 
 def test_settings_validate_and_travel_through_the_environment(tmp_path) -> None:

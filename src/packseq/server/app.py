@@ -16,7 +16,7 @@ from fastapi import APIRouter, Depends, FastAPI
 from fastapi.routing import APIRoute
 
 from packseq import __version__
-from packseq.server import errors
+from packseq.server import middleware
 from packseq.server.deps import require_token
 from packseq.server.routes import health, objects, predict, sessions
 from packseq.server.routes import model as model_info
@@ -57,9 +57,9 @@ def create_app(model: Any = None, *, settings: Settings | None = None) -> FastAP
     )
     app.state.service = service
     app.state.settings = settings
-    errors.install(app)
+    middleware.install(app)
     app.add_middleware(
-        errors.BodyGuardMiddleware,
+        middleware.BodyGuardMiddleware,
         max_bytes=settings.max_body_bytes,
         json_prefixes=("/v1/predict", "/v1/plan", "/v1/sessions"),
     )

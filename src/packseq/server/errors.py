@@ -1,24 +1,16 @@
-"""Every error the service answers is ``{"error": {"code", "message", ...}}`` with a 4xx status.
+"""The service's own errors and the one table that turns any packseq error into an HTTP status and a code.
 
-:func:`install` registers the handlers on an app. A :class:`~packseq.errors.PackseqError` raised anywhere
-below a route becomes a 4xx: its class attributes ``status`` and ``code`` are used when present (the study
-module's errors carry them), otherwise the defaults in :data:`DEFAULTS` apply by class, nearest first.
-Request validation errors become 422 ``validation_error`` with the failing field locations; a body that
-is not JSON becomes 400 ``malformed_json``. Only a bug in packseq can produce a 5xx (``internal_error``).
+Domain errors (:mod:`packseq.errors`, :mod:`packseq.study.errors`, the ones below) carry no HTTP status:
+:data:`ERROR_CODES` is the only place that gives them one. The server's handlers
+(:mod:`packseq.server.middleware`) read it through :func:`status_and_code`, and :mod:`packseq.client` reads it
+backwards through :func:`error_class` to raise the class a code stands for. This module imports neither
+FastAPI nor starlette, so the client can use it without the ``serve`` extra.
 """
 
 from __future__ import annotations
 
-import logging
 import re
-from typing import Any
-
-import orjson
-from fastapi import FastAPI, Request
-from fastapi.exceptions import RequestValidationError
-from starlette.exceptions import HTTPException as StarletteHTTPException
-from starlette.responses import Response
-from starlette.types import ASGIApp, Message, Receive, Scope, Send
+from typing import NamedTuple
 
 from packseq.errors import (
     DataError,
@@ -29,258 +21,135 @@ from packseq.errors import (
     StudyError,
     UnknownObjectError,
 )
+from packseq.study import errors as study
 
-log = logging.getLogger("packseq.server")
-
-DEFAULTS: tuple[tuple[type[PackseqError], int, str], ...] = (
-    (UnknownObjectError, 422, "unknown_object"),
-    (SessionError, 404, "session_not_found"),
-    (InputError, 422, "invalid_input"),
-    (ModelError, 422, "model_error"),
-    (DataError, 400, "data_error"),
-    (StudyError, 400, "study_error"),
-    (PackseqError, 400, "bad_request"),
-)
-"""(class, status, code) for errors whose class sets neither; the first matching class wins."""
+__all__ = [
+    "ERROR_CODES",
+    "REQUEST_CODES",
+    "BodyTooLarge",
+    "ErrorCode",
+    "NotInSession",
+    "SessionLimitError",
+    "SessionNotFound",
+    "TooManyObjects",
+    "Unauthorized",
+    "UnsupportedMediaType",
+    "error_class",
+    "status_and_code",
+]
 
 
 class Unauthorized(PackseqError, PermissionError):
     """The request has no bearer token, or the wrong one."""
 
-    status = 401
-    code = "unauthorized"
-
 
 class TooManyObjects(InputError):
     """An object list longer than the server's ``max_objects``."""
-
-    status = 422
-    code = "too_many_objects"
 
 
 class UnsupportedMediaType(InputError):
     """A request body that does not say it is JSON."""
 
-    status = 415
-    code = "unsupported_media_type"
-
 
 class BodyTooLarge(InputError):
     """A request body larger than the server's ``max_body_bytes``."""
 
-    status = 413
-    code = "body_too_large"
+
+class NotInSession(InputError):
+    """A placement of an object that the session does not have left."""
+
+    def __init__(self, message: str, field: str = "object") -> None:
+        self.field = field
+        super().__init__(message)
 
 
-def json_response(content: Any, status: int = 200, headers: dict[str, str] | None = None) -> Response:
-    """A JSON response serialised by orjson (the routes build these directly: no second validation pass)."""
-    return Response(orjson.dumps(content), status_code=status, headers=headers, media_type="application/json")
+class SessionNotFound(SessionError):
+    """No session with this id: never created, deleted, or expired."""
+
+    def __init__(self, message: str, session_id: str) -> None:
+        self.session_id = session_id
+        super().__init__(message)
 
 
-def error_body(code: str, message: str, **extra: Any) -> dict[str, Any]:
-    """The one error shape: ``{"error": {"code", "message", ...}}``."""
-    return {"error": {"code": code, "message": message, **extra}}
+class SessionLimitError(SessionError):
+    """The store already holds ``max_sessions`` live sessions."""
+
+    def __init__(self, message: str, limit: int) -> None:
+        self.limit = limit
+        super().__init__(message)
+
+
+class ErrorCode(NamedTuple):
+    """One row of the table: an exception class, the HTTP status it is answered with, its stable code."""
+
+    cls: type[PackseqError]
+    status: int
+    code: str
+
+
+ERROR_CODES: tuple[ErrorCode, ...] = (
+    # the service's own errors
+    ErrorCode(Unauthorized, 401, "unauthorized"),
+    ErrorCode(TooManyObjects, 422, "too_many_objects"),
+    ErrorCode(UnsupportedMediaType, 415, "unsupported_media_type"),
+    ErrorCode(BodyTooLarge, 413, "body_too_large"),
+    ErrorCode(NotInSession, 422, "not_in_session"),
+    ErrorCode(SessionNotFound, 404, "session_not_found"),
+    ErrorCode(SessionLimitError, 429, "too_many_sessions"),
+    # the study database's refusals (subclasses before their parents)
+    ErrorCode(study.StudyNotFoundError, 404, "study_not_found"),
+    ErrorCode(study.NotAStudyError, 400, "not_a_study"),
+    ErrorCode(study.StudyExistsError, 409, "study_exists"),
+    ErrorCode(study.StudyConfigError, 422, "invalid_study_config"),
+    ErrorCode(study.UnknownStudyError, 404, "unknown_study"),
+    ErrorCode(study.UnknownTrialError, 404, "unknown_trial"),
+    ErrorCode(study.InvalidJudgementError, 422, "invalid_judgement"),
+    ErrorCode(study.NotHandedOutError, 409, "not_handed_out"),
+    ErrorCode(study.HandedToOtherError, 409, "handed_to_other"),
+    ErrorCode(study.AlreadyAnsweredError, 409, "already_answered"),
+    ErrorCode(study.NotJSONError, 415, "unsupported_media_type"),
+    ErrorCode(study.StudyBusyError, 409, "study_busy"),
+    ErrorCode(study.StudyDatabaseError, 400, "study_database_error"),
+    # the families of packseq.errors, for everything else
+    ErrorCode(UnknownObjectError, 422, "unknown_object"),
+    ErrorCode(SessionError, 404, "session_not_found"),
+    ErrorCode(InputError, 422, "invalid_input"),
+    ErrorCode(ModelError, 422, "model_error"),
+    ErrorCode(DataError, 400, "data_error"),
+    ErrorCode(StudyError, 400, "study_error"),
+    ErrorCode(PackseqError, 400, "bad_request"),
+)
+"""Every packseq error class the service answers, most specific first: the first row the error is an
+instance of gives its status and code. A class with no row of its own (a bare ``PackseqError`` subclass)
+gets its family's status; for ``PackseqError`` itself the code is the class name in snake case."""
+
+REQUEST_CODES: dict[str, tuple[int, type[PackseqError]]] = {
+    "validation_error": (422, InputError),
+    "malformed_json": (400, InputError),
+}
+"""Codes the server answers for a request it could not even read (no exception class of packseq raised
+them): code -> (status, the class the client raises)."""
+
+_BY_CODE: dict[str, type[PackseqError]] = {}
+for _row in ERROR_CODES:  # a code shared by several rows stands for the first (most specific) of them
+    _BY_CODE.setdefault(_row.code, _row.cls)
+del _BY_CODE["bad_request"]  # a generic 400 says nothing about the class
 
 
 def status_and_code(exc: PackseqError) -> tuple[int, str]:
-    """HTTP status and machine-readable code for a packseq error."""
-    status = getattr(type(exc), "status", None)
-    code = getattr(type(exc), "code", None)
-    default_status, default_code = next((s, c) for cls, s, c in DEFAULTS if isinstance(exc, cls))
-    if not isinstance(status, int) or not 400 <= status < 500:
-        status = default_status
-    if not isinstance(code, str) or not code:
-        code = default_code if default_code != "bad_request" else _snake(type(exc).__name__)
-    return status, code
+    """HTTP status and machine-readable code for a packseq error (always a 4xx)."""
+    row = next(r for r in ERROR_CODES if isinstance(exc, r.cls))
+    if row.cls is PackseqError:
+        return row.status, _snake(type(exc).__name__)
+    return row.status, row.code
+
+
+def error_class(code: str) -> type[PackseqError] | None:
+    """The exception class an error code stands for, or None for a code packseq does not define."""
+    if code in REQUEST_CODES:
+        return REQUEST_CODES[code][1]
+    return _BY_CODE.get(code)
 
 
 def _snake(name: str) -> str:
     return re.sub(r"(?<!^)(?=[A-Z])", "_", name).lower()
-
-
-def packseq_error_response(exc: PackseqError) -> Response:
-    """The response for a packseq error (also used by the body-size middleware)."""
-    status, code = status_and_code(exc)
-    extra: dict[str, Any] = {}
-    if isinstance(exc, UnknownObjectError):
-        extra["name"] = exc.name
-        extra["suggestions"] = list(exc.suggestions)
-    for attr in ("field", "session_id", "limit"):
-        value = getattr(exc, attr, None)
-        if isinstance(value, str | int | float):
-            extra[attr] = value
-    headers = {"WWW-Authenticate": "Bearer"} if status == 401 else None
-    return json_response(error_body(code, str(exc), **extra), status, headers)
-
-
-async def _packseq_error(request: Request, exc: Exception) -> Response:
-    assert isinstance(exc, PackseqError)
-    return packseq_error_response(exc)
-
-
-def _loc(loc: tuple[Any, ...] | list[Any]) -> str:
-    """``("body", "objects", 3)`` -> ``"body.objects[3]"``."""
-    out = ""
-    for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
-        else:
-            out += ("." if out else "") + str(part)
-    return out
-
-
-async def _validation_error(request: Request, exc: Exception) -> Response:
-    assert isinstance(exc, RequestValidationError)
-    errors = list(exc.errors())
-    for err in errors:
-        if err.get("type") == "json_invalid":
-            ctx = err.get("ctx") or {}
-            detail = ctx.get("error", "invalid JSON")
-            loc = err.get("loc") or ()
-            position = loc[1] if len(loc) > 1 and isinstance(loc[1], int) else None
-            message = f"request body is not valid JSON: {detail}"
-            if position is not None:
-                message += f" (at byte {position})"
-            return json_response(error_body("malformed_json", message), 400)
-    items = [
-        {"loc": _loc(e.get("loc", ())), "message": str(e.get("msg", "")), "type": str(e.get("type", ""))}
-        for e in errors
-    ]
-    summary = "; ".join(f"{i['loc']}: {i['message']}" for i in items[:5])
-    if len(items) > 5:
-        summary += f"; and {len(items) - 5} more"
-    return json_response(error_body("validation_error", f"invalid request: {summary}", fields=items), 422)
-
-
-_HTTP_CODES = {400: "bad_request", 404: "not_found", 405: "method_not_allowed", 413: "body_too_large"}
-
-
-async def _http_error(request: Request, exc: Exception) -> Response:
-    assert isinstance(exc, StarletteHTTPException)
-    code = _HTTP_CODES.get(exc.status_code, f"http_{exc.status_code}")
-    if exc.status_code == 400 and "parsing the body" in str(exc.detail):
-        # FastAPI's body reader gave up (invalid UTF-8, nesting too deep for the JSON parser, ...)
-        message = "request body is not valid JSON (it must be UTF-8 text, nested at most a few hundred levels)"
-        return json_response(error_body("malformed_json", message), 400)
-    if exc.status_code == 404:
-        message = f"no route {request.method} {request.url.path} (see /openapi.json)"
-    elif exc.status_code == 405:
-        message = f"{request.method} is not allowed on {request.url.path}"
-    else:
-        message = str(exc.detail)
-    headers = dict(exc.headers or {})
-    if exc.status_code == 405:
-        allowed = _allowed_methods(request)
-        if allowed:
-            headers["Allow"] = ", ".join(allowed)
-            message += f" (allowed: {headers['Allow']})"
-    return json_response(error_body(code, message), exc.status_code, headers or None)
-
-
-def _allowed_methods(request: Request) -> list[str]:
-    """Every method the schema documents for this path (starlette's ``Allow`` names only one route's)."""
-    table = getattr(request.app.state, "allowed_methods", None)
-    if table is None:
-        verbs = {"get", "put", "post", "delete", "patch", "head", "options"}
-        table = [
-            (re.compile("^" + re.sub(r"\{[^/}]+\}", "[^/]+", path) + "$"), {m.upper() for m in ops if m in verbs})
-            for path, ops in request.app.openapi()["paths"].items()
-        ]
-        request.app.state.allowed_methods = table
-    methods: set[str] = set()
-    for pattern, allowed in table:
-        if pattern.match(request.url.path):
-            methods |= allowed
-    return sorted(methods)
-
-
-async def _internal_error(request: Request, exc: Exception) -> Response:
-    log.exception("internal error on %s %s", request.method, request.url.path, exc_info=exc)
-    message = f"internal error ({type(exc).__name__}); this is a packseq bug, please report it"
-    return json_response(error_body("internal_error", message), 500)
-
-
-def install(app: FastAPI) -> None:
-    """Register every handler on ``app``."""
-    app.add_exception_handler(PackseqError, _packseq_error)
-    app.add_exception_handler(RequestValidationError, _validation_error)
-    app.add_exception_handler(StarletteHTTPException, _http_error)
-    app.add_exception_handler(Exception, _internal_error)
-
-
-class BodyGuardMiddleware:
-    """Refuse bodies over ``max_bytes`` (413) and non-JSON bodies on the JSON routes (415), before parsing.
-
-    Requiring ``Content-Type: application/json`` is what makes a web page unable to post to a token-less
-    server on localhost without a CORS preflight (which this server never grants). Pure ASGI: it costs a
-    header scan per request.
-    """
-
-    def __init__(self, app: ASGIApp, max_bytes: int, json_prefixes: tuple[str, ...] = ()) -> None:
-        self.app = app
-        self.max_bytes = max_bytes
-        self.json_prefixes = json_prefixes
-
-    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http":
-            await self.app(scope, receive, send)
-            return
-        length: int | None = None
-        chunked = False
-        content_type = b""
-        for name, value in scope["headers"]:
-            if name == b"content-length":
-                try:
-                    length = int(value)
-                except ValueError:
-                    length = None
-            elif name == b"transfer-encoding" and b"chunked" in value.lower():
-                chunked = True
-            elif name == b"content-type":
-                content_type = value.lower()
-        if length is not None and length > self.max_bytes:
-            await self._refuse(scope, receive, send, BodyTooLarge(self._too_large))
-            return
-        if (
-            (chunked or (length or 0) > 0)
-            and b"json" not in content_type
-            and scope["path"].startswith(self.json_prefixes)
-        ):
-            shown = content_type.decode("latin-1") or "none"
-            exc = UnsupportedMediaType(f"request body must be JSON with 'Content-Type: application/json' (got {shown})")
-            await self._refuse(scope, receive, send, exc)
-            return
-        if chunked and length is None:
-            # read the body up to the limit, then replay it to the app
-            body = bytearray()
-            while True:
-                message = await receive()
-                if message["type"] != "http.request":
-                    break
-                body += message.get("body", b"")
-                if len(body) > self.max_bytes:
-                    await self._refuse(scope, receive, send, BodyTooLarge(self._too_large))
-                    return
-                if not message.get("more_body", False):
-                    break
-            sent = False
-
-            async def replay() -> Message:
-                nonlocal sent
-                if sent:
-                    return await receive()
-                sent = True
-                return {"type": "http.request", "body": bytes(body), "more_body": False}
-
-            await self.app(scope, replay, send)
-            return
-        await self.app(scope, receive, send)
-
-    @property
-    def _too_large(self) -> str:
-        return f"request body is larger than the limit of {self.max_bytes} bytes"
-
-    async def _refuse(self, scope: Scope, receive: Receive, send: Send, exc: PackseqError) -> None:
-        response = packseq_error_response(exc)
-        response.headers["Connection"] = "close"
-        await response(scope, receive, send)

@@ -22,8 +22,8 @@ from typing import Any, TypeVar
 from starlette.concurrency import run_in_threadpool
 
 from packseq.catalogue import CATALOGUE, resolve_in_vocabulary
-from packseq.errors import InputError, UnknownObjectError
-from packseq.server.errors import TooManyObjects
+from packseq.errors import UnknownObjectError
+from packseq.server.errors import NotInSession, TooManyObjects
 from packseq.server.sessions import SessionRecord, SessionStore
 from packseq.server.settings import Settings
 
@@ -38,17 +38,6 @@ DETERMINISTIC_METHODS = frozenset(
 )
 _INLINE_OBJECTS = 48
 """Requests with at most this many objects (and a beam of at most 16) run on the event loop."""
-
-
-class NotInSession(InputError):
-    """A placement of an object that the session does not have left."""
-
-    status = 422
-    code = "not_in_session"
-
-    def __init__(self, message: str, field: str = "object") -> None:
-        self.field = field
-        super().__init__(message)
 
 
 def is_heavy(n_objects: int, options: dict[str, Any]) -> bool:

@@ -26,7 +26,7 @@ from typing import Any
 
 import orjson
 
-from packseq.errors import SessionError
+from packseq.server.errors import SessionLimitError, SessionNotFound
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS sessions (
@@ -39,28 +39,6 @@ CREATE TABLE IF NOT EXISTS sessions (
 );
 CREATE INDEX IF NOT EXISTS sessions_last_used ON sessions (last_used);
 """
-
-
-class SessionNotFound(SessionError):
-    """No session with this id: never created, deleted, or expired."""
-
-    status = 404
-    code = "session_not_found"
-
-    def __init__(self, message: str, session_id: str) -> None:
-        self.session_id = session_id
-        super().__init__(message)
-
-
-class SessionLimitError(SessionError):
-    """The store already holds ``max_sessions`` live sessions."""
-
-    status = 429
-    code = "too_many_sessions"
-
-    def __init__(self, message: str, limit: int) -> None:
-        self.limit = limit
-        super().__init__(message)
 
 
 @dataclass(frozen=True, slots=True)

@@ -8,7 +8,7 @@ from fastapi import APIRouter
 from starlette.responses import Response
 
 from packseq import __version__
-from packseq.server.errors import json_response
+from packseq.server.middleware import json_response
 from packseq.server.schemas import Health
 
 router = APIRouter(tags=["health"])

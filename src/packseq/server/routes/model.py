@@ -8,7 +8,7 @@ from fastapi import APIRouter, Request
 from starlette.responses import Response
 
 from packseq.server.deps import service_of
-from packseq.server.errors import json_response
+from packseq.server.middleware import json_response
 from packseq.server.schemas import MAX_NAME_LENGTH, ErrorResponse, ModelPublic, PredictRequest
 
 router = APIRouter(prefix="/v1", tags=["model"])

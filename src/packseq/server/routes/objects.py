@@ -7,7 +7,7 @@ from starlette.responses import Response
 
 from packseq.catalogue import CATALOGUE
 from packseq.server.deps import service_of
-from packseq.server.errors import json_response
+from packseq.server.middleware import json_response
 from packseq.server.schemas import ErrorResponse, ObjectsPublic
 
 router = APIRouter(prefix="/v1", tags=["model"])

@@ -6,7 +6,7 @@ from fastapi import APIRouter, Request
 from starlette.responses import Response
 
 from packseq.server.deps import service_of
-from packseq.server.errors import json_response
+from packseq.server.middleware import json_response
 from packseq.server.schemas import ErrorResponse, PlanResponse, PredictRequest, PredictResponse
 from packseq.server.service import is_heavy
 

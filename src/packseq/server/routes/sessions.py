@@ -11,7 +11,7 @@ from fastapi import APIRouter, Path, Request
 from starlette.responses import Response
 
 from packseq.server.deps import service_of
-from packseq.server.errors import json_response
+from packseq.server.middleware import json_response
 from packseq.server.schemas import ErrorResponse, PlacedRequest, PlacedResponse, SessionCreate, SessionPublic
 from packseq.server.service import is_heavy
 

@@ -13,8 +13,8 @@
 * ``GET  /v1/studies/{id}/report`` — Table 4.2 and the comparisons (reveals conditions: after the study).
 * ``GET  /study`` — the experimenter's page (plain HTML and JavaScript).
 
-Errors are :class:`packseq.errors.StudyError` subclasses with ``status`` and ``code``; the server's handler
-turns them into ``{"error": {"code", "message"}}``.
+Errors are :class:`packseq.errors.StudyError` subclasses; the server's handler turns them into
+``{"error": {"code", "message"}}`` with the status and code of :data:`packseq.server.errors.ERROR_CODES`.
 """
 
 from __future__ import annotations
