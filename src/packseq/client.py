@@ -22,10 +22,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-import httpx
+from packseq._extras import require
 
-from packseq.errors import InputError, PackseqError, UnknownObjectError
-from packseq.server.errors import error_class
+require("serve", "httpx", feature="packseq.client")
+import httpx  # noqa: E402
+
+from packseq.errors import InputError, PackseqError, UnknownObjectError  # noqa: E402
+from packseq.server.errors import error_class  # noqa: E402
 
 __all__ = ["Client", "PlanResult", "Prediction", "ServiceError", "SessionState"]
 

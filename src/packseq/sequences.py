@@ -145,7 +145,9 @@ def _read_jsonl(path: Path) -> list[tuple[str, ...]]:
 
 def _read_table(path: Path, suffix: str) -> Encoded:
     """Read ``sequence_id, position, object`` rows straight into integer codes (no per-row Python objects)."""
-    import pandas as pd
+    from packseq._extras import require
+
+    pd = require("data", "pandas", feature=f"reading {path.name}")
 
     columns = ["sequence_id", "position", "object"]
     try:

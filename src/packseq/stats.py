@@ -20,6 +20,7 @@ from dataclasses import asdict, dataclass
 from statistics import NormalDist
 from typing import Any, Literal
 
+from packseq._extras import require
 from packseq.errors import InputError
 
 Alternative = Literal["two-sided", "greater", "less"]
@@ -89,6 +90,7 @@ def magnitude(h: float) -> str:
 
 def power(h: float, n1: int, n2: int, *, alpha: float = 0.05, alternative: str = "two-sided") -> float:
     """Power of the two-proportion comparison with effect size ``h`` (signed) and groups of n1 and n2."""
+    require("study", "statsmodels", feature="the power analysis")
     from statsmodels.stats.power import NormalIndPower
 
     _check_alternative(alternative)
@@ -155,6 +157,7 @@ class Comparison:
 def _z_test(k1: int, n1: int, k2: int, n2: int, alternative: str) -> tuple[float, float]:
     """Pooled two-proportion z-test (statsmodels). When the pooled proportion is 0 or 1 both groups are
     identical, the statistic is 0/0 and there is no evidence against H0: report z = 0, p = 1."""
+    require("study", "statsmodels", feature="the two-proportion z-test")
     from statsmodels.stats.proportion import proportions_ztest
 
     pooled = (k1 + k2) / (n1 + n2)

@@ -62,6 +62,9 @@ def _finish(display: Any, output: Path, dpi: int, figure: str, as_json: bool, ro
 
 def _check_output(output: Path, allowed: tuple[str, ...] | None = None) -> str:
     """Fail before any work when the output's extension or folder is wrong; the format's name."""
+    from packseq._extras import require
+
+    require("plots", "matplotlib", feature="packseq plot")
     from packseq.plots import style
 
     fmt = style.image_format(output, allowed or style.FORMATS)

@@ -46,8 +46,10 @@ def serve(
     access_log: bool = typer.Option(False, "--access-log/--no-access-log", help="Log every request."),
 ) -> None:
     """Serve predictions and planning sessions over HTTP (JSON; schema at /openapi.json, docs at /docs)."""
-    import uvicorn
+    from packseq._extras import require
 
+    uvicorn = require("serve", "uvicorn", feature="packseq serve")
+    require("serve", "fastapi", feature="packseq serve")
     from packseq.errors import InputError
     from packseq.modelfile import load_model
     from packseq.server.app import create_app, freeze_startup_objects, single_threaded_blas

@@ -29,7 +29,9 @@ COLUMNS = (
 
 def to_frame(ds: Dataset) -> pd.DataFrame:
     """Build the DataFrame (trajectories are read in parallel first)."""
-    import pandas as pd
+    from packseq._extras import require
+
+    pd = require("data", "pandas", feature="the table view (to_frame, export)")
 
     ds = ds.load_trajectories()
     rows = [p for s in ds for p in s.placements]

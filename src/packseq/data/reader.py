@@ -276,6 +276,9 @@ def _pose_anomalies(name: str, events: tuple[Event, ...]) -> list[Anomaly]:
 
 
 def _read_image(path: Path) -> Any:
+    from packseq._extras import require
+
+    require("plots", "PIL", feature="reading the top-down images")
     from PIL import Image, UnidentifiedImageError
 
     try:

@@ -41,6 +41,9 @@ def report_from_counts(
     pairs: Sequence[tuple[str, str]] | None = None,
 ) -> dict[str, Any]:
     """Table 4.2 and comparisons from ``{condition: {"human": k, "computer": m, ...}}`` (order kept)."""
+    from packseq._extras import require
+
+    require("study", "statsmodels", feature="the study report")
     from statsmodels.stats.multitest import multipletests
 
     conditions: dict[str, dict[str, Any]] = {}
