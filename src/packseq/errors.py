@@ -17,6 +17,17 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+__all__ = [
+    "DataError",
+    "InputError",
+    "ModelError",
+    "NotFittedError",
+    "PackseqError",
+    "SessionError",
+    "StudyError",
+    "UnknownObjectError",
+]
+
 
 class PackseqError(Exception):
     """Root of every error packseq raises on purpose."""

@@ -19,6 +19,8 @@ import numpy as np
 from packseq.errors import InputError
 from packseq.markov.mining import Encoded, encode
 
+__all__ = ["SequenceSource", "content_hash", "read_sequences"]
+
 SEQUENCE_SUFFIXES = (".jsonl", ".csv", ".parquet")
 
 

@@ -25,6 +25,7 @@ from packseq.errors import InputError
 
 Alternative = Literal["two-sided", "greater", "less"]
 ALTERNATIVES: tuple[str, ...] = ("two-sided", "greater", "less")
+"""The alternative hypotheses every test accepts (about p1 relative to p2)."""
 # statsmodels names the one-sided alternatives differently from scipy.
 _STATSMODELS_ALTERNATIVE = {"two-sided": "two-sided", "greater": "larger", "less": "smaller"}
 _PROPORTION = re.compile(r"^\s*(\d+)\s*/\s*(\d+)\s*$")

@@ -37,6 +37,18 @@ import numpy as np
 from packseq.catalogue import CATALOGUE
 from packseq.errors import DataError, UnknownObjectError
 
+__all__ = [
+    "BOXED_BOX_M",
+    "BOXED_FILL",
+    "FIELDS",
+    "AttributeTable",
+    "ObjectAttributes",
+    "default_path",
+    "estimate_volumes",
+    "load_attributes",
+    "parse_attributes",
+]
+
 SCHEMA = "packseq-object-attributes/1"
 JUDGEMENT = "judgement:"
 FIELDS = ("mass_g", "dimensions_mm", "shape", "rigidity", "fragility")

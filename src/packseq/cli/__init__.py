@@ -1,1 +1,3 @@
 """The command line: ``packseq`` (see :mod:`packseq.cli.main`)."""
+
+__all__ = []

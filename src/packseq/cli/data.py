@@ -21,6 +21,8 @@ from packseq.errors import InputError
 if TYPE_CHECKING:
     from packseq.data import Dataset
 
+__all__ = ["check_command", "export_command", "register", "render_stats", "stats_command"]
+
 data_app = typer.Typer(name="data", help="The BoxED dataset: statistics, export and checks.", no_args_is_help=True)
 
 DATASET = typer.Argument(..., help="A BoxED folder (one p<P>_s<S> sub-folder per scene).")

@@ -16,6 +16,8 @@ import typer
 from packseq.cli._output import progress as progress_bar
 from packseq.errors import InputError
 
+__all__ = ["evaluate_command", "register"]
+
 
 def _write_report(path: Path, text: str) -> None:
     try:

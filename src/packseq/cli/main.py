@@ -17,6 +17,8 @@ from packseq import __version__
 from packseq.cli import data, evaluate, model, plan, plot, serve, stats, study, train
 from packseq.errors import PackseqError
 
+__all__ = ["app", "main", "run"]
+
 app = typer.Typer(
     name="packseq",
     help="Learn the order in which people pack groceries into a box, and predict it.",
@@ -24,6 +26,7 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     add_completion=False,
 )
+"""The ``packseq`` command: every verb registers itself on it (``register(app)`` in each module)."""
 
 
 def _version(value: bool) -> None:

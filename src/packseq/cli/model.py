@@ -12,6 +12,8 @@ from typing import Any
 
 import typer
 
+__all__ = ["diff_command", "import_legacy_command", "info_command", "register"]
+
 model_app = typer.Typer(
     name="model", help="Model files: import the thesis's own model, describe one, compare two.", no_args_is_help=True
 )

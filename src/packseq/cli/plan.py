@@ -14,6 +14,8 @@ from typing import Annotated, Any, BinaryIO
 import typer
 from rich.markup import escape
 
+__all__ = ["plan_command", "predict_command", "register"]
+
 _BATCH_KEYS = ("objects", "method", "beam_width", "max_length", "seed", "temperature")
 
 

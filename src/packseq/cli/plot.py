@@ -22,6 +22,17 @@ import typer
 from packseq.cli._output import progress
 from packseq.errors import InputError
 
+__all__ = [
+    "chain_command",
+    "durations_command",
+    "orientations_command",
+    "placements_command",
+    "register",
+    "report_command",
+    "study_command",
+    "sweep_command",
+]
+
 plot_app = typer.Typer(name="plot", help="Figures of the dataset, the model and the study.", no_args_is_help=True)
 
 OUTPUT = typer.Option(..., "-o", "--output", help="File to write; .png or .svg (the extension decides).")

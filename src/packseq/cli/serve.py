@@ -21,6 +21,8 @@ import typer
 
 from packseq.cli._output import err_console
 
+__all__ = ["check_can_listen", "register", "serve"]
+
 
 def register(app: typer.Typer) -> None:
     """Add this module's commands to the root app."""

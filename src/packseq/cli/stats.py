@@ -9,10 +9,14 @@ from enum import StrEnum
 
 import typer
 
+__all__ = ["AlternativeChoice", "compare_command", "power_command", "register", "render_comparison"]
+
 stats_app = typer.Typer(name="stats", help="Statistics for the human-likeness study.", no_args_is_help=True)
 
 
 class AlternativeChoice(StrEnum):
+    """``--alternative``: the hypothesis about p1 relative to p2."""
+
     two_sided = "two-sided"
     greater = "greater"
     less = "less"

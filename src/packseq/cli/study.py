@@ -18,6 +18,20 @@ from typing import Any
 import typer
 from rich.markup import escape
 
+__all__ = [
+    "AlternativeChoice",
+    "ExportFormat",
+    "Judgement",
+    "answer_command",
+    "create_command",
+    "export_command",
+    "next_command",
+    "register",
+    "release_command",
+    "report_command",
+    "status_command",
+]
+
 study_app = typer.Typer(name="study", help="Run the human-likeness (Turing-style) study.", no_args_is_help=True)
 
 DB = typer.Argument(..., help="The study database (SQLite file).", show_default=False)
@@ -26,17 +40,23 @@ JSON = typer.Option(False, "--json", help="Print JSON.")
 
 
 class Judgement(StrEnum):
+    """What a participant answers for a trial."""
+
     human = "human"
     computer = "computer"
 
 
 class AlternativeChoice(StrEnum):
+    """``--alternative``: the hypothesis about p1 relative to p2."""
+
     two_sided = "two-sided"
     greater = "greater"
     less = "less"
 
 
 class ExportFormat(StrEnum):
+    """``study export --format``."""
+
     csv = "csv"
     json = "json"
 

@@ -14,6 +14,8 @@ from rich.markup import escape
 
 from packseq.markov.mining import DEFAULT_MIN_SUPPORT
 
+__all__ = ["register", "train_command"]
+
 
 def train_command(
     source: Path = typer.Argument(..., help="A BoxED folder, or a .jsonl / .csv / .parquet sequence file."),

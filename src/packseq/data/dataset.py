@@ -24,6 +24,8 @@ from packseq.errors import DataError
 if TYPE_CHECKING:
     import pandas as pd
 
+__all__ = ["BATCH_SCENES", "Dataset", "SkippedScene", "default_workers"]
+
 
 @dataclass(frozen=True, slots=True)
 class SkippedScene:

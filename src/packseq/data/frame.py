@@ -11,6 +11,8 @@ if TYPE_CHECKING:
 
     from packseq.data.dataset import Dataset
 
+__all__ = ["to_frame"]
+
 COLUMNS = (
     "participant",
     "scene",

@@ -15,6 +15,17 @@ from __future__ import annotations
 
 import re
 
+__all__ = [
+    "EVENT_ID_RE",
+    "INITIAL_NAME_RE",
+    "SCENE_RE",
+    "event_id",
+    "initial_name",
+    "parse_scene_name",
+    "scene_name",
+    "trajectory_file",
+]
+
 PICKPLACE = "PickPlace_dataset.json"
 INITIAL = "initial_objects.json"
 HEADSET = "main_camera_trajectory.json"

@@ -31,6 +31,8 @@ from packseq.data.validate import (
 )
 from packseq.errors import DataError, UnknownObjectError
 
+__all__ = ["ROTATION_TOLERANCE", "clean", "read_scene"]
+
 EVENT_KEYS = ("id", "pickRotation", "pickTranslation", "placeRotation", "placeTranslation")
 INITIAL_KEYS = ("name", "rotation", "translation")
 ROTATION_TOLERANCE = 0.02

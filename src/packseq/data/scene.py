@@ -17,6 +17,8 @@ from packseq.data.trajectory import Lazy, Trajectory
 if TYPE_CHECKING:
     from PIL.Image import Image
 
+__all__ = ["Anomaly", "Event", "InitialObject", "Participant", "Placement", "Replacement", "Scene"]
+
 
 @dataclass(frozen=True, slots=True, eq=False)
 class Event:

@@ -21,6 +21,8 @@ import numpy as np
 from packseq.catalogue import CATALOGUE
 from packseq.data.dataset import Dataset
 
+__all__ = ["dataset_stats", "gamma_fit", "seconds_per_object"]
+
 
 def dataset_stats(ds: Dataset) -> dict[str, Any]:
     """The §4.2.1 figures as a JSON-ready dict (reads every object trajectory not read yet)."""

@@ -17,6 +17,19 @@ import numpy as np
 from packseq.data.validate import parse_json, read_bytes
 from packseq.errors import DataError
 
+__all__ = [
+    "LAYOUT_BYTES_PER_FILE",
+    "LAYOUT_BYTES_PER_SAMPLE",
+    "ROTATION_TOLERANCE",
+    "Lazy",
+    "Trajectory",
+    "lazy_trajectory",
+    "parse_trajectory",
+    "read_trajectories",
+    "read_trajectory",
+    "read_trajectory_strict",
+]
+
 T = TypeVar("T")
 
 

@@ -15,6 +15,18 @@ import orjson
 
 from packseq.errors import DataError
 
+__all__ = [
+    "expect_dict",
+    "expect_list",
+    "expect_rotation",
+    "expect_str",
+    "expect_vector",
+    "parse_json",
+    "read_bytes",
+    "read_json",
+    "stack",
+]
+
 _NUMBER = (int, float)
 
 

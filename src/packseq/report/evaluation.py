@@ -19,6 +19,7 @@ COLUMNS = {
     "next_top3": "next top-3",
     "nll": "NLL/step (nats)",
 }
+"""Metric key -> column heading of the evaluation table (the one table definition the reports share)."""
 UNSEEN_COLUMNS = {
     "position_mae": "position MAE (unseen)",
     "seen_position_mae": "position MAE (seen)",

@@ -22,6 +22,8 @@ from packseq import __version__
 from packseq.plots._objects import THESIS_OBJECTS, label
 from packseq.plots.style import OKABE_ITO
 
+__all__ = ["build_report", "dataset_statistics", "object_rows"]
+
 CSS = f"""
 body {{ font-family: system-ui, -apple-system, "Segoe UI", Helvetica, Arial, sans-serif; color: #222;
        max-width: 1200px; margin: 2em auto; padding: 0 1.5em; line-height: 1.45; }}

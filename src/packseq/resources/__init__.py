@@ -4,3 +4,5 @@ Regenerate it from the repository root with::
 
     packseq train ../shared/boxed/Dataset -o src/packseq/resources/default_model.json
 """
+
+__all__ = []

@@ -23,6 +23,8 @@ from packseq.server.routes import model as model_info
 from packseq.server.service import Service
 from packseq.server.settings import Settings
 
+__all__ = ["create_app", "create_app_from_env", "freeze_startup_objects", "single_threaded_blas"]
+
 DESCRIPTION = """\
 Predicts the order in which to pack objects into a box, learnt from people packing groceries in VR (BoxED).
 

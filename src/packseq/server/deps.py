@@ -11,6 +11,8 @@ from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from packseq.server.errors import Unauthorized
 from packseq.server.service import Service
 
+__all__ = ["require_token", "service_of"]
+
 _bearer = HTTPBearer(auto_error=False, description="The server's token (`packseq serve --token` / `PACKSEQ_TOKEN`).")
 
 

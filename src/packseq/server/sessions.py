@@ -28,6 +28,8 @@ import orjson
 
 from packseq.server.errors import SessionLimitError, SessionNotFound
 
+__all__ = ["SessionLimitError", "SessionNotFound", "SessionRecord", "SessionStore"]
+
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS sessions (
     id TEXT PRIMARY KEY,

@@ -15,6 +15,8 @@ from typing import Any
 
 from packseq.errors import InputError
 
+__all__ = ["Settings", "is_loopback"]
+
 ENV_PREFIX = "PACKSEQ_"
 LOOPBACK_NAMES = frozenset({"localhost", "localhost.localdomain", "ip6-localhost"})
 

@@ -48,7 +48,9 @@ from packseq.study.errors import (
 __all__ = ["JUDGEMENTS", "SCHEMA_VERSION", "Answer", "HandOut", "NewTrial", "StudyInfo", "StudyStore", "utc_now"]
 
 SCHEMA_VERSION = 1
+"""The database schema this version writes; an older file is migrated, a newer one refused."""
 JUDGEMENTS = ("human", "computer")
+"""What a participant may answer for a trial."""
 BUSY_TIMEOUT_S = 30.0
 DEFAULT_LEASE_MINUTES = 30.0
 

@@ -1,1 +1,3 @@
 """One router per resource; :func:`packseq.server.app.create_app` mounts them."""
+
+__all__ = []

@@ -11,6 +11,8 @@ from packseq import __version__
 from packseq.server.middleware import json_response
 from packseq.server.schemas import Health
 
+__all__ = ["healthz"]
+
 router = APIRouter(tags=["health"])
 
 

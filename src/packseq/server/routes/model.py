@@ -11,6 +11,8 @@ from packseq.server.deps import service_of
 from packseq.server.middleware import json_response
 from packseq.server.schemas import MAX_NAME_LENGTH, ErrorResponse, ModelPublic, PredictRequest
 
+__all__ = ["model"]
+
 router = APIRouter(prefix="/v1", tags=["model"])
 
 _AUTH = {401: {"model": ErrorResponse, "description": "Missing or wrong bearer token"}}

@@ -10,6 +10,8 @@ from packseq.server.middleware import json_response
 from packseq.server.schemas import ErrorResponse, PlanResponse, PredictRequest, PredictResponse
 from packseq.server.service import is_heavy
 
+__all__ = ["plan", "predict"]
+
 router = APIRouter(prefix="/v1", tags=["planning"])
 
 _ERRORS = {

@@ -15,6 +15,8 @@ from packseq.server.middleware import json_response
 from packseq.server.schemas import ErrorResponse, PlacedRequest, PlacedResponse, SessionCreate, SessionPublic
 from packseq.server.service import is_heavy
 
+__all__ = ["create_session", "delete_session", "get_session", "placed"]
+
 router = APIRouter(prefix="/v1/sessions", tags=["sessions"])
 
 SessionId = Path(min_length=1, max_length=64, description="The id returned by `POST /v1/sessions`.")
