@@ -7,7 +7,7 @@ and ``--unseen`` stay quick; a 24-object ``Planner(method="attributes").plan`` a
 (``attributes`` is the default method of ``packseq plan`` and of the service, whose budget is p99 < 5 ms per
 request including HTTP). Two baselines, measured in the same run: for fitting, the ``position`` family (sorting
 by mean position: the cheapest thing that uses the data); for decoding, the choice families' previous decoder
-(`tests/reference_decoder.py`, as it was: every step rebuilds every beam's scores from the parameters and
+(`bench/_reference_decoder.py`, as it was: every step rebuilds every beam's scores from the parameters and
 concatenates the paths), run on the same requests alternately with the current one, and checked to give the same orders.
 Without the dataset, synthetic orders of the 24 catalogue objects with the same lengths are used for the fits
 (timings depend on sizes, not on the contents); the decoding part always uses the shipped default model.
@@ -16,13 +16,14 @@ Without the dataset, synthetic orders of the 24 catalogue objects with the same 
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 from types import MethodType
 
 import numpy as np
 
+from _reference_decoder import ref_next_distribution as old_next_distribution  # a sibling: this script's folder
+from _reference_decoder import ref_order
 from packseq import models
 from packseq.catalogue import CATALOGUE
 from packseq.modelfile import load_model
@@ -32,11 +33,7 @@ FAMILIES = ("position", "vmm", "plackett-luce", "attributes")
 CHOICE = ("attributes", "plackett-luce", "vmm")
 
 
-# --- the previous decoder of the choice families (baseline): kept once, in tests/reference_decoder.py -----
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from tests.fixtures.reference_decoder import ref_next_distribution as old_next_distribution  # noqa: E402
-from tests.fixtures.reference_decoder import ref_order  # noqa: E402
+# --- the previous decoder of the choice families (baseline): kept once, in bench/_reference_decoder.py -----
 
 
 def old_order(self, objects, *, history=(), rng=None):

@@ -19,7 +19,10 @@ from packseq.catalogue import CATALOGUE
 from packseq.modelfile import load_model
 from packseq.models.ranking import PlackettLuceModel
 from packseq.models.vmm import VariableOrderMarkovModel
-from tests.fixtures.reference_decoder import ref_next_distribution, ref_order
+from tests.fixtures.bench import load_bench_module
+
+_reference = load_bench_module("_reference_decoder")
+ref_next_distribution, ref_order = _reference.ref_next_distribution, _reference.ref_order
 
 KEYS = list(CATALOGUE.keys)
 UNKNOWN = ["zz mystery box", "a strange thing"]
