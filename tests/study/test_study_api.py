@@ -10,6 +10,7 @@ from fastapi.responses import JSONResponse
 from fastapi.testclient import TestClient
 
 from packseq.errors import PackseqError
+from packseq.server.errors import status_and_code
 from packseq.server.routes.study import create_router
 from packseq.study import StudyStore
 from tests.fixtures.study_support import make_dataset, make_model, make_study
@@ -30,13 +31,13 @@ def db(tmp_path: Path, data: tuple[Path, Path]) -> Path:
 
 
 def bare_app(db: Path) -> FastAPI:
-    """The router alone, with the minimal error handler the server also installs."""
+    """The router alone, with a minimal error handler reading the server's one status/code table."""
     app = FastAPI()
 
     @app.exception_handler(PackseqError)
     async def handler(request: Request, exc: PackseqError) -> JSONResponse:
-        status = getattr(exc, "status", 400)
-        return JSONResponse({"error": {"code": getattr(exc, "code", "error"), "message": str(exc)}}, status)
+        status, code = status_and_code(exc)
+        return JSONResponse({"error": {"code": code, "message": str(exc)}}, status)
 
     app.include_router(create_router(db))
     return app

@@ -36,13 +36,15 @@ import uvicorn
 from fastapi import FastAPI, Request
 from fastapi.responses import JSONResponse
 from packseq.errors import PackseqError
+from packseq.server.errors import status_and_code
 from packseq.server.routes.study import create_router
 
 app = FastAPI()
 
 @app.exception_handler(PackseqError)
 async def handler(request: Request, exc: PackseqError) -> JSONResponse:
-    return JSONResponse({"error": {"code": exc.code, "message": str(exc)}}, getattr(exc, "status", 400))
+    status, code = status_and_code(exc)
+    return JSONResponse({"error": {"code": code, "message": str(exc)}}, status)
 
 app.include_router(create_router(sys.argv[1]))
 uvicorn.run(app, host="127.0.0.1", port=int(sys.argv[2]), log_level="warning")
