@@ -19,6 +19,8 @@ import numpy as np
 from packseq.errors import InputError
 from packseq.markov.mining import Encoded, encode
 
+__all__ = ["SequenceSource", "content_hash", "read_sequences"]
+
 SEQUENCE_SUFFIXES = (".jsonl", ".csv", ".parquet")
 
 
@@ -145,7 +147,9 @@ def _read_jsonl(path: Path) -> list[tuple[str, ...]]:
 
 def _read_table(path: Path, suffix: str) -> Encoded:
     """Read ``sequence_id, position, object`` rows straight into integer codes (no per-row Python objects)."""
-    import pandas as pd
+    from packseq._extras import require
+
+    pd = require("data", "pandas", feature=f"reading {path.name}")
 
     columns = ["sequence_id", "position", "object"]
     try:

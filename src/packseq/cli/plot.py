@@ -22,6 +22,17 @@ import typer
 from packseq.cli._output import progress
 from packseq.errors import InputError
 
+__all__ = [
+    "chain_command",
+    "durations_command",
+    "orientations_command",
+    "placements_command",
+    "register",
+    "report_command",
+    "study_command",
+    "sweep_command",
+]
+
 plot_app = typer.Typer(name="plot", help="Figures of the dataset, the model and the study.", no_args_is_help=True)
 
 OUTPUT = typer.Option(..., "-o", "--output", help="File to write; .png or .svg (the extension decides).")
@@ -62,6 +73,9 @@ def _finish(display: Any, output: Path, dpi: int, figure: str, as_json: bool, ro
 
 def _check_output(output: Path, allowed: tuple[str, ...] | None = None) -> str:
     """Fail before any work when the output's extension or folder is wrong; the format's name."""
+    from packseq._extras import require
+
+    require("plots", "matplotlib", feature="packseq plot")
     from packseq.plots import style
 
     fmt = style.image_format(output, allowed or style.FORMATS)

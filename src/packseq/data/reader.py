@@ -31,6 +31,8 @@ from packseq.data.validate import (
 )
 from packseq.errors import DataError, UnknownObjectError
 
+__all__ = ["ROTATION_TOLERANCE", "clean", "read_scene"]
+
 EVENT_KEYS = ("id", "pickRotation", "pickTranslation", "placeRotation", "placeTranslation")
 INITIAL_KEYS = ("name", "rotation", "translation")
 ROTATION_TOLERANCE = 0.02
@@ -276,6 +278,9 @@ def _pose_anomalies(name: str, events: tuple[Event, ...]) -> list[Anomaly]:
 
 
 def _read_image(path: Path) -> Any:
+    from packseq._extras import require
+
+    require("plots", "PIL", feature="reading the top-down images")
     from PIL import Image, UnidentifiedImageError
 
     try:

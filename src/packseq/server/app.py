@@ -16,12 +16,14 @@ from fastapi import APIRouter, Depends, FastAPI
 from fastapi.routing import APIRoute
 
 from packseq import __version__
-from packseq.server import errors
+from packseq.server import middleware
 from packseq.server.deps import require_token
 from packseq.server.routes import health, objects, predict, sessions
 from packseq.server.routes import model as model_info
 from packseq.server.service import Service
 from packseq.server.settings import Settings
+
+__all__ = ["create_app", "create_app_from_env", "freeze_startup_objects", "single_threaded_blas"]
 
 DESCRIPTION = """\
 Predicts the order in which to pack objects into a box, learnt from people packing groceries in VR (BoxED).
@@ -57,9 +59,9 @@ def create_app(model: Any = None, *, settings: Settings | None = None) -> FastAP
     )
     app.state.service = service
     app.state.settings = settings
-    errors.install(app)
+    middleware.install(app)
     app.add_middleware(
-        errors.BodyGuardMiddleware,
+        middleware.BodyGuardMiddleware,
         max_bytes=settings.max_body_bytes,
         json_prefixes=("/v1/predict", "/v1/plan", "/v1/sessions"),
     )

@@ -8,8 +8,10 @@ from fastapi import APIRouter
 from starlette.responses import Response
 
 from packseq import __version__
-from packseq.server.errors import json_response
+from packseq.server.middleware import json_response
 from packseq.server.schemas import Health
+
+__all__ = ["healthz"]
 
 router = APIRouter(tags=["health"])
 
