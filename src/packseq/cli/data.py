@@ -4,6 +4,7 @@ packseq data stats ../shared/boxed/Dataset                 # thesis §4.2.1 as a
 packseq data stats ../shared/boxed/Dataset --json --skip-invalid
 packseq data export ../shared/boxed/Dataset -o placements.parquet   # or .csv
 packseq data check ../shared/boxed/Dataset                 # what the loader skipped and found odd
+packseq data placements ../shared/boxed/Dataset            # faces, regions, heights, stacking per object
 """
 
 from __future__ import annotations
@@ -198,6 +199,22 @@ def _print_check(console: Any, ds: Dataset) -> None:
         for a in ds.anomalies:
             table.add_row(a.scene, a.kind, a.message)
         console.print(table)
+
+
+@data_app.command("placements")
+def placements_command(dataset: Path = DATASET, as_json: bool = JSON, skip_invalid: bool = SKIP) -> None:
+    """Per object type: resting faces, region in the box, height, how often on another object (docs/placements.md)."""
+    from packseq.cli._output import console, print_json
+    from packseq.data import Dataset
+    from packseq.data.placements import placement_summary
+
+    result = placement_summary(Dataset.open(dataset, skip_invalid=skip_invalid))
+    if as_json:
+        print_json(result)
+        return
+    from packseq.cli.placements_view import render_placements
+
+    console.print(render_placements(result, str(dataset)))
 
 
 def register(app: typer.Typer) -> None:

@@ -1,0 +1,35 @@
+"""Rich tables for ``packseq data placements`` and ``packseq evaluate --placements``."""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+def render_placements(result: dict[str, Any], title: str) -> Any:
+    """The summary of :func:`packseq.data.placements.placement_summary` as tables."""
+    from rich.console import Group
+    from rich.table import Table
+
+    oof = result["out_of_frame"]
+    head = Table(title=f"placements: {title}", show_header=False)
+    head.add_column("figure")
+    head.add_column("value", justify="right")
+    head.add_column("note", style="dim")
+    head.add_row("scenes", str(result["scenes"]), "")
+    head.add_row("events", str(result["events"]), "raw placement events")
+    head.add_row("placements", str(result["placements"]), "cleaned (re-placements collapsed)")
+    head.add_row("outside the box frame", str(oof["events"]), f"events ({oof['kept_placements']} kept placements)")
+    for kind, v in oof["by_kind"].items():
+        head.add_row(f"  {kind}", str(v["events"]), v["meaning"])
+
+    table = Table(title="per object type")
+    for col in ("object", "n", "faces", "zones", "bottom (cm)", "on another", "outside frame"):
+        table.add_column(col, justify="left" if col in ("object", "faces", "zones") else "right")
+    for key, o in result["objects"].items():
+        faces = ", ".join(f"{f} {v:.0%}" for f, v in list(o["faces"].items())[:2])
+        zones = ", ".join(f"{z} {v:.0%}" for z, v in o["zones"].items())
+        out = sum(o["out_of_frame_events"].values())
+        table.add_row(
+            key, str(o["n"]), faces, zones, f"{100 * o['mean_bottom_m']:.1f}", f"{o['on_object']:.0%}", str(out)
+        )
+    return Group(head, table)

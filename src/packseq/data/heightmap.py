@@ -1,0 +1,192 @@
+"""The box state before a placement: the objects already placed (oriented bounding boxes) and a height map.
+
+The height map has ``NX x NZ`` cells over the box floor (just under 1 cm each: the box is split into whole
+cells); a cell holds the highest top of any placed bounding box whose footprint covers it. Footprints are
+grown by half a cell diagonal before rasterising, so an object set down on the highest cell under its
+footprint cannot sink into a box it was not seen to touch (the map is conservative, never optimistic).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from packseq.data.boxframe import BOX_LENGTH_M, BOX_WIDTH_M, rotation_in_box, to_box_metres
+from packseq.data.faces import ObjectGeometry
+
+NX = 35
+NZ = 23
+CELL_X = BOX_WIDTH_M / NX
+CELL_Z = BOX_LENGTH_M / NZ
+CENTRES_X = -BOX_WIDTH_M / 2 + CELL_X * (np.arange(NX) + 0.5)
+CENTRES_Z = -BOX_LENGTH_M / 2 + CELL_Z * (np.arange(NZ) + 0.5)
+_GX, _GZ = np.meshgrid(CENTRES_X, CENTRES_Z, indexing="ij")
+GROW = 0.5 * float(np.hypot(CELL_X, CELL_Z))
+_SIGNS = np.array([[i, j, k] for i in (-0.5, 0.5) for j in (-0.5, 0.5) for k in (-0.5, 0.5)])
+
+
+@dataclass(frozen=True, slots=True)
+class PlacedObject:
+    """One object in the box: type, origin position (box frame, m) and object->box rotation."""
+
+    object: str
+    position: np.ndarray
+    rotation: np.ndarray
+    centre: np.ndarray
+    """Bounding-box centre in the box frame."""
+    half: np.ndarray
+    """Half sizes along the mesh axes."""
+
+    def corners(self) -> np.ndarray:
+        """``(8, 3)`` corners of the bounding box in the box frame."""
+        return self.centre + (_SIGNS * (2 * self.half)) @ self.rotation.T
+
+    @property
+    def top(self) -> float:
+        return float(self.corners()[:, 1].max())
+
+    @property
+    def bottom(self) -> float:
+        return float(self.corners()[:, 1].min())
+
+
+def place(geom: ObjectGeometry, position: Any, rotation: Any) -> PlacedObject:
+    """The bounding box of an object whose origin is at ``position`` with object->box ``rotation``."""
+    r = np.asarray(rotation, dtype=float)
+    p = np.asarray(position, dtype=float)
+    centre = p + r @ np.asarray(geom.centre_local_m)
+    return PlacedObject(geom.object, p, r, centre, np.asarray(geom.extents_m) / 2)
+
+
+def _hull(points: np.ndarray) -> np.ndarray:
+    """Convex hull (counter-clockwise) of 2-D points, Andrew's monotone chain."""
+    pts = sorted(map(tuple, points))
+    if len(pts) <= 2:
+        return np.array(pts)
+
+    def cross(o: tuple, a: tuple, b: tuple) -> float:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower: list[tuple] = []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    upper: list[tuple] = []
+    for p in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def footprint_mask(obj: PlacedObject, grow: float = GROW) -> np.ndarray:
+    """Cells whose centre lies within ``grow`` of the object's footprint (its corners seen from above)."""
+    hull = _hull(obj.corners()[:, [0, 2]])
+    mask = np.ones((NX, NZ), dtype=bool)
+    n = len(hull)
+    if n < 3:
+        return np.zeros((NX, NZ), dtype=bool)
+    for i in range(n):
+        p, q = hull[i], hull[(i + 1) % n]
+        edge = q - p
+        length = float(np.hypot(*edge))
+        if length == 0:
+            continue
+        # outward normal of a counter-clockwise edge is (dy, -dx)
+        nx, nz = edge[1] / length, -edge[0] / length
+        mask &= (_GX - p[0]) * nx + (_GZ - p[1]) * nz <= grow
+    return mask
+
+
+@dataclass
+class BoxState:
+    """The box before a placement. ``heights[i, j]`` is the fill height (m) of cell ``i`` along x, ``j`` along z."""
+
+    placed: list[PlacedObject] = field(default_factory=list)
+    heights: np.ndarray = field(default_factory=lambda: np.zeros((NX, NZ)))
+
+    def add(self, obj: PlacedObject) -> None:
+        """Put an object in the box and raise the height map under it."""
+        self.placed.append(obj)
+        mask = footprint_mask(obj)
+        if mask.any():
+            self.heights[mask] = np.maximum(self.heights[mask], obj.top)
+
+    def copy(self) -> BoxState:
+        return BoxState(list(self.placed), self.heights.copy())
+
+    @property
+    def fill_height(self) -> float:
+        """Mean height over the floor (m)."""
+        return float(self.heights.mean())
+
+    def surface_under(self, obj: PlacedObject) -> float:
+        """Highest placed top under an object's (ungrown) footprint; 0 on the bare floor."""
+        mask = footprint_mask(obj, grow=0.0)
+        return float(self.heights[mask].max()) if mask.any() else 0.0
+
+
+def obb_penetration(a: PlacedObject, b: PlacedObject) -> float:
+    """How deep two bounding boxes overlap (m, 0 when they are apart): the least overlap over the 15 axes."""
+    axes = [a.rotation[:, i] for i in range(3)] + [b.rotation[:, i] for i in range(3)]
+    axes += [np.cross(a.rotation[:, i], b.rotation[:, j]) for i in range(3) for j in range(3)]
+    d = b.centre - a.centre
+    depth = np.inf
+    for axis in axes:
+        n = float(np.linalg.norm(axis))
+        if n < 1e-9:
+            continue
+        u = axis / n
+        ra = float(np.abs(a.rotation.T @ u) @ a.half)
+        rb = float(np.abs(b.rotation.T @ u) @ b.half)
+        overlap = ra + rb - abs(float(d @ u))
+        if overlap <= 0:
+            return 0.0
+        depth = min(depth, overlap)
+    return float(depth)
+
+
+@dataclass(frozen=True, slots=True)
+class Step:
+    """One placement with the box as it was just before it (teacher forcing: the person's own history)."""
+
+    scene: str
+    participant: int
+    step: int
+    object: str
+    position: np.ndarray
+    """Where the person put the object's origin (box frame, m)."""
+    rotation: np.ndarray
+    """Object->box rotation the person chose."""
+    state: BoxState
+    """The box before this placement (the person's earlier placements)."""
+    translation: np.ndarray
+    """The raw normalised translation as recorded."""
+
+
+def scene_steps(scene: Any, geometries: Mapping[str, ObjectGeometry]) -> Iterator[Step]:
+    """Every cleaned placement of a scene with the box state before it (states are independent copies)."""
+    state = BoxState()
+    for p in scene.placements:
+        position = to_box_metres(p.place.translation)
+        rotation = rotation_in_box(p.place.rotation)
+        yield Step(
+            scene.name,
+            int(scene.participant),
+            p.step,
+            p.object,
+            position,
+            rotation,
+            state.copy(),
+            np.asarray(p.place.translation, dtype=float),
+        )
+        state.add(place(geometries[p.object], position, rotation))
+
+
+def dataset_steps(scenes: Sequence[Any], geometries: Mapping[str, ObjectGeometry]) -> list[Step]:
+    """:func:`scene_steps` of every scene."""
+    return [s for scene in scenes for s in scene_steps(scene, geometries)]
