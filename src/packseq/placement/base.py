@@ -1,0 +1,150 @@
+"""What every placement method shares: the suggestion it returns and the per-type statistics it fits."""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from packseq.data.faces import ObjectGeometry, fit_geometries, geometry, quaternion, raw_face, yaw_of
+from packseq.data.heightmap import BoxState, Step, dataset_steps, place
+from packseq.errors import NotFittedError
+from packseq.placement.candidates import Candidates, candidates, origin_of
+
+YAWS = (0.0, math.pi / 2)
+"""Yaws searched, relative to the box walls: people set most objects square to the walls."""
+
+
+@dataclass(frozen=True, slots=True)
+class Suggestion:
+    """A pose for one object: mesh origin and rotation in the box frame, its face, and the fill height after it."""
+
+    object: str
+    position: np.ndarray
+    rotation: np.ndarray
+    centre: np.ndarray
+    face: str
+    raw_face: str
+    yaw: float
+    height: float
+    """Highest point of the box's contents after this object is in (m)."""
+    feasible: bool
+    """Whether the search found a pose inside the walls within the height limit (else the lowest it found)."""
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "object": self.object,
+            "position": [round(float(v), 5) for v in self.position],
+            "quaternion": [round(v, 6) for v in quaternion(self.rotation)],
+            "face": self.face,
+            "height": round(self.height, 5),
+            "feasible": self.feasible,
+        }
+
+
+def yaw_bin(rotation: np.ndarray) -> int:
+    """0 when the object is nearer square to the width, 1 when turned a quarter."""
+    y = yaw_of(rotation)
+    return int(abs(y - math.pi / 2) < math.pi / 4)
+
+
+class PlacementMethod:
+    """Base class: ``fit(scenes) -> self`` learns the geometry and per-type face, yaw and position statistics."""
+
+    name = "base"
+
+    def __init__(self, *, face_alpha: float = 1.0) -> None:
+        self.face_alpha = face_alpha
+
+    # --- fitting --------------------------------------------------------------------------------------
+    def fit(self, scenes: Sequence[Any], *, geometries: Mapping[str, ObjectGeometry] | None = None) -> PlacementMethod:
+        """Fit on BoxED scenes (``packseq.data.Scene``); ``geometries`` default to :func:`fit_geometries`."""
+        self.geometries_ = dict(geometries) if geometries is not None else fit_geometries(scenes)
+        steps = dataset_steps(scenes, self.geometries_)
+        self._fit_stats(steps)
+        self._fit_model(steps)
+        return self
+
+    def _fit_stats(self, steps: Sequence[Step]) -> None:
+        faces: dict[str, Counter[str]] = {}
+        yaws: dict[tuple[str, str], Counter[int]] = {}
+        centres: dict[str, list[np.ndarray]] = {}
+        for s in steps:
+            g = self.geometries_[s.object]
+            name = g.raw_face_name(raw_face(s.rotation))
+            faces.setdefault(s.object, Counter())[name] += 1
+            yaws.setdefault((s.object, name), Counter())[yaw_bin(s.rotation)] += 1
+            centres.setdefault(s.object, []).append(place(g, s.position, s.rotation).centre)
+        self.face_prior_ = {}
+        for key, g in self.geometries_.items():
+            counts = faces.get(key, Counter())
+            total = sum(counts.values()) + self.face_alpha * len(g.faces)
+            self.face_prior_[key] = {f: (counts[f] + self.face_alpha) / total for f in g.faces}
+        self.yaw_prior_ = {
+            f"{k}|{f}": [(c[0] + 1) / (sum(c.values()) + 2), (c[1] + 1) / (sum(c.values()) + 2)]
+            for (k, f), c in yaws.items()
+        }
+        self.mean_centre_ = {k: np.mean(v, axis=0) for k, v in centres.items()}
+
+    def _fit_model(self, steps: Sequence[Step]) -> None:
+        """Subclasses fit their own state here."""
+
+    def _check(self) -> None:
+        if not hasattr(self, "geometries_"):
+            raise NotFittedError(f"{type(self).__name__} is not fitted; call fit(scenes) first")
+
+    # --- shared helpers -------------------------------------------------------------------------------
+    def geometry_of(self, key: str) -> ObjectGeometry:
+        self._check()
+        if key not in self.geometries_:
+            self.geometries_[key] = geometry(key)  # raises UnknownObjectError for a name with no size
+        return self.geometries_[key]
+
+    def faces_by_prior(self, key: str) -> list[str]:
+        g = self.geometry_of(key)
+        prior = self.face_prior_.get(key) or {f: 1.0 / len(g.faces) for f in g.faces}
+        return sorted(prior, key=lambda f: (-prior[f], g.faces.index(f)))
+
+    def yaw_order(self, key: str, face: str) -> list[float]:
+        p = self.yaw_prior_.get(f"{key}|{face}", [0.5, 0.5])
+        return [YAWS[0], YAWS[1]] if p[0] >= p[1] else [YAWS[1], YAWS[0]]
+
+    def suggestion(self, key: str, state: BoxState, cands: Candidates, i: int, j: int, feasible: bool) -> Suggestion:
+        g = self.geometry_of(key)
+        centre = np.array([cands.cx[i], cands.surface[i, j] + cands.height / 2, cands.cz[j]])
+        top = float(cands.surface[i, j] + cands.height)
+        position = origin_of(g, cands.rotation, centre)
+        return Suggestion(
+            key,
+            position,
+            cands.rotation,
+            centre,
+            g.raw_face_name(cands.raw),
+            cands.raw,
+            cands.yaw,
+            max(top, float(state.heights.max())),
+            feasible,
+        )
+
+    def candidates_for(self, key: str, face: str, yaw: float, state: BoxState) -> Candidates | None:
+        g = self.geometry_of(key)
+        return candidates(g, g.canonical_raw(face), yaw, state.heights)
+
+    def suggest(self, key: str, state: BoxState) -> Suggestion:
+        """Where ``key`` goes in the box ``state``."""
+        raise NotImplementedError
+
+    def _at(self, key: str, state: BoxState, target: np.ndarray) -> Suggestion:
+        """The modal face and yaw with the window nearest ``target`` (x, z), resting on the map (no filter)."""
+        for face in self.faces_by_prior(key):
+            for yaw in self.yaw_order(key, face):
+                c = self.candidates_for(key, face, yaw, state)
+                if c is None:
+                    continue
+                i, j = int(np.argmin(np.abs(c.cx - target[0]))), int(np.argmin(np.abs(c.cz - target[1])))
+                return self.suggestion(key, state, c, i, j, bool(c.feasible[i, j]))
+        raise ValueError(f"{key}: no face of its bounding box fits inside the box")

@@ -1,0 +1,259 @@
+"""The learned placement model: a conditional logit over every pose the box allows, fitted to people's choices.
+
+For an object and a box state, every (face, yaw, footprint window) of the height map is a candidate with eight
+features: the type's face and yaw frequencies (log), the density of the type's human placements at the window
+(a Gaussian kernel density in box coordinates, mixed with 5% uniform), the height it rests at, the empty space
+under it, how snugly placed objects (or walls) surround it, its distance to the nearest wall and how far it
+would stand above the rim. The weights maximise the likelihood of the candidates people chose (the window
+nearest the person's bounding-box centre, their face and nearer yaw) on the training folds. A suggestion is
+the most probable candidate that passes the feasibility filter (inside the walls by construction, resting on
+the height map so it cannot overlap what is under it, top within the box height plus
+:data:`~packseq.placement.candidates.HEIGHT_MARGIN_M`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from packseq.data.boxframe import BOX_HEIGHT_M, BOX_LENGTH_M, BOX_WIDTH_M
+from packseq.data.faces import ObjectGeometry, raw_face
+from packseq.data.heightmap import BoxState, Step, place
+from packseq.errors import ModelError
+from packseq.placement.base import YAWS, PlacementMethod, Suggestion, yaw_bin
+from packseq.placement.candidates import Candidates
+
+FEATURES = ("log_face", "log_yaw", "log_density", "surface_dm", "gap_dm", "snug_dm", "wall_dm", "above_rim_dm")
+GRID = 0.005
+"""Resolution of the stored density grids (m)."""
+GX = np.arange(-BOX_WIDTH_M / 2, BOX_WIDTH_M / 2 + GRID, GRID)
+GZ = np.arange(-BOX_LENGTH_M / 2, BOX_LENGTH_M / 2 + GRID, GRID)
+SCHEMA = "packseq-placement/1"
+
+
+class LearnedPlacement(PlacementMethod):
+    """Conditional logit over candidate poses. Hyperparameters are keyword-only; fitted state ends in ``_``."""
+
+    name = "learned"
+
+    def __init__(
+        self,
+        *,
+        face_alpha: float = 1.0,
+        min_face_prior: float = 0.02,
+        uniform_mix: float = 0.05,
+        l2: float = 1e-3,
+        max_steps: int = 2000,
+        stride: int = 2,
+        seed: int = 0,
+    ) -> None:
+        super().__init__(face_alpha=face_alpha)
+        self.min_face_prior = min_face_prior
+        self.uniform_mix = uniform_mix
+        self.l2 = l2
+        self.max_steps = max_steps
+        self.stride = stride
+        self.seed = seed
+
+    # --- fitting --------------------------------------------------------------------------------------
+    def _fit_model(self, steps: Sequence[Step]) -> None:
+        from scipy.optimize import minimize
+
+        points: dict[str, list[np.ndarray]] = {}
+        for s in steps:
+            c = place(self.geometries_[s.object], s.position, s.rotation).centre
+            points.setdefault(s.object, []).append(
+                np.clip(c[[0, 2]], [-BOX_WIDTH_M / 2, -BOX_LENGTH_M / 2], [BOX_WIDTH_M / 2, BOX_LENGTH_M / 2])
+            )
+        self.points_ = {k: np.array(v) for k, v in points.items()}
+        self._build_density()
+        rng = np.random.default_rng(self.seed)
+        order = rng.permutation(len(steps))[: self.max_steps]
+        blocks = []
+        for idx in order:
+            block = self._training_block(steps[int(idx)])
+            if block is not None:
+                blocks.append(block)
+        if not blocks:
+            raise ModelError("no placement to fit the learned placement model on")
+
+        def objective(w: np.ndarray) -> tuple[float, np.ndarray]:
+            nll, grad = self.l2 * float(w @ w), 2 * self.l2 * w
+            for x, chosen in blocks:
+                s = x @ w
+                m = s.max()
+                p = np.exp(s - m)
+                z = p.sum()
+                nll += float(np.log(z) + m - s[chosen])
+                grad += (p / z) @ x - x[chosen]
+            return nll / len(blocks), grad / len(blocks)
+
+        w0 = np.zeros(len(FEATURES))
+        w0[:3] = 1.0
+        fit = minimize(objective, w0, jac=True, method="L-BFGS-B")
+        self.weights_ = fit.x
+        self.train_nll_ = float(fit.fun)
+        self.n_train_ = len(blocks)
+
+    def _build_density(self) -> None:
+        self.density_ = {}
+        area_uniform = 1.0 / (BOX_WIDTH_M * BOX_LENGTH_M)
+        for key, pts in self.points_.items():
+            n = len(pts)
+            sd = pts.std(axis=0) if n > 1 else np.array([BOX_WIDTH_M, BOX_LENGTH_M]) / 4
+            bw = np.maximum(sd * n ** (-1 / 6), 0.01)  # Scott's rule in 2-D, at least 1 cm
+            kx = np.exp(-0.5 * ((GX[:, None] - pts[None, :, 0]) / bw[0]) ** 2)
+            kz = np.exp(-0.5 * ((GZ[:, None] - pts[None, :, 1]) / bw[1]) ** 2)
+            dens = (kx @ kz.T) / (n * 2 * np.pi * bw[0] * bw[1])
+            self.density_[key] = np.log((1 - self.uniform_mix) * dens + self.uniform_mix * area_uniform)
+
+    def _log_density(self, key: str, cx: np.ndarray, cz: np.ndarray) -> np.ndarray:
+        grid = self.density_.get(key)
+        if grid is None:
+            return np.zeros((len(cx), len(cz)))
+        ix = np.clip(np.rint((cx + BOX_WIDTH_M / 2) / GRID).astype(int), 0, len(GX) - 1)
+        iz = np.clip(np.rint((cz + BOX_LENGTH_M / 2) / GRID).astype(int), 0, len(GZ) - 1)
+        return grid[np.ix_(ix, iz)]
+
+    def _faces(self, key: str, extra: str | None = None) -> list[str]:
+        prior = self.face_prior_.get(key, {})
+        faces = [f for f in self.faces_by_prior(key) if prior.get(f, 1.0) >= self.min_face_prior]
+        faces = faces or self.faces_by_prior(key)[:1]
+        if extra is not None and extra not in faces:
+            faces.append(extra)
+        return faces
+
+    def _scored(self, key: str, state: BoxState, faces: Sequence[str]) -> list[tuple[str, int, Candidates, np.ndarray]]:
+        out = []
+        prior = self.face_prior_.get(key, {})
+        for face in faces:
+            yp = self.yaw_prior_.get(f"{key}|{face}", [0.5, 0.5])
+            for b, yaw in enumerate(YAWS):
+                c = self.candidates_for(key, face, yaw, state)
+                if c is None:
+                    continue
+                shape = c.surface.shape
+                feats = np.stack(
+                    [
+                        np.full(shape, np.log(prior.get(face, 1.0 / len(faces)))),
+                        np.full(shape, np.log(yp[b])),
+                        self._log_density(key, c.cx, c.cz),
+                        10 * c.surface,
+                        10 * c.gap,
+                        10 * c.snug,
+                        10 * c.wall,
+                        10 * np.maximum(c.top - BOX_HEIGHT_M, 0.0),
+                    ],
+                    axis=-1,
+                )
+                out.append((face, b, c, feats))
+        return out
+
+    def _training_block(self, step: Step) -> tuple[np.ndarray, int] | None:
+        g = self.geometries_[step.object]
+        face = g.raw_face_name(raw_face(step.rotation))
+        target = place(g, step.position, step.rotation).centre
+        chosen_bin = yaw_bin(step.rotation)
+        rows, chosen = [], None
+        offset = 0
+        for f, b, c, feats in self._scored(step.object, step.state, self._faces(step.object, face)):
+            sub = feats[:: self.stride, :: self.stride]
+            cx, cz = c.cx[:: self.stride], c.cz[:: self.stride]
+            if f == face and b == chosen_bin:
+                i, j = int(np.argmin(np.abs(cx - target[0]))), int(np.argmin(np.abs(cz - target[2])))
+                chosen = offset + i * sub.shape[1] + j
+            rows.append(sub.reshape(-1, len(FEATURES)))
+            offset += sub.shape[0] * sub.shape[1]
+        if chosen is None:
+            return None
+        return np.concatenate(rows), chosen
+
+    # --- suggesting -----------------------------------------------------------------------------------
+    def suggest(self, key: str, state: BoxState) -> Suggestion:
+        self._check()
+        best, fallback = None, None
+        for _, _, c, feats in self._scored(key, state, self._faces(key)):
+            score = feats @ self.weights_
+            ok = c.feasible
+            if ok.any():
+                masked = np.where(ok, score, -np.inf)
+                k = int(np.argmax(masked))
+                if best is None or masked.flat[k] > best[0]:
+                    best = (float(masked.flat[k]), c, *np.unravel_index(k, score.shape))
+            else:
+                k = int(np.argmin(c.top))
+                if fallback is None or c.top.flat[k] < fallback[0]:
+                    fallback = (float(c.top.flat[k]), c, *np.unravel_index(k, score.shape))
+        if best is not None:
+            return self.suggestion(key, state, best[1], int(best[2]), int(best[3]), True)
+        if fallback is None:
+            raise ValueError(f"{key}: no face of its bounding box fits inside the box")
+        return self.suggestion(key, state, fallback[1], int(fallback[2]), int(fallback[3]), False)
+
+    # --- serialisation --------------------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """The model-file section ``placement`` (see docs/placements.md)."""
+        self._check()
+        return {
+            "schema": SCHEMA,
+            "hyperparameters": {
+                "face_alpha": self.face_alpha,
+                "min_face_prior": self.min_face_prior,
+                "uniform_mix": self.uniform_mix,
+                "l2": self.l2,
+                "max_steps": self.max_steps,
+                "stride": self.stride,
+                "seed": self.seed,
+            },
+            "features": list(FEATURES),
+            "weights": [float(w) for w in self.weights_],
+            "geometries": {k: g.to_dict() for k, g in self.geometries_.items()},
+            "face_prior": self.face_prior_,
+            "yaw_prior": self.yaw_prior_,
+            "points": {k: np.round(v, 5).tolist() for k, v in self.points_.items()},
+            "mean_centre": {k: np.round(v, 5).tolist() for k, v in self.mean_centre_.items()},
+            "box_m": [BOX_WIDTH_M, BOX_HEIGHT_M, BOX_LENGTH_M],
+            "n_train": self.n_train_,
+        }
+
+    @classmethod
+    def from_dict(cls, doc: Mapping[str, Any], *, origin: str = "placement") -> LearnedPlacement:
+        """Read :meth:`to_dict`'s output; a wrong schema, box size or field raises ModelError naming it."""
+        if not isinstance(doc, Mapping) or doc.get("schema") != SCHEMA:
+            got = doc.get("schema") if isinstance(doc, Mapping) else type(doc).__name__
+            raise ModelError(f"{origin}.schema: expected {SCHEMA!r}, got {got!r}")
+        try:
+            box = [float(v) for v in doc["box_m"]]
+            if not np.allclose(box, [BOX_WIDTH_M, BOX_HEIGHT_M, BOX_LENGTH_M], atol=1e-6):
+                raise ModelError(
+                    f"{origin}.box_m: the section is for a box of {box} m; this packseq's box is "
+                    f"{[BOX_WIDTH_M, BOX_HEIGHT_M, BOX_LENGTH_M]} m"
+                )
+            if list(doc["features"]) != list(FEATURES):
+                raise ModelError(f"{origin}.features: expected {list(FEATURES)}, got {doc['features']!r}")
+            self = cls(**doc["hyperparameters"])
+            self.weights_ = np.array([float(w) for w in doc["weights"]])
+            self.geometries_ = {k: ObjectGeometry.from_dict(k, g) for k, g in doc["geometries"].items()}
+            self.face_prior_ = {k: {f: float(p) for f, p in v.items()} for k, v in doc["face_prior"].items()}
+            self.yaw_prior_ = {k: [float(p) for p in v] for k, v in doc["yaw_prior"].items()}
+            self.points_ = {k: np.array(v, dtype=float).reshape(-1, 2) for k, v in doc["points"].items()}
+            self.mean_centre_ = {k: np.array(v, dtype=float) for k, v in doc["mean_centre"].items()}
+            self.n_train_ = int(doc["n_train"])
+        except ModelError:
+            raise
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ModelError(f"{origin}: malformed placement section ({type(exc).__name__}: {exc})") from None
+        self._build_density()
+        return self
+
+
+def fit_all(scenes: Sequence[Any], geometries: Mapping[str, ObjectGeometry] | None = None) -> dict[str, Any]:
+    """Every method fitted on the same scenes and geometry (used by the evaluation and the bench)."""
+    from packseq.data.faces import fit_geometries
+    from packseq.placement.baselines import CentreBaseline, LowestSpotBaseline, TypeMeanBaseline
+
+    geoms = dict(geometries) if geometries is not None else fit_geometries(scenes)
+    methods = [CentreBaseline(), TypeMeanBaseline(), LowestSpotBaseline(), LearnedPlacement()]
+    return {m.name: m.fit(scenes, geometries=geoms) for m in methods}
