@@ -54,6 +54,9 @@ def evaluate_command(
     min_support: float | None = typer.Option(None, "--min-support", help="Chain pruning threshold (default 0.032)."),
     skip_invalid: bool = typer.Option(False, "--skip-invalid", help="Skip malformed scenes instead of failing."),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show a progress bar on stderr."),
+    placements: bool = typer.Option(
+        False, "--placements", help="Score placement methods (where each object goes) instead of orders."
+    ),
 ) -> None:
     """Score each method's orders against the person's own order, with 95% bootstrap intervals."""
     from packseq import evaluation
@@ -72,6 +75,13 @@ def evaluate_command(
         raise InputError(
             "--unseen runs inside cross-validation of one DATASET; it does not combine with --train/--test"
         )
+    if placements:
+        from packseq.cli.placements_view import evaluate_placements_command
+
+        if dataset is None:
+            raise InputError("--placements cross-validates one DATASET; --train/--test are not supported with it")
+        evaluate_placements_command(dataset, folds, seed, as_json, report, skip_invalid, progress)
+        return
     chain_options = {} if min_support is None else {"min_support": min_support}
     names = evaluation.resolve_methods(methods)
 

@@ -33,3 +33,43 @@ def render_placements(result: dict[str, Any], title: str) -> Any:
             key, str(o["n"]), faces, zones, f"{100 * o['mean_bottom_m']:.1f}", f"{o['on_object']:.0%}", str(out)
         )
     return Group(head, table)
+
+
+def evaluate_placements_command(
+    dataset: Any, folds: int, seed: int, as_json: bool, report: Any, skip_invalid: bool, show_progress: bool
+) -> None:
+    """``packseq evaluate DATASET --placements``."""
+    from pathlib import Path
+
+    from rich.table import Table
+
+    from packseq.cli._output import console, print_json, progress
+    from packseq.data import Dataset
+    from packseq.errors import InputError
+    from packseq.placement.evaluation import evaluate_placements, markdown
+
+    scenes = list(Dataset.open(dataset, skip_invalid=skip_invalid))
+    with progress("evaluating placements", folds, show_progress) as bar:
+        result = evaluate_placements(scenes, folds=folds, seed=seed, progress=bar)
+    if report is not None:
+        try:
+            Path(report).write_text(markdown(result), encoding="utf-8")
+        except OSError as exc:
+            raise InputError(f"--report {report}: cannot write the markdown report ({exc.strerror or exc})") from None
+    if as_json:
+        print_json(result)
+        return
+    table = Table(title=f"placements: {folds}-fold participant-grouped CV, teacher-forced")
+    for col in ("method", "median err (cm)", "mean err (cm)", "face acc", "yaw err (deg)", "feasible"):
+        table.add_column(col, justify="left" if col == "method" else "right")
+    for name, m in result["methods"].items():
+        table.add_row(
+            name,
+            f"{m['error_cm_median']['value']:.2f}",
+            f"{m['error_cm']['value']:.2f}",
+            f"{m['face']['value']:.1%}",
+            f"{m['yaw_deg']['value']:.1f}",
+            f"{m['feasible']['value']:.1%}",
+        )
+    console.print(table)
+    console.print(f"95% intervals over {result['sessions']} participant sessions: --json or --report FILE.md")

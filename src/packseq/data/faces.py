@@ -1,7 +1,10 @@
 """Object geometry in its own (mesh) frame and the resting face: which object axis points up in the box.
 
 Sizes come from ``resources/object_attributes.json`` (``dimensions_mm``; each value names its source there:
-the five DOPE-measured YCB boxes, judgements for the rest). That file lists sizes in any axis order, so the
+the five DOPE-measured YCB boxes, judgements for the rest), scaled uniformly to the file's ``volume_cm3`` where
+it has one (the VR asset's volume fitted to BoxED's scene-generation rule): unscaled, the judged sizes of one
+scene's objects add up to more than the box (118% in the first scene), while scenes were drawn at 70-90%.
+That file lists sizes in any axis order, so the
 mesh axis each size belongs to is decided here, and said plainly:
 
 * The *upright axis* is the mesh axis that points up when the object stands on the table at the start of a
@@ -103,9 +106,18 @@ class ObjectGeometry:
 
 @lru_cache(maxsize=1)
 def _attribute_sizes() -> dict[str, tuple[list[float], str]]:
+    """Sizes scaled to the fitted VR-asset volume where the attribute file has one (see the module docstring)."""
     text = resources.files("packseq.resources").joinpath("object_attributes.json").read_text(encoding="utf-8")
     doc = json.loads(text)
-    return {o["name"]: (list(o["dimensions_mm"]["value"]), o["dimensions_mm"]["source"]) for o in doc["objects"]}
+    out = {}
+    for o in doc["objects"]:
+        dims, source = list(o["dimensions_mm"]["value"]), o["dimensions_mm"]["source"]
+        if "volume_cm3" in o:
+            scale = (o["volume_cm3"]["value"] * 1000.0 / float(np.prod(dims))) ** (1 / 3)
+            dims = [d * scale for d in dims]
+            source = f"{source}; scaled by {scale:.2f} to volume_cm3 ({o['volume_cm3']['source']})"
+        out[o["name"]] = (dims, source)
+    return out
 
 
 def raw_face(rotation_box: Any) -> str:
@@ -121,7 +133,7 @@ def geometry(key: str, *, upright: str = "+y", base_origin: bool = False) -> Obj
     if key not in sizes:
         raise UnknownObjectError(key, where="object attributes (resources/object_attributes.json)")
     dims, source = sizes[key]
-    height_index = 1 if source == "dope-bbox" else 2
+    height_index = 1 if source.startswith("dope-bbox") else 2
     height = dims[height_index] / 1000.0
     rest = [d / 1000.0 for i, d in enumerate(dims) if i != height_index]
     axis, sign = AXES.index(upright[1]), (1 if upright[0] == "+" else -1)

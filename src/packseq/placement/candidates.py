@@ -50,8 +50,17 @@ class Candidates:
 
 
 def window(heights: np.ndarray, wx: int, wz: int) -> np.ndarray:
-    """Max over every ``wx x wz`` window of the map."""
-    return sliding_window_view(heights, (wx, wz)).max(axis=(2, 3))
+    """Max over every ``wx x wz`` window of the map (separable: rows, then columns)."""
+    rows = sliding_window_view(heights, wx, axis=0).max(axis=-1)
+    return sliding_window_view(rows, wz, axis=1).max(axis=-1)
+
+
+def window_mean(heights: np.ndarray, wx: int, wz: int) -> np.ndarray:
+    """Mean over every ``wx x wz`` window (summed-area table)."""
+    c = np.zeros((heights.shape[0] + 1, heights.shape[1] + 1))
+    c[1:, 1:] = heights.cumsum(0).cumsum(1)
+    s = c[wx:, wz:] - c[:-wx, wz:] - c[wx:, :-wz] + c[:-wx, :-wz]
+    return s / (wx * wz)
 
 
 def candidates(geom: ObjectGeometry, raw: str, yaw: float, heights: np.ndarray) -> Candidates | None:
@@ -60,9 +69,8 @@ def candidates(geom: ObjectGeometry, raw: str, yaw: float, heights: np.ndarray) 
     wx, wz = max(1, math.ceil(fx / CELL_X - 1e-9)), max(1, math.ceil(fz / CELL_Z - 1e-9))
     if wx > NX or wz > NZ:
         return None
-    views = sliding_window_view(heights, (wx, wz))
-    surface = views.max(axis=(2, 3))
-    gap = surface - views.mean(axis=(2, 3))
+    surface = window(heights, wx, wz)
+    gap = surface - window_mean(heights, wx, wz)
     padded = np.pad(heights, 1, constant_values=BOX_HEIGHT_M)
     ring = window(padded, wx + 2, wz + 2)
     snug = np.clip(ring - surface, 0.0, 0.05)

@@ -1,0 +1,167 @@
+"""``packseq evaluate --placements``: teacher-forced, participant-grouped cross-validation of placement methods.
+
+Each test step gets the person's own history (the box as they had filled it); every method is fitted on the
+other folds' people (geometry included) and suggests one pose. Per method: median and mean bounding-box centre
+error (cm), face accuracy, yaw error (degrees, modulo a half turn, where the same mesh axis is up) and the
+feasibility rate (footprint inside the walls, bottom at or above the floor and top within the box height plus
+the margin, at most 5 mm overlap with the placed objects' boxes). Intervals resample participant sessions.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from packseq.data.boxframe import BOX_HEIGHT_M, BOX_LENGTH_M, BOX_WIDTH_M
+from packseq.data.faces import fit_geometries, geometry, raw_face, yaw_difference, yaw_of
+from packseq.data.heightmap import PlacedObject, Step, dataset_steps, obb_penetration, place
+from packseq.evaluation.bootstrap import bootstrap_indices
+from packseq.evaluation.splits import EvalScene, grouped_folds
+from packseq.placement.candidates import HEIGHT_MARGIN_M
+from packseq.placement.learned import fit_all
+
+OVERLAP_M = 0.005
+TOLERANCE_M = 0.001
+
+
+def feasible(obj: PlacedObject, placed: Sequence[PlacedObject]) -> bool:
+    """The feasibility rule of the issue, on exact bounding boxes."""
+    corners = obj.corners()
+    inside = (np.abs(corners[:, 0]).max() <= BOX_WIDTH_M / 2 + TOLERANCE_M) and (
+        np.abs(corners[:, 2]).max() <= BOX_LENGTH_M / 2 + TOLERANCE_M
+    )
+    height = corners[:, 1].min() >= -TOLERANCE_M and corners[:, 1].max() <= BOX_HEIGHT_M + HEIGHT_MARGIN_M + TOLERANCE_M
+    return bool(inside and height and all(obb_penetration(obj, p) <= OVERLAP_M for p in placed))
+
+
+def score_step(method: Any, step: Step) -> dict[str, float]:
+    """One suggestion against the person's placement."""
+    g = method.geometry_of(step.object)
+    s = method.suggest(step.object, step.state)
+    truth = place(g, step.position, step.rotation)
+    mine = place(g, s.position, s.rotation)
+    same_axis = raw_face(s.rotation)[1] == raw_face(step.rotation)[1]
+    return {
+        "error_cm": 100 * float(np.linalg.norm(mine.centre - truth.centre)),
+        "error_xz_cm": 100 * float(np.linalg.norm((mine.centre - truth.centre)[[0, 2]])),
+        "face": float(s.face == g.raw_face_name(raw_face(step.rotation))),
+        "yaw_deg": math.degrees(yaw_difference(yaw_of(s.rotation), yaw_of(step.rotation))) if same_axis else math.nan,
+        "feasible": float(feasible(mine, step.state.placed)),
+    }
+
+
+def evaluate_placements(
+    scenes: Sequence[Any],
+    *,
+    folds: int = 5,
+    seed: int = 0,
+    resamples: int = 2000,
+    factory: Callable[[Sequence[Any], Any], dict[str, Any]] = fit_all,
+    progress: Callable[[int], None] | None = None,
+) -> dict[str, Any]:
+    """Cross-validated figures per method, with participant-session bootstrap intervals."""
+    scenes = [s for s in scenes if len(s.placements) > 0]
+    by_name = {s.name: s for s in scenes}
+    splits = grouped_folds([EvalScene(s.name, int(s.participant), tuple(s.order)) for s in scenes], folds, seed=seed)
+    rows: dict[str, list[dict[str, float]]] = {}
+    sessions: list[int] = []
+    for fold in splits:
+        train = [by_name[s.name] for s in fold.train]
+        test = [by_name[s.name] for s in fold.test]
+        geoms = fit_geometries(train)
+        methods = factory(train, geoms)
+        seen = dict(geoms)
+        for key in {p.object for sc in test for p in sc.placements} - set(seen):
+            seen[key] = geometry(key)  # a type no training person packed: sizes only, origin at the centre
+        steps = dataset_steps(test, seen)
+        for name, m in methods.items():
+            rows.setdefault(name, []).extend(score_step(m, st) for st in steps)
+        sessions.extend(st.participant for st in steps)
+        if progress is not None:
+            progress(1)
+    return summarise(rows, np.array(sessions), seed=seed, resamples=resamples, folds=folds)
+
+
+def _weighted_median(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    order = np.argsort(values)
+    v, w = values[order], weights[:, order]
+    cum = w.cumsum(axis=1)
+    half = cum[:, -1:] / 2
+    return v[np.argmax(cum >= half, axis=1)]
+
+
+def summarise(
+    rows: dict[str, list[dict[str, float]]], sessions: np.ndarray, *, seed: int, resamples: int, folds: int
+) -> dict[str, Any]:
+    """Point figures and 95% intervals from resampling whole participant sessions (paired across methods)."""
+    groups, inverse = np.unique(sessions, return_inverse=True)
+    idx = bootstrap_indices(len(groups), resamples=resamples, seed=seed)
+    counts = np.stack([np.bincount(r, minlength=len(groups)) for r in idx])  # (resamples, groups)
+    weights = counts[:, inverse].astype(float)  # (resamples, steps)
+    out: dict[str, Any] = {}
+    for name, items in rows.items():
+        fig: dict[str, Any] = {}
+        for metric in ("error_cm", "error_xz_cm", "face", "yaw_deg", "feasible"):
+            v = np.array([r[metric] for r in items])
+            ok = ~np.isnan(v)
+            w = weights[:, ok]
+            vv = v[ok]
+            means = (w @ vv) / np.maximum(w.sum(axis=1), 1)
+            fig[metric] = _interval(float(vv.mean()) if vv.size else math.nan, means)
+            if metric in ("error_cm", "error_xz_cm", "yaw_deg") and vv.size:
+                fig[metric + "_median"] = _interval(float(np.median(vv)), _weighted_median(vv, w))
+        fig["n"] = len(items)
+        out[name] = fig
+    baselines = [n for n in out if n != "learned"]
+    result = {"folds": folds, "seed": seed, "resamples": resamples, "sessions": len(groups), "methods": out}
+    if "learned" in out and baselines:
+        best = min(baselines, key=lambda n: out[n]["error_cm_median"]["value"])
+        mode = out.get("type-mean", {}).get("face", {}).get("value")
+        result["targets"] = {
+            "best_baseline": best,
+            "median_error_reduction": round(
+                1 - out["learned"]["error_cm_median"]["value"] / out[best]["error_cm_median"]["value"], 4
+            ),
+            "face_accuracy_minus_mode": None if mode is None else round(out["learned"]["face"]["value"] - mode, 4),
+            "feasible": out["learned"]["feasible"]["value"],
+        }
+    return result
+
+
+def _interval(value: float, sample: np.ndarray) -> dict[str, Any]:
+    lo, hi = np.percentile(sample, [2.5, 97.5]) if sample.size else (math.nan, math.nan)
+    return {"value": round(value, 4), "ci95": [round(float(lo), 4), round(float(hi), 4)]}
+
+
+def markdown(result: dict[str, Any]) -> str:
+    """The table of :func:`evaluate_placements` as markdown."""
+    lines = [
+        f"## Placements ({result['folds']}-fold participant-grouped CV, teacher-forced; "
+        f"95% intervals over {result['sessions']} participant sessions)",
+        "",
+        "| method | median error (cm) | mean error (cm) | median xz error (cm) | face accuracy | yaw error (deg) "
+        "| feasible |",
+        "|---|---|---|---|---|---|---|",
+    ]
+
+    def cell(d: dict[str, Any], pct: bool = False) -> str:
+        f = (lambda x: f"{100 * x:.1f}%") if pct else (lambda x: f"{x:.2f}")
+        return f"{f(d['value'])} [{f(d['ci95'][0])}, {f(d['ci95'][1])}]"
+
+    for name, m in result["methods"].items():
+        lines.append(
+            f"| {name} | {cell(m['error_cm_median'])} | {cell(m['error_cm'])} | {cell(m['error_xz_cm_median'])} "
+            f"| {cell(m['face'], True)} | {cell(m['yaw_deg'])} | {cell(m['feasible'], True)} |"
+        )
+    t = result.get("targets")
+    if t:
+        lines += [
+            "",
+            f"Learned vs best baseline ({t['best_baseline']}): median error {100 * t['median_error_reduction']:.1f}% "
+            f"lower (target 25%); face accuracy {100 * t['face_accuracy_minus_mode']:+.1f} points vs the per-type "
+            f"mode; {100 * t['feasible']:.1f}% feasible (target 100%).",
+        ]
+    return "\n".join(lines) + "\n"
