@@ -73,15 +73,14 @@ class ObjectGeometry:
     @property
     def faces(self) -> tuple[str, ...]:
         """The named classes this object has, in FACE_NAMES order."""
-        names = {self.raw_face_name(r) for r in RAW_FACES}
-        return tuple(n for n in FACE_NAMES if n in names)
+        return _faces(self)
 
     def canonical_raw(self, face: str) -> str:
-        """The raw face used to build a pose for a named face (positive sign where the name allows)."""
-        for raw in RAW_FACES:
-            if self.raw_face_name(raw) == face:
-                return raw
-        raise ValueError(f"{self.object}: no face {face!r}; expected one of {', '.join(self.faces)}")
+        """The raw face used to build a pose for a named face (the first raw face with that name)."""
+        raw = _canonical(self).get(face)
+        if raw is None:
+            raise ValueError(f"{self.object}: no face {face!r}; expected one of {', '.join(self.faces)}")
+        return raw
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -102,6 +101,20 @@ class ObjectGeometry:
             tuple(float(v) for v in d["centre_local_m"]),  # type: ignore[arg-type]
             str(d["size_source"]),
         )
+
+
+@lru_cache(maxsize=1024)
+def _faces(g: ObjectGeometry) -> tuple[str, ...]:
+    names = {g.raw_face_name(r) for r in RAW_FACES}
+    return tuple(n for n in FACE_NAMES if n in names)
+
+
+@lru_cache(maxsize=1024)
+def _canonical(g: ObjectGeometry) -> dict[str, str]:
+    out: dict[str, str] = {}
+    for raw in RAW_FACES:
+        out.setdefault(g.raw_face_name(raw), raw)
+    return out
 
 
 @lru_cache(maxsize=1)

@@ -130,9 +130,11 @@ class PlacementMethod:
             feasible,
         )
 
-    def candidates_for(self, key: str, face: str, yaw: float, state: BoxState) -> Candidates | None:
+    def candidates_for(
+        self, key: str, face: str, yaw: float, state: BoxState, memo: dict | None = None
+    ) -> Candidates | None:
         g = self.geometry_of(key)
-        return candidates(g, g.canonical_raw(face), yaw, state.heights)
+        return candidates(g, g.canonical_raw(face), yaw, state.heights, memo)
 
     def suggest(self, key: str, state: BoxState) -> Suggestion:
         """Where ``key`` goes in the box ``state``."""

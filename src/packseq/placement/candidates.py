@@ -8,16 +8,19 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
 
 from packseq.data.boxframe import BOX_HEIGHT_M, BOX_LENGTH_M, BOX_WIDTH_M
 from packseq.data.faces import ObjectGeometry, face_rotation, footprint
 from packseq.data.heightmap import CELL_X, CELL_Z, NX, NZ
 
-HEIGHT_MARGIN_M = 0.02
-"""A suggestion may stand this far above the rim (m): BoxED has no lid, and people's objects often stick out."""
+HEIGHT_MARGIN_M = 0.085
+"""How far a suggestion may stand above the rim (m). BoxED's box has no lid and four objects are taller than it:
+the bleach cleanser (24.6 cm after scaling), mustard bottle, cracker box and sugar box stand out of it when
+upright, as 95%, 95%, 67% and 74% of their placements are. The margin lets the tallest stand upright on the floor
+(8.2 cm above the rim) and no more; 7% of people's placements on the shared copy reach higher."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -39,6 +42,9 @@ class Candidates:
     """How far the ring of cells round the window rises above the surface (0..0.05 m): contact with neighbours."""
     wall: np.ndarray
     """Distance from the footprint to the nearest wall, m."""
+    kx: np.ndarray
+    """Half-cell index of each window row's centre (see :data:`HALF_X`)."""
+    kz: np.ndarray
 
     @property
     def top(self) -> np.ndarray:
@@ -49,10 +55,21 @@ class Candidates:
         return self.top <= BOX_HEIGHT_M + HEIGHT_MARGIN_M
 
 
+def _running_max(a: np.ndarray, w: int) -> np.ndarray:
+    """Max over every run of ``w`` along axis 0 by doubling: about log2(w) array maxima."""
+    n = a.shape[0] - w + 1
+    out, span = a, 1
+    while span * 2 <= w:  # out[i] = max(a[i : i + span])
+        out = np.maximum(out[:-span], out[span:])
+        span *= 2
+    if span < w:
+        out = np.maximum(out[:n], out[w - span : w - span + n])
+    return out[:n]
+
+
 def window(heights: np.ndarray, wx: int, wz: int) -> np.ndarray:
     """Max over every ``wx x wz`` window of the map (separable: rows, then columns)."""
-    rows = sliding_window_view(heights, wx, axis=0).max(axis=-1)
-    return sliding_window_view(rows, wz, axis=1).max(axis=-1)
+    return _running_max(_running_max(heights, wx).T, wz).T
 
 
 def window_mean(heights: np.ndarray, wx: int, wz: int) -> np.ndarray:
@@ -63,24 +80,68 @@ def window_mean(heights: np.ndarray, wx: int, wz: int) -> np.ndarray:
     return s / (wx * wz)
 
 
-def candidates(geom: ObjectGeometry, raw: str, yaw: float, heights: np.ndarray) -> Candidates | None:
-    """The candidates of one face and yaw, or ``None`` when the footprint does not fit in the box."""
+@dataclass(frozen=True, slots=True)
+class Layout:
+    """What does not depend on the box state: window size, centres, wall distances, rotation."""
+
+    wx: int
+    wz: int
+    height: float
+    cx: np.ndarray
+    cz: np.ndarray
+    wall: np.ndarray
+    rotation: np.ndarray
+    kx: np.ndarray
+    """Index of each window's centre x in :data:`HALF_X` (centres fall on half cells)."""
+    kz: np.ndarray
+
+
+HALF_X = -BOX_WIDTH_M / 2 + np.arange(2 * NX + 1) * CELL_X / 2
+"""Every x a footprint centre can have: the half-cell grid."""
+HALF_Z = -BOX_LENGTH_M / 2 + np.arange(2 * NZ + 1) * CELL_Z / 2
+
+
+@lru_cache(maxsize=4096)
+def layout(geom: ObjectGeometry, raw: str, yaw: float) -> Layout | None:
+    """The state-free part of :func:`candidates` (cached: geometries are immutable)."""
     fx, fz, h = footprint(geom, raw, yaw)
     wx, wz = max(1, math.ceil(fx / CELL_X - 1e-9)), max(1, math.ceil(fz / CELL_Z - 1e-9))
     if wx > NX or wz > NZ:
         return None
-    surface = window(heights, wx, wz)
-    gap = surface - window_mean(heights, wx, wz)
-    padded = np.pad(heights, 1, constant_values=BOX_HEIGHT_M)
-    ring = window(padded, wx + 2, wz + 2)
-    snug = np.clip(ring - surface, 0.0, 0.05)
-    mx, mz = surface.shape
-    cx = -BOX_WIDTH_M / 2 + (np.arange(mx) + wx / 2) * CELL_X
-    cz = -BOX_LENGTH_M / 2 + (np.arange(mz) + wz / 2) * CELL_Z
+    cx = -BOX_WIDTH_M / 2 + (np.arange(NX - wx + 1) + wx / 2) * CELL_X
+    cz = -BOX_LENGTH_M / 2 + (np.arange(NZ - wz + 1) + wz / 2) * CELL_Z
     wall = np.minimum(
         (BOX_WIDTH_M / 2 - np.abs(cx) - fx / 2)[:, None], (BOX_LENGTH_M / 2 - np.abs(cz) - fz / 2)[None, :]
     ).clip(min=0.0)
-    return Candidates(raw, yaw, face_rotation(raw, yaw), h, surface, cx, cz, gap, snug, wall)
+    kx, kz = 2 * np.arange(len(cx)) + wx, 2 * np.arange(len(cz)) + wz
+    for arr in (cx, cz, wall, kx, kz):
+        arr.flags.writeable = False
+    return Layout(wx, wz, h, cx, cz, wall, face_rotation(raw, yaw), kx, kz)
+
+
+def candidates(
+    geom: ObjectGeometry, raw: str, yaw: float, heights: np.ndarray, memo: dict | None = None
+) -> Candidates | None:
+    """The candidates of one face and yaw, or ``None`` when the footprint does not fit in the box.
+
+    ``memo`` (a dict kept for one height map) shares the window maxima of footprints of the same size.
+    """
+    lay = layout(geom, raw, yaw)
+    if lay is None:
+        return None
+    wx, wz = lay.wx, lay.wz
+    found = memo.get((wx, wz)) if memo is not None else None
+    if found is None:
+        surface = window(heights, wx, wz)
+        gap = surface - window_mean(heights, wx, wz)
+        padded = np.full((NX + 2, NZ + 2), BOX_HEIGHT_M)
+        padded[1:-1, 1:-1] = heights
+        snug = np.clip(window(padded, wx + 2, wz + 2) - surface, 0.0, 0.05)
+        found = (surface, gap, snug)
+        if memo is not None:
+            memo[(wx, wz)] = found
+    surface, gap, snug = found
+    return Candidates(raw, yaw, lay.rotation, lay.height, surface, lay.cx, lay.cz, gap, snug, lay.wall, lay.kx, lay.kz)
 
 
 def origin_of(geom: ObjectGeometry, rotation: np.ndarray, centre: np.ndarray) -> np.ndarray:

@@ -23,14 +23,37 @@ from packseq.data.faces import ObjectGeometry, raw_face
 from packseq.data.heightmap import BoxState, Step, place
 from packseq.errors import ModelError
 from packseq.placement.base import YAWS, PlacementMethod, Suggestion, yaw_bin
+from packseq.placement.candidates import HALF_X as GX
+from packseq.placement.candidates import HALF_Z as GZ
 from packseq.placement.candidates import Candidates
 
-FEATURES = ("log_face", "log_yaw", "log_density", "surface_dm", "gap_dm", "snug_dm", "wall_dm", "above_rim_dm")
-GRID = 0.005
-"""Resolution of the stored density grids (m)."""
-GX = np.arange(-BOX_WIDTH_M / 2, BOX_WIDTH_M / 2 + GRID, GRID)
-GZ = np.arange(-BOX_LENGTH_M / 2, BOX_LENGTH_M / 2 + GRID, GRID)
+FEATURES = (
+    "log_face",
+    "log_yaw",
+    "log_density",
+    "surface_dm",
+    "lowest_dm",
+    "gap_dm",
+    "snug_dm",
+    "wall_dm",
+    "above_rim_dm",
+    "to_last_dm",
+    "to_nearest_dm",
+)
+NO_NEIGHBOUR_DM = 2.0
+"""Distance feature (dm) of an empty box, about the mean distance between two points of the floor."""
 SCHEMA = "packseq-placement/1"
+
+
+def _distance_grids(state: BoxState) -> tuple[np.ndarray, np.ndarray]:
+    """Distance (dm) from every half-cell to the last placed object's centre and to the nearest one's."""
+    dx = (GX[:, None] - np.array([p.centre[0] for p in state.placed])) ** 2
+    dz = (GZ[:, None] - np.array([p.centre[2] for p in state.placed])) ** 2
+    nearest = dx[:, :1] + dz[:, 0]
+    for n in range(1, dx.shape[1]):  # one small array per object: cheaper than a (x, z, n) block
+        np.minimum(nearest, dx[:, n : n + 1] + dz[:, n], out=nearest)
+    last = dx[:, -1:] + dz[:, -1]
+    return 10 * np.sqrt(last), 10 * np.sqrt(nearest)
 
 
 class LearnedPlacement(PlacementMethod):
@@ -93,6 +116,7 @@ class LearnedPlacement(PlacementMethod):
         w0 = np.zeros(len(FEATURES))
         w0[:3] = 1.0
         fit = minimize(objective, w0, jac=True, method="L-BFGS-B")
+        self.__dict__.pop("_static", None)
         self.weights_ = fit.x
         self.train_nll_ = float(fit.fun)
         self.n_train_ = len(blocks)
@@ -109,13 +133,11 @@ class LearnedPlacement(PlacementMethod):
             dens = (kx @ kz.T) / (n * 2 * np.pi * bw[0] * bw[1])
             self.density_[key] = np.log((1 - self.uniform_mix) * dens + self.uniform_mix * area_uniform)
 
-    def _log_density(self, key: str, cx: np.ndarray, cz: np.ndarray) -> np.ndarray:
+    def _log_density(self, key: str, c: Candidates) -> np.ndarray:
         grid = self.density_.get(key)
         if grid is None:
-            return np.zeros((len(cx), len(cz)))
-        ix = np.clip(np.rint((cx + BOX_WIDTH_M / 2) / GRID).astype(int), 0, len(GX) - 1)
-        iz = np.clip(np.rint((cz + BOX_LENGTH_M / 2) / GRID).astype(int), 0, len(GZ) - 1)
-        return grid[np.ix_(ix, iz)]
+            return np.zeros(c.surface.shape)
+        return grid[np.ix_(c.kx, c.kz)]
 
     def _faces(self, key: str, extra: str | None = None) -> list[str]:
         prior = self.face_prior_.get(key, {})
@@ -126,29 +148,42 @@ class LearnedPlacement(PlacementMethod):
         return faces
 
     def _scored(self, key: str, state: BoxState, faces: Sequence[str]) -> list[tuple[str, int, Candidates, np.ndarray]]:
-        out = []
-        prior = self.face_prior_.get(key, {})
+        """``(face, yaw bin, candidates, features)`` for every face and yaw that fits in the box."""
+        found = []
         for face in faces:
-            yp = self.yaw_prior_.get(f"{key}|{face}", [0.5, 0.5])
             for b, yaw in enumerate(YAWS):
                 c = self.candidates_for(key, face, yaw, state)
-                if c is None:
-                    continue
-                shape = c.surface.shape
-                feats = np.stack(
-                    [
-                        np.full(shape, np.log(prior.get(face, 1.0 / len(faces)))),
-                        np.full(shape, np.log(yp[b])),
-                        self._log_density(key, c.cx, c.cz),
-                        10 * c.surface,
-                        10 * c.gap,
-                        10 * c.snug,
-                        10 * c.wall,
-                        10 * np.maximum(c.top - BOX_HEIGHT_M, 0.0),
-                    ],
-                    axis=-1,
-                )
-                out.append((face, b, c, feats))
+                if c is not None:
+                    found.append((face, b, c))
+        prior = self.face_prior_.get(key, {})
+        if state.placed:
+            last_grid, nearest_grid = _distance_grids(state)
+        lowest = min((float(c.surface.min()) for _, _, c in found), default=0.0)
+        out = []
+        for face, b, c in found:
+            shape = c.surface.shape
+            if state.placed:
+                at = np.ix_(c.kx, c.kz)
+                to_last, to_nearest = last_grid[at], nearest_grid[at]
+            else:
+                to_last = to_nearest = np.full(shape, NO_NEIGHBOUR_DM)
+            feats = np.stack(
+                [
+                    np.full(shape, np.log(prior.get(face, 1.0 / len(faces)))),
+                    np.full(shape, np.log(self.yaw_prior_.get(f"{key}|{face}", [0.5, 0.5])[b])),
+                    self._log_density(key, c),
+                    10 * c.surface,
+                    10 * (c.surface - lowest),
+                    10 * c.gap,
+                    10 * c.snug,
+                    10 * c.wall,
+                    10 * np.maximum(c.top - BOX_HEIGHT_M, 0.0),
+                    to_last,
+                    to_nearest,
+                ],
+                axis=-1,
+            )
+            out.append((face, b, c, feats))
         return out
 
     def _training_block(self, step: Step) -> tuple[np.ndarray, int] | None:
@@ -171,11 +206,52 @@ class LearnedPlacement(PlacementMethod):
         return np.concatenate(rows), chosen
 
     # --- suggesting -----------------------------------------------------------------------------------
-    def suggest(self, key: str, state: BoxState) -> Suggestion:
+    def scores(self, key: str, state: BoxState) -> list[tuple[Candidates, np.ndarray]]:
+        """Every candidate's score (``features @ weights_`` less a term shared by all candidates of the call).
+
+        The state-free part (face and yaw priors, density, wall distance) is cached per object, face and yaw.
+        """
         self._check()
+        w = dict(zip(FEATURES, self.weights_, strict=True))
+        cache = self.__dict__.setdefault("_static", {})
+        faces = self._faces(key)
+        prior = self.face_prior_.get(key, {})
+        grids = _distance_grids(state) if state.placed else None
+        memo: dict = {}
+        out = []
+        for face in faces:
+            for b, yaw in enumerate(YAWS):
+                c = self.candidates_for(key, face, yaw, state, memo)
+                if c is None:
+                    continue
+                static = cache.get((key, face, b))
+                if static is None:
+                    static = (
+                        w["log_face"] * np.log(prior.get(face, 1.0 / len(faces)))
+                        + w["log_yaw"] * np.log(self.yaw_prior_.get(f"{key}|{face}", [0.5, 0.5])[b])
+                        + w["log_density"] * self._log_density(key, c)
+                        + w["wall_dm"] * 10 * c.wall
+                    )
+                    cache[(key, face, b)] = static
+                score = (
+                    static
+                    + (10 * (w["surface_dm"] + w["lowest_dm"])) * c.surface
+                    + (10 * w["gap_dm"]) * c.gap
+                    + (10 * w["snug_dm"]) * c.snug
+                    + (10 * w["above_rim_dm"]) * np.maximum(c.top - BOX_HEIGHT_M, 0.0)
+                )
+                if grids is not None:
+                    at = np.ix_(c.kx, c.kz)
+                    score = score + w["to_last_dm"] * grids[0][at] + w["to_nearest_dm"] * grids[1][at]
+                else:
+                    score = score + (w["to_last_dm"] + w["to_nearest_dm"]) * NO_NEIGHBOUR_DM
+                out.append((c, score))
+        return out
+
+    def suggest(self, key: str, state: BoxState) -> Suggestion:
+        """The most probable feasible candidate; the lowest-standing one (flagged infeasible) when none is."""
         best, fallback = None, None
-        for _, _, c, feats in self._scored(key, state, self._faces(key)):
-            score = feats @ self.weights_
+        for c, score in self.scores(key, state):
             ok = c.feasible
             if ok.any():
                 masked = np.where(ok, score, -np.inf)
@@ -246,6 +322,7 @@ class LearnedPlacement(PlacementMethod):
         except (KeyError, TypeError, ValueError) as exc:
             raise ModelError(f"{origin}: malformed placement section ({type(exc).__name__}: {exc})") from None
         self._build_density()
+        self.__dict__.pop("_static", None)
         return self
 
 
