@@ -60,13 +60,16 @@ def write_scene(
     t0_ms: int = 1000,
     seconds_per_object: float = 4.0,
     seed: int | None = None,
+    places: Sequence[tuple[Sequence[float], Sequence[Sequence[float]]] | None] | None = None,
 ) -> Path:
     """Write one scene folder ``root/p<participant>_s<scene>`` and return its path.
 
     ``order`` lists the physical objects in the order they are first placed (repeat a name for copies:
     each copy gets its own unique id and trajectory). ``replace`` lists indices into ``order`` whose
     object is placed once more at the end of the scene (repeat an index to re-place it twice), so
-    ``order=[A, B], replace=[0]`` records events A B A and cleans to the order B A.
+    ``order=[A, B], replace=[0]`` records events A B A and cleans to the order B A. ``places`` gives, per entry
+    of ``order``, ``(placeTranslation, placeRotation)`` (world rotation; ``None`` keeps the random pose) for
+    the first placement event of that object.
     """
     if broken is not None and broken not in BROKEN_KINDS:
         raise ValueError(f"unknown broken kind {broken!r}; expected one of {BROKEN_KINDS}")
@@ -85,6 +88,10 @@ def write_scene(
     slot_ms = round(seconds_per_object * 1000)
 
     events = [_event(ids[i], rng) for i in sequence]
+    for i, given in enumerate(places or ()):
+        if given is not None:
+            events[i]["placeTranslation"] = [float(v) for v in given[0]]
+            events[i]["placeRotation"] = [[float(v) for v in row] for row in given[1]]
     slots: dict[int, list[int]] = {}
     for slot, i in enumerate(sequence):
         slots.setdefault(i, []).append(slot)
