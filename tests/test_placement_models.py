@@ -1,0 +1,187 @@
+"""Placement methods on synthetic scenes: what each baseline picks, what the learned model learns, its file section,
+feasibility, and ``packseq evaluate --placements``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from factories import write_scene
+from packseq.cli.main import main
+from packseq.data import Dataset
+from packseq.data.boxframe import BOX_HEIGHT_M, BOX_LENGTH_M, BOX_ROTATION_WORLD, BOX_WIDTH_M
+from packseq.data.faces import face_rotation, geometry
+from packseq.data.heightmap import BoxState, dataset_steps, place
+from packseq.errors import ModelError, NotFittedError, UnknownObjectError
+from packseq.placement import CentreBaseline, LearnedPlacement, LowestSpotBaseline, TypeMeanBaseline, fit_all
+from packseq.placement.candidates import HEIGHT_MARGIN_M
+from packseq.placement.evaluation import feasible
+
+UP = BOX_ROTATION_WORLD @ face_rotation("+y", 0.0)
+CORNER = (0.7, 0.0, -0.6)
+"""Where the synthetic people always put the apple (normalised): the +x, -z corner region."""
+
+
+@pytest.fixture(scope="module")
+def corner_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Six people, two scenes each: a cracker box anywhere, then an apple near one corner, then a sugar box."""
+    root = tmp_path_factory.mktemp("corner")
+    rng = np.random.default_rng(0)
+    for p in range(1, 7):
+        for s in (1, 2):
+            jitter = rng.normal(0, 0.05, size=3) * [1, 0, 1]
+            places = [
+                ([-0.6 + rng.normal(0, 0.05), 0.0, 0.3 + rng.normal(0, 0.05)], UP),
+                (np.add(CORNER, jitter).tolist(), UP),
+                ([rng.uniform(-0.2, 0.2), 0.0, rng.uniform(-0.2, 0.2)], UP),
+            ]
+            write_scene(root, p, s, order=["003 cracker box", "013 apple", "004 sugar box"], places=places)
+    return root
+
+
+@pytest.fixture(scope="module")
+def scenes(corner_root: Path) -> list:
+    return list(Dataset.open(corner_root))
+
+
+@pytest.fixture(scope="module")
+def fitted(scenes: list) -> dict:
+    return fit_all(scenes)
+
+
+def test_unfitted_methods_raise_not_fitted() -> None:
+    for cls in (CentreBaseline, TypeMeanBaseline, LowestSpotBaseline, LearnedPlacement):
+        with pytest.raises(NotFittedError):
+            cls().suggest("013 apple", BoxState())
+    assert issubclass(NotFittedError, ValueError) and issubclass(NotFittedError, AttributeError)
+
+
+def test_hyperparameters_are_keyword_only() -> None:
+    with pytest.raises(TypeError):
+        LearnedPlacement(1.0)  # type: ignore[misc]
+
+
+def test_centre_baseline_goes_to_the_middle(fitted: dict) -> None:
+    s = fitted["centre"].suggest("013 apple", BoxState())
+    assert abs(s.centre[0]) < 0.01 and abs(s.centre[2]) < 0.01
+
+
+def test_type_mean_goes_where_people_put_the_type_on_average(fitted: dict, scenes: list) -> None:
+    m = fitted["type-mean"]
+    s = m.suggest("013 apple", BoxState())
+    assert np.linalg.norm(s.centre[[0, 2]] - m.mean_centre_["013 apple"][[0, 2]]) < 0.01
+
+
+def test_lowest_spot_fills_an_empty_box_from_the_bottom_left(fitted: dict) -> None:
+    m = fitted["lowest-spot"]
+    s = m.suggest("004 sugar box", BoxState())
+    g = m.geometry_of("004 sugar box")
+    obj = place(g, s.position, s.rotation)
+    corners = obj.corners()
+    assert s.feasible and corners[:, 0].min() == pytest.approx(-BOX_WIDTH_M / 2, abs=0.012)
+    assert corners[:, 2].min() == pytest.approx(-BOX_LENGTH_M / 2, abs=0.012)
+    assert obj.bottom == pytest.approx(0.0, abs=1e-6)
+
+
+def test_lowest_spot_avoids_what_is_already_there(fitted: dict) -> None:
+    m = fitted["lowest-spot"]
+    state = BoxState()
+    g = m.geometry_of("003 cracker box")
+    for x in (-0.12, -0.05):  # two cracker boxes lying flat over the left part of the floor
+        rot = face_rotation("+y", 0.0)
+        state.add(place(g, [x, 0.0, 0.0], rot))
+    s = m.suggest("013 apple", state)
+    apple = place(m.geometry_of("013 apple"), s.position, s.rotation)
+    assert apple.bottom == pytest.approx(0.0, abs=1e-6)  # found bare floor
+    assert feasible(apple, state.placed)
+
+
+def test_learned_model_learns_the_corner(fitted: dict) -> None:
+    m = fitted["learned"]
+    s = m.suggest("013 apple", BoxState())
+    target = np.array(CORNER) * [BOX_WIDTH_M / 2, 0, BOX_LENGTH_M / 2]
+    assert np.linalg.norm(s.centre[[0, 2]] - target[[0, 2]]) < 0.04
+    centre = fitted["centre"].suggest("013 apple", BoxState())
+    assert np.linalg.norm(centre.centre[[0, 2]] - target[[0, 2]]) > 0.08  # the test could fail
+
+
+def test_learned_suggestions_are_feasible_whenever_any_pose_is(fitted: dict, scenes: list) -> None:
+    m = fitted["learned"]
+    steps = dataset_steps(scenes, m.geometries_)
+    checked = 0
+    for step in steps:
+        s = m.suggest(step.object, step.state)
+        obj = place(m.geometry_of(step.object), s.position, s.rotation)
+        assert s.feasible and feasible(obj, step.state.placed)
+        assert obj.top <= BOX_HEIGHT_M + HEIGHT_MARGIN_M + 1e-9
+        checked += 1
+    assert checked == len(steps) > 0
+
+
+def test_full_box_is_reported_not_hidden(fitted: dict) -> None:
+    m = fitted["learned"]
+    state = BoxState()
+    state.heights[:] = BOX_HEIGHT_M + HEIGHT_MARGIN_M - 0.01  # no room for anything
+    s = m.suggest("003 cracker box", state)
+    assert not s.feasible
+
+
+def test_scores_equal_features_times_weights(fitted: dict, scenes: list) -> None:
+    m = fitted["learned"]
+    for step in dataset_steps(scenes, m.geometries_)[:6]:
+        slow = m._scored(step.object, step.state, m._faces(step.object))
+        fast = m.scores(step.object, step.state)
+        diffs = np.concatenate([(f @ m.weights_ - s).ravel() for (_, _, _, f), (_, s) in zip(slow, fast, strict=True)])
+        assert np.ptp(diffs) < 1e-9  # equal up to one constant shared by every candidate
+
+
+def test_model_section_round_trips(fitted: dict, scenes: list) -> None:
+    m = fitted["learned"]
+    doc = json.loads(json.dumps(m.to_dict()))
+    again = LearnedPlacement.from_dict(doc)
+    for step in dataset_steps(scenes, m.geometries_)[:9]:
+        a, b = m.suggest(step.object, step.state), again.suggest(step.object, step.state)
+        assert np.allclose(a.position, b.position) and a.face == b.face
+
+
+def test_model_section_for_another_box_is_refused(fitted: dict) -> None:
+    doc = fitted["learned"].to_dict()
+    doc["box_m"] = [0.5, 0.2, 0.3]
+    with pytest.raises(ModelError, match="box_m"):
+        LearnedPlacement.from_dict(doc)
+    with pytest.raises(ModelError, match="schema"):
+        LearnedPlacement.from_dict({"schema": "other/9"})
+
+
+def test_unknown_object_names_the_object(fitted: dict) -> None:
+    with pytest.raises(UnknownObjectError, match="spaceship"):
+        fitted["learned"].suggest("999 spaceship", BoxState())
+
+
+def test_suggestion_json_has_a_unit_quaternion(fitted: dict) -> None:
+    out = fitted["learned"].suggest("013 apple", BoxState()).to_json()
+    assert set(out) >= {"object", "position", "quaternion", "face", "height"}
+    assert np.linalg.norm(out["quaternion"]) == pytest.approx(1.0, abs=1e-5)
+
+
+def test_geometry_of_an_unseen_type_comes_from_the_attribute_file(fitted: dict) -> None:
+    g = fitted["learned"].geometry_of("017 orange")
+    assert g.extents_m == geometry("017 orange").extents_m
+
+
+def test_evaluate_placements_cli(corner_root: Path, capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    report = tmp_path / "placements.md"
+    code = main(["evaluate", str(corner_root), "--placements", "--folds", "3", "--json", "--report", str(report)])
+    assert code == 0
+    result = json.loads(capsys.readouterr().out)
+    assert set(result["methods"]) == {"centre", "type-mean", "lowest-spot", "learned"}
+    learned = result["methods"]["learned"]
+    assert learned["n"] == 36 and learned["feasible"]["value"] == 1.0
+    lo, hi = learned["error_cm_median"]["ci95"]
+    assert lo <= learned["error_cm_median"]["value"] <= hi
+    assert "| learned |" in report.read_text()
+    assert main(["evaluate", str(corner_root), "--placements", "--folds", "3"]) == 0
+    assert "placements" in capsys.readouterr().out
