@@ -185,3 +185,34 @@ def test_evaluate_placements_cli(corner_root: Path, capsys: pytest.CaptureFixtur
     assert "| learned |" in report.read_text()
     assert main(["evaluate", str(corner_root), "--placements", "--folds", "3"]) == 0
     assert "placements" in capsys.readouterr().out
+
+
+def test_model_file_carries_the_placement_section(fitted: dict, scenes: list, tmp_path: Path) -> None:
+    from packseq.modelfile import load_model, model_to_dict, save_model, train_model
+
+    model = train_model([s.order for s in scenes], families=[])
+    assert "placement" not in model_to_dict(model)  # without it the file is as before
+    plain = load_model(save_model(model, tmp_path / "plain.json"))
+    assert plain.placement is None
+    model.placement = fitted["learned"]
+    again = load_model(save_model(model, tmp_path / "with.json"))
+    state = BoxState()
+    assert np.allclose(
+        again.placement.suggest("013 apple", state).position, fitted["learned"].suggest("013 apple", state).position
+    )
+    doc = json.loads((tmp_path / "with.json").read_text())
+    doc["placement"]["weights"] = "heavy"
+    (tmp_path / "bad.json").write_text(json.dumps(doc))
+    with pytest.raises(ModelError, match="placement"):
+        load_model(tmp_path / "bad.json")
+
+
+def test_train_placements_cli_writes_the_section(corner_root: Path, tmp_path: Path, capsys) -> None:
+    from packseq.modelfile import load_model
+
+    out = tmp_path / "m.json"
+    assert main(["train", str(corner_root), "-o", str(out), "--families", "none", "--placements", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["placement"]["scenes"] == 12
+    model = load_model(out)
+    assert model.placement is not None and model.placement.provenance_["source"] == str(corner_root)

@@ -63,6 +63,8 @@ class Model:
     """``"catalogue"``: names resolve through the BoxED catalogue; ``"vocabulary"``: through the vocabulary."""
     unknown_families: dict[str, Any] = field(default_factory=dict)
     """Families of kinds this packseq does not know, kept verbatim so re-saving loses nothing."""
+    placement: Any = None
+    """The learned placement model (``packseq.placement.LearnedPlacement``), or ``None`` (section ``placement``)."""
 
     @property
     def methods(self) -> list[str]:
@@ -205,7 +207,16 @@ def model_to_dict(model: Model) -> dict[str, Any]:
         "provenance": model.provenance,
         "chain": model.chain.to_dict(),
         "families": dict(sorted(families.items())),
+        **_placement_section(model),
     }
+
+
+def _placement_section(model: Model) -> dict[str, Any]:
+    if model.placement is None:
+        return {}
+    from packseq.placement.section import section_to_dict
+
+    return {"placement": section_to_dict(model.placement)}
 
 
 def dumps_model(model: Model) -> bytes:
@@ -308,6 +319,16 @@ def _model_from_dict(doc: Any, models: Any, strict_families: bool = True, origin
                 raise
             warnings.warn(f"{origin}: {exc}; family {kind!r} skipped", stacklevel=3)
             unknown[kind] = data
+    placement = None
+    if doc.get("placement") is not None:
+        from packseq.placement.section import section_from_dict
+
+        try:
+            placement = section_from_dict(doc["placement"])
+        except ModelError as exc:
+            if strict_families:
+                raise
+            warnings.warn(f"{origin}: {exc}; the placement section is skipped", stacklevel=3)
     return Model(
         chain=chain,
         families=families,
@@ -316,6 +337,7 @@ def _model_from_dict(doc: Any, models: Any, strict_families: bool = True, origin
         options=dict(doc.get("options") or {}),
         names=names,
         unknown_families=unknown,
+        placement=placement,
     )
 
 

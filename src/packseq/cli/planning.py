@@ -36,6 +36,9 @@ def train_command(
         None, "--sweep", metavar="START:STOP:STEP", help="Report the chain at each threshold, e.g. 0.005:0.1:0.005."
     ),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+    placements: bool = typer.Option(
+        False, "--placements", help="Also learn where objects go (needs a BoxED folder; docs/placements.md)."
+    ),
 ) -> None:
     """Learn a model from demonstrations (chain + every model family); or --sweep the support threshold."""
     from packseq import mining
@@ -69,6 +72,11 @@ def train_command(
             kinds = [] if families.strip().lower() == "none" else [k.strip() for k in families.split(",") if k.strip()]
         with err_console.status(f"training on {len(data)} sequences ..."):
             model = train_model(data, min_support=min_support, self_loops=not no_self_loops, families=kinds, **options)
+        if placements:
+            from packseq.placement.section import train_placements
+
+            model.placement = train_placements(source)
+            result["placement"] = model.placement.provenance_
         save_model(model, output)
         report = model.chain.report()
         result["model"] = str(output)
