@@ -216,3 +216,24 @@ def test_train_placements_cli_writes_the_section(corner_root: Path, tmp_path: Pa
     assert result["placement"]["scenes"] == 12
     model = load_model(out)
     assert model.placement is not None and model.placement.provenance_["source"] == str(corner_root)
+
+    args = ["plan", "apple", "cracker box", "sugar box", "--model", str(out), "--method", "greedy", "--placements"]
+    assert main([*args, "--json"]) == 0
+    plan = json.loads(capsys.readouterr().out)
+    poses = plan["placements"]
+    assert [p["object"] for p in poses] == plan["plan"] and len(poses) == 3
+    for p in poses:
+        assert set(p) >= {"object", "position", "quaternion", "face", "height"}
+        assert np.linalg.norm(p["quaternion"]) == pytest.approx(1.0, abs=1e-5)
+    heights = [p["height"] for p in poses]
+    assert heights == sorted(heights)  # the fill height after each object never goes down
+    assert main(args) == 0 and "where each object goes" in capsys.readouterr().out
+
+
+def test_plan_placements_without_a_section_is_one_line(corner_root: Path, tmp_path: Path, capsys) -> None:
+    out = tmp_path / "m.json"
+    assert main(["train", str(corner_root), "-o", str(out), "--families", "none", "--json"]) == 0
+    capsys.readouterr()
+    assert main(["plan", "apple", "--model", str(out), "--placements"]) == 1
+    err = capsys.readouterr().err.strip()
+    assert "no placement section" in err and "\n" not in err and "Traceback" not in err

@@ -285,6 +285,7 @@ def _common(
     temperature: float,
     batch: str | None,
     as_json: bool,
+    placements: bool = False,
 ) -> None:
     from packseq.cli._output import console, err_console, print_json
     from packseq.errors import InputError
@@ -295,6 +296,13 @@ def _common(
     if method is not None and method not in model.methods:
         raise InputError(f"--method must be one of {', '.join(model.methods)}, got {method!r}")
     planners = _Planners(model, options)
+    if placements and model.placement is None:
+        raise InputError(
+            f"--placements: the model {model_path or '(default)'} has no placement section; "
+            "train one with `packseq train BOXED_FOLDER -o model.json --placements` and pass --model"
+        )
+    if placements and batch is not None:
+        raise InputError("--placements is not available with --batch")
     if batch is not None:
         if objects:
             raise InputError("give objects either as arguments or with --batch, not both")
@@ -314,10 +322,35 @@ def _common(
         _print_sequence(console, sequence, len(objects))
         return
     result = planner.plan(objects)
+    poses = _placements(model, result.plan) if placements else None
     if as_json:
-        print_json(result.to_dict())
+        out = result.to_dict()
+        if poses is not None:
+            out["placements"] = poses
+        print_json(out)
         return
     _print_plan(console, result)
+    if poses is not None:
+        _print_placements(console, poses)
+
+
+def _placements(model: Any, plan: list[str]) -> list[dict[str, Any]]:
+    from packseq.placement.sequence import place_sequence
+
+    return [s.to_json() for s in place_sequence(model.placement, plan)]
+
+
+def _print_placements(console: Any, poses: list[dict[str, Any]]) -> None:
+    from rich.table import Table
+
+    table = Table(title="where each object goes (box frame, m: x along the width, y up, z along the length)")
+    for col in ("#", "object", "x", "y", "z", "face", "fill height"):
+        table.add_column(col, justify="left" if col in ("object", "face") else "right")
+    for i, p in enumerate(poses, start=1):
+        x, y, z = p["position"]
+        flag = "" if p["feasible"] else " [yellow](no room: lowest spot)[/yellow]"
+        table.add_row(str(i), p["object"], f"{x:.3f}", f"{y:.3f}", f"{z:.3f}", p["face"] + flag, f"{p['height']:.3f}")
+    console.print(table)
 
 
 def _print_sequence(console: Any, sequence: list[str], given: int) -> None:
@@ -398,9 +431,12 @@ def plan_command(
     temperature: TemperatureOption = 1.0,
     batch: BatchOption = None,
     as_json: Annotated[bool, typer.Option("--json", help='Print JSON: {"plan", "chunks", "unreachable"}.')] = False,
+    placements: Annotated[
+        bool, typer.Option("--placements", help="Also suggest each object's pose (needs a model with placements).")
+    ] = False,
 ) -> None:
     """The whole episode: chunk after chunk from <start> until every object is ordered."""
-    _common("plan", objects, model, method, beam_width, max_length, seed, temperature, batch, as_json)
+    _common("plan", objects, model, method, beam_width, max_length, seed, temperature, batch, as_json, placements)
 
 
 # --- model import-legacy -----------------------------------------------------------------------------
