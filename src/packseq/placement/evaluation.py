@@ -4,7 +4,8 @@ Each test step gets the person's own history (the box as they had filled it); ev
 other folds' people (geometry included) and suggests one pose. Per method: median and mean bounding-box centre
 error (cm), face accuracy, yaw error (degrees, modulo a half turn, where the same mesh axis is up) and the
 feasibility rate (footprint inside the walls, bottom at or above the floor and top within the box height plus
-the margin, at most 5 mm overlap with the placed objects' boxes). Intervals resample participant sessions.
+the margin, at most 5 mm overlap with the placed objects' boxes). Yaw is not scored for near-cubic bounding boxes
+(fruit, balls), whose turn about the vertical is arbitrary. Intervals resample participant sessions.
 """
 
 from __future__ import annotations
@@ -37,13 +38,18 @@ def feasible(obj: PlacedObject, placed: Sequence[PlacedObject]) -> bool:
     return bool(inside and height and all(obb_penetration(obj, p) <= OVERLAP_M for p in placed))
 
 
+def _round(g: Any) -> bool:
+    """A bounding box within 10% of a cube (fruit, balls): its yaw means nothing and is not scored."""
+    return max(g.extents_m) <= 1.1 * min(g.extents_m)
+
+
 def score_step(method: Any, step: Step) -> dict[str, float]:
     """One suggestion against the person's placement."""
     g = method.geometry_of(step.object)
     s = method.suggest(step.object, step.state)
     truth = place(g, step.position, step.rotation)
     mine = place(g, s.position, s.rotation)
-    same_axis = raw_face(s.rotation)[1] == raw_face(step.rotation)[1]
+    same_axis = raw_face(s.rotation)[1] == raw_face(step.rotation)[1] and not _round(g)
     return {
         "error_cm": 100 * float(np.linalg.norm(mine.centre - truth.centre)),
         "error_xz_cm": 100 * float(np.linalg.norm((mine.centre - truth.centre)[[0, 2]])),

@@ -249,21 +249,33 @@ class LearnedPlacement(PlacementMethod):
         return out
 
     def suggest(self, key: str, state: BoxState) -> Suggestion:
-        """The most probable feasible candidate; the lowest-standing one (flagged infeasible) when none is."""
-        best, fallback = None, None
-        for c, score in self.scores(key, state):
+        """The most probable feasible face (its probability summed over every feasible window and yaw), then
+        its most probable window; the lowest-standing candidate (flagged infeasible) when nothing is feasible."""
+        scored = self.scores(key, state)
+        mass: dict[str, list[float]] = {}
+        for c, score in scored:
             ok = c.feasible
             if ok.any():
-                masked = np.where(ok, score, -np.inf)
+                s = score[ok]
+                m = float(s.max())
+                mass.setdefault(c.raw, []).append(m + float(np.log(np.exp(s - m).sum())))
+        if mass:
+            face = max(mass, key=lambda f: float(np.logaddexp.reduce(mass[f])))
+            best = None
+            for c, score in scored:
+                if c.raw != face or not c.feasible.any():
+                    continue
+                masked = np.where(c.feasible, score, -np.inf)
                 k = int(np.argmax(masked))
                 if best is None or masked.flat[k] > best[0]:
                     best = (float(masked.flat[k]), c, *np.unravel_index(k, score.shape))
-            else:
-                k = int(np.argmin(c.top))
-                if fallback is None or c.top.flat[k] < fallback[0]:
-                    fallback = (float(c.top.flat[k]), c, *np.unravel_index(k, score.shape))
-        if best is not None:
+            assert best is not None
             return self.suggestion(key, state, best[1], int(best[2]), int(best[3]), True)
+        fallback = None
+        for c, _ in scored:
+            k = int(np.argmin(c.top))
+            if fallback is None or c.top.flat[k] < fallback[0]:
+                fallback = (float(c.top.flat[k]), c, *np.unravel_index(k, c.top.shape))
         if fallback is None:
             raise ValueError(f"{key}: no face of its bounding box fits inside the box")
         return self.suggestion(key, state, fallback[1], int(fallback[2]), int(fallback[3]), False)
