@@ -18,9 +18,14 @@ def render_placements(result: dict[str, Any], title: str) -> Any:
     head.add_row("scenes", str(result["scenes"]), "")
     head.add_row("events", str(result["events"]), "raw placement events")
     head.add_row("placements", str(result["placements"]), "cleaned (re-placements collapsed)")
-    head.add_row("outside the box frame", str(oof["events"]), f"events ({oof['kept_placements']} kept placements)")
+    head.add_row(
+        "outside the box frame",
+        str(oof["events"]),
+        f"events ({oof['kept_placements']} kept placements); {oof['centre_inside']} have their bounding-box centre "
+        "inside the box (the mesh origin is off the object)",
+    )
     for kind, v in oof["by_kind"].items():
-        head.add_row(f"  {kind}", str(v["events"]), v["meaning"])
+        head.add_row(f"  {kind}", str(v["events"]), f"{v['meaning']}; centre inside: {v['centre_inside']}")
 
     table = Table(title="per object type")
     for col in ("object", "n", "faces", "zones", "bottom (cm)", "on another", "outside frame"):

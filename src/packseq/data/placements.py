@@ -3,7 +3,9 @@
 Per object type: the resting-face distribution, where in the box it goes (a 3 x 3 grid over the floor, and
 corner / wall / centre), its mean height, how often it lands on another object, and the place translations
 outside BoxED's stated ranges with what they are. Raw events are counted for the out-of-frame figures (the
-dataset's own unit); everything else uses the cleaned placements.
+dataset's own unit); everything else uses the cleaned placements. ``centre_inside`` counts the out-of-frame
+translations whose bounding-box centre (the mesh origin moved by the fitted offset, packseq.data.faces) lies
+inside the box: for those the translation is outside only because the mesh origin is off the object.
 """
 
 from __future__ import annotations
@@ -14,7 +16,14 @@ from typing import Any
 
 import numpy as np
 
-from packseq.data.boxframe import OUT_OF_FRAME_KINDS, out_of_frame_kind
+from packseq.data.boxframe import (
+    BOX_HEIGHT_M,
+    HALF,
+    OUT_OF_FRAME_KINDS,
+    out_of_frame_kind,
+    rotation_in_box,
+    to_box_metres,
+)
 from packseq.data.faces import fit_geometries, raw_face
 from packseq.data.heightmap import dataset_steps, place
 
@@ -44,10 +53,15 @@ def placement_summary(scenes: Sequence[Any]) -> dict[str, Any]:
     out_events: Counter[str] = Counter()
     out_kept: Counter[str] = Counter()
     out_by_object: dict[str, Counter[str]] = {}
+    centred: Counter[str] = Counter()
     for name, e in events:
         kind = out_of_frame_kind(e.place.translation)
         if kind is None:
             continue
+        box = place(geometries[e.object], to_box_metres(e.place.translation), rotation_in_box(e.place.rotation))
+        centred[kind] += bool(
+            abs(box.centre[0]) <= HALF[0] and abs(box.centre[2]) <= HALF[2] and 0 <= box.centre[1] <= BOX_HEIGHT_M
+        )
         out_events[kind] += 1
         out_kept[kind] += (name, e.index) in kept
         out_by_object.setdefault(e.object, Counter())[kind] += 1
@@ -99,8 +113,14 @@ def placement_summary(scenes: Sequence[Any]) -> dict[str, Any]:
         "out_of_frame": {
             "events": sum(out_events.values()),
             "kept_placements": sum(out_kept.values()),
+            "centre_inside": sum(centred.values()),
             "by_kind": {
-                k: {"events": out_events[k], "kept": out_kept[k], "meaning": OUT_OF_FRAME_KINDS[k]}
+                k: {
+                    "events": out_events[k],
+                    "kept": out_kept[k],
+                    "centre_inside": centred[k],
+                    "meaning": OUT_OF_FRAME_KINDS[k],
+                }
                 for k in OUT_OF_FRAME_KINDS
             },
         },
