@@ -164,3 +164,19 @@ def test_data_placements_cli_reports_faces_stacking_and_out_of_frame(tmp_path: P
     assert sum(sugar["zones"].values()) == pytest.approx(1.0)
     assert main(["data", "placements", str(tmp_path / "a")]) == 0
     assert "per object type" in capsys.readouterr().out
+
+
+def test_vectorised_penetration_matches_the_pairwise_one() -> None:
+    from scipy.spatial.transform import Rotation
+
+    from packseq.data.heightmap import max_penetration
+
+    rng = np.random.default_rng(2)
+    g = geometry("003 cracker box", upright="+z")
+    for _ in range(30):
+        a = place(g, rng.uniform(-0.1, 0.1, 3), Rotation.random(random_state=rng).as_matrix())
+        others = [
+            place(g, rng.uniform(-0.15, 0.15, 3), Rotation.random(random_state=rng).as_matrix()) for _ in range(5)
+        ]
+        assert max_penetration(a, others) == pytest.approx(max(obb_penetration(a, b) for b in others), abs=1e-12)
+    assert max_penetration(a, []) == 0.0

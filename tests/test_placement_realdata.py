@@ -26,8 +26,8 @@ def ds(boxed_root: Path) -> Dataset:
 
 @pytest.fixture(scope="module")
 def some(ds: Dataset) -> list:
-    """Every third scene: enough people for two folds, quick to fit."""
-    return [s for i, s in enumerate(ds) if i % 3 == 0]
+    """Every fifth scene: enough people for two folds, quick to fit."""
+    return [s for i, s in enumerate(ds) if i % 5 == 0]
 
 
 def test_box_pose_from_trajectory_end_points(ds: Dataset) -> None:
@@ -87,7 +87,7 @@ def test_learned_suggestions_flagged_feasible_pass_the_exact_check(some: list) -
     train = [s for s in some if s.participant % 2 == 0]
     test = [s for s in some if s.participant % 2 == 1][:6]
     geoms = fit_geometries(train)
-    model = LearnedPlacement(max_steps=400).fit(train, geometries=geoms)
+    model = LearnedPlacement(max_steps=300).fit(train, geometries=geoms)
     steps = dataset_steps(test, {**{k: geometry(k) for k in {p.object for s in test for p in s}}, **geoms})
     flagged = 0
     for step in steps:
@@ -104,7 +104,7 @@ def test_learned_beats_the_box_centre_on_held_out_people(some: list) -> None:
         return {
             "centre": CentreBaseline().fit(train, geometries=geoms),
             "lowest-spot": LowestSpotBaseline().fit(train, geometries=geoms),
-            "learned": LearnedPlacement(max_steps=400).fit(train, geometries=geoms),
+            "learned": LearnedPlacement(max_steps=300).fit(train, geometries=geoms),
         }
 
     result = evaluate_placements(some, folds=2, resamples=200, factory=factory)

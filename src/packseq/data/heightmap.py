@@ -150,6 +150,28 @@ def obb_penetration(a: PlacedObject, b: PlacedObject) -> float:
     return float(depth)
 
 
+def max_penetration(a: PlacedObject, others: Sequence[PlacedObject]) -> float:
+    """``max(obb_penetration(a, b) for b in others)`` in one vectorised pass (0 when ``others`` is empty)."""
+    if not others:
+        return 0.0
+    rb = np.stack([b.rotation for b in others])  # (n, 3, 3), columns are b's axes
+    hb = np.stack([b.half for b in others])  # (n, 3)
+    d = np.stack([b.centre for b in others]) - a.centre  # (n, 3)
+    ra_axes = np.broadcast_to(a.rotation.T, (len(others), 3, 3))  # rows: a's axes
+    rb_axes = np.transpose(rb, (0, 2, 1))  # rows: b's axes
+    cross = np.cross(ra_axes[:, :, None, :], rb_axes[:, None, :, :]).reshape(len(others), 9, 3)
+    axes = np.concatenate([ra_axes, rb_axes, cross], axis=1)  # (n, 15, 3)
+    norm = np.linalg.norm(axes, axis=2)
+    valid = norm > 1e-9
+    u = axes / np.where(valid, norm, 1.0)[:, :, None]
+    proj_a = np.abs(u @ a.rotation) @ a.half  # (n, 15)
+    proj_b = (np.abs(np.einsum("nkj,nji->nki", u, rb)) * hb[:, None, :]).sum(axis=2)
+    overlap = proj_a + proj_b - np.abs(np.einsum("nkj,nj->nk", u, d))
+    overlap = np.where(valid, overlap, np.inf)
+    depth = overlap.min(axis=1)
+    return float(np.clip(depth, 0.0, None).max())
+
+
 @dataclass(frozen=True, slots=True)
 class Step:
     """One placement with the box as it was just before it (teacher forcing: the person's own history)."""

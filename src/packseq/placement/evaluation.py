@@ -18,7 +18,7 @@ import numpy as np
 
 from packseq.data.boxframe import BOX_HEIGHT_M, BOX_LENGTH_M, BOX_WIDTH_M
 from packseq.data.faces import fit_geometries, geometry, raw_face, yaw_difference, yaw_of
-from packseq.data.heightmap import PlacedObject, Step, dataset_steps, obb_penetration, place
+from packseq.data.heightmap import PlacedObject, Step, dataset_steps, max_penetration, place
 from packseq.evaluation.bootstrap import bootstrap_indices
 from packseq.evaluation.splits import EvalScene, grouped_folds
 from packseq.placement.candidates import HEIGHT_MARGIN_M
@@ -35,7 +35,7 @@ def feasible(obj: PlacedObject, placed: Sequence[PlacedObject]) -> bool:
         np.abs(corners[:, 2]).max() <= BOX_LENGTH_M / 2 + TOLERANCE_M
     )
     height = corners[:, 1].min() >= -TOLERANCE_M and corners[:, 1].max() <= BOX_HEIGHT_M + HEIGHT_MARGIN_M + TOLERANCE_M
-    return bool(inside and height and all(obb_penetration(obj, p) <= OVERLAP_M for p in placed))
+    return bool(inside and height and max_penetration(obj, placed) <= OVERLAP_M)
 
 
 def _round(g: Any) -> bool:
