@@ -56,6 +56,8 @@ def test_unfitted_methods_raise_not_fitted() -> None:
     for cls in (CentreBaseline, TypeMeanBaseline, LowestSpotBaseline, LearnedPlacement):
         with pytest.raises(NotFittedError):
             cls().suggest("013 apple", BoxState())
+    with pytest.raises(ValueError, match="decision"):
+        LearnedPlacement(decision="best")
     assert issubclass(NotFittedError, ValueError) and issubclass(NotFittedError, AttributeError)
 
 
@@ -108,8 +110,9 @@ def test_learned_model_learns_the_corner(fitted: dict) -> None:
     assert np.linalg.norm(centre.centre[[0, 2]] - target[[0, 2]]) > 0.08  # the test could fail
 
 
-def test_learned_suggestions_are_feasible_whenever_any_pose_is(fitted: dict, scenes: list) -> None:
-    m = fitted["learned"]
+@pytest.mark.parametrize("name", ["learned", "learned-mean"])
+def test_learned_suggestions_are_feasible_whenever_any_pose_is(fitted: dict, scenes: list, name: str) -> None:
+    m = fitted[name]
     steps = dataset_steps(scenes, m.geometries_)
     checked = 0
     for step in steps:
@@ -119,6 +122,18 @@ def test_learned_suggestions_are_feasible_whenever_any_pose_is(fitted: dict, sce
         assert obj.top <= BOX_HEIGHT_M + HEIGHT_MARGIN_M + 1e-9
         checked += 1
     assert checked == len(steps) > 0
+
+
+def test_mean_decision_sits_between_two_modes(tmp_path: Path) -> None:
+    """People split between two corners: the mode picks one corner, the mean decision the middle between them."""
+    for p in range(1, 9):
+        x = -0.7 if p % 2 else 0.7
+        write_scene(tmp_path, p, 1, order=["013 apple"], places=[([x, 0.0, -0.6], UP)])
+    mode = LearnedPlacement().fit(list(Dataset.open(tmp_path)))
+    a = mode.suggest("013 apple", BoxState())
+    b = mode.with_decision("mean").suggest("013 apple", BoxState())
+    assert abs(a.centre[0]) > 0.08 and abs(b.centre[0]) < 0.03
+    assert b.centre[2] < -0.03 and a.centre[2] < -0.03  # both on the side people used
 
 
 def test_full_box_is_reported_not_hidden(fitted: dict) -> None:
@@ -177,7 +192,8 @@ def test_evaluate_placements_cli(corner_root: Path, capsys: pytest.CaptureFixtur
     code = main(["evaluate", str(corner_root), "--placements", "--folds", "3", "--json", "--report", str(report)])
     assert code == 0
     result = json.loads(capsys.readouterr().out)
-    assert set(result["methods"]) == {"centre", "type-mean", "lowest-spot", "learned"}
+    assert set(result["methods"]) == {"centre", "type-mean", "lowest-spot", "learned", "learned-mean"}
+    assert result["targets"]["learned"]["best_baseline"] in {"centre", "type-mean", "lowest-spot"}
     learned = result["methods"]["learned"]
     assert learned["n"] == 36 and learned["feasible"]["value"] == 1.0
     lo, hi = learned["error_cm_median"]["ci95"]

@@ -121,18 +121,22 @@ def summarise(
                 fig[metric + "_median"] = _interval(float(np.median(vv)), _weighted_median(vv, w))
         fig["n"] = len(items)
         out[name] = fig
-    baselines = [n for n in out if n != "learned"]
+    baselines = [n for n in out if not n.startswith("learned")]
     result = {"folds": folds, "seed": seed, "resamples": resamples, "sessions": len(groups), "methods": out}
-    if "learned" in out and baselines:
+    if baselines:
         best = min(baselines, key=lambda n: out[n]["error_cm_median"]["value"])
         mode = out.get("type-mean", {}).get("face", {}).get("value")
         result["targets"] = {
-            "best_baseline": best,
-            "median_error_reduction": round(
-                1 - out["learned"]["error_cm_median"]["value"] / out[best]["error_cm_median"]["value"], 4
-            ),
-            "face_accuracy_minus_mode": None if mode is None else round(out["learned"]["face"]["value"] - mode, 4),
-            "feasible": out["learned"]["feasible"]["value"],
+            name: {
+                "best_baseline": best,
+                "median_error_reduction": round(
+                    1 - out[name]["error_cm_median"]["value"] / out[best]["error_cm_median"]["value"], 4
+                ),
+                "face_accuracy_minus_mode": None if mode is None else round(out[name]["face"]["value"] - mode, 4),
+                "feasible": out[name]["feasible"]["value"],
+            }
+            for name in out
+            if name.startswith("learned")
         }
     return result
 
@@ -162,12 +166,12 @@ def markdown(result: dict[str, Any]) -> str:
             f"| {name} | {cell(m['error_cm_median'])} | {cell(m['error_cm'])} | {cell(m['error_xz_cm_median'])} "
             f"| {cell(m['face'], True)} | {cell(m['yaw_deg'])} | {cell(m['feasible'], True)} |"
         )
-    t = result.get("targets")
-    if t:
+    for name, t in (result.get("targets") or {}).items():
         lines += [
             "",
-            f"Learned vs best baseline ({t['best_baseline']}): median error {100 * t['median_error_reduction']:.1f}% "
-            f"lower (target 25%); face accuracy {100 * t['face_accuracy_minus_mode']:+.1f} points vs the per-type "
-            f"mode; {100 * t['feasible']:.1f}% feasible (target 100%).",
+            f"{name} vs the best baseline ({t['best_baseline']}): median error "
+            f"{100 * t['median_error_reduction']:.1f}% lower (target 25%); face accuracy "
+            f"{100 * t['face_accuracy_minus_mode']:+.1f} points vs the per-type mode; {100 * t['feasible']:.1f}% "
+            "feasible (target 100%).",
         ]
     return "\n".join(lines) + "\n"

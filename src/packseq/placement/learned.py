@@ -40,6 +40,10 @@ FEATURES = (
     "to_last_dm",
     "to_nearest_dm",
 )
+DECISIONS = ("mode", "mean")
+"""How a pose is chosen from the scores: the most probable feasible window of the chosen face (``mode``), or the
+feasible window nearest the expected bounding-box centre under the model (``mean``: the decision that minimises
+the expected squared distance to where a person would put it, among feasible poses)."""
 NO_NEIGHBOUR_DM = 2.0
 """Distance feature (dm) of an empty box, about the mean distance between two points of the floor."""
 SCHEMA = "packseq-placement/1"
@@ -71,8 +75,12 @@ class LearnedPlacement(PlacementMethod):
         max_steps: int = 2000,
         stride: int = 2,
         seed: int = 0,
+        decision: str = "mode",
     ) -> None:
         super().__init__(face_alpha=face_alpha)
+        if decision not in DECISIONS:
+            raise ValueError(f"decision must be one of {', '.join(DECISIONS)}, got {decision!r}")
+        self.decision = decision
         self.min_face_prior = min_face_prior
         self.uniform_mix = uniform_mix
         self.l2 = l2
@@ -261,6 +269,8 @@ class LearnedPlacement(PlacementMethod):
                 mass.setdefault(c.raw, []).append(m + float(np.log(np.exp(s - m).sum())))
         if mass:
             face = max(mass, key=lambda f: float(np.logaddexp.reduce(mass[f])))
+            if self.decision == "mean":
+                return self._nearest_to_mean(key, state, [(c, s) for c, s in scored if c.raw == face])
             best = None
             for c, score in scored:
                 if c.raw != face or not c.feasible.any():
@@ -280,6 +290,41 @@ class LearnedPlacement(PlacementMethod):
             raise ValueError(f"{key}: no face of its bounding box fits inside the box")
         return self.suggestion(key, state, fallback[1], int(fallback[2]), int(fallback[3]), False)
 
+    def with_decision(self, decision: str) -> LearnedPlacement:
+        """The same fitted model choosing poses by ``decision`` (no refit)."""
+        self._check()
+        other = LearnedPlacement.from_dict(self.to_dict())
+        if decision not in DECISIONS:
+            raise ValueError(f"decision must be one of {', '.join(DECISIONS)}, got {decision!r}")
+        other.decision = decision
+        other.name = f"learned-{decision}" if decision != "mode" else "learned"
+        return other
+
+    def _nearest_to_mean(self, key: str, state: BoxState, scored: list[tuple[Candidates, np.ndarray]]) -> Suggestion:
+        top = max(float(s.max()) for _, s in scored)
+        total, mean = 0.0, np.zeros(3)
+        for c, s in scored:
+            p = np.exp(s - top)
+            y = c.surface + c.height / 2
+            total += float(p.sum())
+            mean += [float(p.sum(axis=1) @ c.cx), float((p * y).sum()), float(p.sum(axis=0) @ c.cz)]
+        mean /= total
+        best = None
+        for c, _ in scored:
+            if not c.feasible.any():
+                continue
+            d2 = (
+                (c.cx[:, None] - mean[0]) ** 2
+                + (c.surface + c.height / 2 - mean[1]) ** 2
+                + (c.cz[None, :] - mean[2]) ** 2
+            )
+            d2 = np.where(c.feasible, d2, np.inf)
+            k = int(np.argmin(d2))
+            if best is None or d2.flat[k] < best[0]:
+                best = (float(d2.flat[k]), c, *np.unravel_index(k, d2.shape))
+        assert best is not None
+        return self.suggestion(key, state, best[1], int(best[2]), int(best[3]), True)
+
     # --- serialisation --------------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         """The model-file section ``placement`` (see docs/placements.md)."""
@@ -294,6 +339,7 @@ class LearnedPlacement(PlacementMethod):
                 "max_steps": self.max_steps,
                 "stride": self.stride,
                 "seed": self.seed,
+                "decision": self.decision,
             },
             "features": list(FEATURES),
             "weights": [float(w) for w in self.weights_],
@@ -345,4 +391,6 @@ def fit_all(scenes: Sequence[Any], geometries: Mapping[str, ObjectGeometry] | No
 
     geoms = dict(geometries) if geometries is not None else fit_geometries(scenes)
     methods = [CentreBaseline(), TypeMeanBaseline(), LowestSpotBaseline(), LearnedPlacement()]
-    return {m.name: m.fit(scenes, geometries=geoms) for m in methods}
+    fitted = {m.name: m.fit(scenes, geometries=geoms) for m in methods}
+    fitted["learned-mean"] = fitted["learned"].with_decision("mean")
+    return fitted
