@@ -253,3 +253,8 @@ def test_plan_placements_without_a_section_is_one_line(corner_root: Path, tmp_pa
     assert main(["plan", "apple", "--model", str(out), "--placements"]) == 1
     err = capsys.readouterr().err.strip()
     assert "no placement section" in err and "\n" not in err and "Traceback" not in err
+
+
+def test_evaluate_placements_refuses_order_options(corner_root: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["evaluate", str(corner_root), "--placements", "--methods", "beam"]) == 1
+    assert "--methods does not apply to --placements" in capsys.readouterr().err

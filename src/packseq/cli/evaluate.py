@@ -80,6 +80,9 @@ def evaluate_command(
 
         if dataset is None:
             raise InputError("--placements cross-validates one DATASET; --train/--test are not supported with it")
+        for flag, value in (("--methods", methods), ("--unseen", unseen or None), ("--min-support", min_support)):
+            if value is not None:
+                raise InputError(f"{flag} does not apply to --placements (it scores every placement method)")
         evaluate_placements_command(dataset, folds, seed, as_json, report, skip_invalid, progress)
         return
     chain_options = {} if min_support is None else {"min_support": min_support}
