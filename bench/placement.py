@@ -72,6 +72,7 @@ def main() -> int:
         per[name] = (time.perf_counter() - t) / n * 1000
     result = {
         "fit_s": round(fit_s, 2),
+        "load_average": round(os.getloadavg()[0], 2),
         "ms_per_suggestion": {k: round(v, 4) for k, v in per.items()},
         "ms_build_state_24": round(float(np.mean(builds)) * 1000, 4),
         "ratio_learned_over_lowest_spot": round(per["learned"] / per["lowest-spot"], 3),
@@ -81,7 +82,9 @@ def main() -> int:
     if args.json:
         print(json.dumps(result, indent=2))
         return 0
-    print(f"fitted 4 methods on {len(scenes)} scenes in {fit_s:.1f} s")
+    print(
+        f"fitted {len(methods)} methods on {len(scenes)} scenes in {fit_s:.1f} s (load average {os.getloadavg()[0]:.1f})"
+    )
     for name, ms in per.items():
         print(f"{name:>12}: {ms:.3f} ms per suggestion (24-object box state)")
     print(f"building a 24-object state from poses: {result['ms_build_state_24']:.3f} ms")
