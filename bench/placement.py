@@ -83,7 +83,8 @@ def main() -> int:
         print(json.dumps(result, indent=2))
         return 0
     print(
-        f"fitted {len(methods)} methods on {len(scenes)} scenes in {fit_s:.1f} s (load average {os.getloadavg()[0]:.1f})"
+        f"fitted {len(methods)} methods on {len(scenes)} scenes in {fit_s:.1f} s "
+        f"(load average {result['load_average']:.1f})"
     )
     for name, ms in per.items():
         print(f"{name:>12}: {ms:.3f} ms per suggestion (24-object box state)")
