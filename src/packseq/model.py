@@ -36,6 +36,8 @@ class Model:
     """``"catalogue"``: names resolve through the BoxED catalogue; ``"vocabulary"``: through the vocabulary."""
     unknown_families: dict[str, Any] = field(default_factory=dict)
     """Families of kinds this packseq does not know, kept verbatim so re-saving loses nothing."""
+    placement: Any = None
+    """The learned placement model (``packseq.placement.LearnedPlacement``), or ``None`` (section ``placement``)."""
 
     @property
     def methods(self) -> list[str]:

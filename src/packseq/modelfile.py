@@ -65,7 +65,16 @@ def model_to_dict(model: Model) -> dict[str, Any]:
         "provenance": model.provenance,
         "chain": model.chain.to_dict(),
         "families": dict(sorted(families.items())),
+        **_placement_section(model),
     }
+
+
+def _placement_section(model: Model) -> dict[str, Any]:
+    if model.placement is None:
+        return {}
+    from packseq.placement.section import section_to_dict
+
+    return {"placement": section_to_dict(model.placement)}
 
 
 def dumps_model(model: Model) -> bytes:
@@ -168,6 +177,16 @@ def _model_from_dict(doc: Any, models: Any, strict_families: bool = True, origin
                 raise
             warnings.warn(f"{origin}: {exc}; family {kind!r} skipped", stacklevel=3)
             unknown[kind] = data
+    placement = None
+    if doc.get("placement") is not None:
+        from packseq.placement.section import section_from_dict
+
+        try:
+            placement = section_from_dict(doc["placement"])
+        except ModelError as exc:
+            if strict_families:
+                raise
+            warnings.warn(f"{origin}: {exc}; the placement section is skipped", stacklevel=3)
     return Model(
         chain=chain,
         families=families,
@@ -176,6 +195,7 @@ def _model_from_dict(doc: Any, models: Any, strict_families: bool = True, origin
         options=dict(doc.get("options") or {}),
         names=names,
         unknown_families=unknown,
+        placement=placement,
     )
 
 

@@ -51,6 +51,9 @@ def train_command(
         None, "--sweep", metavar="START:STOP:STEP", help="Report the chain at each threshold, e.g. 0.005:0.1:0.005."
     ),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+    placements: bool = typer.Option(
+        False, "--placements", help="Also learn where objects go (needs a BoxED folder; docs/placements.md)."
+    ),
 ) -> None:
     """Learn a model from demonstrations (chain + every model family); or --sweep the support threshold."""
     from packseq.cli._output import console, err_console, print_json
@@ -100,6 +103,11 @@ def train_command(
                 families=kinds,
                 **options,
             )
+        if placements:
+            from packseq.placement.section import train_placements
+
+            model.placement = train_placements(source)
+            result["placement"] = model.placement.provenance_
         save_model(model, output)
         report = model.chain.report()
         result["model"] = str(output)

@@ -1,0 +1,396 @@
+"""The learned placement model: a conditional logit over every pose the box allows, fitted to people's choices.
+
+For an object and a box state, every (face, yaw, footprint window) of the height map is a candidate with eight
+features: the type's face and yaw frequencies (log), the density of the type's human placements at the window
+(a Gaussian kernel density in box coordinates, mixed with 5% uniform), the height it rests at, the empty space
+under it, how snugly placed objects (or walls) surround it, its distance to the nearest wall and how far it
+would stand above the rim. The weights maximise the likelihood of the candidates people chose (the window
+nearest the person's bounding-box centre, their face and nearer yaw) on the training folds. A suggestion is
+the most probable candidate that passes the feasibility filter (inside the walls by construction, resting on
+the height map so it cannot overlap what is under it, top within the box height plus
+:data:`~packseq.placement.candidates.HEIGHT_MARGIN_M`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from packseq.data.boxframe import BOX_HEIGHT_M, BOX_LENGTH_M, BOX_WIDTH_M
+from packseq.data.faces import ObjectGeometry, raw_face
+from packseq.data.heightmap import BoxState, Step, place
+from packseq.errors import ModelError
+from packseq.placement.base import YAWS, PlacementMethod, Suggestion, yaw_bin
+from packseq.placement.candidates import HALF_X as GX
+from packseq.placement.candidates import HALF_Z as GZ
+from packseq.placement.candidates import Candidates
+
+FEATURES = (
+    "log_face",
+    "log_yaw",
+    "log_density",
+    "surface_dm",
+    "lowest_dm",
+    "gap_dm",
+    "snug_dm",
+    "wall_dm",
+    "above_rim_dm",
+    "to_last_dm",
+    "to_nearest_dm",
+)
+DECISIONS = ("mode", "mean")
+"""How a pose is chosen from the scores: the most probable feasible window of the chosen face (``mode``), or the
+feasible window nearest the expected bounding-box centre under the model (``mean``: the decision that minimises
+the expected squared distance to where a person would put it, among feasible poses)."""
+NO_NEIGHBOUR_DM = 2.0
+"""Distance feature (dm) of an empty box, about the mean distance between two points of the floor."""
+SCHEMA = "packseq-placement/1"
+
+
+def _distance_grids(state: BoxState) -> tuple[np.ndarray, np.ndarray]:
+    """Distance (dm) from every half-cell to the last placed object's centre and to the nearest one's."""
+    dx = (GX[:, None] - np.array([p.centre[0] for p in state.placed])) ** 2
+    dz = (GZ[:, None] - np.array([p.centre[2] for p in state.placed])) ** 2
+    nearest = dx[:, :1] + dz[:, 0]
+    for n in range(1, dx.shape[1]):  # one small array per object: cheaper than a (x, z, n) block
+        np.minimum(nearest, dx[:, n : n + 1] + dz[:, n], out=nearest)
+    last = dx[:, -1:] + dz[:, -1]
+    return 10 * np.sqrt(last), 10 * np.sqrt(nearest)
+
+
+class LearnedPlacement(PlacementMethod):
+    """Conditional logit over candidate poses. Hyperparameters are keyword-only; fitted state ends in ``_``."""
+
+    name = "learned"
+
+    def __init__(
+        self,
+        *,
+        face_alpha: float = 1.0,
+        min_face_prior: float = 0.02,
+        uniform_mix: float = 0.05,
+        l2: float = 1e-3,
+        max_steps: int = 2000,
+        stride: int = 2,
+        seed: int = 0,
+        decision: str = "mode",
+    ) -> None:
+        super().__init__(face_alpha=face_alpha)
+        if decision not in DECISIONS:
+            raise ValueError(f"decision must be one of {', '.join(DECISIONS)}, got {decision!r}")
+        self.decision = decision
+        self.min_face_prior = min_face_prior
+        self.uniform_mix = uniform_mix
+        self.l2 = l2
+        self.max_steps = max_steps
+        self.stride = stride
+        self.seed = seed
+
+    # --- fitting --------------------------------------------------------------------------------------
+    def _fit_model(self, steps: Sequence[Step]) -> None:
+        from scipy.optimize import minimize
+
+        points: dict[str, list[np.ndarray]] = {}
+        for s in steps:
+            c = place(self.geometries_[s.object], s.position, s.rotation).centre
+            points.setdefault(s.object, []).append(
+                np.clip(c[[0, 2]], [-BOX_WIDTH_M / 2, -BOX_LENGTH_M / 2], [BOX_WIDTH_M / 2, BOX_LENGTH_M / 2])
+            )
+        self.points_ = {k: np.array(v) for k, v in points.items()}
+        self._build_density()
+        rng = np.random.default_rng(self.seed)
+        order = rng.permutation(len(steps))[: self.max_steps]
+        blocks = []
+        for idx in order:
+            block = self._training_block(steps[int(idx)])
+            if block is not None:
+                blocks.append(block)
+        if not blocks:
+            raise ModelError("no placement to fit the learned placement model on")
+
+        def objective(w: np.ndarray) -> tuple[float, np.ndarray]:
+            nll, grad = self.l2 * float(w @ w), 2 * self.l2 * w
+            for x, chosen in blocks:
+                s = x @ w
+                m = s.max()
+                p = np.exp(s - m)
+                z = p.sum()
+                nll += float(np.log(z) + m - s[chosen])
+                grad += (p / z) @ x - x[chosen]
+            return nll / len(blocks), grad / len(blocks)
+
+        w0 = np.zeros(len(FEATURES))
+        w0[:3] = 1.0
+        fit = minimize(objective, w0, jac=True, method="L-BFGS-B")
+        self.__dict__.pop("_static", None)
+        self.weights_ = fit.x
+        self.train_nll_ = float(fit.fun)
+        self.n_train_ = len(blocks)
+
+    def _build_density(self) -> None:
+        self.density_ = {}
+        area_uniform = 1.0 / (BOX_WIDTH_M * BOX_LENGTH_M)
+        for key, pts in self.points_.items():
+            n = len(pts)
+            sd = pts.std(axis=0) if n > 1 else np.array([BOX_WIDTH_M, BOX_LENGTH_M]) / 4
+            bw = np.maximum(sd * n ** (-1 / 6), 0.01)  # Scott's rule in 2-D, at least 1 cm
+            kx = np.exp(-0.5 * ((GX[:, None] - pts[None, :, 0]) / bw[0]) ** 2)
+            kz = np.exp(-0.5 * ((GZ[:, None] - pts[None, :, 1]) / bw[1]) ** 2)
+            dens = (kx @ kz.T) / (n * 2 * np.pi * bw[0] * bw[1])
+            self.density_[key] = np.log((1 - self.uniform_mix) * dens + self.uniform_mix * area_uniform)
+
+    def _log_density(self, key: str, c: Candidates) -> np.ndarray:
+        grid = self.density_.get(key)
+        if grid is None:
+            return np.zeros(c.surface.shape)
+        return grid[np.ix_(c.kx, c.kz)]
+
+    def _faces(self, key: str, extra: str | None = None) -> list[str]:
+        prior = self.face_prior_.get(key, {})
+        faces = [f for f in self.faces_by_prior(key) if prior.get(f, 1.0) >= self.min_face_prior]
+        faces = faces or self.faces_by_prior(key)[:1]
+        if extra is not None and extra not in faces:
+            faces.append(extra)
+        return faces
+
+    def _scored(self, key: str, state: BoxState, faces: Sequence[str]) -> list[tuple[str, int, Candidates, np.ndarray]]:
+        """``(face, yaw bin, candidates, features)`` for every face and yaw that fits in the box."""
+        found = []
+        for face in faces:
+            for b, yaw in enumerate(YAWS):
+                c = self.candidates_for(key, face, yaw, state)
+                if c is not None:
+                    found.append((face, b, c))
+        prior = self.face_prior_.get(key, {})
+        if state.placed:
+            last_grid, nearest_grid = _distance_grids(state)
+        lowest = min((float(c.surface.min()) for _, _, c in found), default=0.0)
+        out = []
+        for face, b, c in found:
+            shape = c.surface.shape
+            if state.placed:
+                at = np.ix_(c.kx, c.kz)
+                to_last, to_nearest = last_grid[at], nearest_grid[at]
+            else:
+                to_last = to_nearest = np.full(shape, NO_NEIGHBOUR_DM)
+            feats = np.stack(
+                [
+                    np.full(shape, np.log(prior.get(face, 1.0 / len(faces)))),
+                    np.full(shape, np.log(self.yaw_prior_.get(f"{key}|{face}", [0.5, 0.5])[b])),
+                    self._log_density(key, c),
+                    10 * c.surface,
+                    10 * (c.surface - lowest),
+                    10 * c.gap,
+                    10 * c.snug,
+                    10 * c.wall,
+                    10 * np.maximum(c.top - BOX_HEIGHT_M, 0.0),
+                    to_last,
+                    to_nearest,
+                ],
+                axis=-1,
+            )
+            out.append((face, b, c, feats))
+        return out
+
+    def _training_block(self, step: Step) -> tuple[np.ndarray, int] | None:
+        g = self.geometries_[step.object]
+        face = g.raw_face_name(raw_face(step.rotation))
+        target = place(g, step.position, step.rotation).centre
+        chosen_bin = yaw_bin(step.rotation)
+        rows, chosen = [], None
+        offset = 0
+        for f, b, c, feats in self._scored(step.object, step.state, self._faces(step.object, face)):
+            sub = feats[:: self.stride, :: self.stride]
+            cx, cz = c.cx[:: self.stride], c.cz[:: self.stride]
+            if f == face and b == chosen_bin:
+                i, j = int(np.argmin(np.abs(cx - target[0]))), int(np.argmin(np.abs(cz - target[2])))
+                chosen = offset + i * sub.shape[1] + j
+            rows.append(sub.reshape(-1, len(FEATURES)))
+            offset += sub.shape[0] * sub.shape[1]
+        if chosen is None:
+            return None
+        return np.concatenate(rows), chosen
+
+    # --- suggesting -----------------------------------------------------------------------------------
+    def scores(self, key: str, state: BoxState) -> list[tuple[Candidates, np.ndarray]]:
+        """Every candidate's score (``features @ weights_`` less a term shared by all candidates of the call).
+
+        The state-free part (face and yaw priors, density, wall distance) is cached per object, face and yaw.
+        """
+        self._check()
+        w = dict(zip(FEATURES, self.weights_, strict=True))
+        cache = self.__dict__.setdefault("_static", {})
+        faces = self._faces(key)
+        prior = self.face_prior_.get(key, {})
+        grids = _distance_grids(state) if state.placed else None
+        memo: dict = {}
+        out = []
+        for face in faces:
+            for b, yaw in enumerate(YAWS):
+                c = self.candidates_for(key, face, yaw, state, memo)
+                if c is None:
+                    continue
+                static = cache.get((key, face, b))
+                if static is None:
+                    static = (
+                        w["log_face"] * np.log(prior.get(face, 1.0 / len(faces)))
+                        + w["log_yaw"] * np.log(self.yaw_prior_.get(f"{key}|{face}", [0.5, 0.5])[b])
+                        + w["log_density"] * self._log_density(key, c)
+                        + w["wall_dm"] * 10 * c.wall
+                    )
+                    cache[(key, face, b)] = static
+                score = (
+                    static
+                    + (10 * (w["surface_dm"] + w["lowest_dm"])) * c.surface
+                    + (10 * w["gap_dm"]) * c.gap
+                    + (10 * w["snug_dm"]) * c.snug
+                    + (10 * w["above_rim_dm"]) * np.maximum(c.top - BOX_HEIGHT_M, 0.0)
+                )
+                if grids is not None:
+                    at = np.ix_(c.kx, c.kz)
+                    score = score + w["to_last_dm"] * grids[0][at] + w["to_nearest_dm"] * grids[1][at]
+                else:
+                    score = score + (w["to_last_dm"] + w["to_nearest_dm"]) * NO_NEIGHBOUR_DM
+                out.append((c, score))
+        return out
+
+    def suggest(self, key: str, state: BoxState) -> Suggestion:
+        """The most probable feasible face (its probability summed over every feasible window and yaw), then
+        its most probable window; the lowest-standing candidate (flagged infeasible) when nothing is feasible."""
+        scored = self.scores(key, state)
+        mass: dict[str, list[float]] = {}
+        for c, score in scored:
+            ok = c.feasible
+            if ok.any():
+                s = score[ok]
+                m = float(s.max())
+                mass.setdefault(c.raw, []).append(m + float(np.log(np.exp(s - m).sum())))
+        if mass:
+            face = max(mass, key=lambda f: float(np.logaddexp.reduce(mass[f])))
+            if self.decision == "mean":
+                return self._nearest_to_mean(key, state, [(c, s) for c, s in scored if c.raw == face])
+            best = None
+            for c, score in scored:
+                if c.raw != face or not c.feasible.any():
+                    continue
+                masked = np.where(c.feasible, score, -np.inf)
+                k = int(np.argmax(masked))
+                if best is None or masked.flat[k] > best[0]:
+                    best = (float(masked.flat[k]), c, *np.unravel_index(k, score.shape))
+            assert best is not None
+            return self.suggestion(key, state, best[1], int(best[2]), int(best[3]), True)
+        fallback = None
+        for c, _ in scored:
+            k = int(np.argmin(c.top))
+            if fallback is None or c.top.flat[k] < fallback[0]:
+                fallback = (float(c.top.flat[k]), c, *np.unravel_index(k, c.top.shape))
+        if fallback is None:
+            raise ValueError(f"{key}: no face of its bounding box fits inside the box")
+        return self.suggestion(key, state, fallback[1], int(fallback[2]), int(fallback[3]), False)
+
+    def with_decision(self, decision: str) -> LearnedPlacement:
+        """The same fitted model choosing poses by ``decision`` (no refit)."""
+        self._check()
+        other = LearnedPlacement.from_dict(self.to_dict())
+        if decision not in DECISIONS:
+            raise ValueError(f"decision must be one of {', '.join(DECISIONS)}, got {decision!r}")
+        other.decision = decision
+        other.name = f"learned-{decision}" if decision != "mode" else "learned"
+        return other
+
+    def _nearest_to_mean(self, key: str, state: BoxState, scored: list[tuple[Candidates, np.ndarray]]) -> Suggestion:
+        top = max(float(s.max()) for _, s in scored)
+        total, mean = 0.0, np.zeros(3)
+        for c, s in scored:
+            p = np.exp(s - top)
+            y = c.surface + c.height / 2
+            total += float(p.sum())
+            mean += [float(p.sum(axis=1) @ c.cx), float((p * y).sum()), float(p.sum(axis=0) @ c.cz)]
+        mean /= total
+        best = None
+        for c, _ in scored:
+            if not c.feasible.any():
+                continue
+            d2 = (
+                (c.cx[:, None] - mean[0]) ** 2
+                + (c.surface + c.height / 2 - mean[1]) ** 2
+                + (c.cz[None, :] - mean[2]) ** 2
+            )
+            d2 = np.where(c.feasible, d2, np.inf)
+            k = int(np.argmin(d2))
+            if best is None or d2.flat[k] < best[0]:
+                best = (float(d2.flat[k]), c, *np.unravel_index(k, d2.shape))
+        assert best is not None
+        return self.suggestion(key, state, best[1], int(best[2]), int(best[3]), True)
+
+    # --- serialisation --------------------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """The model-file section ``placement`` (see docs/placements.md)."""
+        self._check()
+        return {
+            "schema": SCHEMA,
+            "hyperparameters": {
+                "face_alpha": self.face_alpha,
+                "min_face_prior": self.min_face_prior,
+                "uniform_mix": self.uniform_mix,
+                "l2": self.l2,
+                "max_steps": self.max_steps,
+                "stride": self.stride,
+                "seed": self.seed,
+                "decision": self.decision,
+            },
+            "features": list(FEATURES),
+            "weights": [float(w) for w in self.weights_],
+            "geometries": {k: g.to_dict() for k, g in self.geometries_.items()},
+            "face_prior": self.face_prior_,
+            "yaw_prior": self.yaw_prior_,
+            "points": {k: np.round(v, 5).tolist() for k, v in self.points_.items()},
+            "mean_centre": {k: np.round(v, 5).tolist() for k, v in self.mean_centre_.items()},
+            "box_m": [BOX_WIDTH_M, BOX_HEIGHT_M, BOX_LENGTH_M],
+            "n_train": self.n_train_,
+        }
+
+    @classmethod
+    def from_dict(cls, doc: Mapping[str, Any], *, origin: str = "placement") -> LearnedPlacement:
+        """Read :meth:`to_dict`'s output; a wrong schema, box size or field raises ModelError naming it."""
+        if not isinstance(doc, Mapping) or doc.get("schema") != SCHEMA:
+            got = doc.get("schema") if isinstance(doc, Mapping) else type(doc).__name__
+            raise ModelError(f"{origin}.schema: expected {SCHEMA!r}, got {got!r}")
+        try:
+            box = [float(v) for v in doc["box_m"]]
+            if not np.allclose(box, [BOX_WIDTH_M, BOX_HEIGHT_M, BOX_LENGTH_M], atol=1e-6):
+                raise ModelError(
+                    f"{origin}.box_m: the section is for a box of {box} m; this packseq's box is "
+                    f"{[BOX_WIDTH_M, BOX_HEIGHT_M, BOX_LENGTH_M]} m"
+                )
+            if list(doc["features"]) != list(FEATURES):
+                raise ModelError(f"{origin}.features: expected {list(FEATURES)}, got {doc['features']!r}")
+            self = cls(**doc["hyperparameters"])
+            self.weights_ = np.array([float(w) for w in doc["weights"]])
+            self.geometries_ = {k: ObjectGeometry.from_dict(k, g) for k, g in doc["geometries"].items()}
+            self.face_prior_ = {k: {f: float(p) for f, p in v.items()} for k, v in doc["face_prior"].items()}
+            self.yaw_prior_ = {k: [float(p) for p in v] for k, v in doc["yaw_prior"].items()}
+            self.points_ = {k: np.array(v, dtype=float).reshape(-1, 2) for k, v in doc["points"].items()}
+            self.mean_centre_ = {k: np.array(v, dtype=float) for k, v in doc["mean_centre"].items()}
+            self.n_train_ = int(doc["n_train"])
+        except ModelError:
+            raise
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ModelError(f"{origin}: malformed placement section ({type(exc).__name__}: {exc})") from None
+        self._build_density()
+        self.__dict__.pop("_static", None)
+        return self
+
+
+def fit_all(scenes: Sequence[Any], geometries: Mapping[str, ObjectGeometry] | None = None) -> dict[str, Any]:
+    """Every method fitted on the same scenes and geometry (used by the evaluation and the bench)."""
+    from packseq.data.faces import fit_geometries
+    from packseq.placement.baselines import CentreBaseline, LowestSpotBaseline, TypeMeanBaseline
+
+    geoms = dict(geometries) if geometries is not None else fit_geometries(scenes)
+    methods = [CentreBaseline(), TypeMeanBaseline(), LowestSpotBaseline(), LearnedPlacement()]
+    fitted = {m.name: m.fit(scenes, geometries=geoms) for m in methods}
+    fitted["learned-mean"] = fitted["learned"].with_decision("mean")
+    return fitted
