@@ -72,7 +72,7 @@ def fit_table(data: list[tuple[str, ...]], repeats: int) -> None:
         fits = []
         for _ in range(5):
             t = time.perf_counter()
-            model = cls.fit(data)
+            model = cls().fit(data)
             fits.append(time.perf_counter() - t)
         times, dist = [], []
         for _ in range(repeats):

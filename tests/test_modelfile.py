@@ -123,9 +123,10 @@ def test_family_that_refuses_to_fit_is_recorded_not_fatal(monkeypatch):
     class Picky(OrderModel):
         kind = "picky"
 
-        @classmethod
-        def fit(cls, sequences, **options):
+        def fit(self, sequences):
             raise ModelError("needs attributes=FILE")
+
+        next_distribution = to_dict = from_dict = None  # never reached: the fit fails
 
     real_available, real_get = models.available, models.get
     monkeypatch.setattr(models, "available", lambda: [*real_available(), "picky"])

@@ -5,7 +5,6 @@ from __future__ import annotations
 import datetime as _dt
 import warnings
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 from typing import Any
 
 from packseq import __version__
@@ -20,6 +19,11 @@ from packseq.sequences import SequenceSource, content_hash
 __all__ = ["train_model"]
 
 
+LEGACY_OPTIONS = {"attributes": "attributes"}
+"""Training keywords from before per-family options, and the family each one belongs to (the CLI's
+``--attributes FILE`` is ``family_options={"attributes": {"attributes": FILE}}``)."""
+
+
 def train_model(
     sequences: Sequence[Sequence[str]] | SequenceSource | Encoded,
     *,
@@ -27,13 +31,17 @@ def train_model(
     self_loops: bool = True,
     source: str | SequenceSource = "sequences",
     families: Sequence[str] | None = None,
-    **family_options: Any,
+    family_options: Mapping[str, Mapping[str, Any]] | None = None,
+    **legacy_options: Any,
 ) -> Model:
     """Fit the chain and the families (all registered ones, or those named in ``families``).
 
-    ``family_options`` (e.g. ``attributes=path``) go to every family's ``fit``. A family that refuses to fit
-    (raises a :class:`PackseqError`) is left out with a warning, and the reason is recorded under
-    ``provenance["families_skipped"]``.
+    ``family_options`` maps a family kind to its hyperparameters, e.g. ``{"plackett-luce": {"l2": 3.0}}``; an
+    unknown kind or option, or options for a family that is not trained, is a :class:`ModelError` naming it.
+    ``attributes=path`` (from before per-family options) is the attribute family's ``attributes`` option. The
+    options actually applied are recorded under ``options["family_options"]``. A family that refuses to fit
+    (raises a :class:`PackseqError`) while training every family without options of its own is left out with
+    a warning, and the reason is recorded under ``provenance["families_skipped"]``.
     """
     from packseq import models
 
@@ -43,11 +51,12 @@ def train_model(
         source = SequenceSource(None, str(source), "sequences", encoded=sequences)
     else:
         source = SequenceSource([tuple(s) for s in sequences], str(getattr(source, "name", source)), "sequences")
+    kinds = models.available() if families is None else list(families)
+    per_family = _family_options(kinds, family_options, legacy_options)
     table = count_support(source.encoded)
     if not table.n_sequences:
         raise ModelError(f"cannot train on {source.name!r}: it holds no non-empty sequence")
     chain = MarkovChain.fit(table, min_support=min_support, self_loops=self_loops)
-    kinds = models.available() if families is None else list(families)
     seqs = [s for s in source.sequences if s] if kinds else []
     fitted: dict[str, OrderModel] = {}
     skipped: dict[str, str] = {}
@@ -55,9 +64,9 @@ def train_model(
         if k in CHAIN_METHOD_NAMES:
             raise ModelError(f"family kind {k!r} clashes with a chain method ({', '.join(CHAIN_METHOD_NAMES)})")
         try:
-            fitted[k] = models.get(k).fit(seqs, **family_options)
+            fitted[k] = models.get(k)().set_params(**per_family.get(k, {})).fit(seqs)
         except PackseqError as exc:
-            if families is not None:
+            if families is not None or k in per_family:
                 raise
             skipped[k] = str(exc)
             warnings.warn(f"model family {k!r} not trained: {exc}", stacklevel=2)
@@ -73,9 +82,48 @@ def train_model(
     }
     if skipped:
         provenance["families_skipped"] = skipped
-    options = {"min_support": min_support, "self_loops": self_loops, **_jsonable_options(family_options)}
+    options: dict[str, Any] = {"min_support": min_support, "self_loops": self_loops}
+    applied = {k: _jsonable_options(per_family[k]) for k in sorted(per_family) if k in fitted and per_family[k]}
+    if applied:
+        options["family_options"] = applied
     return Model(chain, fitted, provenance, vocabulary, options, names_mode(vocabulary, kind))
 
 
+def _family_options(
+    kinds: Sequence[str], given: Mapping[str, Mapping[str, Any]] | None, legacy: Mapping[str, Any]
+) -> dict[str, dict[str, Any]]:
+    """Per-family options, checked against the families being trained and their hyperparameters."""
+    from packseq import models
+
+    if given is not None and not isinstance(given, Mapping):
+        raise ModelError(f"family_options must map family kinds to options, got {type(given).__name__}")
+    out: dict[str, dict[str, Any]] = {}
+    for kind, options in (given or {}).items():
+        family = models.get(kind)  # an unknown kind names itself and the known ones
+        if not isinstance(options, Mapping):
+            raise ModelError(f"family_options[{kind!r}] must map option names to values, got {options!r:.60}")
+        out[kind] = dict(options)
+        family().set_params(**out[kind])  # an unknown option names itself and the family's options
+    for name, value in legacy.items():
+        if name not in LEGACY_OPTIONS:
+            raise ModelError(
+                f"unknown training option {name!r}; family hyperparameters go in family_options, "
+                f"e.g. family_options={{'plackett-luce': {{'l2': 3.0}}}}"
+            )
+        if value is not None:
+            out.setdefault(LEGACY_OPTIONS[name], {}).setdefault(name, value)
+    for kind in out:
+        if kind not in kinds:
+            raise ModelError(
+                f"options were given for the {kind} family, which is not being trained "
+                f"(families: {', '.join(kinds) or 'none'})"
+            )
+    return out
+
+
 def _jsonable_options(options: Mapping[str, Any]) -> dict[str, Any]:
-    return {k: (str(v) if isinstance(v, Path) else v) for k, v in options.items()}
+    """Options as the model file records them: JSON scalars as given, anything else (a path, a table) as text."""
+    return {
+        k: v if v is None or isinstance(v, str | int | float | bool) else str(getattr(v, "path", v))
+        for k, v in options.items()
+    }

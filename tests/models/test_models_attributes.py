@@ -194,7 +194,7 @@ def heavy_first_orders(n: int = 120, seed: int = 0) -> list[list[str]]:
 
 def test_places_objects_it_never_saw_by_their_attributes(tmp_path, shipped):
     path = extended_file(tmp_path, shipped)
-    model = models.get("attributes").fit(heavy_first_orders(), attributes=path)
+    model = models.get("attributes")(attributes=path).fit(heavy_first_orders())
     assert model.knows("watermelon") and model.knows("cracker box") and not model.knows("durian")
     objs = ["013 apple", "raspberries", "004 sugar box", "watermelon", "014 lemon", "raspberries"]
     order = model.order(objs)
@@ -214,14 +214,14 @@ def test_places_objects_it_never_saw_by_their_attributes(tmp_path, shipped):
 def test_leaving_an_object_out_of_training_still_places_it_sensibly():
     """Trained without the bleach bottle (the heaviest object), the model still packs it first."""
     orders = [[o for o in seq if o != "021 bleach cleanser"] for seq in heavy_first_orders(seed=1)]
-    model = models.get("attributes").fit(orders)
+    model = models.get("attributes")().fit(orders)
     assert "021 bleach cleanser" not in model.trained_
     objs = ["012 strawberry", "002 masterchef can", "021 bleach cleanser", "025 mug", "011 banana"]
     assert model.order(objs)[0] == "021 bleach cleanser"
 
 
 def test_names_are_returned_as_given():
-    model = models.get("attributes").fit(heavy_first_orders(40))
+    model = models.get("attributes")().fit(heavy_first_orders(40))
     objs = ["strawberry", "Bleach Cleanser", "003"]
     assert model.order(objs) == ["Bleach Cleanser", "003", "strawberry"]
     assert set(model.next_distribution(["003"], objs)) == set(objs)
@@ -229,7 +229,7 @@ def test_names_are_returned_as_given():
 
 def test_a_model_fitted_with_other_features_still_loads_and_predicts_as_fitted():
     """Model files keep their feature list: one with rigidity indicators (an earlier design) loads unchanged."""
-    model = models.get("attributes").fit(heavy_first_orders(40))
+    model = models.get("attributes")().fit(heavy_first_orders(40))
     data = json.loads(json.dumps(model.to_dict()))
     data["features"] += ["rigidity=rigid"]
     for key, extra in (("center", 0.0), ("scale", 1.0), ("weights", 0.0), ("slope_weights", 0.0)):

@@ -31,7 +31,7 @@ def planted(n_orders: int = 60, seed: int = 1) -> list[list[str]]:
 @pytest.mark.parametrize("kind", ["position", "precedence"])
 def test_registered_and_recover_a_planted_order(kind):
     assert kind in models.available()
-    model = models.get(kind).fit(planted())
+    model = models.get(kind)().fit(planted())
     assert model.order(list("hdbfa")) == list("abdfh")
     assert model.order(["c", "a", "c"]) == ["a", "c", "c"]
     dist = model.next_distribution(["a"], list("gbbe"))
@@ -44,15 +44,18 @@ def test_registered_and_recover_a_planted_order(kind):
 @pytest.mark.parametrize("kind", ["position", "precedence"])
 def test_round_trip_and_bad_files(kind):
     cls = models.get(kind)
-    model = cls.fit(planted())
+    model = cls().fit(planted())
     again = cls.from_dict(model.to_dict())
     assert again.order(list("hgfedcba")) == model.order(list("hgfedcba"))
     assert again.next_distribution([], list("abc")) == pytest.approx(model.next_distribution([], list("abc")))
     with pytest.raises(ModelError, match=kind):
         cls.from_dict({"kind": kind})
-    # options meant for other families are ignored; beta can be fixed
-    assert cls.fit(planted(), attributes="x.json").beta_ == pytest.approx(model.beta_)
-    assert cls.fit(planted(), beta=2.5).beta_ == 2.5
+    # beta can be fixed; options meant for other families are refused
+    assert cls(beta=2.5).fit(planted()).beta_ == 2.5
+    with pytest.raises(ModelError, match="'attributes'"):
+        cls().set_params(attributes="x.json")
+    with pytest.raises(ModelError, match="beta"):
+        cls(beta=-1).fit(planted())
 
 
 def test_mean_positions_average_copies_and_skip_single_objects():
@@ -63,15 +66,15 @@ def test_mean_positions_average_copies_and_skip_single_objects():
 
 
 def test_unseen_objects_go_to_the_middle():
-    pos = PositionModel.fit([list("abc")] * 5)
+    pos = PositionModel().fit([list("abc")] * 5)
     assert pos.order(["c", "z", "a"]) == ["a", "z", "c"]  # z at 0.5 sits between a (0) and c (1)
-    prec = PrecedenceModel.fit([list("abc")] * 5)
+    prec = PrecedenceModel().fit([list("abc")] * 5)
     assert prec.before("z", "a") == 0.5
     assert prec.order(["c", "z", "a"]) == ["a", "z", "c"]
 
 
 def test_precedence_is_laplace_smoothed_and_ties_count_half():
-    model = PrecedenceModel.fit([["a", "b"], ["a", "b"], ["b", "a"], ["a", "b", "b", "a"]])
+    model = PrecedenceModel().fit([["a", "b"], ["a", "b"], ["b", "a"], ["a", "b", "b", "a"]])
     # a before b in 2 orders, b before a in 1, the last is a tie (both at 1.5): wins a 2.5, b 1.5
     assert model.before("a", "b") == pytest.approx((2.5 + 1) / (4 + 2))
     assert model.before("a", "b") + model.before("b", "a") == pytest.approx(1.0)

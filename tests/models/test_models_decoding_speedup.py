@@ -109,13 +109,13 @@ def synthetic_orders(seed, n=120):
 
 @pytest.mark.parametrize("depth", [0, 1, 3])
 def test_vmm_of_other_depths_decodes_exactly_as_the_reference(depth):
-    model = VariableOrderMarkovModel.fit(synthetic_orders(depth), depth=depth)
+    model = VariableOrderMarkovModel(depth=depth).fit(synthetic_orders(depth))
     assert model.depth_ == depth
     assert_same_decoding(model, random_cases(80, seed=10 + depth, unknown=True))
 
 
 def test_a_freshly_fitted_ranking_model_with_unseen_objects_decodes_exactly():
-    model = PlackettLuceModel.fit(synthetic_orders(7))
+    model = PlackettLuceModel().fit(synthetic_orders(7))
     assert_same_decoding(model, random_cases(80, seed=20, unknown=True))
 
 

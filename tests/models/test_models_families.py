@@ -40,7 +40,7 @@ def planted_orders(n_orders: int = 80, seed: int = 3, swap: float = 0.1) -> list
 @pytest.fixture(scope="module")
 def fitted() -> dict[str, models.OrderModel]:
     data = planted_orders()
-    return {kind: models.get(kind).fit(data) for kind in KINDS}
+    return {kind: models.get(kind)().fit(data) for kind in KINDS}
 
 
 def test_registered():
@@ -61,7 +61,7 @@ def test_recovers_a_planted_order(fitted, kind):
 
 @pytest.mark.parametrize("kind", KINDS)
 def test_noisy_planted_order_is_recovered_on_average(kind):
-    model = models.get(kind).fit(planted_orders(200, seed=5, swap=0.3))
+    model = models.get(kind)().fit(planted_orders(200, seed=5, swap=0.3))
     rng = np.random.default_rng(0)
     taus = []
     for _ in range(30):
@@ -83,7 +83,7 @@ def test_context_the_object_just_placed_changes_what_comes_next(kind):
             data.append([*others[:cut], a, b, *others[cut:]])
         else:
             data.append([*others, b])
-    model = models.get(kind).fit(data)
+    model = models.get(kind)().fit(data)
     after_a = model.next_distribution([c, a], [b, d, e])
     after_c = model.next_distribution([a, c], [b, d, e])
     assert max(after_a, key=after_a.get) == b
@@ -111,7 +111,7 @@ def test_order_is_a_permutation_and_distribution_sums_to_one(fitted, kind, objec
 
 @pytest.mark.parametrize("kind", ["vmm", "plackett-luce"])
 def test_names_outside_the_vocabulary_are_ordered(kind):
-    model = models.get(kind).fit([["x", "y", "z"], ["x", "z"], ["y", "z"]] * 5)
+    model = models.get(kind)().fit([["x", "y", "z"], ["x", "z"], ["y", "z"]] * 5)
     order = model.order(["z", "never seen", "x", "never seen"])
     assert Counter(order) == Counter(["z", "never seen", "x", "never seen"])
     assert order.index("x") < order.index("z")
@@ -173,18 +173,22 @@ def test_from_dict_rejects_bad_attributes_inside_the_model(fitted):
 @pytest.mark.parametrize("kind", KINDS)
 def test_fit_refuses_what_it_cannot_learn_from(kind):
     with pytest.raises(ModelError, match="two distinct objects"):
-        models.get(kind).fit([[KEYS[0]], [KEYS[0], KEYS[0]]])
+        models.get(kind)().fit([[KEYS[0]], [KEYS[0], KEYS[0]]])
     with pytest.raises(ModelError, match="l2"):
-        models.get(kind).fit(planted_orders(10), l2=-1)
+        models.get(kind)(l2=-1).fit(planted_orders(10))
 
 
-def test_options_are_stored_and_other_families_options_ignored():
+def test_options_are_stored_and_unknown_options_refused():
     data = planted_orders(30)
-    model = models.get("plackett-luce").fit(data, l2_transition=50, attributes="ignored by this family")
+    model = models.get("plackett-luce")(l2_transition=50).fit(data)
     assert model.to_dict()["options"]["l2_transition"] == 50
-    assert models.get("vmm").fit(data, depth=1).to_dict()["options"]["depth"] == 1
+    with pytest.raises(TypeError, match="l2_transtion"):  # a typo is no longer accepted and recorded as applied
+        models.get("plackett-luce")(l2_transtion=50)
+    with pytest.raises(ModelError, match="'attributes'"):
+        models.get("plackett-luce")().set_params(attributes="meant for another family")
+    assert models.get("vmm")(depth=1).fit(data).to_dict()["options"]["depth"] == 1
     with pytest.raises(ModelError, match="depth"):
-        models.get("vmm").fit(data, depth=1.5)
+        models.get("vmm")(depth=1.5).fit(data)
 
 
 def test_vmm_multipliers_are_estimated_against_availability():
@@ -195,7 +199,7 @@ def test_vmm_multipliers_are_estimated_against_availability():
     """
     a, b, c = KEYS[:3]
     data = [[c, b]] * 20 + [[a, b, c]] * 10 + [[a, c]] * 30
-    model = models.get("vmm").fit(data, depth=1)
+    model = models.get("vmm")(depth=1).fit(data)
     row = model.multipliers_[0][(a,)]
     assert row[b] > 1.5
     assert row[c] < 0.5

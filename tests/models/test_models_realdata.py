@@ -45,7 +45,7 @@ def test_shipped_volumes_are_the_fit_of_the_boxed_scene_generation_rule(scenes):
 @pytest.mark.parametrize("kind", KINDS)
 def test_held_out_people_are_predicted_far_better_than_chance(split, kind):
     train, test = split
-    model = models.get(kind).fit(train)
+    model = models.get(kind)().fit(train)
     taus = [kendall_tau(model.order(list(seq)), seq) for seq in test]
     assert np.nanmean(taus) > 0.5  # a random order scores 0; the thesis's Beam-N about 0.3
     nll, uniform = [], []
@@ -60,7 +60,7 @@ def test_held_out_people_are_predicted_far_better_than_chance(split, kind):
 
 def test_attribute_weights_say_heavy_and_large_first_and_fragile_last(split):
     """The thesis's account of human packing (§4.1.1, §4.3.3), learned from the orders, not assumed."""
-    model = models.get("attributes").fit(split[0])
+    model = models.get("attributes")().fit(split[0])
     weights = dict(zip(model.feature_names_, model.weights_, strict=True))
     assert weights["log mass"] > 0 and weights["log volume"] > 0
     assert weights["log mass"] + weights["log volume"] > 0.4
@@ -72,7 +72,7 @@ def test_objects_left_out_of_training_are_placed_better_than_mid_way(split):
     train, test = split
     errors, mid = [], []
     for obj in ("004 sugar box", "058 golf ball", "012 strawberry", "006 mustard bottle"):
-        model = models.get("attributes").fit([[o for o in seq if o != obj] for seq in train])
+        model = models.get("attributes")().fit([[o for o in seq if o != obj] for seq in train])
         assert obj not in model.trained_
         for seq in test:
             if obj in seq:

@@ -433,7 +433,7 @@ def fit_method(name: str, ctx: FitContext) -> FittedMethod:
         from packseq import models
 
         family = models.get(name)
-        return FamilyMethod(name, family.fit(ctx.sequences))
+        return FamilyMethod(name, family().fit(ctx.sequences))
     except PackseqError:
         raise
     except Exception as exc:  # a family's own bug must name the family, not surface as a bare traceback

@@ -22,8 +22,6 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 import numpy as np
-from scipy.optimize import minimize
-from threadpoolctl import threadpool_limits
 
 from packseq.errors import ModelError
 from packseq.models.base import OrderModel
@@ -323,7 +321,11 @@ def minimise_lbfgs(
 
     BLAS is held to one thread while it runs: the matrices are tiny, and a multi-threaded OpenBLAS on a busy
     machine spends milliseconds spinning threads on each call (a 50-fold slowdown measured on 2 shared cores).
+    scipy is imported here, not at module level: planning with a fitted family never needs it.
     """
+    from scipy.optimize import minimize
+    from threadpoolctl import threadpool_limits
+
     with threadpool_limits(limits=1, user_api="blas"):
         result = minimize(
             fun, np.asarray(x0, dtype=float), jac=True, method="L-BFGS-B", options={"maxiter": max_iter, "gtol": gtol}
@@ -434,11 +436,9 @@ class ChoiceModel(OrderModel):
     are cached per (types, context), so a repeated object set skips that work (fitted parameters never change).
     ``order`` runs a beam search over the model's own log-probabilities (width ``beam_width_``; 1 = greedy),
     all beams scored at once per step and followed by back-pointers, so 24 objects take a few tenths of a ms.
+    A subclass's fitted state sets ``beam_width_``, ``context_depth_`` and ``copies_``, and calls
+    :meth:`_forget` first so that a refit never reuses tables of the previous fit.
     """
-
-    beam_width_: int = 3
-    context_depth_: int = 1
-    copies_: float = 0.0
 
     CACHE_SIZE: ClassVar[int] = 512
     """Object sets whose tables are kept (each a few kB for BoxED-sized sets)."""
@@ -446,6 +446,11 @@ class ChoiceModel(OrderModel):
     def __getstate__(self) -> dict[str, Any]:
         """Pickled and copied without the derived look-ups (``_cached_*``), which are rebuilt on demand."""
         return {k: v for k, v in self.__dict__.items() if not k.startswith("_cached_")}
+
+    def _forget(self) -> None:
+        """Drop the derived look-ups (before new fitted state is set)."""
+        for key in [k for k in self.__dict__ if k.startswith("_cached_")]:
+            del self.__dict__[key]
 
     def _cached(self, name: str, build: Callable[[], Any]) -> Any:
         """A derived look-up kept on the instance as ``_cached_<name>`` (fitted parameters never change)."""
@@ -495,6 +500,7 @@ class ChoiceModel(OrderModel):
 
     def next_distribution(self, history: Sequence[str], remaining: Sequence[str]) -> dict[str, float]:
         """P(next = o) over the distinct remaining objects (positive, sums to 1)."""
+        self._check_fitted()
         if not remaining:
             raise ModelError(f"{self.kind} model: next_distribution needs at least one remaining object")
         types, tables, copies, back = self._prepare(remaining, history)
@@ -518,6 +524,7 @@ class ChoiceModel(OrderModel):
         remaining steps have log-probability 0 and cannot reorder the beams, so the best beam is finished
         with that type's copies without scoring them (for distinct objects: the last step is never scored).
         """
+        self._check_fitted()
         if not objects:
             return []
         width = max(1, int(self.beam_width_))

@@ -58,25 +58,119 @@ cross-validation of the next-object log-likelihood chose on BoxED (``docs/models
 
 @register
 class AttributeModel(ChoiceModel):
-    """Plackett–Luce whose utilities are a function of object attributes (plus a shrunk per-object residual)."""
+    """Plackett–Luce whose utilities are a function of object attributes (plus a shrunk per-object residual).
+
+    ``attributes``: the attribute file (a path, an :class:`AttributeTable`, or ``None`` for the packaged file);
+    ``l2``, ``l2_slope``, ``l2_residual``, ``l2_shape_transition``: penalties of the attribute weights (and the
+    shared coefficients), their drift, the per-object residual and the shape transitions; ``beam_width``: the
+    decoder's beam.
+    """
 
     kind = "attributes"
 
     def __init__(
         self,
-        table: AttributeTable,
-        parameters: dict[str, Any],
-        options: dict[str, float] | None = None,
         *,
-        source: str = "",
+        attributes: str | Path | AttributeTable | None = None,
+        l2: float = DEFAULTS["l2"],
+        l2_slope: float = DEFAULTS["l2_slope"],
+        l2_residual: float = DEFAULTS["l2_residual"],
+        l2_shape_transition: float = DEFAULTS["l2_shape_transition"],
+        beam_width: int = 3,
     ) -> None:
+        self.attributes = attributes
+        self.l2 = l2
+        self.l2_slope = l2_slope
+        self.l2_residual = l2_residual
+        self.l2_shape_transition = l2_shape_transition
+        self.beam_width = beam_width
+
+    def _validated(self) -> dict[str, Any]:
+        """The numeric hyperparameters as applied (recorded in the model file's ``options``)."""
+        return {
+            "l2": self._positive("l2"),
+            "l2_slope": self._positive("l2_slope"),
+            "l2_residual": self._positive("l2_residual"),
+            "l2_shape_transition": self._positive("l2_shape_transition"),
+            "beam_width": self._integer("beam_width", minimum=1),
+        }
+
+    def _table(self) -> tuple[AttributeTable, str]:
+        """The attribute table ``attributes`` names, and the label recorded as ``attributes_source``."""
+        source = self.attributes
+        if isinstance(source, AttributeTable):
+            return source, source.path
+        if source is not None and not isinstance(source, str | Path):
+            raise ModelError(
+                f"attributes model: option 'attributes' must be an attribute file path, an AttributeTable or None "
+                f"(the packaged file), got {type(source).__name__}"
+            )
+        return load_attributes(source), "packaged" if source is None else str(Path(source))
+
+    def fit(self, sequences: Sequences) -> Self:
+        """Fit on orders whose objects the attribute file (option ``attributes``) describes."""
+        opts = self._validated()
+        table, label = self._table()
+        self._set_state(table, {}, opts, source=label)
+        keys = [[self._key(o) for o in seq] for seq in sequences]
+        if len({o for seq in keys for o in seq}) < 2:
+            raise ModelError("attributes model: training orders must contain at least two distinct objects")
+        steps = build_steps(keys, self.index_)
+        n, s = len(self.objects_), len(self.shapes_)
+        k = len(self.feature_names_)
+        same = (steps.obj == steps.last).astype(float)[:, None]
+        shape_last = np.where(steps.last == n, s, self.shape_of_[np.minimum(steps.last, n - 1)])
+        # utilities u = F w + r with w ~ N(0, I / l2) and r ~ N(0, I / l2_residual), fitted as u with the
+        # marginal prior N(0, S), S = F F' / l2 + I / l2_residual: the same MAP, and far better conditioned
+        # than fitting w and r separately (they trade off along directions only the prior pins down)
+        features = self.features_
+        prior = features @ features.T / opts["l2"] + np.eye(n) / opts["l2_residual"]
+        design = Design(
+            blocks=[
+                Block("utility", steps.obj, n, 1.0, precision=np.linalg.inv(prior)),
+                Block(
+                    "slope_weights", steps.obj, n, opts["l2_slope"], weight=steps.progress - 0.5, basis=self.features_
+                ),
+                Block(
+                    "shape_transition",
+                    shape_last * s + self.shape_of_[steps.obj],
+                    (s + 1) * s,
+                    opts["l2_shape_transition"],
+                ),
+            ],
+            dense=np.hstack([same, np.log(steps.count)[:, None]]),
+            dense_l2=opts["l2"],
+        )
+        theta = fit_logit(design, steps)
+        solved = np.linalg.solve(prior, theta["utility"])
+        parameters = {
+            "features": self.feature_names_,
+            "center": self.center_,
+            "scale": self.scale_,
+            "weights": features.T @ solved / opts["l2"],
+            "residual": solved / opts["l2_residual"],
+            "slope_weights": theta["slope_weights"],
+            "shape_transition": theta["shape_transition"].reshape(s + 1, s),
+            "same": float(theta["dense"][0]),
+            "copies": float(theta["dense"][1]),
+            "trained": sorted({o for seq in keys for o in seq}),
+        }
+        assert len(parameters["weights"]) == k
+        return self._set_state(table, parameters, opts, source=label)
+
+    def _set_state(
+        self, table: AttributeTable, parameters: dict[str, Any], options: dict[str, Any], *, source: str
+    ) -> Self:
+        """The fitted state from the attribute table and the parameters (missing ones: zero, for the fit's start)."""
+        self._forget()
         self.table_ = table
         self.source_ = source
         self.objects_ = sorted(table.objects)
         self.index_ = {o: i for i, o in enumerate(self.objects_)}
         self.shapes_ = list(table.shapes)
-        self.options_ = {**DEFAULTS, **(options or {})}
-        self.beam_width_ = int(self.options_["beam_width"])
+        self.options_ = dict(options)
+        self.beam_width_ = int(options["beam_width"])
+        self.context_depth_ = 1
         self.feature_names_ = list(parameters.get("features", default_features(table)))
         raw = _raw_features(table, self.objects_, self.feature_names_)
         center, scale = _standardisation(self.feature_names_, raw)
@@ -93,70 +187,7 @@ class AttributeModel(ChoiceModel):
         self.copies_ = float(parameters.get("copies", 0.0))
         self.trained_ = sorted(parameters.get("trained", []))
         self.shape_of_ = np.array([self.shapes_.index(table.objects[o].shape) for o in self.objects_])
-
-    @classmethod
-    def fit(cls, sequences: Sequences, **options: Any) -> Self:
-        """Fit on orders whose objects the attribute file describes.
-
-        ``attributes``: path of an attribute file, an :class:`AttributeTable`, or ``None`` for the shipped file.
-        Other options: ``l2``, ``l2_slope``, ``l2_residual``, ``l2_shape_transition``, ``beam_width``.
-        """
-        source = options.get("attributes")
-        if isinstance(source, AttributeTable):
-            table, label = source, source.path
-        else:
-            table = load_attributes(source)
-            label = "packaged" if source is None else str(Path(source))
-        opts = {**DEFAULTS, **{k: float(v) for k, v in options.items() if k in DEFAULTS and v is not None}}
-        for key in ("l2", "l2_slope", "l2_residual", "l2_shape_transition"):
-            if not opts[key] > 0:
-                raise ModelError(f"attributes model: option {key!r} must be positive, got {opts[key]!r}")
-        model = cls(table, {}, opts, source=label)
-        keys = [[model._key(o) for o in seq] for seq in sequences]
-        if len({o for seq in keys for o in seq}) < 2:
-            raise ModelError("attributes model: training orders must contain at least two distinct objects")
-        steps = build_steps(keys, model.index_)
-        n, s = len(model.objects_), len(model.shapes_)
-        k = len(model.feature_names_)
-        same = (steps.obj == steps.last).astype(float)[:, None]
-        shape_last = np.where(steps.last == n, s, model.shape_of_[np.minimum(steps.last, n - 1)])
-        # utilities u = F w + r with w ~ N(0, I / l2) and r ~ N(0, I / l2_residual), fitted as u with the
-        # marginal prior N(0, S), S = F F' / l2 + I / l2_residual: the same MAP, and far better conditioned
-        # than fitting w and r separately (they trade off along directions only the prior pins down)
-        features = model.features_
-        prior = features @ features.T / opts["l2"] + np.eye(n) / opts["l2_residual"]
-        design = Design(
-            blocks=[
-                Block("utility", steps.obj, n, 1.0, precision=np.linalg.inv(prior)),
-                Block(
-                    "slope_weights", steps.obj, n, opts["l2_slope"], weight=steps.progress - 0.5, basis=model.features_
-                ),
-                Block(
-                    "shape_transition",
-                    shape_last * s + model.shape_of_[steps.obj],
-                    (s + 1) * s,
-                    opts["l2_shape_transition"],
-                ),
-            ],
-            dense=np.hstack([same, np.log(steps.count)[:, None]]),
-            dense_l2=opts["l2"],
-        )
-        theta = fit_logit(design, steps)
-        solved = np.linalg.solve(prior, theta["utility"])
-        parameters = {
-            "features": model.feature_names_,
-            "center": model.center_,
-            "scale": model.scale_,
-            "weights": features.T @ solved / opts["l2"],
-            "residual": solved / opts["l2_residual"],
-            "slope_weights": theta["slope_weights"],
-            "shape_transition": theta["shape_transition"].reshape(s + 1, s),
-            "same": float(theta["dense"][0]),
-            "copies": float(theta["dense"][1]),
-            "trained": sorted({o for seq in keys for o in seq}),
-        }
-        assert len(parameters["weights"]) == k
-        return cls(table, parameters, opts, source=label)
+        return self
 
     def _key(self, name: str) -> str:
         """The attribute-file key of ``name``; :class:`UnknownObjectError` (with suggestions) if it has none."""
@@ -201,6 +232,7 @@ class AttributeModel(ChoiceModel):
 
     def to_dict(self) -> dict[str, Any]:
         """Attributes of every object, the class vocabularies, standardisation, every weight and the options."""
+        self._check_fitted()
         return {
             "kind": self.kind,
             "attributes_source": self.source_,
@@ -277,10 +309,9 @@ class AttributeModel(ChoiceModel):
         }
         if np.any(parameters["scale"] <= 0):
             raise ModelError("attributes model: field 'scale' must be positive")
-        options = data.get("options", {})
-        if not isinstance(options, dict):
-            raise ModelError(f"attributes model: field 'options' must be an object, got {options!r}")
-        return cls(table, parameters, options, source=str(data.get("attributes_source", "")))
+        model = cls._from_file_options(data)
+        model.attributes = table  # a refit uses the attributes the model was fitted with
+        return model._set_state(table, parameters, model._validated(), source=str(data.get("attributes_source", "")))
 
 
 def default_features(table: AttributeTable) -> list[str]:

@@ -135,29 +135,35 @@ def mean_positions(sequences: Sequences) -> tuple[dict[str, float], dict[str, in
 
 @register
 class PositionModel(OrderModel):
-    """Objects sorted by their mean normalised position in the training orders."""
+    """Objects sorted by their mean normalised position in the training orders.
+
+    ``beta``: the softmax's inverse temperature; ``None`` fits it by maximum likelihood.
+    """
 
     kind = "position"
 
-    def __init__(self, positions: dict[str, float], counts: dict[str, int], beta: float) -> None:
-        self.positions_ = dict(positions)
-        self.counts_ = dict(counts)
-        self.beta_ = float(beta)
+    def __init__(self, *, beta: float | None = None) -> None:
+        self.beta = beta
 
-    @classmethod
-    def fit(cls, sequences: Sequences, **options: Any) -> Self:
-        """Mean positions from ``sequences``; ``beta`` by maximum likelihood unless given (option ``beta``)."""
-        # other families' options (e.g. ``attributes``) reach every fit through train_model: ignore them
+    def fit(self, sequences: Sequences) -> Self:
+        """Mean positions from ``sequences``; ``beta_`` by maximum likelihood unless the option ``beta`` fixes it."""
+        beta = self._optional_non_negative("beta")
         positions, counts = mean_positions(sequences)
-        model = cls(positions, counts, 0.0)
-        if options.get("beta") is not None:
-            model.beta_ = float(options["beta"])
+        self._set_state(positions, counts, 0.0)
+        if beta is not None:
+            self.beta_ = beta
         else:
             vocabulary = sorted({o for seq in sequences for o in seq})
             mask, chosen = choice_steps(sequences, {o: i for i, o in enumerate(vocabulary)})
-            mu = np.array([model.position(o) for o in vocabulary])
-            model.beta_ = fit_beta(np.broadcast_to(-mu, mask.shape), mask, chosen)
-        return model
+            mu = np.array([self.position(o) for o in vocabulary])
+            self.beta_ = fit_beta(np.broadcast_to(-mu, mask.shape), mask, chosen)
+        return self
+
+    def _set_state(self, positions: dict[str, float], counts: dict[str, int], beta: float) -> Self:
+        self.positions_ = dict(positions)
+        self.counts_ = dict(counts)
+        self.beta_ = float(beta)
+        return self
 
     def position(self, obj: str) -> float:
         """Mean normalised position of ``obj`` (0.5 if never seen)."""
@@ -165,6 +171,7 @@ class PositionModel(OrderModel):
 
     def next_distribution(self, history: Sequence[str], remaining: Sequence[str]) -> dict[str, float]:
         """Softmax of ``-beta * mean position`` over the distinct remaining objects (history is ignored)."""
+        self._check_fitted()
         distinct = sorted(set(remaining))
         if not distinct:
             raise ModelError("position model: next_distribution needs at least one remaining object")
@@ -178,10 +185,12 @@ class PositionModel(OrderModel):
         rng: np.random.Generator | None = None,
     ) -> list[str]:
         """``objects`` sorted by mean position (ties by name); copies stay together."""
+        self._check_fitted()
         return sorted(objects, key=lambda o: (self.position(o), o))
 
     def to_dict(self) -> dict[str, Any]:
         """Positions, their support counts and ``beta``."""
+        self._check_fitted()
         return {"kind": self.kind, "positions": self.positions_, "counts": self.counts_, "beta": self.beta_}
 
     @classmethod
@@ -198,4 +207,4 @@ class PositionModel(OrderModel):
         bad = {k: v for k, v in positions.items() if not 0.0 <= v <= 1.0}
         if bad:
             raise ModelError(f"position model: positions must lie in [0, 1], got {bad}")
-        return cls(positions, counts, beta)
+        return cls()._set_state(positions, counts, beta)

@@ -22,23 +22,19 @@ from packseq.models.position import choice_steps, fit_beta, softmax
 
 @register
 class PrecedenceModel(OrderModel):
-    """Borda ranking of pairwise before-probabilities."""
+    """Borda ranking of pairwise before-probabilities.
+
+    ``beta``: the softmax's inverse temperature; ``None`` fits it by maximum likelihood.
+    """
 
     kind = "precedence"
 
-    def __init__(self, vocabulary: Sequence[str], wins: np.ndarray, beta: float) -> None:
-        self.vocabulary_ = list(vocabulary)
-        self.index_ = {o: i for i, o in enumerate(self.vocabulary_)}
-        self.wins_ = np.asarray(wins, dtype=float).reshape(len(self.vocabulary_), len(self.vocabulary_))
-        together = self.wins_ + self.wins_.T
-        self.before_ = (self.wins_ + 1.0) / (together + 2.0)
-        np.fill_diagonal(self.before_, 0.0)
-        self.beta_ = float(beta)
+    def __init__(self, *, beta: float | None = None) -> None:
+        self.beta = beta
 
-    @classmethod
-    def fit(cls, sequences: Sequences, **options: Any) -> Self:
-        """Count pairwise precedences; ``beta`` by maximum likelihood unless given (option ``beta``)."""
-        # other families' options (e.g. ``attributes``) reach every fit through train_model: ignore them
+    def fit(self, sequences: Sequences) -> Self:
+        """Count pairwise precedences; ``beta_`` by maximum likelihood unless the option ``beta`` fixes it."""
+        beta = self._optional_non_negative("beta")
         vocabulary = sorted({o for seq in sequences for o in seq})
         index = {o: i for i, o in enumerate(vocabulary)}
         width = len(vocabulary)
@@ -52,14 +48,24 @@ class PrecedenceModel(OrderModel):
             both = present[:, None] & present[None, :]
             np.fill_diagonal(both, False)
             wins += both * ((mean[:, None] < mean[None, :]) + 0.5 * (mean[:, None] == mean[None, :]))
-        model = cls(vocabulary, wins, 0.0)
-        if options.get("beta") is not None:
-            model.beta_ = float(options["beta"])
+        self._set_state(vocabulary, wins, 0.0)
+        if beta is not None:
+            self.beta_ = beta
         else:
             mask, chosen = choice_steps(sequences, index)
-            scores = (mask @ model.before_.T) / np.maximum(mask.sum(axis=1, keepdims=True) - 1, 1)
-            model.beta_ = fit_beta(scores, mask, chosen)
-        return model
+            scores = (mask @ self.before_.T) / np.maximum(mask.sum(axis=1, keepdims=True) - 1, 1)
+            self.beta_ = fit_beta(scores, mask, chosen)
+        return self
+
+    def _set_state(self, vocabulary: Sequence[str], wins: np.ndarray, beta: float) -> Self:
+        self.vocabulary_ = list(vocabulary)
+        self.index_ = {o: i for i, o in enumerate(self.vocabulary_)}
+        self.wins_ = np.asarray(wins, dtype=float).reshape(len(self.vocabulary_), len(self.vocabulary_))
+        together = self.wins_ + self.wins_.T
+        self.before_ = (self.wins_ + 1.0) / (together + 2.0)
+        np.fill_diagonal(self.before_, 0.0)
+        self.beta_ = float(beta)
+        return self
 
     def before(self, a: str, b: str) -> float:
         """Smoothed ``P(a packed before b)``; 0.5 for a pair (or object) never seen together."""
@@ -86,6 +92,7 @@ class PrecedenceModel(OrderModel):
 
     def next_distribution(self, history: Sequence[str], remaining: Sequence[str]) -> dict[str, float]:
         """Softmax of ``beta`` times the Borda score among the distinct remaining objects."""
+        self._check_fitted()
         if not remaining:
             raise ModelError("precedence model: next_distribution needs at least one remaining object")
         return softmax(self.scores(remaining), self.beta_)
@@ -98,6 +105,7 @@ class PrecedenceModel(OrderModel):
         rng: np.random.Generator | None = None,
     ) -> list[str]:
         """``objects`` by decreasing Borda score among themselves (ties by name); copies stay together."""
+        self._check_fitted()
         if not objects:
             return []
         scores = self.scores(objects)
@@ -105,6 +113,7 @@ class PrecedenceModel(OrderModel):
 
     def to_dict(self) -> dict[str, Any]:
         """Vocabulary, the pairwise win counts (row came before column) and ``beta``."""
+        self._check_fitted()
         return {
             "kind": self.kind,
             "vocabulary": self.vocabulary_,
@@ -128,4 +137,4 @@ class PrecedenceModel(OrderModel):
                 f"precedence model: 'wins' must be a non-negative {len(vocabulary)}x{len(vocabulary)} matrix, "
                 f"got shape {wins.shape}"
             )
-        return cls(vocabulary, wins, beta)
+        return cls()._set_state(vocabulary, wins, beta)

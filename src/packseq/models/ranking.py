@@ -47,42 +47,39 @@ cross-validation of the next-object log-likelihood chose them on BoxED (``docs/m
 
 @register
 class PlackettLuceModel(ChoiceModel):
-    """Plackett–Luce over the remaining objects with the last object and the fill level as context."""
+    """Plackett–Luce over the remaining objects with the last object and the fill level as context.
+
+    ``l2``, ``l2_slope``, ``l2_transition``: penalties (inverse prior variances) of the utilities (and the two
+    shared coefficients), the drift slopes and the transition weights; ``beam_width``: the decoder's beam.
+    """
 
     kind = "plackett-luce"
 
     def __init__(
         self,
-        vocabulary: Sequence[str],
-        utility: np.ndarray,
-        slope: np.ndarray,
-        transition: np.ndarray,
-        same: float,
-        copies: float,
-        options: dict[str, float] | None = None,
+        *,
+        l2: float = DEFAULTS["l2"],
+        l2_slope: float = DEFAULTS["l2_slope"],
+        l2_transition: float = DEFAULTS["l2_transition"],
+        beam_width: int = 3,
     ) -> None:
-        self.vocabulary_ = list(vocabulary)
-        self.index_ = {o: i for i, o in enumerate(self.vocabulary_)}
-        n = len(self.vocabulary_)
-        # one extra slot (index n) for an unseen object, whose parameters stay 0; row n + 1 of T is <start>
-        self.utility_ = np.append(np.asarray(utility, float), 0.0)
-        self.slope_ = np.append(np.asarray(slope, float), 0.0)
-        t = np.zeros((n + 2, n + 1))
-        t[:n, :n] = np.asarray(transition, float)[:n]
-        t[n + 1, :n] = np.asarray(transition, float)[n]
-        self.transition_ = t
-        self.same_ = float(same)
-        self.copies_ = float(copies)
-        self.options_ = {**DEFAULTS, **(options or {})}
-        self.beam_width_ = int(self.options_["beam_width"])
+        self.l2 = l2
+        self.l2_slope = l2_slope
+        self.l2_transition = l2_transition
+        self.beam_width = beam_width
 
-    @classmethod
-    def fit(cls, sequences: Sequences, **options: Any) -> Self:
-        """Penalised maximum likelihood; options ``l2``, ``l2_slope``, ``l2_transition``, ``beam_width``."""
-        opts = {**DEFAULTS, **{k: float(v) for k, v in options.items() if k in DEFAULTS and v is not None}}
-        for key in ("l2", "l2_slope", "l2_transition"):
-            if not opts[key] > 0:
-                raise ModelError(f"plackett-luce model: option {key!r} must be positive, got {opts[key]!r}")
+    def _validated(self) -> dict[str, Any]:
+        """The hyperparameters as applied (and recorded in the model file's ``options``)."""
+        return {
+            "l2": self._positive("l2"),
+            "l2_slope": self._positive("l2_slope"),
+            "l2_transition": self._positive("l2_transition"),
+            "beam_width": self._integer("beam_width", minimum=1),
+        }
+
+    def fit(self, sequences: Sequences) -> Self:
+        """Penalised maximum likelihood of every parameter at once; see the module docstring."""
+        opts = self._validated()
         vocabulary = sorted({o for seq in sequences for o in seq})
         if len(vocabulary) < 2:
             raise ModelError("plackett-luce model: training orders must contain at least two distinct objects")
@@ -100,7 +97,7 @@ class PlackettLuceModel(ChoiceModel):
             dense_l2=opts["l2"],
         )
         theta = fit_logit(design, steps)
-        return cls(
+        return self._set_state(
             vocabulary,
             theta["utility"],
             theta["slope"],
@@ -109,6 +106,34 @@ class PlackettLuceModel(ChoiceModel):
             float(theta["dense"][1]),
             opts,
         )
+
+    def _set_state(
+        self,
+        vocabulary: Sequence[str],
+        utility: np.ndarray,
+        slope: np.ndarray,
+        transition: np.ndarray,
+        same: float,
+        copies: float,
+        options: dict[str, Any],
+    ) -> Self:
+        self._forget()
+        self.vocabulary_ = list(vocabulary)
+        self.index_ = {o: i for i, o in enumerate(self.vocabulary_)}
+        n = len(self.vocabulary_)
+        # one extra slot (index n) for an unseen object, whose parameters stay 0; row n + 1 of T is <start>
+        self.utility_ = np.append(np.asarray(utility, float), 0.0)
+        self.slope_ = np.append(np.asarray(slope, float), 0.0)
+        t = np.zeros((n + 2, n + 1))
+        t[:n, :n] = np.asarray(transition, float)[:n]
+        t[n + 1, :n] = np.asarray(transition, float)[n]
+        self.transition_ = t
+        self.same_ = float(same)
+        self.copies_ = float(copies)
+        self.options_ = dict(options)
+        self.beam_width_ = int(options["beam_width"])
+        self.context_depth_ = 1
+        return self
 
     def _tables(self, types: tuple[str, ...], context: tuple[str, ...]) -> ProgressTables:
         n = len(self.vocabulary_)
@@ -126,7 +151,8 @@ class PlackettLuceModel(ChoiceModel):
         return float(self.utility_[self.index_.get(obj, len(self.vocabulary_))])
 
     def to_dict(self) -> dict[str, Any]:
-        """Vocabulary, every parameter and the options (JSON-ready)."""
+        """Vocabulary, every parameter and the options applied by the fit (JSON-ready)."""
+        self._check_fitted()
         n = len(self.vocabulary_)
         transition = np.vstack([self.transition_[:n, :n], self.transition_[n + 1, :n]])
         return {
@@ -152,7 +178,5 @@ class PlackettLuceModel(ChoiceModel):
         transition = field_array(cls.kind, data, "transition", (n + 1, n))
         same = field_scalar(cls.kind, data, "same")
         copies = field_scalar(cls.kind, data, "copies")
-        options = data.get("options", {})
-        if not isinstance(options, dict):
-            raise ModelError(f"plackett-luce model: field 'options' must be an object, got {options!r}")
-        return cls(vocabulary, utility, slope, transition, same, copies, options)
+        model = cls._from_file_options(data)
+        return model._set_state(vocabulary, utility, slope, transition, same, copies, model._validated())

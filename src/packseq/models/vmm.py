@@ -111,39 +111,40 @@ class BackoffTables(Tables):
 
 @register
 class VariableOrderMarkovModel(ChoiceModel):
-    """Contexts of up to ``depth`` objects, each estimated against what was available, with backoff."""
+    """Contexts of up to ``depth`` objects, each estimated against what was available, with backoff.
+
+    ``depth``: longest context (0 = the base model alone); ``prior``: strength ``a`` of the Gamma prior on each
+    multiplier; ``l2``: the base model's penalty; ``beam_width``: the decoder's beam.
+    """
 
     kind = "vmm"
 
     def __init__(
         self,
-        vocabulary: Sequence[str],
-        base_utility: np.ndarray,
-        copies: float,
-        multipliers: Sequence[dict[tuple[str, ...], dict[str, float]]],
-        options: dict[str, float] | None = None,
+        *,
+        depth: int = 2,
+        prior: float = DEFAULTS["prior"],
+        l2: float = DEFAULTS["l2"],
+        beam_width: int = 3,
     ) -> None:
-        self.vocabulary_ = list(vocabulary)
-        self.index_ = {o: i for i, o in enumerate(self.vocabulary_)}
-        self.base_utility_ = np.asarray(base_utility, dtype=float)
-        self.copies_ = float(copies)
-        self.multipliers_ = [dict(level) for level in multipliers]
-        """``multipliers_[k - 1][context of the last k objects, most recent first][o]``."""
-        self.options_ = {**DEFAULTS, **(options or {})}
-        self.depth_ = len(self.multipliers_)
-        self.context_depth_ = max(1, self.depth_)
-        self.beam_width_ = int(self.options_["beam_width"])
+        self.depth = depth
+        self.prior = prior
+        self.l2 = l2
+        self.beam_width = beam_width
 
-    @classmethod
-    def fit(cls, sequences: Sequences, **options: Any) -> Self:
+    def _validated(self) -> dict[str, Any]:
+        """The hyperparameters as applied (and recorded in the model file's ``options``)."""
+        return {
+            "depth": self._integer("depth", minimum=0),
+            "prior": self._positive("prior"),
+            "l2": self._positive("l2"),
+            "beam_width": self._integer("beam_width", minimum=1),
+        }
+
+    def fit(self, sequences: Sequences) -> Self:
         """Base by penalised likelihood, then each context order's multipliers; see the module docstring."""
-        opts = {**DEFAULTS, **{k: float(v) for k, v in options.items() if k in DEFAULTS and v is not None}}
-        depth = int(opts["depth"])
-        if depth < 0 or depth != opts["depth"]:
-            raise ModelError(f"vmm model: option 'depth' must be a non-negative integer, got {opts['depth']!r}")
-        for key in ("prior", "l2"):
-            if not opts[key] > 0:
-                raise ModelError(f"vmm model: option {key!r} must be positive, got {opts[key]!r}")
+        opts = self._validated()
+        depth = opts["depth"]
         vocabulary = sorted({o for seq in sequences for o in seq})
         if len(vocabulary) < 2:
             raise ModelError("vmm model: training orders must contain at least two distinct objects")
@@ -178,7 +179,28 @@ class VariableOrderMarkovModel(ChoiceModel):
                     ctx.append(names[last])
                 table.setdefault(tuple(reversed(ctx)), {})[vocabulary[key]] = value
             multipliers.append(table)
-        return cls(vocabulary, utility, copies, multipliers, opts)
+        return self._set_state(vocabulary, utility, copies, multipliers, opts)
+
+    def _set_state(
+        self,
+        vocabulary: Sequence[str],
+        base_utility: np.ndarray,
+        copies: float,
+        multipliers: Sequence[dict[tuple[str, ...], dict[str, float]]],
+        options: dict[str, Any],
+    ) -> Self:
+        self._forget()
+        self.vocabulary_ = list(vocabulary)
+        self.index_ = {o: i for i, o in enumerate(self.vocabulary_)}
+        self.base_utility_ = np.asarray(base_utility, dtype=float)
+        self.copies_ = float(copies)
+        self.multipliers_ = [dict(level) for level in multipliers]
+        """``multipliers_[k - 1][context of the last k objects, most recent first][o]``."""
+        self.options_ = dict(options)
+        self.depth_ = len(self.multipliers_)
+        self.context_depth_ = max(1, self.depth_)
+        self.beam_width_ = int(options["beam_width"])
+        return self
 
     def _tables(self, types: tuple[str, ...], context: tuple[str, ...]) -> BackoffTables:
         n = len(self.vocabulary_)
@@ -227,6 +249,7 @@ class VariableOrderMarkovModel(ChoiceModel):
 
     def to_dict(self) -> dict[str, Any]:
         """Vocabulary, base utilities, copies coefficient, multipliers per order (contexts joined by U+001F)."""
+        self._check_fitted()
         return {
             "kind": self.kind,
             "vocabulary": self.vocabulary_,
@@ -267,7 +290,5 @@ class VariableOrderMarkovModel(ChoiceModel):
                     )
                 table[ctx] = {o: float(v) for o, v in row.items()}
             multipliers.append(table)
-        options = data.get("options", {})
-        if not isinstance(options, dict):
-            raise ModelError(f"vmm model: field 'options' must be an object, got {options!r}")
-        return cls(vocabulary, base, copies, multipliers, options)
+        model = cls._from_file_options(data)
+        return model._set_state(vocabulary, base, copies, multipliers, model._validated())
