@@ -1,6 +1,7 @@
 """``packseq train``: learn a model from demonstrations (chain + every model family), or --sweep the threshold.
 
 packseq train ../shared/boxed/Dataset -o model.json
+packseq train ../shared/boxed/Dataset -o model.json --family-option plackett-luce.l2=3 --family-option vmm.depth=1
 packseq train ../shared/boxed/Dataset --sweep 0.005:0.1:0.005
 """
 
@@ -22,7 +23,15 @@ def train_command(
         DEFAULT_MIN_SUPPORT, "--min-support", help="Support threshold for items and pairs."
     ),
     no_self_loops: bool = typer.Option(False, "--no-self-loops", help="Drop A→A transitions (back-to-back copies)."),
-    attributes: Path | None = typer.Option(None, "--attributes", help="Object attribute file for the families."),
+    attributes: Path | None = typer.Option(
+        None, "--attributes", help="Object attribute file of the attributes family (= attributes.attributes=FILE)."
+    ),
+    family_option: list[str] | None = typer.Option(
+        None,
+        "--family-option",
+        metavar="KIND.OPTION=VALUE",
+        help="A family's hyperparameter, e.g. plackett-luce.l2=3 (repeatable; VALUE is JSON, else text).",
+    ),
     families: str | None = typer.Option(
         None, "--families", metavar="KINDS", help="Families to train, comma-separated (default: all); 'none'."
     ),
@@ -44,6 +53,11 @@ def train_command(
     if not 0.0 <= min_support <= 1.0:
         raise InputError(f"--min-support must be between 0 and 1, got {min_support}")
     thresholds = mining.parse_range(sweep) if sweep is not None else None
+    options = parse_family_options(family_option or [])
+    if attributes is not None:
+        if "attributes" in options.get("attributes", {}):
+            raise InputError("give the attribute file once: --attributes or --family-option attributes.attributes")
+        options.setdefault("attributes", {})["attributes"] = attributes
     with err_console.status(f"reading {source} ..."):
         data = read_sequences(source)
     result: dict[str, Any] = {"source": str(source), "sequences": len(data)}
@@ -56,14 +70,13 @@ def train_command(
         if not as_json:
             console.print(_sweep_table(rows, source, table.n_sequences, marked=min_support))
     if output is not None:
-        options: dict[str, Any] = {}
-        if attributes is not None:
-            options["attributes"] = attributes
         kinds = None
         if families is not None:
             kinds = [] if families.strip().lower() == "none" else [k.strip() for k in families.split(",") if k.strip()]
         with err_console.status(f"training on {len(data)} sequences ..."):
-            model = train_model(data, min_support=min_support, self_loops=not no_self_loops, families=kinds, **options)
+            model = train_model(
+                data, min_support=min_support, self_loops=not no_self_loops, families=kinds, family_options=options
+            )
         save_model(model, output)
         report = model.chain.report()
         result["model"] = str(output)
@@ -77,6 +90,34 @@ def train_command(
             _print_trained(console, model, output, report)
     if as_json:
         print_json(result)
+
+
+def parse_family_options(items: list[str]) -> dict[str, dict[str, Any]]:
+    """``["plackett-luce.l2=3", ...]`` as ``{"plackett-luce": {"l2": 3}}``; a value that is not a JSON scalar is text.
+
+    Kinds and option names are checked by :func:`packseq.training.train_model`, which names what it refuses.
+    """
+    import json
+
+    from packseq.errors import InputError
+
+    out: dict[str, dict[str, Any]] = {}
+    for item in items:
+        target, eq, text = item.partition("=")
+        kind, dot, name = target.strip().rpartition(".")
+        if not eq or not dot or not kind or not name:
+            raise InputError(f"--family-option {item!r}: expected KIND.OPTION=VALUE, e.g. plackett-luce.l2=3")
+        try:
+            value = json.loads(text)
+        except ValueError:
+            value = text
+        if isinstance(value, list | dict):
+            value = text
+        family = out.setdefault(kind, {})
+        if name in family:
+            raise InputError(f"--family-option {item!r}: {kind}.{name} is given twice")
+        family[name] = value
+    return out
 
 
 _SWEEP_COLUMNS = ("support", "items", "trans.", "loops", "no out", "no in", "unreach.", "SCCs", "in SCCs", "SCC trans.")
