@@ -23,10 +23,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy.sparse import csr_matrix
 
 from packseq.catalogue import START
 from packseq.errors import ModelError, UnknownObjectError
+from packseq.markov._sparse import CSR
 from packseq.markov.mining import DEFAULT_MIN_SUPPORT, Encoded, SupportTable, count_support
 
 SMALL_CHAIN = 256
@@ -66,10 +66,10 @@ class MarkovChain:
     def __init__(
         self,
         states: Sequence[str],
-        probabilities: csr_matrix,
+        probabilities: Any,
         *,
-        counts: csr_matrix | None = None,
-        pair_sequences: csr_matrix | None = None,
+        counts: Any = None,
+        pair_sequences: Any = None,
         item_sequences: Mapping[str, int] | None = None,
         n_sequences: int | None = None,
         min_support: float | None = None,
@@ -82,8 +82,7 @@ class MarkovChain:
         self._index = {s: i for i, s in enumerate(self.states)}
         if len(self._index) != len(self.states):
             raise ModelError("chain states must be unique")
-        self._p = probabilities.tocsr()
-        self._p.sort_indices()
+        self._p = CSR.of(probabilities)  # a scipy sparse matrix or a CSR: planning never imports scipy
         self._counts = _aligned(counts, self._p)
         self._pair_sequences = _aligned(pair_sequences, self._p)
         self.item_sequences: dict[str, int] = dict(item_sequences or {})
@@ -122,8 +121,8 @@ class MarkovChain:
         src = new_code[table.pair_src[keep]]
         dst = new_code[table.pair_dst[keep]]
         n = len(states)
-        counts = csr_matrix((table.pair_count[keep], (src, dst)), shape=(n, n), dtype=np.int64)
-        pair_sequences = csr_matrix((table.pair_sequences[keep], (src, dst)), shape=(n, n), dtype=np.int64)
+        counts = CSR.from_coo(table.pair_count[keep], src, dst, (n, n), dtype=np.int64)
+        pair_sequences = CSR.from_coo(table.pair_sequences[keep], src, dst, (n, n), dtype=np.int64)
         return cls(
             states,
             _normalise(counts),
@@ -163,7 +162,7 @@ class MarkovChain:
                 cols.append(index[b])
                 vals.append(float(p))
         n = len(states)
-        return cls(states, csr_matrix((vals, (rows, cols)), shape=(n, n)))
+        return cls(states, CSR.from_coo(vals, rows, cols, (n, n)))
 
     # --- basic queries ------------------------------------------------------------------------------
 
@@ -213,14 +212,14 @@ class MarkovChain:
         i, j = self._check_name(a), self._check_name(b)
         if i is None or j is None:
             return 0.0
-        return float(self._p[i, j])
+        return float(self._p.get(i, j))
 
     def count(self, a: str, b: str) -> int | None:
         """Occurrences of the kept pair ``a → b`` in training (``None`` for chains without counts)."""
         if self._counts is None:
             return None
         i, j = self._check_name(a), self._check_name(b)
-        return 0 if i is None or j is None else int(self._counts[i, j])
+        return 0 if i is None or j is None else int(self._counts.get(i, j))
 
     def support(self, item: str) -> float | None:
         """Training support of an object (``None`` when the chain has no training counts)."""
@@ -244,7 +243,7 @@ class MarkovChain:
     def transitions(self) -> Iterable[tuple[str, str, float, int | None, int | None]]:
         """``(from, to, probability, count, sequences)`` for every kept transition, by source then probability."""
         p = self._p
-        rows = np.repeat(np.arange(len(self.states)), np.diff(p.indptr))
+        rows = p.rows()
         order = np.lexsort((p.indices, -p.data, rows))
         none = [None] * p.nnz
         counts = self._counts.data[order].tolist() if self._counts is not None else none
@@ -259,20 +258,19 @@ class MarkovChain:
         """Guideline check of this chain (:class:`packseq.markov.mining.SweepRow`): reachability and cycles."""
         from packseq.markov.mining import transition_report
 
-        coo = self._p.tocoo()
         return transition_report(
             self.min_support if self.min_support is not None else float("nan"),
             len(self.vocabulary),
             len(self.states) - 1,
-            coo.row.astype(np.int64),
-            coo.col.astype(np.int64),
+            self._p.rows().astype(np.int64),
+            self._p.indices.astype(np.int64),
             len(self.states),
         )
 
     @property
-    def probability_matrix(self) -> csr_matrix:
-        """Sparse ``P[i, j] = P(states[j] | states[i])`` (a copy)."""
-        return self._p.copy()
+    def probability_matrix(self) -> Any:
+        """Sparse ``P[i, j] = P(states[j] | states[i])`` as a ``scipy.sparse.csr_matrix`` (a copy; imports scipy)."""
+        return self._p.to_scipy()
 
     # --- level tables -------------------------------------------------------------------------------
 
@@ -440,25 +438,22 @@ class MarkovChain:
         return chain_from_dict(data, where=where, cls=cls)
 
 
-def _aligned(matrix: csr_matrix | None, pattern: csr_matrix) -> csr_matrix | None:
+def _aligned(matrix: Any, pattern: CSR) -> CSR | None:
     """``matrix`` with exactly ``pattern``'s sparsity (so their ``data`` arrays line up), or ``None``."""
     if matrix is None:
         return None
-    m = matrix.tocsr().copy()
-    m.sort_indices()
-    if m.nnz == pattern.nnz and np.array_equal(m.indptr, pattern.indptr) and np.array_equal(m.indices, pattern.indices):
+    m = CSR.of(matrix).copy()
+    if m.same_pattern(pattern):
         return m
     # pick values at the pattern's positions (entries outside it are dropped: they have no probability)
-    rows = np.repeat(np.arange(pattern.shape[0]), np.diff(pattern.indptr))
-    values = np.asarray(m[rows, pattern.indices]).ravel()
-    return csr_matrix((values, pattern.indices.copy(), pattern.indptr.copy()), shape=pattern.shape)
+    return m.at(pattern)
 
 
-def _normalise(counts: csr_matrix) -> csr_matrix:
-    """Row-normalise a count matrix (rows without transitions stay empty)."""
-    counts = counts.tocsr().astype(np.float64)
-    sums = np.asarray(counts.sum(axis=1)).ravel()
+def _normalise(counts: CSR) -> CSR:
+    """Row-normalise a count matrix (rows without transitions stay empty; zeros are not stored)."""
+    data = counts.data.astype(np.float64)
+    sums = CSR(data, counts.indices, counts.indptr, counts.shape).row_sums()
     scale = np.divide(1.0, sums, out=np.zeros_like(sums), where=sums > 0)
-    out = csr_matrix(counts.multiply(scale[:, None]))
-    out.eliminate_zeros()
-    return out
+    values = data * scale[counts.rows()]
+    keep = values != 0
+    return CSR.from_coo(values[keep], counts.rows()[keep], counts.indices[keep], counts.shape)

@@ -6,10 +6,10 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-from scipy.sparse import csr_matrix
 
 from packseq.catalogue import START
 from packseq.errors import ModelError
+from packseq.markov._sparse import CSR
 from packseq.markov.chain import MarkovChain
 
 __all__ = ["chain_from_dict", "chain_to_dict"]
@@ -119,12 +119,12 @@ def chain_from_dict(data: Any, *, where: str = "chain", cls: type[MarkovChain] =
         seqs.append(None if s is None else _count(s, f"{at}[3]"))
     if len({c is None for c in counts}) > 1:
         raise _fail(f"{where}.transitions", "counts must be given for every transition or for none")
-    prob_m = csr_matrix((probs, (rows, cols)), shape=(n, n))
+    prob_m = CSR.from_coo(probs, rows, cols, (n, n))  # numpy only: loading a model for planning needs no scipy
     count_m = seq_m = None
-    sums = np.asarray(prob_m.sum(axis=1)).ravel()
+    sums = prob_m.row_sums()
     if counts and counts[0] is not None:
-        count_m = csr_matrix((counts, (rows, cols)), shape=(n, n), dtype=np.int64)
-        totals = np.asarray(count_m.sum(axis=1)).ravel()
+        count_m = CSR.from_coo(counts, rows, cols, (n, n), dtype=np.int64)
+        totals = count_m.row_sums()
         for t, (i, c, p) in enumerate(zip(rows, counts, probs, strict=True)):
             expected = c / totals[i] if totals[i] else 0.0
             if abs(expected - p) > 1e-9:
@@ -134,7 +134,7 @@ def chain_from_dict(data: Any, *, where: str = "chain", cls: type[MarkovChain] =
                     "(set every count to null to use hand-edited probabilities)",
                 )
         if all(s is not None for s in seqs):
-            seq_m = csr_matrix((seqs, (rows, cols)), shape=(n, n), dtype=np.int64)
+            seq_m = CSR.from_coo(seqs, rows, cols, (n, n), dtype=np.int64)
     for i in np.flatnonzero(sums > 1 + 1e-6).tolist():
         raise _fail(f"{where}.transitions", f"probabilities out of {states[i]!r} sum to {sums[i]:.9g}, more than 1")
     explicit = None

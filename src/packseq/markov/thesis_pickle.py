@@ -23,10 +23,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy.sparse import csr_matrix
 
 from packseq.catalogue import CATALOGUE, START
 from packseq.errors import ModelError
+from packseq.markov._sparse import CSR
 from packseq.markov.chain import MarkovChain
 
 _SCALAR = ("numpy.core.multiarray", "numpy._core.multiarray")
@@ -166,7 +166,7 @@ def chain_from_tables(tables: list[list[list[tuple[int, float]]]], states: list[
         total = sum(p for _, p in (levels[0] if levels else []))
         if total > 1 + 1e-6:
             raise ModelError(f"state {s} ({states[s]!r}) level 1: probabilities sum to {total:.9g}, more than 1")
-    probs = csr_matrix((vals, (rows, cols)), shape=(n, n))
+    probs = CSR.from_coo(vals, rows, cols, (n, n))
     return MarkovChain(states, probs, explicit_levels=tables)
 
 
