@@ -216,3 +216,11 @@ def test_level_tables_are_lazy_and_bounded_on_a_10000_state_chain():
     partial = fresh.reach(1, targets=np.array([child]))
     assert not partial.exhausted and partial.depth == 1 and partial.level[child] == 1
     assert fresh.levels(names[0]) == chain.levels(names[0])
+
+
+def test_a_chain_without_transitions_fits_and_plans():
+    """Every pair pruned: the tables are empty (the numpy CSR must handle that as scipy did)."""
+    chain = MarkovChain.fit([["a", "b"], ["c", "d"], ["e", "f"]], min_support=0.5)
+    assert chain.n_transitions == 0
+    assert chain.successors("<start>") == {}
+    assert MarkovChain.from_dict(chain.to_dict()).n_transitions == 0

@@ -72,8 +72,8 @@ class CSR:
 
     def row_sums(self) -> np.ndarray:
         """Sum of each row (added in column order, as scipy does; integer matrices give integer sums)."""
-        sums = np.bincount(self.rows(), weights=self.data, minlength=self.shape[0])
-        return sums.astype(self.data.dtype) if self.data.dtype.kind in "iu" else sums
+        sums = np.bincount(self.rows(), weights=self.data, minlength=self.shape[0])  # int64 when empty
+        return sums.astype(self.data.dtype if self.data.dtype.kind in "iu" else np.float64)
 
     def same_pattern(self, other: CSR) -> bool:
         """Whether both store exactly the same positions (so their ``data`` arrays line up)."""
