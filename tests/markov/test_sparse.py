@@ -27,3 +27,10 @@ def test_csr_matches_scipy(seed):
     pattern = CSR.from_coo(np.ones(n * m), np.repeat(np.arange(n), m), np.tile(np.arange(m), n), (n, m))
     assert np.array_equal(mine.at(pattern).data, ref.toarray().ravel())
     assert CSR.from_coo([], [], [], (n, m)).row_sums().dtype == np.float64
+    counts = CSR.from_coo(vals.astype(np.int64), rows, cols, (n, m), dtype=np.int64)
+    assert np.array_equal(counts.row_sums(), np.asarray(ref.sum(axis=1)).ravel().astype(np.int64))
+
+
+def test_integer_row_sums_are_exact():
+    big = 2**62 + 1  # not representable as a float64
+    assert CSR.from_coo([big, 1], [1, 1], [0, 2], (3, 3), dtype=np.int64).row_sums().tolist() == [0, big + 1, 0]

@@ -72,8 +72,13 @@ class CSR:
 
     def row_sums(self) -> np.ndarray:
         """Sum of each row (added in column order, as scipy does; integer matrices give integer sums)."""
-        sums = np.bincount(self.rows(), weights=self.data, minlength=self.shape[0])  # int64 when empty
-        return sums.astype(self.data.dtype if self.data.dtype.kind in "iu" else np.float64)
+        if self.data.dtype.kind in "iu":  # exact (no detour through floats), like scipy's integer sums
+            sums = np.zeros(self.shape[0], dtype=self.data.dtype)
+            filled = np.flatnonzero(np.diff(self.indptr))
+            if filled.size:
+                sums[filled] = np.add.reduceat(self.data, self.indptr[filled])
+            return sums
+        return np.bincount(self.rows(), weights=self.data, minlength=self.shape[0]).astype(np.float64)
 
     def same_pattern(self, other: CSR) -> bool:
         """Whether both store exactly the same positions (so their ``data`` arrays line up)."""
