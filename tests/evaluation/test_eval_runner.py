@@ -159,9 +159,9 @@ class _ReverseAlphabet(OrderModel):
 
     kind = "test-reverse-alphabet"
 
-    @classmethod
-    def fit(cls, sequences: Sequence[Sequence[str]], **options: Any) -> _ReverseAlphabet:
-        return cls()
+    def fit(self, sequences: Sequence[Sequence[str]]) -> _ReverseAlphabet:
+        self.fitted_ = True
+        return self
 
     def next_distribution(self, history: Sequence[str], remaining: Sequence[str]) -> dict[str, float]:
         distinct = sorted(set(remaining), reverse=True)

@@ -40,9 +40,9 @@ class ReverseName(OrderModel):
 
     kind = "reverse-name"
 
-    @classmethod
-    def fit(cls, sequences: Any, **options: Any) -> ReverseName:
-        return cls()
+    def fit(self, sequences: Any) -> ReverseName:
+        self.fitted_ = True
+        return self
 
     def next_distribution(self, history: Sequence[str], remaining: Sequence[str]) -> dict[str, float]:
         distinct = sorted(set(remaining), reverse=True)
