@@ -1,6 +1,7 @@
 """``packseq train``: learn a model from demonstrations (chain + every model family), or --sweep the threshold.
 
 packseq train ../shared/boxed/Dataset -o model.json
+packseq train ../shared/boxed/Dataset -o model.json --family-option plackett-luce.l2=3 --family-option vmm.depth=1
 packseq train ../shared/boxed/Dataset --sweep 0.005:0.1:0.005
 """
 
@@ -43,7 +44,15 @@ def train_command(
         help="thesis = how the author trained the thesis's model: --events raw --min-direction-ratio 2 "
         "--participants 1-69 --min-support 0.032, self-loops kept (docs/planning.md).",
     ),
-    attributes: Path | None = typer.Option(None, "--attributes", help="Object attribute file for the families."),
+    attributes: Path | None = typer.Option(
+        None, "--attributes", help="Object attribute file of the attributes family (= attributes.attributes=FILE)."
+    ),
+    family_option: list[str] | None = typer.Option(
+        None,
+        "--family-option",
+        metavar="KIND.OPTION=VALUE",
+        help="A family's hyperparameter, e.g. plackett-luce.l2=3 (repeatable; VALUE is JSON, else text).",
+    ),
     families: str | None = typer.Option(
         None, "--families", metavar="KINDS", help="Families to train, comma-separated (default: all); 'none'."
     ),
@@ -74,6 +83,11 @@ def train_command(
         raise InputError(f"--min-direction-ratio must be a positive finite number, got {ratio}")
     who = parse_participants(chosen["participants"]) if chosen["participants"] is not None else None
     thresholds = mining.parse_range(sweep) if sweep is not None else None
+    options = parse_family_options(family_option or [])
+    if attributes is not None:
+        if "attributes" in options.get("attributes", {}):
+            raise InputError("give the attribute file once: --attributes or --family-option attributes.attributes")
+        options.setdefault("attributes", {})["attributes"] = attributes
     with err_console.status(f"reading {source} ..."):
         data = read_sequences(source, events=chosen["events"], participants=who)
     selection = {k: v for k, v in chosen.items() if k in ("events", "participants", "preset") and v is not None}
@@ -87,9 +101,6 @@ def train_command(
         if not as_json:
             console.print(_sweep_table(rows, source, table.n_sequences, marked=min_support))
     if output is not None:
-        options: dict[str, Any] = {}
-        if attributes is not None:
-            options["attributes"] = attributes
         kinds = None
         if families is not None:
             kinds = [] if families.strip().lower() == "none" else [k.strip() for k in families.split(",") if k.strip()]
@@ -101,7 +112,7 @@ def train_command(
                 min_direction_ratio=ratio,
                 selection=selection if selection != {"events": "cleaned"} else None,
                 families=kinds,
-                **options,
+                family_options=options,
             )
         if placements:
             from packseq.placement.section import train_placements
@@ -152,6 +163,34 @@ def _preset_options(
     given = {"min_support": min_support, "events": events, "min_direction_ratio": ratio, "participants": participants}
     base.update({k: v for k, v in given.items() if v is not None})
     return base
+
+
+def parse_family_options(items: list[str]) -> dict[str, dict[str, Any]]:
+    """``["plackett-luce.l2=3", ...]`` as ``{"plackett-luce": {"l2": 3}}``; a value that is not a JSON scalar is text.
+
+    Kinds and option names are checked by :func:`packseq.training.train_model`, which names what it refuses.
+    """
+    import json
+
+    from packseq.errors import InputError
+
+    out: dict[str, dict[str, Any]] = {}
+    for item in items:
+        target, eq, text = item.partition("=")
+        kind, dot, name = target.strip().rpartition(".")
+        if not eq or not dot or not kind or not name:
+            raise InputError(f"--family-option {item!r}: expected KIND.OPTION=VALUE, e.g. plackett-luce.l2=3")
+        try:
+            value = json.loads(text)
+        except ValueError:
+            value = text
+        if isinstance(value, list | dict):
+            value = text
+        family = out.setdefault(kind, {})
+        if name in family:
+            raise InputError(f"--family-option {item!r}: {kind}.{name} is given twice")
+        family[name] = value
+    return out
 
 
 _SWEEP_COLUMNS = ("support", "items", "trans.", "loops", "no out", "no in", "unreach.", "SCCs", "in SCCs", "SCC trans.")
