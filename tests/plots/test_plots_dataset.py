@@ -70,22 +70,22 @@ def _sorted_rows(a: np.ndarray) -> np.ndarray:
 
 def _check_durations(display: DurationsDisplay, root: Path) -> None:
     durations, counts = durations_from_files(root)
-    order = np.argsort(display.durations_s_)
-    np.testing.assert_allclose(np.sort(durations), display.durations_s_[order], atol=1e-9)
+    order = np.argsort(display.durations_s)
+    np.testing.assert_allclose(np.sort(durations), display.durations_s[order], atol=1e-9)
     shape, loc, scale = stats.gamma.fit(durations, floc=0)
     assert loc == 0
     # packseq.data.stats rounds its fits to 4 decimals
-    assert display.gamma_shape_ == pytest.approx(shape, abs=1e-4)
-    assert display.gamma_scale_ == pytest.approx(scale, abs=1e-4)
-    assert display.slope_ == pytest.approx(np.polyfit(counts, durations, 1)[0], abs=1e-4)
-    assert display.mean_s_ == pytest.approx(durations.mean())
+    assert display.gamma_shape == pytest.approx(shape, abs=1e-4)
+    assert display.gamma_scale == pytest.approx(scale, abs=1e-4)
+    assert display.slope == pytest.approx(np.polyfit(counts, durations, 1)[0], abs=1e-4)
+    assert display.mean_s == pytest.approx(durations.mean())
 
 
 def test_durations_synthetic(synthetic: Path, tmp_path: Path) -> None:
     display = DurationsDisplay.from_dataset(Dataset.open(synthetic))
     _check_durations(display, synthetic)
     # the factory makes every event last 4 s, so duration = 4 s x events (re-placements included)
-    assert display.slope_ > 0
+    assert display.slope > 0
     assert display.plot() is display and display.figure_ is not None and len(display.axes_) == 2
     assert_png_not_blank(display.save(tmp_path / "d.png", dpi=DPI))
     assert_svg_not_blank(display.save(tmp_path / "d.svg"))
@@ -93,17 +93,17 @@ def test_durations_synthetic(synthetic: Path, tmp_path: Path) -> None:
 
 def test_durations_from_numbers_and_errors() -> None:
     display = DurationsDisplay.from_durations([60.0, 80.0, 100.0, 120.0], [10, 12, 14, 16])
-    assert display.slope_ == pytest.approx(10.0, abs=1e-4)
-    assert display.intercept_ == pytest.approx(-40.0)
+    assert display.slope == pytest.approx(10.0, abs=1e-4)
+    assert display.intercept == pytest.approx(-40.0)
     with pytest.raises(InputError, match="positive"):
         DurationsDisplay.from_durations([0.0, 10.0], [1, 2])
     with pytest.raises(InputError, match="equal-length"):
         DurationsDisplay.from_durations([1.0, 2.0], [1])
     same = DurationsDisplay.from_durations([50.0, 70.0], [5, 5])
-    assert np.isnan(same.slope_)  # nothing to regress on, and no crash when drawn
+    assert np.isnan(same.slope)  # nothing to regress on, and no crash when drawn
     same.plot()
     flat = DurationsDisplay.from_durations([60.0, 60.0, 60.0], [4, 5, 6])
-    assert np.isnan(flat.gamma_shape_) and flat.slope_ == pytest.approx(0.0, abs=1e-9)
+    assert np.isnan(flat.gamma_shape) and flat.slope == pytest.approx(0.0, abs=1e-9)
     flat.plot()
 
 
@@ -138,8 +138,8 @@ def test_durations_on_callers_axes() -> None:
 def test_durations_real(real: Dataset, boxed_root: Path, tmp_path: Path) -> None:
     display = DurationsDisplay.from_dataset(real)
     _check_durations(display, boxed_root)
-    assert len(display.durations_s_) == len(real)
-    assert 3.0 < display.slope_ < 6.0  # the thesis reports about 4 s per object
+    assert len(display.durations_s) == len(real)
+    assert 3.0 < display.slope < 6.0  # the thesis reports about 4 s per object
     assert_png_not_blank(display.save(tmp_path / "d.png", dpi=DPI))
 
 
@@ -147,23 +147,23 @@ def test_durations_real(real: Dataset, boxed_root: Path, tmp_path: Path) -> None
 
 
 def _check_placements(display: PlacementsDisplay, root: Path) -> None:
-    for key in display.objects_:
+    for key in display.objects:
         t = translations_from_files(root, key)
         metres = np.column_stack([t[:, 0] * HALF_WIDTH_M, t[:, 2] * HALF_LENGTH_M])
-        assert display.counts_[key] == len(t)
-        np.testing.assert_allclose(display.means_m_[key], metres.mean(axis=0), atol=1e-12)
+        assert display.counts[key] == len(t)
+        np.testing.assert_allclose(display.means_m[key], metres.mean(axis=0), atol=1e-12)
         if len(t) > 1:
-            np.testing.assert_allclose(display.stds_m_[key], metres.std(axis=0, ddof=1), atol=1e-12)
+            np.testing.assert_allclose(display.stds_m[key], metres.std(axis=0, ddof=1), atol=1e-12)
         else:
-            assert np.isnan(display.stds_m_[key]).all()
-        np.testing.assert_allclose(display.translations_[key].mean(axis=0), t.mean(axis=0), atol=1e-12)
+            assert np.isnan(display.stds_m[key]).all()
+        np.testing.assert_allclose(display.translations[key].mean(axis=0), t.mean(axis=0), atol=1e-12)
 
 
 def test_placements_synthetic_all_objects(synthetic: Path, tmp_path: Path) -> None:
     ds = Dataset.open(synthetic)
     display = PlacementsDisplay.from_dataset(ds)
     present = {o for s in ds for o in s.order}
-    assert set(display.objects_) == present
+    assert set(display.objects) == present
     _check_placements(display, synthetic)
     display.plot()
     assert display.ax_.get_subplotspec().get_gridspec().ncols == 4  # small multiples, four to a row
@@ -179,7 +179,7 @@ def test_placements_objects_resolve_and_order(synthetic: Path) -> None:
     present = list(dict.fromkeys(o for s in ds for o in s.order))[:2][::-1]
     names = ", ".join(p.split(" ", 1)[1].upper() for p in present)
     display = PlacementsDisplay.from_dataset(ds, objects=names)
-    assert display.objects_ == present
+    assert display.objects == present
     with pytest.raises(UnknownObjectError, match="did you mean"):
         PlacementsDisplay.from_dataset(ds, objects="strawbery pie")
     with pytest.raises(InputError, match="names no object"):
@@ -190,7 +190,7 @@ def test_placements_box_is_drawn_to_scale() -> None:
     from matplotlib.patches import Rectangle
 
     display = PlacementsDisplay.from_translations({"012 strawberry": [[1, 0, 1], [-1, 0.5, -1], [0, 0, 0]]}).plot()
-    np.testing.assert_allclose(display.positions_m_["012 strawberry"][0], [HALF_WIDTH_M, HALF_LENGTH_M])
+    np.testing.assert_allclose(display.positions_m["012 strawberry"][0], [HALF_WIDTH_M, HALF_LENGTH_M])
     boxes = [p for p in display.ax_.patches if isinstance(p, Rectangle)]
     assert len(boxes) == 1
     assert boxes[0].get_width() == pytest.approx(0.345987)
@@ -201,7 +201,7 @@ def test_placements_box_is_drawn_to_scale() -> None:
 @pytest.mark.realdata
 def test_placements_real(real: Dataset, boxed_root: Path, tmp_path: Path) -> None:
     display = PlacementsDisplay.from_dataset(real, objects=THREE)
-    assert display.objects_ == ["012 strawberry", "008 pudding box", "021 bleach cleanser"]
+    assert display.objects == ["012 strawberry", "008 pudding box", "021 bleach cleanser"]
     _check_placements(display, boxed_root)
     assert_svg_not_blank(display.save(tmp_path / "p.svg"), min_paths=100)
 
@@ -214,9 +214,9 @@ def test_unity_yaw_sign_and_axis() -> None:
     c, s = np.cos(np.radians(30)), np.sin(np.radians(30))
     yaw = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
     display = OrientationsDisplay.from_rotations({"025 mug": [yaw, np.eye(3)]})
-    np.testing.assert_allclose(display.angles_deg_["025 mug"], [[0, 30, 0], [0, 0, 0]], atol=1e-9)
+    np.testing.assert_allclose(display.angles_deg["025 mug"], [[0, 30, 0], [0, 0, 0]], atol=1e-9)
     tilt = Rotation.from_euler("YXZ", [10, 20, 30], degrees=True).as_matrix()
-    np.testing.assert_allclose(OrientationsDisplay.from_rotations({"x": [tilt]}).angles_deg_["x"], [[20, 10, 30]])
+    np.testing.assert_allclose(OrientationsDisplay.from_rotations({"x": [tilt]}).angles_deg["x"], [[20, 10, 30]])
 
 
 def test_orientations_synthetic(synthetic: Path, tmp_path: Path) -> None:
@@ -225,10 +225,10 @@ def test_orientations_synthetic(synthetic: Path, tmp_path: Path) -> None:
     display = OrientationsDisplay.from_dataset(ds, objects=keys)
     for key in keys:
         expected = Rotation.from_matrix(relative_rotations_from_files(synthetic, key)).as_euler("YXZ", degrees=True)
-        np.testing.assert_allclose(display.angles_deg_[key], expected[:, [1, 0, 2]], atol=1e-6)
-        assert display.counts_[key] == len(expected)
+        np.testing.assert_allclose(display.angles_deg[key], expected[:, [1, 0, 2]], atol=1e-6)
+        assert display.counts[key] == len(expected)
     world = OrientationsDisplay.from_dataset(ds, objects=keys[:1], reference="world")
-    assert not np.allclose(world.angles_deg_[keys[0]], display.angles_deg_[keys[0]])
+    assert not np.allclose(world.angles_deg[keys[0]], display.angles_deg[keys[0]])
     display.plot()
     assert len(display.axes_) == 9 and display.ax_.get_subplotspec().get_geometry()[:2] == (3, 3)
     assert all(ax.name == "polar" for ax in display.axes_)
@@ -239,9 +239,9 @@ def test_orientations_synthetic(synthetic: Path, tmp_path: Path) -> None:
 
 def test_orientation_statistics() -> None:
     same = OrientationsDisplay.from_rotations({"a": [np.eye(3)] * 5})
-    np.testing.assert_allclose(same.resultant_length_["a"], [1, 1, 1])
+    np.testing.assert_allclose(same.resultant_length["a"], [1, 1, 1])
     spread = [Rotation.from_euler("Y", a, degrees=True).as_matrix() for a in (0, 90, 180, 270)]
-    assert OrientationsDisplay.from_rotations({"a": spread}).resultant_length_["a"][1] == pytest.approx(0, abs=1e-9)
+    assert OrientationsDisplay.from_rotations({"a": spread}).resultant_length["a"][1] == pytest.approx(0, abs=1e-9)
 
 
 @pytest.mark.realdata
@@ -249,7 +249,7 @@ def test_orientations_real(real: Dataset, boxed_root: Path, tmp_path: Path) -> N
     display = OrientationsDisplay.from_dataset(real, objects=THREE)
     key = "021 bleach cleanser"
     expected = Rotation.from_matrix(relative_rotations_from_files(boxed_root, key)).as_euler("YXZ", degrees=True)
-    np.testing.assert_allclose(_sorted_rows(display.angles_deg_[key]), _sorted_rows(expected[:, [1, 0, 2]]), atol=1e-6)
+    np.testing.assert_allclose(_sorted_rows(display.angles_deg[key]), _sorted_rows(expected[:, [1, 0, 2]]), atol=1e-6)
     # the bleach cleanser mostly stands as it stood on the table: small tilts about X and Z
-    assert display.resultant_length_[key][0] > 0.8 and display.resultant_length_[key][2] > 0.8
+    assert display.resultant_length[key][0] > 0.8 and display.resultant_length[key][2] > 0.8
     assert_png_not_blank(display.save(tmp_path / "o.png", dpi=DPI))

@@ -35,12 +35,12 @@ def test_sweep_equals_mining(synthetic: Path, tmp_path: Path) -> None:
     display = SweepDisplay.from_sequences(orders, "0.05:0.5:0.05", chosen=0.12)
     grid = sorted([*mining.parse_range("0.05:0.5:0.05"), 0.12])
     rows = mining.sweep(orders, grid)
-    np.testing.assert_allclose(display.thresholds_, grid)
-    assert display.transitions_.tolist() == [r.transitions for r in rows]
-    assert display.covered_.tolist() == [r.objects - r.unreachable for r in rows]
-    assert display.cyclic_transitions_.tolist() == [r.cyclic_transitions for r in rows]
-    assert display.chosen_row_ == rows[grid.index(0.12)].as_dict()
-    assert np.all(np.diff(display.transitions_) <= 0)  # a higher threshold never keeps more
+    np.testing.assert_allclose(display.thresholds, grid)
+    assert display.transitions.tolist() == [r.transitions for r in rows]
+    assert display.covered.tolist() == [r.objects - r.unreachable for r in rows]
+    assert display.cyclic_transitions.tolist() == [r.cyclic_transitions for r in rows]
+    assert display.chosen_row == rows[grid.index(0.12)].as_dict()
+    assert np.all(np.diff(display.transitions) <= 0)  # a higher threshold never keeps more
     display.plot()
     assert len(display.axes_) == 3
     assert any(line.get_xdata()[0] == 0.12 for line in display.axes_[0].lines)  # the chosen mark
@@ -57,9 +57,9 @@ def test_sweep_from_rows_validates() -> None:
 @pytest.mark.realdata
 def test_sweep_real(boxed_root: Path, tmp_path: Path) -> None:
     display = SweepDisplay.from_source(boxed_root)
-    assert display.chosen_ == 0.032 and display.chosen_row_ is not None
-    assert display.chosen_row_["unreachable"] == 0  # the thesis's guideline 1 holds at its threshold
-    assert display.n_sequences_ == len(Dataset.open(boxed_root))
+    assert display.chosen == 0.032 and display.chosen_row is not None
+    assert display.chosen_row["unreachable"] == 0  # the thesis's guideline 1 holds at its threshold
+    assert display.n_sequences == len(Dataset.open(boxed_root))
     assert_svg_not_blank(display.save(tmp_path / "s.svg"))
 
 
@@ -80,26 +80,26 @@ def _toy() -> MarkovChain:
 
 def test_chain_layers_are_bfs_depths() -> None:
     display = ChainDisplay.from_chain(_toy(), title="toy")
-    assert display.layers_ == [["<start>"], ["003 cracker box", "004 sugar box"], ["012 strawberry"]]
-    assert display.unreachable_ == ["101 bread"]
-    assert sorted((a, b) for a, b, _ in display.back_edges_) == [
+    assert display.layers == [["<start>"], ["003 cracker box", "004 sugar box"], ["012 strawberry"]]
+    assert display.unreachable == ["101 bread"]
+    assert sorted((a, b) for a, b, _ in display.back_edges) == [
         ("003 cracker box", "004 sugar box"),
         ("004 sugar box", "003 cracker box"),
     ]
-    assert len(display.edges_) == 8
-    dot = display.dot_source_
+    assert len(display.edges) == 8
+    dot = display.dot_source
     assert "rank=same" in dot and '"Cracker Box' in dot and "0.70" in dot
     assert "↻ 0.25" in dot  # the self-loop is written in its node
     assert display.summary()["transitions"] == 8
     thin = ChainDisplay.from_chain(_toy(), min_probability=0.3)
-    assert all(p > 0.3 for _, _, p in thin.edges_)
+    assert all(p > 0.3 for _, _, p in thin.edges)
 
 
 def test_chain_dot_needs_no_graphviz(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(shutil, "which", lambda name: None)
     display = ChainDisplay.from_chain(_toy())
     path = display.save(tmp_path / "c.dot")
-    assert path.read_text() == display.dot_source_
+    assert path.read_text() == display.dot_source
     with pytest.raises(InputError, match="apt-get install graphviz"):
         display.save(tmp_path / "c.svg")
     with pytest.raises(InputError, match="unknown output extension"):
@@ -117,7 +117,7 @@ def test_default_model_chain(tmp_path: Path) -> None:
     model = load_model(None)
     display = ChainDisplay.from_model(model)
     assert "support threshold" in display.title
-    assert set(display.states_) == set(model.chain.states)
-    for a, b, p in display.edges_:
+    assert set(display.states) == set(model.chain.states)
+    for a, b, p in display.edges:
         assert p == pytest.approx(model.chain.probability(a, b))
-    assert display.save(tmp_path / "c.dot").read_text().count("->") == sum(a != b for a, b, _ in display.edges_)
+    assert display.save(tmp_path / "c.dot").read_text().count("->") == sum(a != b for a, b, _ in display.edges)

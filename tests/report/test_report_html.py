@@ -75,11 +75,11 @@ def test_report_json_is_a_compact_summary(cli_report: tuple[int, dict, str], syn
     assert doc["bytes"] == len(page.encode("utf-8")) == Path(doc["output"]).stat().st_size
     chain = ChainDisplay.from_chain(MarkovChain.fit(Dataset.open(synthetic).orders(), min_support=0.032))
     assert doc["chain"] == {
-        "states": len(chain.states_),
-        "transitions": len(chain.edges_),
-        "layers": len(chain.layers_),
-        "unreachable": len(chain.unreachable_),
-        "back_edges": len(chain.back_edges_),
+        "states": len(chain.states),
+        "transitions": len(chain.edges),
+        "layers": len(chain.layers),
+        "unreachable": len(chain.unreachable),
+        "back_edges": len(chain.back_edges),
     }
     evaluation = doc["evaluation"]
     assert evaluation["folds"] == 3 and evaluation["scenes"] == doc["dataset"]["scenes"]

@@ -91,10 +91,10 @@ def durations_command(
         "durations",
         as_json,
         [
-            ("scenes", str(len(display.durations_s_))),
-            ("mean duration", f"{display.mean_s_:.1f} s (SD {display.std_s_:.1f} s)"),
-            ("gamma fit (loc 0)", f"shape {display.gamma_shape_:.3f}, scale {display.gamma_scale_:.2f} s"),
-            ("least-squares slope", f"{display.slope_:.2f} s per object"),
+            ("scenes", str(len(display.durations_s))),
+            ("mean duration", f"{display.mean_s:.1f} s (SD {display.std_s:.1f} s)"),
+            ("gamma fit (loc 0)", f"shape {display.gamma_shape:.3f}, scale {display.gamma_scale:.2f} s"),
+            ("least-squares slope", f"{display.slope:.2f} s per object"),
         ],
     )
 
@@ -116,10 +116,10 @@ def placements_command(
     display = PlacementsDisplay.from_dataset(_open(dataset, skip_invalid), objects=objects)
     rows = [
         (
-            f"{label(k)} (n={display.counts_[k]})",
-            "mean x {:+.3f} z {:+.3f} m, SD {:.3f} / {:.3f} m".format(*display.means_m_[k], *display.stds_m_[k]),
+            f"{label(k)} (n={display.counts[k]})",
+            "mean x {:+.3f} z {:+.3f} m, SD {:.3f} / {:.3f} m".format(*display.means_m[k], *display.stds_m[k]),
         )
-        for k in display.objects_
+        for k in display.objects
     ]
     _finish(display, output, dpi, "placements", as_json, rows)
 
@@ -144,10 +144,10 @@ def orientations_command(
     display = OrientationsDisplay.from_dataset(_open(dataset, skip_invalid), objects=objects, reference=reference)
     rows = [
         (
-            f"{label(k)} (n={display.counts_[k]})",
-            "concentration X {:.2f}  Y {:.2f}  Z {:.2f}".format(*display.resultant_length_[k]),
+            f"{label(k)} (n={display.counts[k]})",
+            "concentration X {:.2f}  Y {:.2f}  Z {:.2f}".format(*display.resultant_length[k]),
         )
-        for k in display.objects_
+        for k in display.objects
     ]
     _finish(display, output, dpi, "orientations", as_json, rows)
 
@@ -175,9 +175,9 @@ def sweep_command(
         display = SweepDisplay.from_rows(_sweep_rows(source), chosen=chosen)
     else:
         display = SweepDisplay.from_source(source, thresholds, chosen=chosen, self_loops=not no_self_loops)
-    row = display.chosen_row_ or {}
+    row = display.chosen_row or {}
     rows = [
-        ("thresholds", f"{len(display.thresholds_)} from {display.thresholds_[0]:g} to {display.thresholds_[-1]:g}"),
+        ("thresholds", f"{len(display.thresholds)} from {display.thresholds[0]:g} to {display.thresholds[-1]:g}"),
         (f"at {chosen:g}: transitions", str(row.get("transitions", "-"))),
         (f"at {chosen:g}: unreachable objects", str(row.get("unreachable", "-"))),
         (f"at {chosen:g}: transitions on a cycle", str(row.get("cyclic_transitions", "-"))),
@@ -273,8 +273,8 @@ def study_command(
     _check_output(output)
     display = StudyDisplay.from_report(build_report(StudyStore(db)))
     rows = [
-        (c, f"{display.human_pct_[i]:.0f}% human of {display.n_[i]}" if display.n_[i] else "no answers")
-        for i, c in enumerate(display.conditions_)
+        (c, f"{display.human_pct[i]:.0f}% human of {display.n[i]}" if display.n[i] else "no answers")
+        for i, c in enumerate(display.conditions)
     ]
     _finish(display, output, dpi, "study", as_json, rows)
 
@@ -311,11 +311,7 @@ def report_command(
     total = sum(len(s.placements) for s in ds)
     with progress("reading trajectories", total, not as_json) as bar:
         ds = ds.load_trajectories(skip_invalid=skip_invalid, progress=bar)
-    chain_model = None
-    if model is not None:
-        from packseq import modelfile
-
-        chain_model = modelfile.load_model(model)
+    chain_model, model_source = _report_model(ds, model, min_support)
     evaluation = None
     if evaluate:
         evaluation = _evaluate(dataset, folds, methods, skip_invalid, not as_json)
@@ -325,7 +321,7 @@ def report_command(
         html, summary = build_report(
             ds,
             model=chain_model,
-            min_support=min_support,
+            model_source=model_source,
             evaluation=evaluation,
             figure_format=figures,
             dpi=dpi,
@@ -337,6 +333,21 @@ def report_command(
         print_json({"output": str(output), "bytes": len(data), **summary})
         return
     console.print(f"report: wrote {output} ({len(data) / 1e6:.1f} MB, {len(summary['figures'])} figures)")
+
+
+def _report_model(ds: Any, model: str | None, min_support: float) -> tuple[Any, str]:
+    """The model whose chain the report shows: ``--model``'s, else a chain trained on the dataset's orders."""
+    if model is not None:
+        from packseq import modelfile
+
+        return modelfile.load_model(model), "the given model"
+    orders = [o for o in ds.orders() if o]
+    if not orders:
+        return None, ""
+    from packseq.training import train_model
+
+    trained = train_model(orders, min_support=min_support, families=(), source=str(getattr(ds, "root", "dataset")))
+    return trained, f"this dataset, trained at support threshold {min_support:g}"
 
 
 def _evaluate(dataset: Path, folds: int, methods: str | None, skip_invalid: bool, show: bool) -> dict[str, Any]:

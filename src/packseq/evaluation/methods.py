@@ -48,7 +48,6 @@ CHAIN_METHODS = ("greedy", "beam-n", "beam-3")
 BASELINES = ("random", "position", "precedence", *CHAIN_METHODS)
 """Methods in every report (``position`` and ``precedence`` are registered families)."""
 
-METRICS = ("kendall_tau", "footrule", "first_object", "next_top1", "next_top3", "nll")
 
 
 @dataclass

@@ -18,8 +18,9 @@ import numpy as np
 
 from packseq.errors import InputError, ModelError, PackseqError
 from packseq.evaluation.bootstrap import Interval, bootstrap_indices, summarise
-from packseq.evaluation.methods import METRICS, FitContext, fit_method
+from packseq.evaluation.methods import FitContext, fit_method
 from packseq.evaluation.splits import EvalScene, Fold
+from packseq.evaluation.table import METRICS
 
 __all__ = ["Evaluation", "evaluate", "method_rng"]
 

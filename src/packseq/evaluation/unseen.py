@@ -29,10 +29,9 @@ from packseq.evaluation.bootstrap import DEFAULT_RESAMPLES, Interval, bootstrap_
 from packseq.evaluation.methods import FitContext, fit_method
 from packseq.evaluation.runner import method_rng
 from packseq.evaluation.splits import Fold
+from packseq.evaluation.table import UNSEEN_METRICS
 
 __all__ = ["UnseenEvaluation", "evaluate_unseen", "without"]
-
-UNSEEN_METRICS = ("position_mae", "kendall_tau")
 
 Progress = Callable[[str, int], None]
 """``progress(description, advance)``; the total is ``(objects + 1) * folds * methods``."""

@@ -1,9 +1,11 @@
 """Figures of the dataset and the model as scikit-learn-style Display objects (matplotlib imported lazily).
 
-Each ``XDisplay.from_*`` computes the plotted numbers (trailing-underscore attributes); ``.plot(ax=None)``
-draws them and returns the display with ``figure_``, ``axes_`` (a flat list of every panel) and ``ax_`` (the
-first panel) set; ``.save(path)`` writes PNG or SVG by extension. :class:`ChainDisplay` is laid out by Graphviz
-instead (no matplotlib figure or axes). See docs/figures.md.
+scikit-learn's convention: ``XDisplay(...)`` takes the plotted data (plain attribute names), each
+``XDisplay.from_*`` computes it and returns ``cls(...)``; ``.plot(ax=None)`` draws it and returns the display
+with ``figure_``, ``axes_`` (a flat list of every panel) and ``ax_`` (the first panel) set, and on a caller's
+axes adds nothing at the figure level; ``.save(path)`` writes PNG or SVG by extension; a notebook shows
+``_repr_png_``. :class:`ChainDisplay` is laid out by Graphviz (``save``/``render`` call ``dot``; ``plot`` shows
+its picture in an axes). See docs/figures.md.
 """
 
 from __future__ import annotations

@@ -10,16 +10,18 @@ Graphviz; SVG and PNG call the ``dot`` program.
 
 from __future__ import annotations
 
+import io
 import shutil
 import subprocess
 from collections import deque
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from packseq.catalogue import CATALOGUE, START
 from packseq.errors import InputError
 from packseq.plots import style
+from packseq.plots._display import Display, Frame
 
 FORMATS = (".svg", ".png", ".dot")
 _KEYS = frozenset(CATALOGUE.keys)
@@ -27,6 +29,10 @@ LEGEND = (
     "rows: hops from start (breadth-first); numbers: transition probabilities; ↻: same object again; "
     "dashed: back to the same or an earlier row"
 )
+GRAPHVIZ_DPI = 110
+"""Resolution of Graphviz's PNG output unless one is asked for."""
+PLOT_DPI = 100
+"""Resolution of the PNG :meth:`ChainDisplay.plot` shows (figure size = the picture at this many pixels per inch)."""
 INSTALL_HINT = "Graphviz's `dot` program is not installed: apt-get install graphviz (or write a .dot file instead)"
 
 
@@ -62,20 +68,59 @@ def bfs_depths(states: Iterable[str], successors: Any, root: str = START) -> dic
     return depths
 
 
-class ChainDisplay:
-    """The chain's layered graph; the numbers drawn are in ``depths_``, ``layers_``, ``edges_``, ``unreachable_``.
+class ChainDisplay(Display):
+    """The chain's layered graph, laid out by Graphviz. Data: ``states`` (in the chain's order), ``edges``
+    (``(a, b, p)`` drawn), ``depths`` (hops from ``<start>`` of every reachable state), ``title`` and
+    ``probability_format``. Views: ``layers`` (states per depth), ``unreachable``, ``back_edges`` (to the same
+    or a shallower layer) and ``dot_source`` (the Graphviz graph).
 
-    Build with :meth:`from_chain` or :meth:`from_model`, then :meth:`save` to ``.svg``, ``.png`` or ``.dot``.
+    Build with :meth:`from_chain` or :meth:`from_model`; :meth:`save` writes ``.svg``, ``.png`` (Graphviz) or
+    ``.dot``; :meth:`render` gives the bytes. :meth:`plot` shows Graphviz's PNG in a matplotlib axes like every
+    other Display, and a notebook shows the SVG (``_repr_svg_``). Both need the ``dot`` program.
     """
 
-    def __init__(self, *, title: str | None = None, probability_format: str = "{:.2f}") -> None:
+    figsize = (9.0, 7.0)
+
+    def __init__(
+        self,
+        states: Sequence[str],
+        edges: Sequence[tuple[str, str, float]],
+        depths: Mapping[str, int],
+        *,
+        title: str | None = None,
+        probability_format: str = "{:.2f}",
+    ) -> None:
+        self.states = list(states)
+        self.edges = [(a, b, float(p)) for a, b, p in edges]
+        self.depths = dict(depths)
         self.title = title
         self.probability_format = probability_format
+
+    @property
+    def layers(self) -> list[list[str]]:
+        """States per breadth-first depth from ``<start>``, in the chain's state order."""
+        n_layers = max(self.depths.values(), default=-1) + 1
+        return [[s for s in self.states if self.depths.get(s) == k] for k in range(n_layers)]
+
+    @property
+    def unreachable(self) -> list[str]:
+        """States ``<start>`` cannot reach."""
+        return [s for s in self.states if s not in self.depths]
+
+    @property
+    def back_edges(self) -> list[tuple[str, str, float]]:
+        """Edges (not self-loops) to the same or a shallower layer: the cycles guideline 2 wants few of."""
+        d = self.depths
+        return [(a, b, p) for a, b, p in self.edges if a != b and a in d and b in d and d[b] <= d[a]]
+
+    @property
+    def dot_source(self) -> str:
+        """The graph in Graphviz's language."""
+        return self._dot()
 
     @classmethod
     def from_chain(cls, chain: Any, *, title: str | None = None, min_probability: float = 0.0) -> ChainDisplay:
         """Lay out a :class:`packseq.markov.chain.MarkovChain` (anything with ``states`` and ``successors(state)``)."""
-        self = cls(title=title)
         states = list(chain.states)
         if START not in states:
             raise InputError(f"the chain has no {START!r} state; states start with {states[:3]!r}")
@@ -87,19 +132,7 @@ class ChainDisplay:
         succ: dict[str, list[str]] = {}
         for a, b, _ in edges:
             succ.setdefault(a, []).append(b)
-        self.states_ = states
-        self.edges_ = edges
-        self.depths_ = bfs_depths(states, lambda s: succ.get(s, []))
-        n_layers = max(self.depths_.values()) + 1
-        self.layers_ = [[s for s in states if self.depths_.get(s) == k] for k in range(n_layers)]
-        self.unreachable_ = [s for s in states if s not in self.depths_]
-        self.back_edges_ = [
-            (a, b, p)
-            for a, b, p in edges
-            if a != b and a in self.depths_ and b in self.depths_ and self.depths_[b] <= self.depths_[a]
-        ]
-        self.dot_source_ = self._dot()
-        return self
+        return cls(states, edges, bfs_depths(states, lambda s: succ.get(s, [])), title=title)
 
     @classmethod
     def from_model(cls, model: Any, *, title: str | None = None, min_probability: float = 0.0) -> ChainDisplay:
@@ -129,27 +162,28 @@ class ChainDisplay:
             f'  edge [color="{style.OKABE_ITO["blue"]}", fontname=Helvetica, fontsize=10, fontcolor="#222222", '
             "arrowsize=0.6];",
         ]
-        ids = {s: f"s{i}" for i, s in enumerate(self.states_)}
-        loops = {a: p for a, b, p in self.edges_ if a == b}
-        for s in self.states_:
+        ids = {s: f"s{i}" for i, s in enumerate(self.states)}
+        unreachable = self.unreachable
+        loops = {a: p for a, b, p in self.edges if a == b}
+        for s in self.states:
             text = _label(s) + (f"\n↻ {fmt.format(loops[s])}" if s in loops else "")
             attrs = [f"label={_quote(text)}"]
             if s == START:
                 attrs += ["shape=ellipse", f'fillcolor="{style.OKABE_ITO["sky blue"]}"']
-            elif s in self.unreachable_:
+            elif s in unreachable:
                 attrs += ['style="rounded,dotted"', f'color="{style.MUTED}"']
             lines.append(f"  {ids[s]} [{', '.join(attrs)}];  // {s}")
-        for k, layer in enumerate(self.layers_):
+        for k, layer in enumerate(self.layers):
             if layer:
                 lines.append(f"  {{ rank=same; // depth {k}\n    " + "; ".join(ids[s] for s in layer) + "; }")
-        if self.unreachable_:
+        if unreachable:
             lines.append(
                 "  { rank=sink; // unreachable from <start>\n    "
-                + "; ".join(ids[s] for s in self.unreachable_)
+                + "; ".join(ids[s] for s in unreachable)
                 + "; }"
             )
-        back = {(a, b) for a, b, _ in self.back_edges_}
-        for a, b, p in self.edges_:
+        back = {(a, b) for a, b, _ in self.back_edges}
+        for a, b, p in self.edges:
             if a == b:
                 continue  # self-loops are written in the node (one fewer curve per state)
             width = f"penwidth={0.5 + 3.0 * p:.2f}"
@@ -169,38 +203,58 @@ class ChainDisplay:
         lines.append("}")
         return "\n".join(lines) + "\n"
 
-    def render(self, fmt: str) -> bytes:
-        """The graph as ``"dot"`` source, or laid out by Graphviz as ``"svg"``/``"png"``."""
+    def render(self, fmt: str, *, dpi: float | None = None) -> bytes:
+        """The graph as ``"dot"`` source, or laid out by Graphviz as ``"svg"``/``"png"`` (``dpi``: PNG only)."""
         if fmt == "dot":
-            return self.dot_source_.encode()
+            return self.dot_source.encode()
         if fmt not in ("svg", "png"):
             raise InputError(f"unknown chain format {fmt!r}; expected svg, png or dot")
         exe = shutil.which("dot")
         if exe is None:
             raise InputError(INSTALL_HINT)
-        args = [exe, f"-T{fmt}"] + (["-Gdpi=110"] if fmt == "png" else [])
-        proc = subprocess.run(args, input=self.dot_source_.encode(), capture_output=True, timeout=120, check=False)
+        args = [exe, f"-T{fmt}"] + ([f"-Gdpi={dpi or GRAPHVIZ_DPI:g}"] if fmt == "png" else [])
+        proc = subprocess.run(args, input=self.dot_source.encode(), capture_output=True, timeout=120, check=False)
         if proc.returncode != 0:
             message = proc.stderr.decode(errors="replace").strip().splitlines()
             raise InputError(f"Graphviz dot failed (exit {proc.returncode}): {message[-1] if message else ''}")
         return proc.stdout
 
-    def to_bytes(self, fmt: str = "svg") -> bytes:
-        """Same as :meth:`render` (the name the other displays use)."""
-        return self.render(fmt)
+    def to_bytes(self, fmt: str = "svg", *, dpi: float | None = None) -> bytes:
+        """Same as :meth:`render` (the name the other displays use); ``dpi`` is Graphviz's, for PNG."""
+        return self.render(fmt, dpi=dpi)
 
-    def save(self, path: str | Path) -> Path:
+    def save(self, path: str | Path, *, dpi: float | None = None) -> Path:
         """Write ``.dot`` source, or an ``.svg``/``.png`` laid out by Graphviz, into an existing folder."""
         fmt = style.image_format(path, FORMATS)
         style.check_output(path)  # before Graphviz runs
-        return style.write_bytes(path, self.render(fmt))
+        return style.write_bytes(path, self.render(fmt, dpi=dpi))
+
+    def _repr_svg_(self) -> str:
+        """What a notebook shows: Graphviz's SVG (an :class:`InputError` naming the install when dot is missing)."""
+        return self.render("svg").decode("utf-8")
+
+    def _repr_png_(self) -> bytes:
+        """Graphviz's PNG, for front ends that show no SVG."""
+        return self.render("png")
+
+    def _grid(self) -> tuple[tuple[int, int], tuple[float, float]]:
+        from matplotlib.image import imread
+
+        self._image = imread(io.BytesIO(self.render("png", dpi=PLOT_DPI)), format="png")
+        height, width = self._image.shape[:2]
+        return (1, 1), (width / PLOT_DPI, height / PLOT_DPI)
+
+    def _draw(self, axes: Any, frame: Frame) -> None:
+        ax = axes[0, 0]
+        ax.imshow(self.__dict__.pop("_image"), interpolation="antialiased")
+        ax.set_axis_off()  # the title and the legend are part of Graphviz's picture
 
     def summary(self) -> dict[str, Any]:
         """States per layer, edges and what is unreachable, as plain data."""
         return {
-            "states": len(self.states_),
-            "transitions": len(self.edges_),
-            "layers": self.layers_,
-            "unreachable": self.unreachable_,
-            "back_edges": [[a, b, p] for a, b, p in self.back_edges_],
+            "states": len(self.states),
+            "transitions": len(self.edges),
+            "layers": self.layers,
+            "unreachable": self.unreachable,
+            "back_edges": [[a, b, p] for a, b, p in self.back_edges],
         }

@@ -10,7 +10,7 @@ import numpy as np
 
 from packseq.errors import InputError
 from packseq.plots import style
-from packseq.plots._display import Display
+from packseq.plots._display import Display, Frame
 
 
 def fit_gamma(durations_s: Sequence[float]) -> tuple[float, float]:
@@ -25,18 +25,43 @@ def fit_gamma(durations_s: Sequence[float]) -> tuple[float, float]:
 
 
 class DurationsDisplay(Display):
-    """Figure 4.9. Attributes: ``durations_s_``, ``n_objects_``, ``scenes_``, ``gamma_shape_``,
-    ``gamma_scale_`` (s), ``mean_s_``, ``std_s_`` (sample SD), ``slope_`` (s per object), ``intercept_`` (s),
-    ``r_`` (Pearson correlation)."""
+    """Figure 4.9. Data: ``durations_s`` and ``n_objects`` (one per scene), ``scenes`` (names), the gamma fit
+    ``gamma_shape`` and ``gamma_scale`` (s), ``mean_s``, ``std_s`` (sample SD), and the least-squares line
+    ``slope`` (s per object), ``intercept`` (s) and ``r`` (Pearson correlation). A fit left NaN is not drawn."""
 
     panels = (1, 2)
     figsize = (11.0, 4.2)
+
+    def __init__(
+        self,
+        durations_s: Sequence[float],
+        n_objects: Sequence[int],
+        *,
+        scenes: Sequence[str] | None = None,
+        gamma_shape: float = float("nan"),
+        gamma_scale: float = float("nan"),
+        mean_s: float = float("nan"),
+        std_s: float = float("nan"),
+        slope: float = float("nan"),
+        intercept: float = float("nan"),
+        r: float = float("nan"),
+    ) -> None:
+        self.durations_s = np.asarray(durations_s, dtype=float)
+        self.n_objects = np.asarray(n_objects, dtype=int)
+        self.scenes = list(scenes) if scenes is not None else [str(i) for i in range(len(self.durations_s))]
+        self.gamma_shape = gamma_shape
+        self.gamma_scale = gamma_scale
+        self.mean_s = mean_s
+        self.std_s = std_s
+        self.slope = slope
+        self.intercept = intercept
+        self.r = r
 
     @classmethod
     def from_durations(
         cls, durations_s: Sequence[float], n_objects: Sequence[int], *, scenes: Sequence[str] | None = None
     ) -> DurationsDisplay:
-        """From plain numbers: one duration (s) and one object count per scene."""
+        """From plain numbers: one duration (s) and one object count per scene; fits the gamma and the line."""
         from scipy import stats
 
         d = np.asarray(durations_s, dtype=float)
@@ -47,22 +72,26 @@ class DurationsDisplay(Display):
             raise InputError(f"need at least 2 scenes with a positive duration to fit, got {len(d)}")
         if not np.all(np.isfinite(d)) or np.any(d <= 0):
             raise InputError("every duration must be a positive number of seconds")
-        self = cls()
-        self.durations_s_ = d
-        self.n_objects_ = n.astype(int)
-        self.scenes_ = list(scenes) if scenes is not None else [str(i) for i in range(len(d))]
-        self.gamma_shape_, self.gamma_scale_ = fit_gamma(d)
-        self.mean_s_ = float(d.mean())
-        self.std_s_ = float(d.std(ddof=1))
+        shape, scale = fit_gamma(d)
+        slope = intercept = r = float("nan")  # every scene with the same number of objects: no line to fit
         if np.ptp(n) > 0:
             from packseq.data.stats import seconds_per_object
 
             fit = stats.linregress(n, d)  # intercept and r; the slope is the one ``packseq data stats`` prints
-            self.slope_ = float(seconds_per_object(n, d))
-            self.intercept_, self.r_ = float(fit.intercept), float(fit.rvalue)
-        else:  # every scene has the same number of objects: no line to fit
-            self.slope_, self.intercept_, self.r_ = float("nan"), float("nan"), float("nan")
-        return self
+            slope = float(seconds_per_object(n, d))
+            intercept, r = float(fit.intercept), float(fit.rvalue)
+        return cls(
+            d,
+            n.astype(int),
+            scenes=scenes,
+            gamma_shape=shape,
+            gamma_scale=scale,
+            mean_s=float(d.mean()),
+            std_s=float(d.std(ddof=1)),
+            slope=slope,
+            intercept=intercept,
+            r=r,
+        )
 
     @classmethod
     def from_dataset(
@@ -75,54 +104,55 @@ class DurationsDisplay(Display):
             [s.duration_s for s in scenes], [len(s.order) for s in scenes], scenes=[s.name for s in scenes]
         )
 
-    def _draw(self, axes: np.ndarray, fig: Any) -> None:
+    def _draw(self, axes: np.ndarray, frame: Frame) -> None:
         from scipy import stats
 
         ax_hist, ax_line = axes.flat
-        d, n = self.durations_s_, self.n_objects_
+        d, n = self.durations_s, self.n_objects
         edges = np.histogram_bin_edges(d, bins="auto")
         ax_hist.hist(d, bins=edges, color=style.PRIMARY, alpha=0.75, edgecolor="white", label="scenes")
         grid = np.linspace(0, edges[-1] * 1.05, 400)
-        if np.isfinite(self.gamma_shape_):
-            density = stats.gamma.pdf(grid, self.gamma_shape_, scale=self.gamma_scale_)
+        if np.isfinite(self.gamma_shape):
+            density = stats.gamma.pdf(grid, self.gamma_shape, scale=self.gamma_scale)
             ax_hist.plot(
                 grid,
                 density * len(d) * np.diff(edges).mean(),  # scaled to the histogram's counts
                 color=style.ACCENT,
-                label=f"gamma fit (MLE, loc 0): k = {self.gamma_shape_:.2f}, θ = {self.gamma_scale_:.1f} s",
+                label=f"gamma fit (MLE, loc 0): k = {self.gamma_shape:.2f}, θ = {self.gamma_scale:.1f} s",
             )
-        ax_hist.axvline(self.mean_s_, color=style.MUTED, ls="--", lw=1, label=f"mean {_mmss(self.mean_s_)}")
+        if np.isfinite(self.mean_s):
+            ax_hist.axvline(self.mean_s, color=style.MUTED, ls="--", lw=1, label=f"mean {_mmss(self.mean_s)}")
         ax_hist.set_xlim(0, grid[-1])
         ax_hist.set_xlabel("scene duration (s)")
         ax_hist.set_ylabel("scenes")
-        style.settle(fig)
-        style.panel_legend(ax_hist, f"(a) Scene durations, {len(d)} scenes (SD {self.std_s_:.0f} s)")
+        frame.settle()
+        style.panel_legend(ax_hist, f"(a) Scene durations, {len(d)} scenes (SD {self.std_s:.0f} s)")
 
         ax_line.scatter(n, d, s=18, color=style.PRIMARY, alpha=0.55, edgecolor="none", label="scene")
-        if np.isfinite(self.slope_):
+        if np.isfinite(self.slope):
             xs = np.array([n.min() - 0.5, n.max() + 0.5])
             ax_line.plot(
                 xs,
-                self.intercept_ + self.slope_ * xs,
+                self.intercept + self.slope * xs,
                 color=style.ACCENT,
-                label=f"least squares: {self.slope_:+.1f} s per object (r = {self.r_:.2f})",
+                label=f"least squares: {self.slope:+.1f} s per object (r = {self.r:.2f})",
             )
         ax_line.set_xlabel("objects packed (count)")
         ax_line.set_ylabel("scene duration (s)")
         ax_line.xaxis.get_major_locator().set_params(integer=True)
         ax_line.set_ylim(bottom=0)
         style.panel_legend(ax_line, "(b) Duration against objects packed")
-        style.suptitle(fig, "How long packing a box took")
+        frame.title("How long packing a box took")
 
     def summary(self) -> dict[str, Any]:
         """The fitted numbers and the per-scene data."""
         return {
-            "scenes": len(self.durations_s_),
-            "mean_s": self.mean_s_,
-            "std_s": self.std_s_,
-            "gamma": {"shape": self.gamma_shape_, "scale_s": self.gamma_scale_, "loc": 0.0},
-            "regression": {"slope_s_per_object": self.slope_, "intercept_s": self.intercept_, "r": self.r_},
-            "durations_s": dict(zip(self.scenes_, self.durations_s_.tolist(), strict=True)),
+            "scenes": len(self.durations_s),
+            "mean_s": self.mean_s,
+            "std_s": self.std_s,
+            "gamma": {"shape": self.gamma_shape, "scale_s": self.gamma_scale, "loc": 0.0},
+            "regression": {"slope_s_per_object": self.slope, "intercept_s": self.intercept, "r": self.r},
+            "durations_s": dict(zip(self.scenes, self.durations_s.tolist(), strict=True)),
         }
 
 

@@ -21,14 +21,14 @@ Relative to the start pose an object set down upright and turned shows as a clea
 from __future__ import annotations
 
 import warnings
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, ClassVar
 
 import numpy as np
 
 from packseq.errors import InputError
 from packseq.plots import style
-from packseq.plots._display import Display
+from packseq.plots._display import Display, Frame
 from packseq.plots._objects import label, parse_objects, placements_by_object
 
 AXES = ("X", "Y", "Z")
@@ -67,25 +67,48 @@ def _reference(scene: Any, key: str, fallback: dict[str, np.ndarray]) -> np.ndar
 
 
 class OrientationsDisplay(Display):
-    """Figure 4.12. Per object key: ``angles_deg_`` (``(n, 3)``, columns X, Y, Z), ``counts_``,
-    ``circular_mean_deg_`` and ``resultant_length_`` (per axis); ``objects_``, ``reference_``."""
+    """Figure 4.12. Data per object key, in panel order: ``angles_deg`` (``(n, 3)``, columns X, Y, Z),
+    ``circular_mean_deg`` and ``resultant_length`` (per axis); ``reference`` (what the rotations are relative
+    to); ``objects`` lists the keys, ``counts`` the placements per key."""
 
     subplot_kw: ClassVar[dict[str, Any]] = {"projection": "polar"}
 
-    @classmethod
-    def from_rotations(cls, rotations: dict[str, Any], *, reference: str = "given") -> OrientationsDisplay:
-        """From ``{object key: (n, 3, 3) rotation matrices}`` (already relative to whatever reference)."""
-        if not rotations:
+    def __init__(
+        self,
+        angles_deg: Mapping[str, Any],
+        circular_mean_deg: Mapping[str, Any],
+        resultant_length: Mapping[str, Any],
+        *,
+        reference: str = "given",
+    ) -> None:
+        if not angles_deg:
             raise InputError("no placements to plot")
-        self = cls()
-        self.reference_ = reference
-        self.objects_ = list(rotations)
-        self.angles_deg_ = {k: euler_yxz(v) for k, v in rotations.items()}
-        self.counts_ = {k: len(a) for k, a in self.angles_deg_.items()}
-        stats = {k: [circular_stats(a[:, i]) for i in range(3)] for k, a in self.angles_deg_.items()}
-        self.circular_mean_deg_ = {k: np.array([m for m, _ in v]) for k, v in stats.items()}
-        self.resultant_length_ = {k: np.array([r for _, r in v]) for k, v in stats.items()}
-        return self
+        self.angles_deg = {k: np.asarray(v, dtype=float).reshape(-1, 3) for k, v in angles_deg.items()}
+        self.circular_mean_deg = {k: np.asarray(circular_mean_deg[k], dtype=float) for k in self.angles_deg}
+        self.resultant_length = {k: np.asarray(resultant_length[k], dtype=float) for k in self.angles_deg}
+        self.reference = reference
+
+    @property
+    def objects(self) -> list[str]:
+        """Object keys in panel order."""
+        return list(self.angles_deg)
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Placements per object key."""
+        return {k: len(a) for k, a in self.angles_deg.items()}
+
+    @classmethod
+    def from_rotations(cls, rotations: Mapping[str, Any], *, reference: str = "given") -> OrientationsDisplay:
+        """From ``{object key: (n, 3, 3) rotation matrices}`` (already relative to whatever reference)."""
+        angles = {k: euler_yxz(v) for k, v in rotations.items()}
+        stats = {k: [circular_stats(a[:, i]) for i in range(3)] for k, a in angles.items()}
+        return cls(
+            angles,
+            {k: np.array([m for m, _ in v]) for k, v in stats.items()},
+            {k: np.array([r for _, r in v]) for k, v in stats.items()},
+            reference=reference,
+        )
 
     @classmethod
     def from_dataset(
@@ -111,20 +134,20 @@ class OrientationsDisplay(Display):
         return cls.from_rotations(rotations, reference=reference)
 
     def _per_row(self) -> int:
-        return 1 if len(self.objects_) <= 4 else 2
+        return 1 if len(self.objects) <= 4 else 2
 
     def _grid(self) -> tuple[tuple[int, int], tuple[float, float]]:
         per_row = self._per_row()
-        rows = int(np.ceil(len(self.objects_) / per_row))
+        rows = int(np.ceil(len(self.objects) / per_row))
         return (rows, 3 * per_row), (3.0 * 3 * per_row + 0.3, 3.05 * rows + 0.9)
 
-    def _draw(self, axes: np.ndarray, fig: Any) -> None:
+    def _draw(self, axes: np.ndarray, frame: Frame) -> None:
         per_row = self._per_row()
         colours = (style.PRIMARY, style.SECONDARY, style.OKABE_ITO["bluish green"])
         used = set()
-        for i, key in enumerate(self.objects_):
+        for i, key in enumerate(self.objects):
             row, slot = divmod(i, per_row)
-            angles = self.angles_deg_[key]
+            angles = self.angles_deg[key]
             alpha = float(np.clip(12.0 / max(len(angles), 1), 0.12, 0.8))
             for j, axis_name in enumerate(AXES):
                 ax = axes[row, 3 * slot + j]
@@ -147,10 +170,9 @@ class OrientationsDisplay(Display):
         ref = {
             "initial": "relative to the pose on the table at the start",
             "world": "as recorded, world frame",
-        }.get(self.reference_, "")
-        style.suptitle(fig, "Placement orientations: the rotation about each axis, one segment per placement")
-        style.footnote(
-            fig,
+        }.get(self.reference, "")
+        frame.title("Placement orientations: the rotation about each axis, one segment per placement")
+        frame.footnote(
             "Unity Euler angles (intrinsic Y-X-Z, left-handed, Y up), degrees, positive = clockwise seen from the "
             f"axis's positive end{'; ' + ref if ref else ''}",
         )
@@ -159,18 +181,18 @@ class OrientationsDisplay(Display):
         """Per object and axis: count, circular mean (degrees) and mean resultant length."""
         return {
             "convention": "Unity Euler angles, intrinsic Y-X-Z (R = Ry Rx Rz), degrees, left-handed Y-up",
-            "reference": self.reference_,
+            "reference": self.reference,
             "objects": {
                 k: {
-                    "n": self.counts_[k],
+                    "n": self.counts[k],
                     **{
                         a: {
-                            "circular_mean_deg": float(self.circular_mean_deg_[k][i]),
-                            "resultant_length": float(self.resultant_length_[k][i]),
+                            "circular_mean_deg": float(self.circular_mean_deg[k][i]),
+                            "resultant_length": float(self.resultant_length[k][i]),
                         }
                         for i, a in enumerate(AXES)
                     },
                 }
-                for k in self.objects_
+                for k in self.objects
             },
         }

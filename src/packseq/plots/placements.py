@@ -8,14 +8,14 @@ against these translations confirms that mapping (1 cm residual). The height is 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Any
+from collections.abc import Mapping, Sequence
+from typing import Any, ClassVar
 
 import numpy as np
 
 from packseq.errors import InputError
 from packseq.plots import style
-from packseq.plots._display import Display
+from packseq.plots._display import Display, Frame
 from packseq.plots._objects import (
     BOX_LENGTH_M,
     BOX_WIDTH_M,
@@ -38,27 +38,49 @@ def to_metres(translations: np.ndarray) -> np.ndarray:
 
 
 class PlacementsDisplay(Display):
-    """Figure 4.11, one panel per object. Per object key: ``translations_`` (raw, box-normalised, ``(n, 3)``),
-    ``positions_m_`` (``(n, 2)`` x, z in m), ``means_m_`` and ``stds_m_`` (per axis, sample SD with ddof=1, NaN
-    below 2 placements), ``counts_``; ``objects_`` lists the keys in panel order."""
+    """Figure 4.11, one panel per object. Data per object key, in panel order: ``positions_m`` (``(n, 2)`` x, z
+    in m from the box centre), ``means_m`` and ``stds_m`` (per axis, sample SD with ddof=1, NaN below 2
+    placements) and, when known, ``translations`` (raw, box-normalised, ``(n, 3)``); ``objects`` lists the keys,
+    ``counts`` the placements per key."""
 
-    max_cols = 4
+    max_cols: ClassVar[int] = 4
+
+    def __init__(
+        self,
+        positions_m: Mapping[str, Any],
+        means_m: Mapping[str, Any],
+        stds_m: Mapping[str, Any],
+        *,
+        translations: Mapping[str, Any] | None = None,
+    ) -> None:
+        if not positions_m:
+            raise InputError("no placements to plot")
+        self.positions_m = {k: np.asarray(v, dtype=float).reshape(-1, 2) for k, v in positions_m.items()}
+        self.means_m = {k: np.asarray(means_m[k], dtype=float) for k in self.positions_m}
+        self.stds_m = {k: np.asarray(stds_m[k], dtype=float) for k in self.positions_m}
+        self.translations = translations
+
+    @property
+    def objects(self) -> list[str]:
+        """Object keys in panel order."""
+        return list(self.positions_m)
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Placements per object key."""
+        return {k: len(p) for k, p in self.positions_m.items()}
 
     @classmethod
-    def from_translations(cls, translations: dict[str, Any]) -> PlacementsDisplay:
+    def from_translations(cls, translations: Mapping[str, Any]) -> PlacementsDisplay:
         """From ``{object key: (n, 3) box-normalised place translations}``."""
-        if not translations:
-            raise InputError("no placements to plot")
-        self = cls()
-        self.objects_ = list(translations)
-        self.translations_ = {k: np.asarray(v, dtype=float).reshape(-1, 3) for k, v in translations.items()}
-        self.positions_m_ = {k: to_metres(t) for k, t in self.translations_.items()}
-        self.counts_ = {k: len(p) for k, p in self.positions_m_.items()}
-        self.means_m_ = {k: p.mean(axis=0) for k, p in self.positions_m_.items()}
-        self.stds_m_ = {
-            k: p.std(axis=0, ddof=1) if len(p) > 1 else np.full(2, np.nan) for k, p in self.positions_m_.items()
-        }
-        return self
+        raw = {k: np.asarray(v, dtype=float).reshape(-1, 3) for k, v in translations.items()}
+        positions = {k: to_metres(t) for k, t in raw.items()}
+        return cls(
+            positions,
+            {k: p.mean(axis=0) for k, p in positions.items()},
+            {k: p.std(axis=0, ddof=1) if len(p) > 1 else np.full(2, np.nan) for k, p in positions.items()},
+            translations=raw,
+        )
 
     @classmethod
     def from_dataset(cls, dataset: Any, *, objects: str | Sequence[str] | None = None) -> PlacementsDisplay:
@@ -69,18 +91,18 @@ class PlacementsDisplay(Display):
         )
 
     def _grid(self) -> tuple[tuple[int, int], tuple[float, float]]:
-        rows, cols = grid_shape(len(self.objects_), self.max_cols)
+        rows, cols = grid_shape(len(self.objects), self.max_cols)
         return (rows, cols), (3.7 * cols + 0.4, 2.75 * rows + 0.7)
 
     def _limits(self) -> tuple[float, float]:
         """Half-widths of the view (m), shared by every panel so all boxes are drawn at one scale."""
-        everything = np.abs(np.vstack(list(self.positions_m_.values())))
+        everything = np.abs(np.vstack(list(self.positions_m.values())))
         half = np.array([BOX_WIDTH_M / 2, BOX_LENGTH_M / 2])
         seen = np.where(everything <= half * MAX_VIEW, everything, 0).max(axis=0) / half
         x, z = np.maximum(1 + MARGIN, np.minimum(seen + MARGIN / 2, MAX_VIEW)) * half
         return float(x), float(z)
 
-    def _draw(self, axes: np.ndarray, fig: Any) -> None:
+    def _draw(self, axes: np.ndarray, frame: Frame) -> None:
         from matplotlib.lines import Line2D
         from matplotlib.patches import Rectangle
 
@@ -88,8 +110,8 @@ class PlacementsDisplay(Display):
         lim_x, lim_z = self._limits()
         flat = list(axes.flat)
         titles: list[str] = []
-        for ax, key in zip(flat, self.objects_, strict=False):
-            pos, mean, sd = self.positions_m_[key], self.means_m_[key], self.stds_m_[key]
+        for ax, key in zip(flat, self.objects, strict=False):
+            pos, mean, sd = self.positions_m[key], self.means_m[key], self.stds_m[key]
             ax.add_patch(Rectangle((-hx, -hz), 2 * hx, 2 * hz, fill=False, edgecolor=style.MUTED, lw=2, zorder=1))
             ax.scatter(pos[:, 0], pos[:, 1], s=12, color=style.PRIMARY, alpha=0.55, edgecolor="none", zorder=2)
             bars = ax.errorbar(
@@ -112,27 +134,24 @@ class PlacementsDisplay(Display):
             ax.set_ylim(-lim_z, lim_z)
             ax.set_aspect("equal")
             ax.grid(False)
-            titles.append(f"{label(key)} (n = {self.counts_[key]}" + (f", {off} off view)" if off else ")"))
+            titles.append(f"{label(key)} (n = {self.counts[key]}" + (f", {off} off view)" if off else ")"))
             ax.set_xlabel("x, along box width (m)")
             ax.set_ylabel("z, along length (m)")
-        for ax in flat[len(self.objects_) :]:
+        for ax in flat[len(self.objects) :]:
             ax.set_visible(False)
-        if len(flat) > 1:  # every panel has the same limits, so inner tick labels only repeat
-            for ax in flat[: len(self.objects_)]:
+        if frame.own and len(flat) > 1:  # every panel has the same limits, so inner tick labels only repeat
+            for ax in flat[: len(self.objects)]:
                 ax.label_outer()
         handles = [
             Line2D([], [], ls="", marker="o", ms=4, color=style.PRIMARY, alpha=0.7, label="one placement"),
             Line2D([], [], ls="--", marker="o", ms=8, color=style.ACCENT, mec="white", label="mean ± 1 SD per axis"),
             Rectangle((0, 0), 1, 1, fill=False, edgecolor=style.MUTED, lw=2, label="box inner walls (to scale)"),
         ]
-        columns = style.legend_columns(
-            [h.get_label() for h in handles], 0.96 * fig.get_figwidth(), size=style.RC["legend.fontsize"]
-        )
-        fig.legend(handles=handles, loc="outside lower center", ncols=columns)
-        style.settle(fig)
+        frame.legend(handles, fallback=flat[0])
+        frame.settle()
         for ax, title in zip(flat, titles, strict=False):
             style.panel_title(ax, title)
-        style.suptitle(fig, "Where objects were placed in the box, seen from above (centre = 0 m)")
+        frame.title("Where objects were placed in the box, seen from above (centre = 0 m)")
 
     def summary(self) -> dict[str, Any]:
         """Per object: count, mean and SD (m) per axis."""
@@ -140,10 +159,10 @@ class PlacementsDisplay(Display):
             "box_m": {"width_x": BOX_WIDTH_M, "length_z": BOX_LENGTH_M},
             "objects": {
                 k: {
-                    "n": self.counts_[k],
-                    "mean_m": {"x": float(self.means_m_[k][0]), "z": float(self.means_m_[k][1])},
-                    "sd_m": {"x": float(self.stds_m_[k][0]), "z": float(self.stds_m_[k][1])},
+                    "n": self.counts[k],
+                    "mean_m": {"x": float(self.means_m[k][0]), "z": float(self.means_m[k][1])},
+                    "sd_m": {"x": float(self.stds_m[k][0]), "z": float(self.stds_m[k][1])},
                 }
-                for k in self.objects_
+                for k in self.objects
             },
         }

@@ -4,14 +4,14 @@ Wilson interval on each share."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
 from packseq.errors import InputError
 from packseq.plots import style
-from packseq.plots._display import Display
+from packseq.plots._display import Display, Frame
 
 
 def wilson(k: int, n: int) -> tuple[float, float]:
@@ -25,8 +25,41 @@ def wilson(k: int, n: int) -> tuple[float, float]:
 
 
 class StudyDisplay(Display):
-    """Attributes: ``conditions_`` (names, in the report's order), ``human_``, ``computer_``, ``n_`` (counts),
-    ``human_pct_``, ``computer_pct_`` (NaN without answers), ``human_ci_``/``computer_ci_`` (``(k, 2)``, %)."""
+    """Data: ``conditions`` (names, in the report's order), ``human`` and ``computer`` (answer counts),
+    ``human_ci`` and ``computer_ci`` (``(k, 2)`` 95% Wilson intervals, %), ``study_id``. Views: ``n``,
+    ``human_pct`` and ``computer_pct`` (NaN without answers)."""
+
+    def __init__(
+        self,
+        conditions: Sequence[str],
+        human: Sequence[int],
+        computer: Sequence[int],
+        human_ci: Any,
+        computer_ci: Any,
+        *,
+        study_id: str | None = None,
+    ) -> None:
+        self.conditions = list(conditions)
+        self.human = np.asarray(human, dtype=int)
+        self.computer = np.asarray(computer, dtype=int)
+        self.human_ci = np.asarray(human_ci, dtype=float).reshape(-1, 2)
+        self.computer_ci = np.asarray(computer_ci, dtype=float).reshape(-1, 2)
+        self.study_id = study_id
+
+    @property
+    def n(self) -> np.ndarray:
+        """Answers per condition."""
+        return self.human + self.computer
+
+    @property
+    def human_pct(self) -> np.ndarray:
+        """Share judged human-generated, % (NaN without answers)."""
+        return _percent(self.human, self.n)
+
+    @property
+    def computer_pct(self) -> np.ndarray:
+        """Share judged computer-generated, % (NaN without answers)."""
+        return _percent(self.computer, self.n)
 
     @classmethod
     def from_report(cls, report: Mapping[str, Any]) -> StudyDisplay:
@@ -37,33 +70,32 @@ class StudyDisplay(Display):
         conditions = report.get("conditions") if isinstance(report, Mapping) else None
         if not isinstance(conditions, Mapping) or not conditions:
             raise InputError("the study report has no conditions; expected {'conditions': {NAME: {'human', ...}}}")
-        self = cls()
-        self.study_id_ = report.get("study_id")
-        self.conditions_ = list(conditions)
-        self.human_ = np.array([int(c.get("human", 0)) for c in conditions.values()])
-        self.computer_ = np.array([int(c.get("computer", 0)) for c in conditions.values()])
-        self.n_ = self.human_ + self.computer_
-        with np.errstate(invalid="ignore", divide="ignore"):
-            self.human_pct_ = np.where(self.n_ > 0, 100.0 * self.human_ / self.n_, np.nan)
-            self.computer_pct_ = np.where(self.n_ > 0, 100.0 * self.computer_ / self.n_, np.nan)
-        self.human_ci_ = np.array([wilson(int(k), int(n)) for k, n in zip(self.human_, self.n_, strict=True)])
-        self.computer_ci_ = np.array([wilson(int(k), int(n)) for k, n in zip(self.computer_, self.n_, strict=True)])
-        return self
+        human = [int(c.get("human", 0)) for c in conditions.values()]
+        computer = [int(c.get("computer", 0)) for c in conditions.values()]
+        n = [h + c for h, c in zip(human, computer, strict=True)]
+        return cls(
+            list(conditions),
+            human,
+            computer,
+            [wilson(k, t) for k, t in zip(human, n, strict=True)],
+            [wilson(k, t) for k, t in zip(computer, n, strict=True)],
+            study_id=report.get("study_id"),
+        )
 
     def _grid(self) -> tuple[tuple[int, int], tuple[float, float]]:
-        return (1, 1), (max(5.0, 1.5 * len(self.conditions_) + 2.0), 4.6)
+        return (1, 1), (max(5.0, 1.5 * len(self.conditions) + 2.0), 4.6)
 
-    def _draw(self, axes: np.ndarray, fig: Any) -> None:
+    def _draw(self, axes: np.ndarray, frame: Frame) -> None:
         ax = axes[0, 0]
-        x = np.arange(len(self.conditions_))
+        x = np.arange(len(self.conditions))
         width = 0.38
         groups = (
-            ("judged human-generated", self.human_pct_, self.human_ci_, self.human_, style.PRIMARY, -width / 2),
+            ("judged human-generated", self.human_pct, self.human_ci, self.human, style.PRIMARY, -width / 2),
             (
                 "judged computer-generated",
-                self.computer_pct_,
-                self.computer_ci_,
-                self.computer_,
+                self.computer_pct,
+                self.computer_ci,
+                self.computer,
                 style.SECONDARY,
                 width / 2,
             ),
@@ -89,14 +121,14 @@ class StudyDisplay(Display):
             del bars
         ax.set_xticks(
             x,
-            [f"{c}\n(n = {n})" if n else f"{c}\n(no answers)" for c, n in zip(self.conditions_, self.n_, strict=True)],
+            [f"{c}\n(n = {n})" if n else f"{c}\n(no answers)" for c, n in zip(self.conditions, self.n, strict=True)],
         )
         ax.set_ylim(0, 118)
         ax.set_yticks(np.arange(0, 101, 20))
         ax.set_ylabel("share of answers (%)")
         ax.set_xlabel("sequence shown (condition)")
-        where = f" ({self.study_id_})" if self.study_id_ else ""
-        style.settle(fig)
+        where = f" ({self.study_id})" if self.study_id else ""
+        frame.settle()
         style.panel_legend(
             ax,
             f"How participants judged each kind of sequence{where}\n"
@@ -106,15 +138,20 @@ class StudyDisplay(Display):
     def summary(self) -> dict[str, Any]:
         """Per condition: counts, percentages and intervals."""
         return {
-            "study_id": self.study_id_,
+            "study_id": self.study_id,
             "conditions": {
                 c: {
-                    "human": int(self.human_[i]),
-                    "computer": int(self.computer_[i]),
-                    "n": int(self.n_[i]),
-                    "human_pct": None if np.isnan(self.human_pct_[i]) else float(self.human_pct_[i]),
-                    "human_ci95_pct": None if np.isnan(self.human_ci_[i, 0]) else self.human_ci_[i].tolist(),
+                    "human": int(self.human[i]),
+                    "computer": int(self.computer[i]),
+                    "n": int(self.n[i]),
+                    "human_pct": None if np.isnan(self.human_pct[i]) else float(self.human_pct[i]),
+                    "human_ci95_pct": None if np.isnan(self.human_ci[i, 0]) else self.human_ci[i].tolist(),
                 }
-                for i, c in enumerate(self.conditions_)
+                for i, c in enumerate(self.conditions)
             },
         }
+
+
+def _percent(k: np.ndarray, n: np.ndarray) -> np.ndarray:
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(n > 0, 100.0 * k / n, np.nan)

@@ -13,12 +13,13 @@ from typing import Any
 import numpy as np
 
 from packseq.errors import InputError
+from packseq.markov.mining import DEFAULT_MIN_SUPPORT
 from packseq.plots import style
-from packseq.plots._display import Display
+from packseq.plots._display import Display, Frame
 
 DEFAULT_RANGE = "0.005:0.1:0.005"
-DEFAULT_THRESHOLD = 0.032
-"""The thesis's choice (§4.3.1)."""
+DEFAULT_THRESHOLD = DEFAULT_MIN_SUPPORT
+"""The threshold marked unless told otherwise: the thesis's choice (§4.3.1), the training default."""
 
 COLUMNS = (
     "min_support",
@@ -35,17 +36,69 @@ COLUMNS = (
 )
 
 
+def _column(name: str) -> property:
+    def get(self: SweepDisplay) -> np.ndarray:
+        return np.array([r[name] for r in self.rows], dtype=int)
+
+    return property(get, doc=f"The sweep's ``{name}`` column, one value per threshold.")
+
+
 class SweepDisplay(Display):
-    """Figure 4.13 as curves. Attributes: ``thresholds_`` and one array per sweep column (``transitions_``,
-    ``objects_``, ``unreachable_``, ``no_outgoing_``, ``cyclic_transitions_``, ``cyclic_components_``, ...);
-    ``covered_`` = objects reachable from ``<start>``; ``chosen_`` and ``chosen_row_``."""
+    """Figure 4.13 as curves. Data: ``rows`` (the sweep table, one dict per threshold in increasing order, with
+    the fields of :class:`packseq.markov.mining.SweepRow`), ``chosen`` (the threshold marked, or ``None``),
+    ``source`` and ``n_sequences`` (named in the title when known). Views of the rows: ``thresholds``, one array
+    per column (``transitions``, ``objects``, ``unreachable``, ``no_outgoing``, ``cyclic_transitions``,
+    ``cyclic_components``, ...), ``covered`` (objects reachable from ``<start>``) and ``chosen_row``."""
 
     panels = (3, 1)
     figsize = (7.4, 8.2)
 
+    def __init__(
+        self,
+        rows: Sequence[Mapping[str, Any]],
+        *,
+        chosen: float | None = DEFAULT_THRESHOLD,
+        source: str | None = None,
+        n_sequences: int | None = None,
+    ) -> None:
+        self.rows = [dict(r) for r in rows]
+        self.chosen = chosen
+        self.source = source
+        self.n_sequences = n_sequences
+
+    objects = _column("objects")
+    items_kept = _column("items_kept")
+    transitions = _column("transitions")
+    self_loops = _column("self_loops")
+    no_outgoing = _column("no_outgoing")
+    no_incoming = _column("no_incoming")
+    unreachable = _column("unreachable")
+    cyclic_components = _column("cyclic_components")
+    cyclic_states = _column("cyclic_states")
+    cyclic_transitions = _column("cyclic_transitions")
+
+    @property
+    def thresholds(self) -> np.ndarray:
+        """The minimum support of each row."""
+        return np.array([r["min_support"] for r in self.rows], dtype=float)
+
+    @property
+    def covered(self) -> np.ndarray:
+        """Objects reachable from ``<start>`` at each threshold."""
+        return self.objects - self.unreachable
+
+    @property
+    def chosen_row(self) -> dict[str, Any] | None:
+        """The row of the chosen threshold, or ``None`` when it was not swept."""
+        if self.chosen is None or not self.rows:
+            return None
+        thresholds = self.thresholds
+        near = int(np.argmin(np.abs(thresholds - self.chosen)))
+        return self.rows[near] if np.isclose(thresholds[near], self.chosen) else None
+
     @classmethod
     def from_rows(cls, rows: Iterable[Any], *, chosen: float | None = DEFAULT_THRESHOLD) -> SweepDisplay:
-        """From sweep rows (:class:`packseq.markov.mining.SweepRow` or dicts with its fields)."""
+        """From sweep rows (:class:`packseq.markov.mining.SweepRow` or dicts with its fields), in any order."""
         table = [r.as_dict() if hasattr(r, "as_dict") else dict(r) for r in rows]
         if not table:
             raise InputError("the sweep has no threshold")
@@ -53,19 +106,7 @@ class SweepDisplay(Display):
         if missing:
             raise InputError(f"sweep rows lack {', '.join(missing)}; expected the fields of packseq train --sweep")
         table.sort(key=lambda r: r["min_support"])
-        self = cls()
-        self.rows_ = table
-        self.thresholds_ = np.array([r["min_support"] for r in table], dtype=float)
-        for column in COLUMNS[1:]:
-            setattr(self, f"{column}_", np.array([r[column] for r in table], dtype=int))
-        self.covered_ = self.objects_ - self.unreachable_
-        self.chosen_ = chosen
-        self.chosen_row_ = None
-        if chosen is not None:
-            near = int(np.argmin(np.abs(self.thresholds_ - chosen)))
-            if np.isclose(self.thresholds_[near], chosen):
-                self.chosen_row_ = table[near]
-        return self
+        return cls(table, chosen=chosen)
 
     @classmethod
     def from_sequences(
@@ -97,24 +138,22 @@ class SweepDisplay(Display):
         from packseq.sequences import read_sequences
 
         src = read_sequences(source)
-        self = cls.from_sequences(src.sequences, thresholds, chosen=chosen, self_loops=self_loops)
-        self.source_ = src.name
-        self.n_sequences_ = len(src)
-        return self
+        swept = cls.from_sequences(src.sequences, thresholds, chosen=chosen, self_loops=self_loops)
+        return cls(swept.rows, chosen=chosen, source=src.name, n_sequences=len(src))
 
-    def _draw(self, axes: np.ndarray, fig: Any) -> None:
+    def _draw(self, axes: np.ndarray, frame: Frame) -> None:
         ax_t, ax_o, ax_c = axes[:, 0]
-        x = self.thresholds_
-        ax_t.plot(x, self.transitions_, marker="o", ms=3, color=style.PRIMARY, label="transitions kept")
-        ax_t.plot(x, self.self_loops_, marker="o", ms=3, color=style.SECONDARY, ls="--", label="of them self-loops")
+        x = self.thresholds
+        ax_t.plot(x, self.transitions, marker="o", ms=3, color=style.PRIMARY, label="transitions kept")
+        ax_t.plot(x, self.self_loops, marker="o", ms=3, color=style.SECONDARY, ls="--", label="of them self-loops")
         ax_t.set_ylabel("transitions (count)")
 
-        total = int(self.objects_.max())
+        total = int(self.objects.max())
         ax_o.axhline(total, color=style.MUTED, lw=1, ls=":", label=f"objects in the data ({total})")
-        ax_o.plot(x, self.covered_, marker="o", ms=3, color=style.PRIMARY, label="reachable from <start>")
+        ax_o.plot(x, self.covered, marker="o", ms=3, color=style.PRIMARY, label="reachable from <start>")
         ax_o.plot(
             x,
-            self.objects_ - self.no_outgoing_,
+            self.objects - self.no_outgoing,
             marker="o",
             ms=3,
             color=style.OKABE_ITO["bluish green"],
@@ -124,13 +163,13 @@ class SweepDisplay(Display):
         ax_o.set_ylabel("objects (count)")
         ax_o.set_ylim(bottom=0)
 
-        ax_c.plot(x, self.cyclic_transitions_, marker="o", ms=3, color=style.PRIMARY, label="transitions on a cycle")
+        ax_c.plot(x, self.cyclic_transitions, marker="o", ms=3, color=style.PRIMARY, label="transitions on a cycle")
         ax_c.set_ylabel("transitions on a cycle (count)", color=style.PRIMARY)
         ax_c.set_xlabel("minimum support threshold (fraction of sequences)")
         twin = ax_c.twinx()
         twin.plot(
             x,
-            self.cyclic_components_,
+            self.cyclic_components,
             marker="s",
             ms=3,
             color=style.SECONDARY,
@@ -138,19 +177,19 @@ class SweepDisplay(Display):
             label="separate cycles (right axis)",
         )
         twin.set_ylabel("separate cycles (count)", color=style.SECONDARY)
-        twin.set_ylim(0, max(int(self.cyclic_components_.max()), 1) * 1.15 + 0.5)
+        twin.set_ylim(0, max(int(self.cyclic_components.max()), 1) * 1.15 + 0.5)
         twin.yaxis.get_major_locator().set_params(integer=True)
         twin.grid(False)
         twin.spines["right"].set_visible(True)
 
         for ax in (ax_t, ax_o, ax_c):
-            if self.chosen_ is not None:
-                ax.axvline(self.chosen_, color=style.ACCENT, lw=1.5, label=f"chosen threshold {self.chosen_:g}")
+            if self.chosen is not None:
+                ax.axvline(self.chosen, color=style.ACCENT, lw=1.5, label=f"chosen threshold {self.chosen:g}")
             ax.set_xlim(0, x.max() * 1.03)
             ax.set_ylim(bottom=0)
         ax_o.set_ylim(0, total * 1.12)
         # legends above each panel, under its title: the threshold line and the curves stay clear of them
-        style.settle(fig)
+        frame.settle()
         style.panel_legend(ax_t, "(a) Transitions kept in the chain")
         style.panel_legend(ax_o, "(b) Objects covered (guideline 1: all of them)")
         handles, labels = ax_c.get_legend_handles_labels()
@@ -163,12 +202,12 @@ class SweepDisplay(Display):
         )
         for ax in (ax_t, ax_o):
             ax.tick_params(labelbottom=False)
-        where = f", {self.n_sequences_} sequences from {self.source_}" if getattr(self, "source_", None) else ""
-        style.suptitle(fig, f"Effect of the support threshold on the chain{where}")
+        where = f", {self.n_sequences} sequences from {self.source}" if self.source else ""
+        frame.title(f"Effect of the support threshold on the chain{where}")
 
     def summary(self) -> dict[str, Any]:
         """The sweep table and the chosen threshold's row."""
-        return {"chosen": self.chosen_, "chosen_row": self.chosen_row_, "rows": self.rows_}
+        return {"chosen": self.chosen, "chosen_row": self.chosen_row, "rows": self.rows}
 
 
 def rows_from_mapping(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:

@@ -7,32 +7,20 @@ from typing import Any
 
 from packseq.evaluation.bootstrap import Interval
 from packseq.evaluation.runner import Evaluation
+from packseq.evaluation.table import METRIC_LABELS, UNSEEN_LABELS, format_cell
 from packseq.evaluation.unseen import UnseenEvaluation
 
 __all__ = ["COLUMNS", "cell", "evaluation_markdown", "evaluation_rows", "unseen_markdown", "unseen_rows"]
 
-COLUMNS = {
-    "kendall_tau": "Kendall τ-b",
-    "footrule": "footrule sim.",
-    "first_object": "first object",
-    "next_top1": "next top-1",
-    "next_top3": "next top-3",
-    "nll": "NLL/step (nats)",
-}
-UNSEEN_COLUMNS = {
-    "position_mae": "position MAE (unseen)",
-    "seen_position_mae": "position MAE (seen)",
-    "kendall_tau": "Kendall τ-b (unseen)",
-}
+COLUMNS = METRIC_LABELS
+"""The evaluation table's columns: :data:`packseq.evaluation.table.METRIC_LABELS` (one definition)."""
+UNSEEN_COLUMNS = UNSEEN_LABELS
+"""The ``--unseen`` overall table's columns: :data:`packseq.evaluation.table.UNSEEN_LABELS`."""
 
 
 def cell(iv: Interval | None) -> str:
     """``0.512 [0.471, 0.553]``, or ``n/a`` for a figure the method does not define."""
-    if iv is None or iv.mean is None:
-        return "n/a"
-    if iv.lo is None or iv.hi is None:
-        return f"{iv.mean:.3f}"
-    return f"{iv.mean:.3f} [{iv.lo:.3f}, {iv.hi:.3f}]"
+    return "n/a" if iv is None else format_cell(iv.mean, iv.lo, iv.hi)
 
 
 def evaluation_rows(result: Evaluation) -> list[list[str]]:
@@ -114,7 +102,7 @@ def unseen_markdown(result: UnseenEvaluation, *, dataset: str = "") -> str:
 
 
 def _mean(iv: Interval) -> str:
-    return "n/a" if iv.mean is None else f"{iv.mean:.3f}"
+    return format_cell(iv.mean)
 
 
 def _timings(seconds: dict[str, float]) -> str:

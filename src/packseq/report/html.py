@@ -2,8 +2,9 @@
 when given, the evaluation table. Nothing is fetched when the page is opened: figures are embedded as
 base64 PNG or inline SVG, the style sheet is inline, and there is no script.
 
-The CLI gathers what plots may not import (the evaluation result comes in as its JSON), so this module
-depends only on the data, the mining and the chain.
+It trains nothing and runs no evaluation: the caller (``packseq report``) hands in the model whose chain to
+show and the evaluation's JSON. The table's columns are :mod:`packseq.evaluation.table`'s, as in the markdown
+report and ``packseq evaluate``.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from packseq import __version__
+from packseq.evaluation.table import METRIC_LABELS, METRICS, format_cell
 from packseq.plots._objects import THESIS_OBJECTS, label
 from packseq.plots.style import OKABE_ITO
 
@@ -41,16 +43,6 @@ details pre {{ max-height: 30em; overflow: auto; background: #f7f7f7; padding: 0
 .scroll {{ overflow-x: auto; }}
 .chain svg {{ max-width: none; }}
 """
-
-METRIC_NAMES = {
-    "kendall_tau": "Kendall τ-b",
-    "footrule": "footrule similarity",
-    "first_object": "first object",
-    "next_top1": "next top-1",
-    "next_top3": "next top-3",
-    "nll": "NLL per step (nats)",
-}
-
 
 def _esc(value: Any) -> str:
     return html.escape(str(value), quote=True)
@@ -122,12 +114,12 @@ def object_rows(dataset: Any, placements: Any) -> list[list[str]]:
             rank.setdefault(o, []).append(i / (n - 1) if n > 1 else 0.0)
         present.update(set(s.order))
     rows = []
-    for key in placements.objects_:
-        mx, mz = placements.means_m_[key]
+    for key in placements.objects:
+        mx, mz = placements.means_m[key]
         rows.append(
             [
                 label(key),
-                str(placements.counts_[key]),
+                str(placements.counts[key]),
                 f"{100 * present[key] / max(len(scenes), 1):.0f}%",
                 f"{np.mean(rank.get(key, [np.nan])):.2f}",
                 f"{mx:+.3f}",
@@ -139,22 +131,18 @@ def object_rows(dataset: Any, placements: Any) -> list[list[str]]:
 
 def _evaluation_html(evaluation: Mapping[str, Any]) -> str:
     methods = evaluation.get("methods", {})
-    metrics: list[str] = []
-    for figures in methods.values():
-        for m in figures:
-            if m not in metrics:
-                metrics.append(m)
+    given = list(dict.fromkeys(m for figures in methods.values() for m in figures))
+    metrics = [m for m in METRICS if m in given] + [m for m in given if m not in METRICS]
 
     def cell(v: Any) -> str:
-        if not isinstance(v, Mapping) or v.get("mean") is None:
-            return "n/a"
+        if not isinstance(v, Mapping):
+            return format_cell(None)
         ci = v.get("ci95")
-        if isinstance(ci, Sequence) and len(ci) == 2 and None not in ci:
-            return f"{v['mean']:.3f} [{ci[0]:.3f}, {ci[1]:.3f}]"
-        return f"{v['mean']:.3f}"
+        lo, hi = ci if isinstance(ci, Sequence) and len(ci) == 2 else (None, None)
+        return format_cell(v.get("mean"), lo, hi)
 
     rows = [[name, *(cell(figures.get(m)) for m in metrics)] for name, figures in methods.items()]
-    table = _table(["method", *(METRIC_NAMES.get(m, m) for m in metrics)], rows)
+    table = _table(["method", *(METRIC_LABELS.get(m, m) for m in metrics)], rows)
     note = (
         f"<p>{_esc(evaluation.get('scenes', '?'))} test scenes, {_esc(evaluation.get('folds', '?'))}-fold "
         "cross-validation grouped by participant session; each cell is the mean over scenes with its 95% "
@@ -197,7 +185,7 @@ def build_report(
     dataset: Any,
     *,
     model: Any = None,
-    min_support: float = 0.032,
+    model_source: str = "the given model",
     evaluation: Mapping[str, Any] | None = None,
     figure_format: str = "png",
     title: str = "packseq report",
@@ -205,19 +193,19 @@ def build_report(
 ) -> tuple[str, dict[str, Any]]:
     """The HTML page and a compact summary of what went in it.
 
-    ``model`` (a :class:`packseq.model.Model`) supplies the chain; without it a chain is trained on the
-    dataset's orders at ``min_support``. ``evaluation`` is the JSON of :meth:`packseq.evaluation.Evaluation.to_json`.
+    ``model`` (a :class:`packseq.model.Model`) supplies the chain and the threshold the sweep marks; without it
+    the page has no chain section. ``model_source`` says in the chain's caption where it comes from.
+    ``evaluation`` is the JSON of :meth:`packseq.evaluation.Evaluation.to_json`.
     The summary: ``figures`` (section names), ``dataset`` (:func:`dataset_statistics`), ``chain`` (counts of
     states, transitions, layers, unreachable states and edges back up; ``None`` without orders) and
     ``evaluation`` (the numbers given, or ``None``). The chain's edges are in the page, not in the summary.
     """
     from packseq.errors import PackseqError
-    from packseq.markov.chain import MarkovChain
     from packseq.plots.chain import ChainDisplay, dot_available
     from packseq.plots.durations import DurationsDisplay
     from packseq.plots.orientations import OrientationsDisplay
     from packseq.plots.placements import PlacementsDisplay
-    from packseq.plots.sweep import SweepDisplay
+    from packseq.plots.sweep import DEFAULT_THRESHOLD, SweepDisplay
 
     stats = dataset_statistics(dataset)
     root = stats["root"] or "DATASET"
@@ -242,10 +230,10 @@ def build_report(
         )
 
     all_placements = PlacementsDisplay.from_dataset(dataset)
-    present = set(all_placements.objects_)
+    present = set(all_placements.objects)
     chosen = [k for k in THESIS_OBJECTS if k in present]
     if len(chosen) < len(THESIS_OBJECTS):
-        chosen = sorted(present, key=lambda k: -all_placements.counts_[k])[:3]
+        chosen = sorted(present, key=lambda k: -all_placements.counts[k])[:3]
     names = ",".join(label(k).lower() for k in chosen)
     three = PlacementsDisplay.from_dataset(dataset, objects=chosen)
     figures.append("placements")
@@ -287,7 +275,8 @@ def build_report(
 
     orders = [o for o in dataset.orders() if o]
     if orders:
-        sweep = SweepDisplay.from_sequences(orders, chosen=min_support if model is None else _threshold(model))
+        marked = DEFAULT_THRESHOLD if model is None else _threshold(model)
+        sweep = SweepDisplay.from_sequences(orders, chosen=marked)
         figures.append("sweep")
         sections.append(
             _figure(
@@ -302,17 +291,7 @@ def build_report(
         )
 
     chain_summary: dict[str, Any] | None = None
-    if model is not None:
-        chain_display = ChainDisplay.from_model(model)
-        source = "the given model"
-    elif orders:
-        chain = MarkovChain.fit(orders, min_support=min_support)
-        chain_display = ChainDisplay.from_chain(
-            chain, title=f"Markov chain of the packing order (support threshold {min_support:g})"
-        )
-        source = f"this dataset, trained at support threshold {min_support:g}"
-    else:
-        chain_display = None
+    chain_display = ChainDisplay.from_model(model) if model is not None else None
     if chain_display is not None:
         chain_summary = chain_display.summary()
         if dot_available():
@@ -325,14 +304,14 @@ def build_report(
                 "<p>Graphviz's <code>dot</code> is not installed (apt-get install graphviz), so the chain is given "
                 "as Graphviz source only.</p>"
             )
-        body += f"<details><summary>Graphviz source</summary><pre>{_esc(chain_display.dot_source_)}</pre></details>"
+        body += f"<details><summary>Graphviz source</summary><pre>{_esc(chain_display.dot_source)}</pre></details>"
         figures.append("chain")
         sections.append(
             _figure(
                 "chain",
                 "The Markov chain (thesis Figure 4.14)",
                 f'<div class="scroll chain">{body}</div>',
-                f"From {_esc(source)}: {chain_summary['states']} states, {chain_summary['transitions']} "
+                f"From {_esc(model_source)}: {chain_summary['states']} states, {chain_summary['transitions']} "
                 "transitions, drawn at full size (scroll sideways). Rows are hops from the start (breadth-first); "
                 "numbers are transition probabilities; ↻ is the probability of the same object again; dashed "
                 "edges go back to the same or an earlier row.",
