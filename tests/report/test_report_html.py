@@ -18,6 +18,7 @@ from packseq.markov.chain import MarkovChain
 from packseq.plots import ChainDisplay, DurationsDisplay
 from packseq.report import build_report
 from packseq.report.html import _embed, _evaluation_html
+from packseq.training import train_model
 from tests.fixtures.factories import write_dataset
 from tests.fixtures.plots import assert_png_not_blank, durations_from_files
 
@@ -120,10 +121,40 @@ def test_evaluation_table_cells() -> None:
     assert "0.500 [0.400, 0.600]" in html and "Kendall τ-b" in html and "n/a" in html and "9 test scenes" in html
 
 
+def test_evaluation_table_is_the_evaluations_one_definition() -> None:
+    """The HTML table's columns are packseq.evaluation.table's, in its order, as in the markdown report."""
+    from packseq.evaluation.table import METRIC_LABELS, METRICS
+    from packseq.report import evaluation as md
+
+    assert md.COLUMNS is METRIC_LABELS
+    figures = {m: {"mean": 0.5, "ci95": [0.4, 0.6]} for m in reversed(METRICS)}  # given in another order
+    html = _evaluation_html({"methods": {"beam-3": figures}, "folds": 3, "scenes": 9})
+    headers = re.findall(r"<th>([^<]*)</th>", html)
+    assert headers == ["method", *(METRIC_LABELS[m] for m in METRICS)]
+
+
+def test_build_report_trains_nothing(synthetic: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Without a model the page has no chain section: the caller (packseq report) trains one if it wants it."""
+
+    def refuse(*args: object, **kwargs: object) -> None:
+        raise AssertionError("build_report trained a chain")
+
+    ds = Dataset.open(synthetic).load_trajectories()
+    with monkeypatch.context() as mp:
+        mp.setattr(MarkovChain, "fit", refuse)
+        page, summary = build_report(ds, dpi=20)
+    assert summary["figures"] == [f for f in FIGURES if f != "chain"]
+    assert summary["chain"] is None and "digraph" not in page
+    model = train_model(ds.orders(), min_support=0.2, families=())
+    page, summary = build_report(ds, model=model, model_source="a test model", dpi=20)
+    assert summary["figures"] == FIGURES and "From a test model:" in page
+    assert "support threshold 0.2" in page  # the chain's title names the model's threshold
+
+
 @pytest.mark.realdata
 def test_report_real(boxed_root: Path) -> None:
     ds = Dataset.open(boxed_root).load_trajectories()
-    page, summary = build_report(ds, dpi=30)
+    page, summary = build_report(ds, model=train_model([o for o in ds.orders() if o], families=()), dpi=30)
     _assert_self_contained(page)
     assert summary["figures"] == FIGURES
     assert summary["dataset"]["scenes"] == len(ds) and summary["chain"]["unreachable"] == 0
