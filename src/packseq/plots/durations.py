@@ -126,7 +126,8 @@ class DurationsDisplay(Display):
         ax_hist.set_xlabel("scene duration (s)")
         ax_hist.set_ylabel("scenes")
         frame.settle()
-        style.panel_legend(ax_hist, f"(a) Scene durations, {len(d)} scenes (SD {self.std_s:.0f} s)")
+        sd = f" (SD {self.std_s:.0f} s)" if np.isfinite(self.std_s) else ""
+        style.panel_legend(ax_hist, f"(a) Scene durations, {len(d)} scenes{sd}")
 
         ax_line.scatter(n, d, s=18, color=style.PRIMARY, alpha=0.55, edgecolor="none", label="scene")
         if np.isfinite(self.slope):
