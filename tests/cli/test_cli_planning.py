@@ -138,7 +138,7 @@ def test_errors_are_one_line_with_exit_code_1(model, capsys):
     err = capsys.readouterr().err
     assert err.startswith("error: unknown object 'crackr box'") and "003 cracker box" in err
     assert main(["plan", "banana", "--model", str(model), "--method", "nope"]) == 1
-    assert "--method must be one of beam, " in capsys.readouterr().err
+    assert "--method: unknown method 'nope'; expected one of beam, " in capsys.readouterr().err
     assert main(["plan", "--model", str(model)]) == 1
     assert main(["plan", "banana", "--model", str(model.parent / "absent.json")]) == 1
     assert "no such model file" in capsys.readouterr().err
@@ -148,11 +148,11 @@ def test_errors_are_one_line_with_exit_code_1(model, capsys):
 @pytest.mark.parametrize(
     ("option", "message"),
     [
-        (["--beam-width", "0"], "error: --beam-width must be a positive integer, got 0"),
-        (["--seed", "-1"], "error: --seed must be a non-negative integer, got -1"),
-        (["--temperature", "0"], "error: --temperature must be a positive number, got 0"),
-        (["--max-length", "-1"], "error: --max-length must be 0 (no limit) or a positive integer, got -1"),
-        (["--method", "nope"], "error: --method must be one of beam, "),
+        (["--beam-width", "0"], "error: --beam-width must be an integer in [1, 64], got 0"),
+        (["--seed", "-1"], "error: --seed must be an integer in [0, 9223372036854775807], got -1"),
+        (["--temperature", "0"], "error: --temperature must be a number in (0.0, 100.0], got 0.0"),
+        (["--max-length", "-1"], "error: --max-length must be an integer in [0, 10000], got -1"),
+        (["--method", "nope"], "error: --method: unknown method 'nope'; expected one of beam, "),
     ],
 )
 def test_bad_options_are_named_as_typed(tmp_path, model, capsys, command, option, message):

@@ -13,49 +13,54 @@ from typing import Annotated, Any, BinaryIO
 
 import typer
 
-_BATCH_KEYS = ("objects", "method", "beam_width", "max_length", "seed", "temperature")
+from packseq.planning.options import PlanOptions, method_help
+
+_CLI_OPTIONS = ("method", "beam_width", "max_length", "seed", "temperature")
+"""The PlanOptions fields predict and plan take as flags (stack detection needs a session: not here)."""
+
+
+def _flag(name: str) -> str:
+    return "--" + name.replace("_", "-")
+
+
+def _as_typed(message: str, names: tuple[str, ...], spell: Any = _flag) -> str:
+    """A PlanOptions error with the field name spelled as the user typed it (``--beam-width``)."""
+    for name in names:
+        if message.startswith(f"{name} "):
+            return spell(name) + message[len(name) :]
+    return message
+
 
 def _planner_options(
     method: str | None, beam_width: int, max_length: int, seed: int | None, temperature: float
-) -> dict:
-    """Planner options from the command line, checked here so errors name the options as typed (--beam-width)."""
+) -> PlanOptions:
+    """PlanOptions from the command line; errors name the option as typed (--beam-width)."""
     from packseq.errors import InputError
 
-    if beam_width < 1:
-        raise InputError(f"--beam-width must be a positive integer, got {beam_width}")
-    if max_length < 0:
-        raise InputError(f"--max-length must be 0 (no limit) or a positive integer, got {max_length}")
-    if seed is not None and seed < 0:
-        raise InputError(f"--seed must be a non-negative integer, got {seed}")
-    if not temperature > 0:
-        raise InputError(f"--temperature must be a positive number, got {temperature:g}")
-    return {
-        "method": method,
-        "beam_width": beam_width,
-        "max_length": max_length or None,
-        "seed": seed,
-        "temperature": temperature,
-    }
+    values = {"method": method, "beam_width": beam_width, "max_length": max_length, "seed": seed}
+    try:
+        return PlanOptions(**values, temperature=temperature)
+    except InputError as exc:
+        raise InputError(_as_typed(str(exc), _CLI_OPTIONS)) from None
 
 
 class _Planners:
     """Planners by option set, so a batch of thousands of lines builds each only once."""
 
-    def __init__(self, model: Any, defaults: dict[str, Any]) -> None:
+    def __init__(self, model: Any, defaults: PlanOptions) -> None:
         self.model = model
         self.defaults = defaults
-        self._cache: dict[tuple, Any] = {}
+        self._cache: dict[PlanOptions, Any] = {}
 
-    def get(self, overrides: dict[str, Any]) -> Any:
+    def get(self, options: PlanOptions | None = None) -> Any:
         from packseq.planning.planner import Planner
 
-        options = {**self.defaults, **overrides}
-        key = tuple(sorted(options.items()))
-        planner = self._cache.get(key)
+        options = options or self.defaults
+        planner = self._cache.get(options)
         if planner is None:
-            planner = Planner(self.model, **options)
+            planner = Planner(self.model, options)
             if len(self._cache) < 256:
-                self._cache[key] = planner
+                self._cache[options] = planner
         return planner
 
 
@@ -70,7 +75,8 @@ def _open_batch(batch: str) -> BinaryIO:
         raise InputError(f"--batch {batch}: cannot open ({exc.strerror or exc})") from None
 
 
-def _parse_line(raw: bytes, lineno: int) -> tuple[list[str], dict[str, Any]]:
+def _parse_line(raw: bytes, lineno: int, defaults: PlanOptions) -> tuple[list[str], PlanOptions]:
+    """Objects and options of one batch line: its keys override the command line's options."""
     import orjson
 
     from packseq.errors import InputError
@@ -81,15 +87,15 @@ def _parse_line(raw: bytes, lineno: int) -> tuple[list[str], dict[str, Any]]:
         raise InputError(f"not valid JSON ({exc})") from None
     if not isinstance(request, dict):
         raise InputError('expected a JSON object such as {"objects": ["cracker box", "banana"]}')
-    unknown = sorted(set(request) - set(_BATCH_KEYS))
-    if unknown:
-        raise InputError(f"unknown key(s) {', '.join(unknown)}; expected {', '.join(_BATCH_KEYS)}")
     objects = request.pop("objects", None)
+    unknown = sorted(set(request) - set(_CLI_OPTIONS))
+    if unknown:
+        raise InputError(f"unknown key(s) {', '.join(unknown)}; expected objects, {', '.join(_CLI_OPTIONS)}")
     if not isinstance(objects, list) or not all(isinstance(o, str) for o in objects):
         raise InputError('"objects" must be a list of object names')
-    if "max_length" in request and request["max_length"] == 0:
-        request["max_length"] = None
-    return objects, request
+    if not request:
+        return objects, defaults
+    return objects, PlanOptions.from_mapping({**defaults.to_dict(), **request}, where=f"line {lineno}")
 
 
 def _batch_lines(handle: BinaryIO) -> Iterator[tuple[int, bytes]]:
@@ -111,15 +117,18 @@ def _run_batch(batch: str, planners: _Planners, kind: str) -> int:
     try:
         for lineno, raw in _batch_lines(handle):
             try:
-                objects, overrides = _parse_line(raw, lineno)
-                planner = planners.get(overrides)
+                objects, options = _parse_line(raw, lineno, planners.defaults)
+                planner = planners.get(options)
                 if kind == "predict":
                     result: dict[str, Any] = {"line": lineno, "sequence": planner.predict(objects)}
                 else:
                     result = {"line": lineno, **planner.plan(objects).to_dict()}
             except (PackseqError, TypeError) as exc:
                 failed += 1
-                result = {"line": lineno, "error": f"line {lineno}: {exc}"}
+                message = str(exc)
+                if not message.startswith(f"line {lineno}: "):
+                    message = f"line {lineno}: {message}"
+                result = {"line": lineno, "error": message}
             out.write(orjson.dumps(result) + b"\n")
             out.flush()
     finally:
@@ -143,11 +152,15 @@ def _common(
     from packseq.cli._output import console, err_console, print_json
     from packseq.errors import InputError
     from packseq.modelfile import load_model
+    from packseq.planning.options import get_method
 
     options = _planner_options(method, beam_width, max_length, seed, temperature)
     model = load_model(model_path)
-    if method is not None and method not in model.methods:
-        raise InputError(f"--method must be one of {', '.join(model.methods)}, got {method!r}")
+    if options.method is not None:
+        try:
+            get_method(options.method, model.families)
+        except InputError as exc:
+            raise InputError(f"--method: {exc}") from None
     planners = _Planners(model, options)
     if batch is not None:
         if objects:
@@ -159,7 +172,7 @@ def _common(
         return
     if not objects:
         raise InputError(f"{kind}: give at least one object (e.g. 'cracker box' banana), or --batch FILE")
-    planner = planners.get({})
+    planner = planners.get()
     if kind == "predict":
         sequence = planner.predict(objects)
         if as_json:
@@ -206,35 +219,47 @@ def _print_plan(console: Any, result: Any) -> None:
 
 
 _MODEL_HELP = "Model file (default: the model shipped with packseq, trained on BoxED)."
-_METHOD_HELP = (
-    "attributes (the default when the model has it), beam, beam-3, beam-n, greedy, random, sample, or another "
-    "model family stored in the model file (position, precedence, plackett-luce, vmm)."
-)
-_MAXLEN_HELP = "Longest chunk (3 = Beam-3, as in the thesis); 0 = no limit (Beam-N)."
 _BATCH_HELP = (
     'JSON lines {"objects": [...], options...} from FILE (- for stdin); one JSON line out per request, with its '
     'input "line" number (blank lines skipped). See docs/planning.md.'
 )
 
 
+def _option(name: str) -> Any:
+    """A typer option for one PlanOptions field: its flag from the field name, its help from the field."""
+    return typer.Option(_flag(name), help=PlanOptions.field_info(name)[1]["help"])
+
+
+def _default(name: str) -> Any:
+    return PlanOptions.field_info(name)[0]
+
+
 Objects = Annotated[list[str] | None, typer.Argument(help="Objects to pack (copies allowed).")]
 ModelOption = Annotated[Path | None, typer.Option("--model", "-m", help=_MODEL_HELP)]
-MethodOption = Annotated[str | None, typer.Option("--method", help=_METHOD_HELP)]
-BeamWidthOption = Annotated[int, typer.Option("--beam-width", help="Beams kept by beam search.")]
-MaxLengthOption = Annotated[int, typer.Option("--max-length", help=_MAXLEN_HELP)]
-SeedOption = Annotated[int | None, typer.Option("--seed", help="Seed for random and sample.")]
-TemperatureOption = Annotated[float, typer.Option("--temperature", help="Temperature for sample.")]
+MethodOption = Annotated[
+    str | None,
+    typer.Option(
+        "--method",
+        help=f"Default: attributes when the model has it, else beam; any case. {method_help()}; or any other "
+        "order-model family stored in the model file.",
+    ),
+]
+BeamWidthOption = Annotated[int, _option("beam_width")]
+MaxLengthOption = Annotated[int, _option("max_length")]
+SeedOption = Annotated[int | None, _option("seed")]
+TemperatureOption = Annotated[float, _option("temperature")]
 BatchOption = Annotated[str | None, typer.Option("--batch", metavar="FILE", help=_BATCH_HELP)]
+_MAX_LENGTH_DEFAULT: int = _default("max_length") or 0
 
 
 def predict_command(
     objects: Objects = None,
     model: ModelOption = None,
-    method: MethodOption = None,
-    beam_width: BeamWidthOption = 5,
-    max_length: MaxLengthOption = 3,
-    seed: SeedOption = None,
-    temperature: TemperatureOption = 1.0,
+    method: MethodOption = _default("method"),
+    beam_width: BeamWidthOption = _default("beam_width"),
+    max_length: MaxLengthOption = _MAX_LENGTH_DEFAULT,
+    seed: SeedOption = _default("seed"),
+    temperature: TemperatureOption = _default("temperature"),
     batch: BatchOption = None,
     as_json: Annotated[bool, typer.Option("--json", help='Print JSON: {"sequence": [...]}.')] = False,
 ) -> None:
@@ -245,11 +270,11 @@ def predict_command(
 def plan_command(
     objects: Objects = None,
     model: ModelOption = None,
-    method: MethodOption = None,
-    beam_width: BeamWidthOption = 5,
-    max_length: MaxLengthOption = 3,
-    seed: SeedOption = None,
-    temperature: TemperatureOption = 1.0,
+    method: MethodOption = _default("method"),
+    beam_width: BeamWidthOption = _default("beam_width"),
+    max_length: MaxLengthOption = _MAX_LENGTH_DEFAULT,
+    seed: SeedOption = _default("seed"),
+    temperature: TemperatureOption = _default("temperature"),
     batch: BatchOption = None,
     as_json: Annotated[bool, typer.Option("--json", help='Print JSON: {"plan", "chunks", "unreachable"}.')] = False,
 ) -> None:
