@@ -9,7 +9,9 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field, StringConstraints, field_validator
+from pydantic import BaseModel, ConfigDict, Field, StringConstraints
+
+from packseq.planning.options import PlanOptions
 
 MAX_NAME_LENGTH = 100
 """Longest object name accepted (bounds the cost of fuzzy suggestions for a wrong name)."""
@@ -36,46 +38,39 @@ class _Request(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True)
 
 
-class PlanOptions(_Request):
+def _option(name: str, **schema: Any) -> Any:
+    """A request field for one :class:`packseq.planning.options.PlanOptions` field: its default, bounds and help.
+
+    The request is then validated into a ``PlanOptions`` (:meth:`RequestOptions.plan_options`), so the service
+    accepts exactly what the library does; ``schema`` adds what only the HTTP contract needs.
+    """
+    default, meta = PlanOptions.field_info(name)
+    bounds = {key: meta[key] for key in ("ge", "gt", "le") if key in meta}
+    return Field(default, description=schema.pop("description", meta["help"]), **bounds, **schema)
+
+
+class RequestOptions(_Request):
     """How to order objects; the same options for `/v1/predict`, `/v1/plan` and `/v1/sessions`."""
 
-    method: str | None = Field(
-        None,
+    method: str | None = _option(
+        "method",
         min_length=1,
         max_length=64,
-        description="`attributes`, `beam`, `beam-3`, `beam-n`, `greedy`, `random`, `sample`, or another model family "
-        "in the model file (see `GET /v1/model`); null = the model's default (`attributes` when it has it, else "
-        "`beam`).",
+        description=PlanOptions.field_info("method")[1]["help"]
+        + " Null = the model's default; `GET /v1/model` lists the methods of the served model.",
     )
-    beam_width: int = Field(5, ge=1, le=64, description="Beams kept by `beam`.")
-    max_length: int | None = Field(
-        3,
-        ge=0,
-        le=1000,
-        description="Longest chunk (Beam-3 is 3); null or 0 = no limit, one chunk as long as the chain allows "
-        "(Beam-N; 0 as on the command line and in `--batch` lines).",
-    )
-    seed: int | None = Field(None, ge=0, le=2**63 - 1, description="Seed for `random` and `sample`.")
-    temperature: float = Field(1.0, gt=0.0, le=100.0, allow_inf_nan=False, description="Temperature for `sample`.")
+    beam_width: int = _option("beam_width")
+    max_length: int | None = _option("max_length")
+    seed: int | None = _option("seed")
+    temperature: float = _option("temperature", allow_inf_nan=False)
 
-    @field_validator("max_length")
-    @classmethod
-    def _zero_is_no_limit(cls, value: int | None) -> int | None:
-        """0 means no limit, as ``--max-length 0`` does; stored as None so both spellings are one option set."""
-        return value or None
-
-    def options(self) -> dict[str, Any]:
-        """Keyword arguments for :class:`packseq.planning.planner.Planner`."""
-        return {
-            "method": self.method,
-            "beam_width": self.beam_width,
-            "max_length": self.max_length,
-            "seed": self.seed,
-            "temperature": self.temperature,
-        }
+    def plan_options(self) -> PlanOptions:
+        """The request's options as the planner takes them (method names in any case; 0 = no limit)."""
+        names = set(PlanOptions.names()) & set(type(self).model_fields)
+        return PlanOptions(**{name: getattr(self, name) for name in names})
 
 
-class PredictRequest(PlanOptions):
+class PredictRequest(RequestOptions):
     """Objects still on the table, and how to order them."""
 
     objects: list[ObjectName] = Field(
@@ -99,22 +94,11 @@ class PlanResponse(BaseModel):
     elapsed_ms: float
 
 
-class SessionCreate(PlanOptions):
+class SessionCreate(RequestOptions):
     """Start one packing episode."""
 
     objects: list[ObjectName] = Field(min_length=1, description="Objects on the table at the start (copies allowed).")
-    stack_height: float = Field(
-        0.8,
-        gt=0.0,
-        le=5.0,
-        allow_inf_nan=False,
-        description="A placement at or above this box-normalised height tops a stack: the next chunk is predicted "
-        "afresh (stack detection). Above 1 disables it in practice.",
-    )
-
-    def options(self) -> dict[str, Any]:
-        """Keyword arguments for :class:`packseq.planning.planner.Planner`."""
-        return {**super().options(), "stack_height": self.stack_height}
+    stack_height: float = _option("stack_height", allow_inf_nan=False)
 
 
 class Placement(BaseModel):

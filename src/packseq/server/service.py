@@ -6,8 +6,9 @@ process (as tests do) share nothing.
 Planning a BoxED-sized request takes about a millisecond, so it runs right on the event loop (a thread hop
 would cost more than the work). A request that may take longer (many objects, wide beams) runs in the
 thread pool instead, so it cannot stall the other connections of its worker. Answers to deterministic
-requests (``beam``/``greedy``, or any method with a seed) are kept in a bounded cache keyed by the resolved
-objects, in the order given, and the options: the same object set asked again costs no planning.
+requests (a method the registry calls deterministic, see :meth:`packseq.planning.options.Method.is_deterministic`,
+or any method with a seed) are kept in a bounded cache keyed by the resolved objects, in the order given, and
+the :class:`~packseq.planning.options.PlanOptions`: the same object set asked again costs no planning.
 """
 
 from __future__ import annotations
@@ -23,19 +24,16 @@ from starlette.concurrency import run_in_threadpool
 
 from packseq.catalogue import CATALOGUE, resolve_in_vocabulary
 from packseq.errors import InputError, UnknownObjectError
+from packseq.planning.options import PlanOptions, methods_for
 from packseq.server.errors import TooManyObjects
 from packseq.server.sessions import SessionRecord, SessionStore
 from packseq.server.settings import Settings
 
 T = TypeVar("T")
 
-CHAIN_METHODS = ("beam", "greedy", "random", "sample")
 _PLANNER_CACHE = 64
 _RESULT_CACHE = 4096
 """Answers kept for repeated deterministic requests (a lab asks for the same object sets again and again)."""
-DETERMINISTIC_METHODS = frozenset(
-    {"beam", "beam-3", "beam-n", "greedy", "attributes", "plackett-luce", "vmm", "position", "precedence"}
-)
 _INLINE_OBJECTS = 48
 """Requests with at most this many objects (and a beam of at most 16) run on the event loop."""
 
@@ -51,9 +49,9 @@ class NotInSession(InputError):
         super().__init__(message)
 
 
-def is_heavy(n_objects: int, options: dict[str, Any]) -> bool:
+def is_heavy(n_objects: int, options: PlanOptions) -> bool:
     """Whether planning this request may take long enough to belong in the thread pool."""
-    return n_objects > _INLINE_OBJECTS or int(options.get("beam_width", 5)) > 16
+    return n_objects > _INLINE_OBJECTS or options.beam_width > 16
 
 
 class Service:
@@ -71,7 +69,7 @@ class Service:
         # the model's own name resolution (catalogue or vocabulary, as it was trained) when it has one
         self._model_resolve: Callable[[str], str] | None = getattr(model, "resolve", None)
         self._resolved: dict[str, str] = {}
-        self._planners: OrderedDict[tuple[Any, ...], Any] = OrderedDict()
+        self._planners: OrderedDict[PlanOptions, Any] = OrderedDict()
         self._results: OrderedDict[tuple[Any, ...], dict[str, Any]] = OrderedDict()
         self._cache_lock = threading.Lock()  # heavy requests use the caches from pool threads
         # this process's rebuilt planning sessions: id -> (version, PlanningSession); the store is the truth
@@ -83,9 +81,7 @@ class Service:
         if not self.vocabulary:
             return
         try:
-            self.planner({"method": "beam", "beam_width": 5, "max_length": 3, "seed": None, "temperature": 1.0}).plan(
-                list(self.vocabulary)
-            )
+            self.planner(PlanOptions(method="beam")).plan(list(self.vocabulary))
         except Exception:  # a model the planner cannot use fails on the first request instead, with its message
             return
 
@@ -104,10 +100,7 @@ class Service:
     def methods(self) -> list[str]:
         """Methods this model can plan with."""
         methods = getattr(self.model, "methods", None)
-        if methods is not None:
-            return list(methods)
-        families = sorted(getattr(self.model, "families", {}) or {})
-        return [*CHAIN_METHODS, *(f for f in families if f not in CHAIN_METHODS)]
+        return list(methods) if methods is not None else methods_for(self.model)
 
     def resolve(self, names: Sequence[str], *, field: str = "objects") -> list[str]:
         """Canonical names for a request's object list; checks the size limit and every name."""
@@ -138,23 +131,22 @@ class Service:
 
     # --- stateless planning -------------------------------------------------------------------------
 
-    def planner(self, options: dict[str, Any]) -> Any:
+    def planner(self, options: PlanOptions) -> Any:
         """A planner for these options (cached; the planner itself refuses a method the model lacks)."""
         from packseq.planning.planner import Planner
 
         options = self.normalise(options)
-        key = tuple(sorted(options.items()))
         with self._cache_lock:
-            planner = self._planners.get(key)
+            planner = self._planners.get(options)
         if planner is None:
-            planner = Planner(self.model, **options)
+            planner = Planner(self.model, options)
             with self._cache_lock:
-                self._planners[key] = planner
+                self._planners[options] = planner
                 if len(self._planners) > _PLANNER_CACHE:
                     self._planners.popitem(last=False)
         return planner
 
-    def predict(self, names: Sequence[str], options: dict[str, Any]) -> dict[str, Any]:
+    def predict(self, names: Sequence[str], options: PlanOptions) -> dict[str, Any]:
         """``POST /v1/predict``."""
         start = time.perf_counter()
         objects = self.resolve(names)
@@ -165,7 +157,7 @@ class Service:
             self._keep(key, result)
         return {**result, "elapsed_ms": _ms(start)}
 
-    def plan(self, names: Sequence[str], options: dict[str, Any]) -> dict[str, Any]:
+    def plan(self, names: Sequence[str], options: PlanOptions) -> dict[str, Any]:
         """``POST /v1/plan``."""
         start = time.perf_counter()
         objects = self.resolve(names)
@@ -181,19 +173,18 @@ class Service:
             self._keep(key, result)
         return {**result, "elapsed_ms": _ms(start)}
 
-    def normalise(self, options: dict[str, Any]) -> dict[str, Any]:
+    def normalise(self, options: PlanOptions) -> PlanOptions:
         """The options with ``method: null`` replaced by the model's default method."""
-        if options.get("method") is None:
-            default = getattr(self.model, "default_method", "beam")
-            options = {**options, "method": default}
+        if options.method is None:
+            options = options.replace(method=self.model.default_method)
         return options
 
-    def _result_key(self, route: str, objects: list[str], options: dict[str, Any]) -> tuple[Any, ...] | None:
-        """Cache key of a request whose answer is fixed (deterministic method, or a seed); None otherwise."""
+    def _result_key(self, route: str, objects: list[str], options: PlanOptions) -> tuple[Any, ...] | None:
+        """Cache key of a request whose answer is fixed (the registry says so for this method); None otherwise."""
         options = self.normalise(options)
-        if options.get("seed") is None and options.get("method") not in DETERMINISTIC_METHODS:
+        if not options.method_for(self.model).is_deterministic(options):
             return None
-        return (route, tuple(objects), tuple(sorted(options.items())))
+        return (route, tuple(objects), options)
 
     def _cached(self, key: tuple[Any, ...] | None) -> dict[str, Any] | None:
         if key is None:
@@ -214,15 +205,14 @@ class Service:
 
     # --- sessions -----------------------------------------------------------------------------------
 
-    def start_session(self, names: Sequence[str], options: dict[str, Any]) -> dict[str, Any]:
+    def start_session(self, names: Sequence[str], options: PlanOptions) -> dict[str, Any]:
         """``POST /v1/sessions``; the session gets a fixed seed so that every worker replays it identically."""
         objects = self.resolve(names)
-        options = dict(options)
-        if options.get("seed") is None:
-            options["seed"] = secrets.randbits(63)
+        if options.seed is None:
+            options = options.replace(seed=secrets.randbits(63))
         session = self.planner(options).start(objects)
         with self._sessions_lock:
-            record = self.store.create(objects, options)
+            record = self.store.create(objects, options.to_dict())
             self._remember(record.id, record.version, session)
             return self._public(record, session)
 
@@ -271,7 +261,7 @@ class Service:
         if cached is None:
             return True  # a replay from scratch: unknown cost
         planner = cached[1].planner
-        return is_heavy(len(cached[1].remaining) + len(cached[1].history), {"beam_width": planner.beam_width})
+        return is_heavy(len(cached[1].remaining) + len(cached[1].history), planner.options)
 
     def _public(self, record: SessionRecord, session: Any) -> dict[str, Any]:
         """The JSON shape of a session (read under the sessions lock, so it is one consistent state)."""
@@ -292,7 +282,8 @@ class Service:
         if cached is not None and cached[0] <= record.version:
             version, session = cached
         else:
-            version, session = 0, self.planner(record.options).start(list(record.objects))
+            options = PlanOptions.from_mapping(record.options, where=f"session {record.id}")
+            version, session = 0, self.planner(options).start(list(record.objects))
         for obj, height in record.placed[version:]:
             session.placed(obj, height)
         self._remember(record.id, record.version, session)

@@ -7,6 +7,7 @@ from typing import Any
 from fastapi import APIRouter, Request
 from starlette.responses import Response
 
+from packseq.planning.options import PlanOptions
 from packseq.server.deps import service_of
 from packseq.server.errors import json_response
 from packseq.server.schemas import MAX_NAME_LENGTH, ErrorResponse, ModelPublic, PredictRequest
@@ -21,9 +22,8 @@ async def model(request: Request) -> Response:
     """Provenance and vocabulary of the model, the planning methods, request defaults and limits."""
     service = service_of(request)
     settings = service.settings
-    defaults: dict[str, Any] = service.normalise(
-        {name: field.default for name, field in PredictRequest.model_fields.items() if name != "objects"}
-    )
+    options = service.normalise(PlanOptions()).to_dict()
+    defaults: dict[str, Any] = {name: options[name] for name in PredictRequest.model_fields if name in options}
     body = {
         "provenance": dict(getattr(service.model, "provenance", {}) or {}),
         "vocabulary": list(service.vocabulary),

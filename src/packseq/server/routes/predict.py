@@ -24,7 +24,7 @@ _ERRORS = {
 async def predict(body: PredictRequest, request: Request) -> Response:
     """The objects to pack next, in order: one prediction (Beam-3 gives at most 3)."""
     service = service_of(request)
-    options = body.options()
+    options = body.plan_options()
     heavy = is_heavy(len(body.objects), options)
     return json_response(await service.run(heavy, service.predict, body.objects, options))
 
@@ -33,6 +33,6 @@ async def predict(body: PredictRequest, request: Request) -> Response:
 async def plan(body: PredictRequest, request: Request) -> Response:
     """Predict, pack that chunk, predict again until nothing is left; objects the chain cannot reach come last."""
     service = service_of(request)
-    options = body.options()
+    options = body.plan_options()
     heavy = is_heavy(len(body.objects), options)
     return json_response(await service.run(heavy, service.plan, body.objects, options))

@@ -39,7 +39,7 @@ _FULL = {429: {"model": ErrorResponse, "description": "Too many open sessions"}}
 async def create_session(body: SessionCreate, request: Request) -> Response:
     """Plan the first chunk for the objects on the table; highlight `next[0]`."""
     service = service_of(request)
-    options = body.options()
+    options = body.plan_options()
     heavy = is_heavy(len(body.objects), options)
     return json_response(await service.run(heavy, service.start_session, body.objects, options), 201)
 
