@@ -31,6 +31,7 @@ from packseq.errors import (
     StudyError,
     UnknownObjectError,
 )
+from packseq.planning.options import PlanOptions
 
 __all__ = ["Client", "PlanResult", "Prediction", "ServiceError", "SessionState"]
 
@@ -183,49 +184,19 @@ class Client:
         """``GET /v1/objects``: the catalogue entries."""
         return self._request("GET", "/v1/objects")["data"]
 
-    def predict(
-        self,
-        objects: Sequence[str],
-        *,
-        method: str | None = None,
-        beam_width: int = 5,
-        max_length: int | None = 3,
-        seed: int | None = None,
-        temperature: float = 1.0,
-    ) -> Prediction:
-        """``POST /v1/predict``: the next chunk."""
-        body = _options(objects, method, beam_width, max_length, seed, temperature)
-        data = self._request("POST", "/v1/predict", body)
+    def predict(self, objects: Sequence[str], options: PlanOptions | None = None, **changes: Any) -> Prediction:
+        """``POST /v1/predict``: the next chunk (``options`` and keyword changes as for ``Planner``)."""
+        data = self._request("POST", "/v1/predict", _body(objects, options, changes, session=False))
         return Prediction(data["sequence"], data["elapsed_ms"])
 
-    def plan(
-        self,
-        objects: Sequence[str],
-        *,
-        method: str | None = None,
-        beam_width: int = 5,
-        max_length: int | None = 3,
-        seed: int | None = None,
-        temperature: float = 1.0,
-    ) -> PlanResult:
+    def plan(self, objects: Sequence[str], options: PlanOptions | None = None, **changes: Any) -> PlanResult:
         """``POST /v1/plan``: a whole order."""
-        body = _options(objects, method, beam_width, max_length, seed, temperature)
-        data = self._request("POST", "/v1/plan", body)
+        data = self._request("POST", "/v1/plan", _body(objects, options, changes, session=False))
         return PlanResult(data["plan"], data["chunks"], data["unreachable"], data["elapsed_ms"])
 
-    def start_session(
-        self,
-        objects: Sequence[str],
-        *,
-        method: str | None = None,
-        beam_width: int = 5,
-        max_length: int | None = 3,
-        seed: int | None = None,
-        temperature: float = 1.0,
-    ) -> SessionState:
-        """``POST /v1/sessions``: start an episode."""
-        body = _options(objects, method, beam_width, max_length, seed, temperature)
-        return _session(self._request("POST", "/v1/sessions", body))
+    def start_session(self, objects: Sequence[str], options: PlanOptions | None = None, **changes: Any) -> SessionState:
+        """``POST /v1/sessions``: start an episode (``stack_height`` is a session option)."""
+        return _session(self._request("POST", "/v1/sessions", _body(objects, options, changes, session=True)))
 
     def placed(self, session_id: str, obj: str, height: float) -> SessionState:
         """``POST /v1/sessions/{id}/placed``: report one placement (box-normalised height)."""
@@ -259,24 +230,26 @@ class Client:
         return self._request("POST", f"/v1/trials/{trial_id}/answer", body)
 
 
-def _options(
-    objects: Sequence[str],
-    method: str | None,
-    beam_width: int,
-    max_length: int | None,
-    seed: int | None,
-    temperature: float,
+_SESSION_ONLY = ("stack_height",)
+"""PlanOptions fields only ``/v1/sessions`` takes (stack detection needs placements)."""
+
+
+def _body(
+    objects: Sequence[str], options: PlanOptions | None, changes: dict[str, Any], *, session: bool
 ) -> dict[str, Any]:
+    """The request body: the objects and every option, checked here by PlanOptions before anything is sent."""
     if isinstance(objects, str):
         raise InputError(f"objects must be a list of names, not the string {objects!r}")
-    return {
-        "objects": list(objects),
-        "method": method,
-        "beam_width": beam_width,
-        "max_length": max_length,
-        "seed": seed,
-        "temperature": temperature,
-    }
+    options = options or PlanOptions()
+    if changes:
+        options = options.replace(**changes)
+    if not session and set(changes) & set(_SESSION_ONLY):
+        raise InputError("stack_height is an option of sessions (start_session), not of predict or plan")
+    body = options.to_dict()
+    if not session:
+        for name in _SESSION_ONLY:
+            body.pop(name)
+    return {"objects": list(objects), **body}
 
 
 def _session(data: dict[str, Any]) -> SessionState:

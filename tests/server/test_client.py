@@ -8,6 +8,7 @@ import pytest
 
 from packseq.client import Client, PlanResult, Prediction, ServiceError, SessionState
 from packseq.errors import InputError, PackseqError, SessionError, UnknownObjectError
+from packseq.planning.options import PlanOptions
 from packseq.planning.planner import Planner
 from packseq.server import Settings, create_app
 from tests.fixtures.server_support import OBJECTS, ServerProcess, make_model
@@ -50,6 +51,15 @@ def test_predict_and_plan(api, model) -> None:
     assert (plan.plan, plan.chunks, plan.unreachable) == (expected.plan, expected.chunks, expected.unreachable)
 
 
+def test_options_object_and_changes(api, model) -> None:
+    options = PlanOptions(method="Beam-3", beam_width=2)
+    expected = Planner(model, options, max_length=None).plan(OBJECTS)
+    assert api.plan(OBJECTS, options, max_length=None).plan == expected.plan
+    session = api.start_session(OBJECTS, options, stack_height=0.3, seed=1)
+    assert session.options == {**options.to_dict(), "stack_height": 0.3, "seed": 1}
+    api.delete_session(session.id)
+
+
 def test_an_episode(api, model) -> None:
     session = api.start_session(OBJECTS, method="sample", seed=5)
     assert isinstance(session, SessionState)
@@ -80,10 +90,10 @@ def test_errors_are_packseq_errors(api) -> None:
     with pytest.raises(InputError, match="at most 30") as too_many:
         api.plan(["banana"] * 31)
     assert too_many.value.code == "too_many_objects"
-    with pytest.raises(InputError, match="beam_width") as invalid:
-        api.predict(OBJECTS, beam_width=0)
-    assert invalid.value.code == "validation_error"
-    assert invalid.value.body["fields"][0]["loc"] == "body.beam_width"
+    with pytest.raises(InputError, match=r"beam_width must be an integer in \[1, 64\], got 0"):
+        api.predict(OBJECTS, beam_width=0)  # PlanOptions refuses it before anything is sent
+    with pytest.raises(InputError, match="stack_height is an option of sessions"):
+        api.plan(OBJECTS, stack_height=0.5)
     with pytest.raises(InputError, match="list of names"):
         api.predict("banana")  # type: ignore[arg-type]
     session = api.start_session(["banana"])
