@@ -196,7 +196,9 @@ def test_any_registered_family_is_evaluated(extra_family):
 
 
 def test_resolve_methods():
-    assert resolve_methods("Beam-3, position,beam") == ["beam-3", "position", "beam-n"]
+    # beam is the beam decoder with the default max_length 3, as in packseq plan: Beam-3 (no second row)
+    assert resolve_methods("Beam-3, position,beam") == ["beam-3", "position"]
+    assert resolve_methods("BEAM, Beam-N, beamn, uniform") == ["beam-3", "beam-n", "random"]
     assert resolve_methods(None)[: len(BASELINES)] == BASELINES
     with pytest.raises(InputError, match=r"unknown method 'nope'.*beam-3"):
         resolve_methods("beam-3,nope")

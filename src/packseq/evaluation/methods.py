@@ -5,7 +5,10 @@ teacher forcing, rank the distinct remaining objects given the person's true his
 probabilities, give their distribution). The names are
 
 * ``random``: a uniformly random order; scored by its *expected* value (see :class:`RandomMethod`);
-* ``greedy``, ``beam-n``, ``beam-3``: decoders of the thesis's Markov chain (``packseq.planning.planner``);
+* ``greedy``, ``beam-n``, ``beam-3``: decoders of the thesis's Markov chain (``packseq.planning.planner``),
+  looked up in the method registry (:mod:`packseq.planning.options`), so names are case-insensitive and
+  ``beam`` means what it means in ``packseq plan``: the beam decoder with the default ``max_length`` (3),
+  i.e. ``beam-3`` (``evaluate`` has no ``--max-length``);
 * every registered :mod:`packseq.models` family by its ``kind`` (``position``, ``precedence`` and whatever
   else is registered), fitted with ``fit(sequences)`` and asked through the ``OrderModel`` interface, so a
   new family is evaluated with no change here.
@@ -25,6 +28,7 @@ import numpy as np
 from packseq.catalogue import START
 from packseq.errors import InputError, ModelError, PackseqError, UnknownObjectError
 from packseq.evaluation import metrics
+from packseq.planning.options import PlanOptions, canonical_method, get_method
 
 __all__ = [
     "BASELINES",
@@ -45,6 +49,7 @@ RANDOM_DRAWS = 200
 """Random orders drawn per scene to estimate the random baseline's expected footrule."""
 
 CHAIN_METHODS = ("greedy", "beam-n", "beam-3")
+"""The chain decoders every report has, by their thesis names (entries of the method registry)."""
 BASELINES = ("random", "position", "precedence", *CHAIN_METHODS)
 """Methods in every report (``position`` and ``precedence`` are registered families)."""
 
@@ -372,13 +377,16 @@ def _chain_model(ctx: FitContext) -> Any:
 
 
 def _fit_chain(name: str, ctx: FitContext) -> FittedMethod:
+    """A chain decoder as the registry defines it, with PlanOptions' defaults (greedy: one chunk, as the thesis)."""
     model = _chain_model(ctx)
     shared = ctx.cached("chain-from-state", dict)
-    if name == "greedy":
+    spec, defaults = get_method(name), PlanOptions()
+    if spec.decoder == "greedy":
         return ChainMethod(name, model, beam_width=None, max_length=None, seed=ctx.seed, from_state=shared)
-    if name == "beam-n":
-        return ChainMethod(name, model, beam_width=5, max_length=None, seed=ctx.seed, from_state=shared)
-    return ChainMethod(name, model, beam_width=5, max_length=3, seed=ctx.seed, from_state=shared)
+    max_length = spec.chunk_length(defaults)
+    return ChainMethod(
+        name, model, beam_width=defaults.beam_width, max_length=max_length, seed=ctx.seed, from_state=shared
+    )
 
 
 def _families() -> list[str]:
@@ -397,7 +405,13 @@ def default_methods() -> list[str]:
     return known_methods()
 
 
-_ALIASES = {"beam": "beam-n", "beam-n": "beam-n", "beamn": "beam-n", "beam3": "beam-3", "uniform": "random"}
+def _evaluated_name(raw: str) -> str:
+    """The registry's name (case, aliases), with ``beam`` spelled by its thesis name for the default length."""
+    name = canonical_method(raw)
+    if name == "beam":
+        length = get_method(name).chunk_length(PlanOptions())
+        name = "beam-n" if length is None else f"beam-{length}"
+    return name
 
 
 def resolve_methods(spec: str | Sequence[str] | None) -> list[str]:
@@ -408,10 +422,9 @@ def resolve_methods(spec: str | Sequence[str] | None) -> list[str]:
     known = known_methods()
     out: list[str] = []
     for raw in items:
-        name = raw.strip().lower()
-        if not name:
+        if not raw.strip():
             continue
-        name = _ALIASES.get(name, name)
+        name = _evaluated_name(raw)
         if name == "all":
             out.extend(known)
             continue
