@@ -17,6 +17,8 @@ from typing import Any
 
 import typer
 
+from packseq.markov.decoding import DEFAULT_BEAM_WIDTH
+
 study_app = typer.Typer(name="study", help="Run the human-likeness (Turing-style) study.", no_args_is_help=True)
 
 DB = typer.Argument(..., help="The study database (SQLite file).", show_default=False)
@@ -55,7 +57,7 @@ def create_command(
     ),
     seed: int | None = typer.Option(None, "--seed", help="Seed for schedule and orders (drawn and recorded if unset)."),
     name: str | None = typer.Option(None, "--name", help="Study id used in URLs (default: the file name)."),
-    beam_width: int = typer.Option(5, "--beam-width", help="Beam width for beam conditions."),
+    beam_width: int = typer.Option(DEFAULT_BEAM_WIDTH, "--beam-width", help="Beam width for beam conditions."),
     lease: float = typer.Option(30.0, "--lease-minutes", help="After this long unanswered, a trial can go to another."),
     as_json: bool = JSON,
 ) -> None:

@@ -13,6 +13,9 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from packseq.errors import InputError
+from packseq.markov.decoding import DEFAULT_BEAM_WIDTH
+from packseq.planning.options import PlanOptions
 from packseq.study.errors import StudyConfigError, StudyExistsError
 from packseq.study.schedule import Condition, make_schedule, parse_conditions
 from packseq.study.store import DEFAULT_LEASE_MINUTES, NewTrial, StudyStore
@@ -46,7 +49,7 @@ def create_study(
     model: str | os.PathLike[str] | None = None,
     seed: int | None = None,
     study_id: str | None = None,
-    beam_width: int = 5,
+    beam_width: int = DEFAULT_BEAM_WIDTH,
     lease_minutes: float = DEFAULT_LEASE_MINUTES,
     progress: Progress | None = None,
 ) -> StudyStore:
@@ -68,8 +71,10 @@ def create_study(
         raise StudyConfigError(f"study id {study_id!r} must be 1-64 letters, digits, '_', '.' or '-'")
     if trials_per_condition < 1:
         raise StudyConfigError(f"trials per condition must be at least 1, got {trials_per_condition}")
-    if beam_width < 1:
-        raise StudyConfigError(f"beam width must be at least 1, got {beam_width}")
+    try:
+        PlanOptions(beam_width=beam_width)
+    except InputError as exc:
+        raise StudyConfigError(str(exc)) from None
     if seed is None:
         seed = secrets.randbelow(2**31)
 
@@ -169,7 +174,8 @@ def _order_for(
         return order, {"seed": seed}
     from packseq.planning.planner import Planner
 
-    planner = Planner(model, method=condition.method, beam_width=beam_width, max_length=condition.max_length, seed=seed)
+    options = PlanOptions(method=condition.method, beam_width=beam_width, max_length=condition.max_length, seed=seed)
+    planner = Planner(model, options)
     plan = planner.plan(objects)
     order = list(getattr(plan, "plan", plan))
     chunks = [list(c) for c in getattr(plan, "chunks", [order])]

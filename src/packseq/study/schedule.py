@@ -27,12 +27,16 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from packseq.planning.options import CHAIN_METHOD_NAMES, FROM_OPTIONS, canonical_method, get_method
 from packseq.study.errors import StudyConfigError
 
 __all__ = ["CHAIN_METHODS", "Condition", "Schedule", "ScheduledTrial", "make_schedule", "parse_conditions"]
 
-CHAIN_METHODS = ("beam", "greedy", "sample")
-"""Planner methods over the Markov chain; a model's family kinds (``model.methods``) are methods too."""
+CHAIN_METHODS = tuple(
+    m for m in CHAIN_METHOD_NAMES if get_method(m).source == "chain" and get_method(m).max_length is FROM_OPTIONS
+)
+"""The registry's chain decoders whose chunk length a condition sets (``beam``, ``greedy``, ``sample``); a
+model's family kinds (``model.methods``) are methods too."""
 
 # METHOD (which may itself contain hyphens, e.g. plackett-luce), then an optional -n or -K.
 _NAME = re.compile(r"^([a-z][a-z0-9_]*(?:-[a-z][a-z0-9_]*)*?)(?:-(n|\d+))?$")
@@ -66,13 +70,13 @@ def parse_condition(text: str, methods: Sequence[str] | None = None) -> Conditio
     if name in ("real", "random"):
         return Condition(name, name)
     match = _NAME.match(name)
-    if match is None or (methods is not None and match.group(1) not in methods):
+    if match is None or (methods is not None and canonical_method(match.group(1)) not in methods):
         known = ", ".join(m for m in (methods or CHAIN_METHODS) if m != "random")
         raise StudyConfigError(
             f"unknown condition {text!r}: expected real, random, or a planner method with an optional length "
             f"(METHOD, METHOD-n, METHOD-3) where METHOD is one of {known}"
         )
-    method, suffix = match.group(1), match.group(2)
+    method, suffix = canonical_method(match.group(1)), match.group(2)
     max_length = None if suffix in (None, "n") else int(suffix)
     if max_length == 0:
         raise StudyConfigError(f"condition {text!r}: the maximum length must be at least 1")
