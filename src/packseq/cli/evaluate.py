@@ -15,6 +15,7 @@ import typer
 
 from packseq.cli._output import progress as progress_bar
 from packseq.errors import InputError
+from packseq.markov.mining import DEFAULT_MIN_SUPPORT
 
 
 def _write_report(path: Path, text: str) -> None:
@@ -51,7 +52,9 @@ def evaluate_command(
     train: Path | None = typer.Option(None, "--train", help="Train on this dataset (with --test) instead of CV."),
     test: Path | None = typer.Option(None, "--test", help="Test on this dataset (with --train)."),
     unseen: bool = typer.Option(False, "--unseen", help="Leave-one-object-out: place objects never seen in training."),
-    min_support: float | None = typer.Option(None, "--min-support", help="Chain pruning threshold (default 0.032)."),
+    min_support: float | None = typer.Option(
+        None, "--min-support", help=f"Chain pruning threshold (default {DEFAULT_MIN_SUPPORT})."
+    ),
     skip_invalid: bool = typer.Option(False, "--skip-invalid", help="Skip malformed scenes instead of failing."),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show a progress bar on stderr."),
 ) -> None:

@@ -21,6 +21,7 @@ import typer
 
 from packseq.cli._output import progress
 from packseq.errors import InputError
+from packseq.markov.mining import DEFAULT_MIN_SUPPORT
 
 plot_app = typer.Typer(name="plot", help="Figures of the dataset, the model and the study.", no_args_is_help=True)
 
@@ -162,7 +163,7 @@ def sweep_command(
     ),
     output: Path = OUTPUT,
     thresholds: str = typer.Option("0.005:0.1:0.005", "--range", metavar="START:STOP:STEP", help="Thresholds."),
-    chosen: float = typer.Option(0.032, "--chosen", help="The threshold to mark."),
+    chosen: float = typer.Option(DEFAULT_MIN_SUPPORT, "--chosen", help="The threshold to mark."),
     no_self_loops: bool = typer.Option(False, "--no-self-loops", help="Drop A→A transitions, as train does."),
     dpi: int = DPI,
     as_json: bool = JSON,
@@ -230,7 +231,9 @@ def chain_command(
         "or a BoxED folder / sequence file to train a chain from.",
     ),
     output: Path = typer.Option(..., "-o", "--output", help="File to write: .svg, .png (Graphviz dot) or .dot."),
-    min_support: float = typer.Option(0.032, "--min-support", help="Threshold when MODEL is training data."),
+    min_support: float = typer.Option(
+        DEFAULT_MIN_SUPPORT, "--min-support", help="Threshold when MODEL is training data."
+    ),
     min_probability: float = typer.Option(
         0.0, "--min-probability", help="Leave out edges at or below this probability (drawing only)."
     ),
@@ -288,7 +291,9 @@ def report_command(
     model: str | None = typer.Option(
         None, "--model", help="Model file whose chain to show (default: a chain trained on DATASET)."
     ),
-    min_support: float = typer.Option(0.032, "--min-support", help="Threshold of the chain trained on DATASET."),
+    min_support: float = typer.Option(
+        DEFAULT_MIN_SUPPORT, "--min-support", help="Threshold of the chain trained on DATASET."
+    ),
     evaluate: bool = typer.Option(False, "--evaluate", help="Also cross-validate the methods (slower)."),
     folds: int = typer.Option(5, "--folds", help="Participant-grouped folds for --evaluate."),
     methods: str | None = typer.Option(None, "--methods", help="Comma-separated methods for --evaluate."),

@@ -13,12 +13,13 @@ from typing import Any
 import numpy as np
 
 from packseq.errors import InputError
+from packseq.markov.mining import DEFAULT_MIN_SUPPORT
 from packseq.plots import style
 from packseq.plots._display import Display
 
 DEFAULT_RANGE = "0.005:0.1:0.005"
-DEFAULT_THRESHOLD = 0.032
-"""The thesis's choice (§4.3.1)."""
+DEFAULT_THRESHOLD = DEFAULT_MIN_SUPPORT
+"""The thesis's choice (§4.3.1), the one packseq trains with."""
 
 COLUMNS = (
     "min_support",

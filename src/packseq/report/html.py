@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from packseq import __version__
+from packseq.markov.mining import DEFAULT_MIN_SUPPORT
 from packseq.plots._objects import THESIS_OBJECTS, label
 from packseq.plots.style import OKABE_ITO
 
@@ -197,7 +198,7 @@ def build_report(
     dataset: Any,
     *,
     model: Any = None,
-    min_support: float = 0.032,
+    min_support: float = DEFAULT_MIN_SUPPORT,
     evaluation: Mapping[str, Any] | None = None,
     figure_format: str = "png",
     title: str = "packseq report",
