@@ -48,9 +48,9 @@ CHAIN_SMOOTHING = 0.01
 RANDOM_DRAWS = 200
 """Random orders drawn per scene to estimate the random baseline's expected footrule."""
 
-CHAIN_METHODS = ("greedy", "beam-n", "beam-3")
+CHAIN_BASELINES = ("greedy", "beam-n", "beam-3")
 """The chain decoders every report has, by their thesis names (entries of the method registry)."""
-BASELINES = ("random", "position", "precedence", *CHAIN_METHODS)
+BASELINES = ("random", "position", "precedence", *CHAIN_BASELINES)
 """Methods in every report (``position`` and ``precedence`` are registered families)."""
 
 METRICS = ("kendall_tau", "footrule", "first_object", "next_top1", "next_top3", "nll")
@@ -441,7 +441,7 @@ def fit_method(name: str, ctx: FitContext) -> FittedMethod:
     if name == "random":
         return RandomMethod()
     try:
-        if name in CHAIN_METHODS:
+        if name in CHAIN_BASELINES:
             return _fit_chain(name, ctx)
         from packseq import models
 
