@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import httpx
 
@@ -31,7 +31,9 @@ from packseq.errors import (
     StudyError,
     UnknownObjectError,
 )
-from packseq.planning.options import PlanOptions
+
+if TYPE_CHECKING:  # imported when a request is built: `import packseq.client` stays free of numpy and scipy
+    from packseq.planning.options import PlanOptions
 
 __all__ = ["Client", "PlanResult", "Prediction", "ServiceError", "SessionState"]
 
@@ -238,6 +240,8 @@ def _body(
     objects: Sequence[str], options: PlanOptions | None, changes: dict[str, Any], *, session: bool
 ) -> dict[str, Any]:
     """The request body: the objects and every option, checked here by PlanOptions before anything is sent."""
+    from packseq.planning.options import PlanOptions
+
     if isinstance(objects, str):
         raise InputError(f"objects must be a list of names, not the string {objects!r}")
     options = options or PlanOptions()
