@@ -109,27 +109,53 @@ def render_stats(result: dict[str, Any], title: str) -> Any:
 @data_app.command("export")
 def export_command(
     dataset: Path = DATASET,
-    output: Path = typer.Option(..., "-o", "--output", help="File to write: .csv or .parquet (the extension decides)."),
+    output: Path = typer.Option(
+        ...,
+        "-o",
+        "--output",
+        help="A .csv or .parquet file (one table, the extension decides), or a folder (one file per scene and table).",
+    ),
+    what: str | None = typer.Option(
+        None,
+        "--what",
+        help="Tables, comma-separated: placements,trajectories,headset,layout (a folder export writes all four "
+        "by default; a file export without it writes the 12-column placement summary).",
+    ),
+    fmt: str = typer.Option("parquet", "--format", help="Folder export: parquet or csv."),
     skip_invalid: bool = SKIP,
     as_json: bool = JSON,
 ) -> None:
-    """Write one row per placement (the columns of ``Dataset.to_frame``) as CSV or Parquet."""
+    """Write the dataset as tables: one file (CSV/Parquet) or a folder of long-format tables per scene."""
     from packseq.cli._output import console, print_json
 
     kind = EXPORT_FORMATS.get(output.suffix.lower())
-    if kind is None:
+    if kind is None and output.suffix and not output.is_dir():
         known = ", ".join(EXPORT_FORMATS)
         raise InputError(
-            f"{output}: unknown output format {output.suffix or '(no extension)'!r}; expected one of {known}"
+            f"{output}: unknown output format {output.suffix!r}; expected one of {known}, or a folder (no extension)"
         )
+    if kind is None:
+        _export_folder(dataset, output, what, fmt, skip_invalid, as_json)
+        return
     if not output.parent.is_dir():
         raise InputError(f"{output}: folder {str(output.parent)!r} does not exist")
     ds = _open_with_trajectories(dataset, skip_invalid, show_progress=True)
-    frame = ds.to_frame()
-    if kind == "csv":
-        frame.to_csv(output, index=False)
+    if what is None:
+        frame = ds.to_frame()
     else:
-        frame.to_parquet(output, index=False)
+        from packseq.data.export import parse_what
+
+        names = parse_what(what)
+        if len(names) != 1:
+            raise InputError(f"{output}: a file holds one table, got --what {what!r}; give a folder for several")
+        frame = ds.to_frame(what=names[0])
+    try:
+        if kind == "csv":
+            frame.to_csv(output, index=False)
+        else:
+            frame.to_parquet(output, index=False)
+    except OSError as exc:
+        raise InputError(f"{output}: cannot write ({exc.strerror or exc})") from None
     summary = {
         "output": str(output),
         "format": kind,
@@ -140,9 +166,40 @@ def export_command(
     if as_json:
         print_json(summary)
         return
-    console.print(f"wrote {len(frame)} placements ({len(ds)} scenes) to {output} as {kind}")
+    console.print(f"wrote {len(frame)} rows ({len(ds)} scenes) to {output} as {kind}")
     for s in ds.skipped:
         console.print(f"[yellow]skipped[/yellow] {s.scene}: {s.reason}")
+
+
+def _export_folder(dataset: Path, output: Path, what: str | None, fmt: str, skip_invalid: bool, as_json: bool) -> None:
+    """The folder export: every scene that loads is written; what cannot be is listed, and exit 1 unless asked."""
+    from packseq.cli._output import console, err_console, print_json
+    from packseq.data import Dataset
+    from packseq.data.export import export_dataset, parse_what
+
+    names = parse_what(what)
+    with err_console.status(f"opening {dataset} ..."):
+        ds = Dataset.open(dataset, skip_invalid=skip_invalid)
+    if {"placements", "trajectories"} & set(names):
+        total = sum(len(s.placements) for s in ds)
+        with progress("reading trajectories", total, True) as bar:
+            loaded = ds.load_trajectories(skip_invalid=True, progress=bar)
+        if skip_invalid:
+            ds = loaded
+        # otherwise a scene with a broken trajectory stays: its layout is written, the other tables report it
+    with progress("writing tables", len(ds), True) as bar:
+        result = export_dataset(
+            ds, output, what=names, fmt=fmt, skipped=[(s.scene, s.reason) for s in ds.skipped], progress=bar
+        )
+    if as_json:
+        print_json(result.to_dict())
+    else:
+        tables = ", ".join(f"{n} {result.rows[n]} rows in {result.files[n]} files" for n in names)
+        console.print(f"wrote {output} ({fmt}): {tables}; metadata.json")
+        for item in result.skipped:
+            console.print(f"[yellow]skipped[/yellow] {item['scene']} ({item['table']}): {item['reason']}")
+    if result.skipped and not skip_invalid:
+        raise typer.Exit(1)
 
 
 @data_app.command("check")

@@ -192,11 +192,20 @@ class Dataset:
         skipped = [*self.skipped, *(SkippedScene(self._index[k].name, str(e)) for k, e in errors.items())]
         return Dataset(self.root, [s for s in self._scenes if s.key not in errors], skipped)
 
-    def to_frame(self) -> pd.DataFrame:
-        """One row per cleaned placement (reads trajectories for the ``traj_*`` columns)."""
-        from packseq.data.frame import to_frame
+    def to_frame(self, what: str | None = None) -> pd.DataFrame:
+        """A pandas table of the dataset (reads trajectories where needed).
 
-        return to_frame(self)
+        Without ``what``: one row per cleaned placement, the 12 columns of ``packseq data export -o F``.
+        ``what="placements"|"trajectories"|"headset"|"layout"``: the long-format tables of
+        ``packseq data export -o DIR`` (see :mod:`packseq.data.export`), all scenes in one table.
+        """
+        if what is None:
+            from packseq.data.frame import to_frame
+
+            return to_frame(self)
+        from packseq.data.export import table
+
+        return table(self, what).to_pandas()
 
 
 def _entry_order(entry: os.DirEntry[str]) -> tuple[bool, str]:
