@@ -2,6 +2,11 @@
 
     .venv/bin/python bench/load.py [ROOT] [--repeat 5] [--workers N]
 
+Part 2 (issue 16, ``--stats-only`` runs just this): ``packseq data stats ROOT --json`` as a whole
+process, the second time (the cache filled by a first run in a fresh cache folder), against the BoxED
+reference importer's approach as a whole process: a fresh ``python`` that ``json.load``s every JSON file
+of every scene and computes the counts and durations. Interleaved, median of ``--repeat``; target >= 10x.
+
 Target (issue 2): at least 5x faster than the plain loader, which ``json.load``s each trajectory file
 and builds one Python object per pose (the issue measured ~1.9 s and 144 MB for all 263 scenes).
 
@@ -71,6 +76,66 @@ def packseq_load(root: Path, workers: int | None) -> tuple[object, float, float]
     return ds, t1 - t0, time.perf_counter() - t1
 
 
+def reference_stats(root: Path) -> None:
+    """The reference importer's approach to ``data stats``: json.load every file, then count and time."""
+    scenes = objects = 0
+    durations = []
+    for entry in sorted(os.scandir(root), key=lambda e: e.name):
+        if not entry.is_dir():
+            continue
+        data = {}
+        for name in sorted(os.listdir(entry.path)):
+            if name.endswith(".json"):
+                with open(os.path.join(entry.path, name)) as fh:
+                    data[name] = json.load(fh)
+        events = data.get("PickPlace_dataset.json", [])
+        ids = {e["id"] for e in events}
+        stamps = [s["timeStamp"] for i in ids for s in data.get(f"{i}_trajectory.json", [])]
+        scenes += 1
+        objects += len(ids)
+        if stamps:
+            durations.append((max(stamps) - min(stamps)) / 1000)
+    print(json.dumps({"scenes": scenes, "placements": objects, "mean_s": sum(durations) / max(len(durations), 1)}))
+
+
+def wall(argv: list[str], env: dict[str, str]) -> float:
+    t = time.perf_counter()
+    subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, env=env)
+    return time.perf_counter() - t
+
+
+def stats_bench(root: Path, repeat: int) -> None:
+    """The second ``packseq data stats`` as a whole process against the reference approach."""
+    import tempfile
+
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    env = dict(os.environ, PYTHONPATH=src + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    env.pop("PACKSEQ_NO_CACHE", None)
+    reference = [sys.executable, __file__, str(root), "--child", "reference-stats"]
+    stats = [sys.executable, "-m", "packseq", "data", "stats", str(root), "--json"]
+    with tempfile.TemporaryDirectory(prefix="packseq-cache-") as folder:
+        env["PACKSEQ_CACHE"] = folder
+        nocache = wall([*stats, "--no-cache"], env)
+        first = wall(stats, env)
+        for memo in Path(folder, "results").glob("*"):  # only the trajectory cache left
+            memo.unlink()
+        traj_only = wall(stats, env)
+        second, base = [], []
+        for _ in range(repeat):
+            base.append(wall(reference, env))
+            second.append(wall(stats, env))
+        size = sum(f.stat().st_size for f in Path(folder).rglob("*") if f.is_file()) / 1e6
+    med = statistics.median
+    print(f"\nwhole process, data stats --json on {root} (cache folder {size:.1f} MB)")
+    print(f"  reference approach (json.load per file)  {med(base):7.3f} s  (best {min(base):.3f}, median of {repeat})")
+    print(f"  packseq data stats --no-cache            {nocache:7.3f} s")
+    print(f"  packseq data stats, first (fills cache)  {first:7.3f} s")
+    print(f"  packseq data stats, trajectory cache    {traj_only:7.3f} s")
+    best = f"(best {min(second):.3f}, median of {repeat})"
+    print(f"  packseq data stats, second               {med(second):7.3f} s  {best}")
+    print(f"ratio, second data stats vs reference: {med(base) / med(second):5.1f}x faster  (target >= 10x)")
+
+
 def rss_mb() -> float:
     with open("/proc/self/statm") as fh:
         return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
@@ -125,11 +190,18 @@ def main() -> None:
     parser.add_argument("root", nargs="?", default=default, type=Path)
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--workers", type=int, default=None)
-    parser.add_argument("--child", choices=["baseline", "packseq"], help=argparse.SUPPRESS)
+    parser.add_argument("--child", choices=["baseline", "packseq", "reference-stats"], help=argparse.SUPPRESS)
+    parser.add_argument("--stats-only", action="store_true", help="Only the whole-process data stats part.")
     parser.add_argument("--traced", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.child == "reference-stats":
+        reference_stats(args.root)
+        return
     if args.child:
         child(args.child, args.root, args.workers, args.traced)
+        return
+    if args.stats_only:
+        stats_bench(args.root, args.repeat)
         return
 
     files = trajectory_files(args.root)
@@ -170,6 +242,7 @@ def main() -> None:
         f"ratio, memory:             {rss['baseline'] / rss['packseq']:5.1f}x less peak RSS, "
         f"{alloc['baseline'] / alloc['packseq']:.1f}x less allocated"
     )
+    stats_bench(args.root, args.repeat)
 
 
 if __name__ == "__main__":

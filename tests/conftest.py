@@ -20,3 +20,10 @@ def boxed_root() -> Path:
             pytest.fail(message + " but PACKSEQ_REQUIRE_DATA=1")
         pytest.skip(message)
     return Path(value)
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _private_cache(tmp_path_factory: pytest.TempPathFactory) -> None:
+    """CLI commands cache by default: keep the tests' cache out of the user's cache folder."""
+    if "PACKSEQ_CACHE" not in os.environ:
+        os.environ["PACKSEQ_CACHE"] = str(tmp_path_factory.mktemp("packseq-cache"))

@@ -8,6 +8,7 @@ packseq data check ../shared/boxed/Dataset                 # what the loader ski
 
 from __future__ import annotations
 
+import sys
 from collections import Counter
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -25,10 +26,15 @@ data_app = typer.Typer(name="data", help="The BoxED dataset: statistics, export 
 DATASET = typer.Argument(..., help="A BoxED folder (one p<P>_s<S> sub-folder per scene).")
 SKIP = typer.Option(False, "--skip-invalid", help="Skip malformed scenes (each is reported) instead of failing.")
 JSON = typer.Option(False, "--json", help="Print JSON.")
+NO_CACHE = typer.Option(
+    False, "--no-cache", help="Read every file again; neither use nor fill the cache (see docs/data.md)."
+)
 EXPORT_FORMATS = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}
 
 
-def _open_with_trajectories(root: Path, skip_invalid: bool, show_progress: bool, strict: bool = False) -> Dataset:
+def _open_with_trajectories(
+    root: Path, skip_invalid: bool, show_progress: bool, strict: bool = False, cache: bool = False
+) -> Dataset:
     from packseq.cli._output import err_console
     from packseq.data import Dataset
 
@@ -36,25 +42,56 @@ def _open_with_trajectories(root: Path, skip_invalid: bool, show_progress: bool,
         ds = Dataset.open(root, skip_invalid=skip_invalid)
     total = sum(len(s.placements) for s in ds)
     with progress("reading trajectories", total, show_progress) as bar:
-        return ds.load_trajectories(skip_invalid=skip_invalid, progress=bar, strict=strict)
+        return ds.load_trajectories(skip_invalid=skip_invalid, progress=bar, strict=strict, cache=cache)
+
+
+def stats_memo_options(skip_invalid: bool) -> str:
+    """The memo key's options part for ``data stats`` (shared with the fast entry point)."""
+    return "skip" if skip_invalid else "strict"
 
 
 @data_app.command("stats")
-def stats_command(dataset: Path = DATASET, as_json: bool = JSON, skip_invalid: bool = SKIP) -> None:
+def stats_command(
+    dataset: Path = DATASET, as_json: bool = JSON, skip_invalid: bool = SKIP, no_cache: bool = NO_CACHE
+) -> None:
     """Dataset statistics as in thesis §4.2.1: counts, durations, gamma fit, seconds per object."""
-    from packseq.cli._output import console, print_json
-    from packseq.data.stats import dataset_stats
+    import orjson
 
-    ds = _open_with_trajectories(dataset, skip_invalid, show_progress=True)
-    result = dataset_stats(ds)
+    from packseq.cli._output import console, dumps
+    from packseq.data import cache
+
+    use_cache = not no_cache and not cache.disabled_by_env()
+    options = stats_memo_options(skip_invalid)
+    fingerprint = cache.dataset_fingerprint(dataset) if use_cache and dataset.is_dir() else None
+    memo = cache.memo_get("stats", dataset, options, fingerprint)
+    if memo is not None:
+        saved = orjson.loads(memo)
+    else:
+        from packseq.data.stats import dataset_stats
+
+        ds = _open_with_trajectories(dataset, skip_invalid, show_progress=True, cache=use_cache)
+        anomalies = dict(Counter(a.kind for a in ds.anomalies).most_common())
+        body = dumps({"result": dataset_stats(ds), "anomalies": anomalies})
+        saved = orjson.loads(body)  # the same values a cached run prints
+        cache.memo_put("stats", dataset, options, fingerprint, body)
+        cache.memo_put("stats-json", dataset, options, fingerprint, stats_json(saved["result"]))
+    result = saved["result"]
     if as_json:
-        print_json(result)
+        sys.stdout.buffer.write(stats_json(result))
+        sys.stdout.buffer.flush()
         return
     console.print(render_stats(result, str(dataset)))
-    anomalies = Counter(a.kind for a in ds.anomalies)
+    anomalies = Counter(saved["anomalies"])
     if anomalies:
         kinds = ", ".join(f"{n} {kind}" for kind, n in anomalies.most_common())
         console.print(f"[dim]data anomalies kept as recorded: {kinds} (details: packseq data check)[/dim]")
+
+
+def stats_json(result: dict[str, Any]) -> bytes:
+    """The ``--json`` output of ``data stats`` (the fast entry point prints the same bytes)."""
+    import orjson
+
+    return orjson.dumps(result, option=orjson.OPT_INDENT_2 | orjson.OPT_NON_STR_KEYS) + b"\n"
 
 
 def render_stats(result: dict[str, Any], title: str) -> Any:
@@ -124,6 +161,7 @@ def export_command(
     fmt: str = typer.Option("parquet", "--format", help="Folder export: parquet or csv."),
     skip_invalid: bool = SKIP,
     as_json: bool = JSON,
+    no_cache: bool = NO_CACHE,
 ) -> None:
     """Write the dataset as tables: one file (CSV/Parquet) or a folder of long-format tables per scene."""
     from packseq.cli._output import console, print_json
@@ -135,11 +173,11 @@ def export_command(
             f"{output}: unknown output format {output.suffix!r}; expected one of {known}, or a folder (no extension)"
         )
     if kind is None:
-        _export_folder(dataset, output, what, fmt, skip_invalid, as_json)
+        _export_folder(dataset, output, what, fmt, skip_invalid, as_json, not no_cache)
         return
     if not output.parent.is_dir():
         raise InputError(f"{output}: folder {str(output.parent)!r} does not exist")
-    ds = _open_with_trajectories(dataset, skip_invalid, show_progress=True)
+    ds = _open_with_trajectories(dataset, skip_invalid, show_progress=True, cache=not no_cache)
     if what is None:
         frame = ds.to_frame()
     else:
@@ -171,7 +209,9 @@ def export_command(
         console.print(f"[yellow]skipped[/yellow] {s.scene}: {s.reason}")
 
 
-def _export_folder(dataset: Path, output: Path, what: str | None, fmt: str, skip_invalid: bool, as_json: bool) -> None:
+def _export_folder(
+    dataset: Path, output: Path, what: str | None, fmt: str, skip_invalid: bool, as_json: bool, cache: bool
+) -> None:
     """The folder export: every scene that loads is written; what cannot be is listed, and exit 1 unless asked."""
     from packseq.cli._output import console, err_console, print_json
     from packseq.data import Dataset
@@ -183,7 +223,7 @@ def _export_folder(dataset: Path, output: Path, what: str | None, fmt: str, skip
     if {"placements", "trajectories"} & set(names):
         total = sum(len(s.placements) for s in ds)
         with progress("reading trajectories", total, True) as bar:
-            loaded = ds.load_trajectories(skip_invalid=True, progress=bar)
+            loaded = ds.load_trajectories(skip_invalid=True, progress=bar, cache=cache)
         if skip_invalid:
             ds = loaded
         # otherwise a scene with a broken trajectory stays: its layout is written, the other tables report it

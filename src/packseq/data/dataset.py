@@ -24,6 +24,8 @@ from packseq.errors import DataError
 if TYPE_CHECKING:
     import pandas as pd
 
+    from packseq.data.cache import TrajectoryCache
+
 
 @dataclass(frozen=True, slots=True)
 class SkippedScene:
@@ -158,6 +160,7 @@ class Dataset:
         workers: int | None = None,
         progress: Callable[[int], None] | None = None,
         strict: bool = False,
+        cache: bool | TrajectoryCache = False,
     ) -> Dataset:
         """Read every object trajectory not read yet, in batches, and return the dataset.
 
@@ -165,8 +168,11 @@ class Dataset:
         ``skip_invalid``, scenes with a broken trajectory are dropped and listed in ``skipped`` of the
         returned dataset; otherwise the first :class:`DataError` is raised. ``strict=True`` parses every
         file with orjson and checks every byte (slower; see docs/data.md for what the fast path tolerates).
+        ``cache=True`` (or a :class:`~packseq.data.cache.TrajectoryCache`) serves unchanged scenes from the
+        binary cache and fills it (see docs/data.md); strict reads never use it.
         """
-        load = functools.partial(_load_batch, strict=strict)
+        store = _cache_for(cache, strict)
+        load = functools.partial(_load_batch, strict=strict, cache=store)
         todo = [s for s in self._scenes if not s.trajectories_loaded]
         batches = [todo[i : i + BATCH_SCENES] for i in range(0, len(todo), BATCH_SCENES)]
         errors: dict[tuple[int, int], DataError] = {}
@@ -219,8 +225,39 @@ BATCH_SCENES = 16
 for a smooth progress bar and for two batches to overlap (one parsing outside the GIL)."""
 
 
-def _load_batch(scenes: list[Scene], *, strict: bool) -> list[tuple[Scene, Placement, Trajectory | DataError]]:
-    """Read the trajectories of a few scenes in one batched parse."""
+def _cache_for(cache: bool | TrajectoryCache, strict: bool) -> TrajectoryCache | None:
+    from packseq.data.cache import TrajectoryCache, disabled_by_env
+
+    if strict or cache is False or disabled_by_env():
+        return None
+    return cache if isinstance(cache, TrajectoryCache) else TrajectoryCache()
+
+
+def _load_batch(
+    scenes: list[Scene], *, strict: bool, cache: TrajectoryCache | None = None
+) -> list[tuple[Scene, Placement, Trajectory | DataError]]:
+    """Read the trajectories of a few scenes in one batched parse (cached scenes from the cache)."""
+    out: list[tuple[Scene, Placement, Trajectory | DataError]] = []
+    keys: dict[tuple[int, int], list | None] = {}
+    if cache is not None:
+        rest = []
+        for s in scenes:
+            keys[s.key] = cache.fingerprint(s)  # before reading, so a change while reading is a later miss
+            cached = cache.load(s, keys[s.key])
+            if cached is None:
+                rest.append(s)
+            else:
+                out.extend((s, p, t) for p, t in zip(s.placements, cached, strict=True) if not p.trajectory_loaded)
+        scenes = rest
     todo = [(s, p) for s in scenes for p in s.placements if not p.trajectory_loaded]
     results = read_trajectories([p.trajectory_path for _, p in todo], strict=strict)
-    return [(s, p, r) for (s, p), r in zip(todo, results, strict=True)]
+    read = [(s, p, r) for (s, p), r in zip(todo, results, strict=True)]
+    if cache is not None:
+        by_scene: dict[tuple[int, int], list[Trajectory | DataError]] = {}
+        for s, _, r in read:
+            by_scene.setdefault(s.key, []).append(r)
+        for s in scenes:
+            got = by_scene.get(s.key, [])
+            if len(got) == len(s.placements) and not any(isinstance(r, DataError) for r in got):
+                cache.store(s, keys[s.key], got)  # type: ignore[arg-type]
+    return out + read
