@@ -13,6 +13,7 @@ import pytest
 from factories import write_dataset, write_scene
 from packseq.cli.main import main
 from packseq.data import Dataset
+from packseq.data.scene import Scene
 
 rr = pytest.importorskip("rerun")
 from rerun.chunk import RrdReader  # noqa: E402
@@ -49,7 +50,7 @@ def read_rrd(path: Path) -> tuple[set[str], dict[str, int], dict[str, tuple[int,
     return paths, dict(poses), ranges, static
 
 
-def check_against_scene(path: Path, scene, *, headset: bool, image: bool) -> None:  # noqa: ANN001
+def check_against_scene(path: Path, scene: Scene, *, headset: bool, image: bool) -> None:
     paths, poses, ranges, static = read_rrd(path)
     assert {"/world/box", "/world/table", "/log", "/world/events/pick", "/world/events/place"} <= paths
     assert {"/order/person", "/order/model"} <= static
@@ -124,7 +125,9 @@ def test_unwritable_output_and_missing_extra(
 
 
 @pytest.mark.realdata
-def test_real_scene_with_headset_and_image(boxed_root: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_real_scene_with_headset_and_image(
+    boxed_root: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     ds = Dataset.open(boxed_root)
     scene = next(s for s in ds if s.has_headset and s.has_image)
     out = tmp_path / f"{scene.name}.rrd"
