@@ -33,6 +33,7 @@ def view_command(
     from packseq.cli._output import console, err_console, print_json
     from packseq.data import Dataset
     from packseq.view import log_scene, require_rerun
+    from packseq.view.scene import blueprint
 
     rr = require_rerun()
     if save is not None and web:
@@ -46,15 +47,16 @@ def view_command(
     plan, plan_name, plan_problem = (None, "model", None) if no_plan else _plan(chosen, model, method)
 
     rec = rr.RecordingStream("packseq", recording_id=f"boxed-{chosen.name}")
+    layout = blueprint(chosen, plan is not None)
     if save is not None:
-        rec.save(save)
+        rec.save(save, default_blueprint=layout)
     url = None
     if web:
-        uri = rec.serve_grpc()
+        uri = rec.serve_grpc(default_blueprint=layout)
         rr.serve_web_viewer(web_port=web_port, open_browser=False, connect_to=uri)
         url = f"http://localhost:{web_port}/?url={uri}"
     elif save is None:
-        rec.spawn()
+        rec.spawn(default_blueprint=layout)
     del chosen_ds
     logged = log_scene(rec, chosen, plan=plan, plan_name=plan_name)
     if plan_problem:
@@ -115,7 +117,7 @@ def _plan(scene: object, model: Path | None, method: str | None) -> tuple[list[s
     try:
         planner = Planner(model, method=method) if method is not None else Planner(model)
         order = list(scene.order)  # type: ignore[attr-defined]
-        plan = planner.predict(order) if order else []
+        plan = planner.plan(order).plan if order else []
     except PackseqError as exc:
         if model is not None or method is not None:
             raise

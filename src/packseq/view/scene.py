@@ -76,6 +76,39 @@ def _seconds(ms: np.ndarray) -> np.ndarray:
     return np.asarray(ms, dtype=np.float64) / 1000.0
 
 
+def blueprint(scene: Scene, has_plan: bool) -> Any:
+    """The layout: the 3D scene large (seen from the person's mean head position when known), the orders,
+    image and event log beside it, the ``timeStamp`` timeline selected."""
+    import rerun.blueprint as rrb
+
+    try:
+        origin = geometry.box_origin(scene.placements)
+    except DataError:
+        origin = geometry.DEFAULT_BOX_ORIGIN.copy()
+    target, _ = geometry.table_extent(scene, origin)
+    eye = target + np.array([0.0, 1.4, -0.9])
+    try:
+        if scene.headset_trajectory is not None:
+            eye = scene.headset_trajectory.translations.mean(axis=0)
+    except DataError:
+        pass
+    view = rrb.Spatial3DView(
+        origin="world",
+        name="scene",
+        eye_controls=rrb.EyeControls3D(position=eye, look_target=target, eye_up=[0.0, 1.0, 0.0]),
+    )
+    side: list[Any] = [rrb.TextDocumentView(origin="order/model" if has_plan else "order/person", name="orders")]
+    if scene.has_image:
+        side.append(rrb.Spatial2DView(origin="image/top_down", name="top-down image"))
+    side.append(rrb.TextLogView(origin="log", name="picks and places"))
+    return rrb.Blueprint(
+        rrb.Horizontal(view, rrb.Vertical(*side), column_shares=[3, 2]),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(timeline=TIMELINE, state="expanded"),
+    )
+
+
 def log_scene(rec: Any, scene: Scene, *, plan: Sequence[str] | None = None, plan_name: str = "model") -> SceneLog:
     """Log ``scene`` into the recording stream ``rec``; problems with one part leave the others logged."""
     rr = require_rerun()
