@@ -294,6 +294,7 @@ def report_command(
     methods: str | None = typer.Option(None, "--methods", help="Comma-separated methods for --evaluate."),
     figures: str = typer.Option("png", "--figures", help="How figures are embedded: png (base64) or svg (inline)."),
     dpi: int = typer.Option(110, "--dpi", min=20, max=600, help="Resolution of the embedded PNG figures."),
+    scene: str | None = typer.Option(None, "--scene", help="Also show this scene end to end, e.g. p10_s2."),
     skip_invalid: bool = SKIP,
     as_json: bool = JSON,
 ) -> None:
@@ -308,6 +309,10 @@ def report_command(
     if figures not in ("png", "svg"):
         raise InputError(f"--figures {figures!r}: expected png or svg")
     ds = _open(dataset, skip_invalid)
+    if scene is not None:
+        from packseq.cli.view import _find_scene
+
+        scene = _find_scene(ds, scene).name  # type: ignore[attr-defined]
     total = sum(len(s.placements) for s in ds)
     with progress("reading trajectories", total, not as_json) as bar:
         ds = ds.load_trajectories(skip_invalid=skip_invalid, progress=bar)
@@ -330,6 +335,7 @@ def report_command(
             figure_format=figures,
             dpi=dpi,
             title=f"packseq report: {dataset.name}",
+            scene=scene,
         )
     data = html.encode("utf-8")
     style.write_bytes(output, data)

@@ -202,6 +202,7 @@ def build_report(
     figure_format: str = "png",
     title: str = "packseq report",
     dpi: float = 110,
+    scene: str | None = None,
 ) -> tuple[str, dict[str, Any]]:
     """The HTML page and a compact summary of what went in it.
 
@@ -339,6 +340,12 @@ def build_report(
                 "packseq plot chain MODEL -o chain.svg",
             )
         )
+
+    if scene is not None:  # one demonstration end to end (packseq.view.page)
+        from packseq.view.page import scene_section
+
+        figures.append("scene")
+        sections.append(scene_section(dataset[scene]))
 
     if evaluation is not None:
         sections.append(_evaluation_html(evaluation))

@@ -77,7 +77,7 @@ def _seconds(ms: np.ndarray) -> np.ndarray:
 
 
 def blueprint(scene: Scene, has_plan: bool) -> Any:
-    """The layout: the 3D scene large (seen from the person's mean head position when known), the orders,
+    """The layout: the 3D scene large (seen from behind the person's mean head position when known), the orders,
     image and event log beside it, the ``timeStamp`` timeline selected."""
     import rerun.blueprint as rrb
 
@@ -88,8 +88,8 @@ def blueprint(scene: Scene, has_plan: bool) -> Any:
     target, _ = geometry.table_extent(scene, origin)
     eye = target + np.array([0.0, 1.4, -0.9])
     try:
-        if scene.headset_trajectory is not None:
-            eye = scene.headset_trajectory.translations.mean(axis=0)
+        if scene.headset_trajectory is not None:  # behind the person's mean head position, looking at the table
+            eye = target + 1.8 * (scene.headset_trajectory.translations.mean(axis=0) - target)
     except DataError:
         pass
     view = rrb.Spatial3DView(
