@@ -162,3 +162,18 @@ def test_real_data_cached_equals_uncached(boxed_root: Path, tmp_path: Path) -> N
     served = Dataset.open(boxed_root).filter(lambda s: s.key in {x.key for x in some}).load_trajectories(cache=cache)
     assert cache.hits == len(some) and cache.corrupt == cache.stale == 0
     assert_same_trajectories(plain, served)
+
+
+def test_python_m_packseq_answers_the_second_run_from_the_memo(root: Path, tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    src = str(Path(__file__).resolve().parents[1] / "src")
+    env = dict(os.environ, PACKSEQ_CACHE=str(tmp_path / "c"), PYTHONPATH=src)
+    env.pop("PACKSEQ_NO_CACHE", None)
+    argv = [sys.executable, "-X", "importtime", "-m", "packseq", "data", "stats", str(root), "--json"]
+    first = subprocess.run(argv, env=env, capture_output=True, text=True, check=True)
+    second = subprocess.run(argv, env=env, capture_output=True, text=True, check=True)
+    assert first.stdout == second.stdout and json.loads(second.stdout)["scenes"] == 6
+    assert "typer" in first.stderr and "typer" not in second.stderr  # the second never loaded the CLI
+    assert "numpy" not in second.stderr
