@@ -180,7 +180,14 @@ def _crc(*arrays: Any) -> int:
 
 # --- whole-dataset results -------------------------------------------------------------------------
 
-_CODE = ("catalogue/objects.py", "data/stats.py", "data/reader.py", "data/trajectory.py", "data/dataset.py", "data/scene.py")
+_CODE = (
+    "catalogue/objects.py",
+    "data/stats.py",
+    "data/reader.py",
+    "data/trajectory.py",
+    "data/dataset.py",
+    "data/scene.py",
+)
 """Sources whose change must invalidate memoised results (the loader and the statistics)."""
 
 

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import pytest
 
-from factories import write_dataset, write_scene
 from packseq.cli.main import main
 from packseq.data import Dataset
 from packseq.view.page import box_steps_svg, footprint, scene_section, timeline_svg
+from tests.fixtures.factories import write_dataset, write_scene
 
 
 @pytest.fixture

@@ -10,10 +10,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from factories import write_dataset, write_scene
 from packseq.cli.main import main
 from packseq.data import Dataset, layout
 from packseq.data.export import BOX_INNER_M, TABLES, box_frame_metres, quaternions
+from tests.fixtures.factories import write_dataset, write_scene
 
 
 def run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:

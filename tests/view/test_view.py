@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from factories import write_dataset, write_scene
 from packseq.cli.main import main
 from packseq.data import Dataset
 from packseq.data.scene import Scene
+from tests.fixtures.factories import write_dataset, write_scene
 
 rr = pytest.importorskip("rerun")
 from rerun.chunk import RrdReader  # noqa: E402

@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from factories import write_dataset, write_scene
 from packseq.cli.fast import cached_stats
 from packseq.cli.main import main
 from packseq.data import Dataset
 from packseq.data.cache import TrajectoryCache, cache_dir, dataset_fingerprint
+from tests.fixtures.factories import write_dataset, write_scene
 
 
 @pytest.fixture
@@ -168,7 +168,7 @@ def test_python_m_packseq_answers_the_second_run_from_the_memo(root: Path, tmp_p
     import subprocess
     import sys
 
-    src = str(Path(__file__).resolve().parents[1] / "src")
+    src = str(Path(__file__).resolve().parents[2] / "src")
     env = dict(os.environ, PACKSEQ_CACHE=str(tmp_path / "c"), PYTHONPATH=src)
     env.pop("PACKSEQ_NO_CACHE", None)
     argv = [sys.executable, "-X", "importtime", "-m", "packseq", "data", "stats", str(root), "--json"]
