@@ -206,7 +206,10 @@ def table(ds: Dataset, what: str) -> pa.Table:
     """One table for the whole dataset (scenes concatenated in (participant, scene) order)."""
     import pyarrow as pa
 
-    (name,) = parse_what(what)
+    names = parse_what(what)
+    if len(names) != 1:
+        raise InputError(f"what: one table at a time, got {what!r}; expected one of {', '.join(TABLES)}")
+    name = names[0]
     if name in ("placements", "trajectories"):
         ds = ds.load_trajectories()
     parts = [t for t in (BUILDERS[name](s) for s in ds) if t is not None]
