@@ -19,6 +19,7 @@ EXTRAS: dict[str, tuple[str, ...]] = {
     "plots": ("matplotlib", "PIL"),
     "study": ("statsmodels",),
     "serve": ("fastapi", "starlette", "uvicorn", "httpx", "pydantic"),
+    "view": ("rerun",),
 }
 """Extra -> the top-level modules it provides (kept in step with pyproject.toml by tests/test_imports.py)."""
 

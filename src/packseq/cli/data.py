@@ -9,6 +9,7 @@ packseq data placements ../shared/boxed/Dataset            # faces, regions, hei
 
 from __future__ import annotations
 
+import sys
 from collections import Counter
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -29,10 +30,15 @@ data_app = typer.Typer(name="data", help="The BoxED dataset: statistics, export 
 DATASET = typer.Argument(..., help="A BoxED folder (one p<P>_s<S> sub-folder per scene).")
 SKIP = typer.Option(False, "--skip-invalid", help="Skip malformed scenes (each is reported) instead of failing.")
 JSON = typer.Option(False, "--json", help="Print JSON.")
+NO_CACHE = typer.Option(
+    False, "--no-cache", help="Read every file again; neither use nor fill the cache (see docs/data.md)."
+)
 EXPORT_FORMATS = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}
 
 
-def _open_with_trajectories(root: Path, skip_invalid: bool, show_progress: bool, strict: bool = False) -> Dataset:
+def _open_with_trajectories(
+    root: Path, skip_invalid: bool, show_progress: bool, strict: bool = False, cache: bool = False
+) -> Dataset:
     from packseq.cli._output import err_console
     from packseq.data import Dataset
 
@@ -40,25 +46,56 @@ def _open_with_trajectories(root: Path, skip_invalid: bool, show_progress: bool,
         ds = Dataset.open(root, skip_invalid=skip_invalid)
     total = sum(len(s.placements) for s in ds)
     with progress("reading trajectories", total, show_progress) as bar:
-        return ds.load_trajectories(skip_invalid=skip_invalid, progress=bar, strict=strict)
+        return ds.load_trajectories(skip_invalid=skip_invalid, progress=bar, strict=strict, cache=cache)
+
+
+def stats_memo_options(skip_invalid: bool) -> str:
+    """The memo key's options part for ``data stats`` (shared with the fast entry point)."""
+    return "skip" if skip_invalid else "strict"
 
 
 @data_app.command("stats")
-def stats_command(dataset: Path = DATASET, as_json: bool = JSON, skip_invalid: bool = SKIP) -> None:
+def stats_command(
+    dataset: Path = DATASET, as_json: bool = JSON, skip_invalid: bool = SKIP, no_cache: bool = NO_CACHE
+) -> None:
     """Dataset statistics as in thesis §4.2.1: counts, durations, gamma fit, seconds per object."""
-    from packseq.cli._output import console, print_json
-    from packseq.data.stats import dataset_stats
+    import orjson
 
-    ds = _open_with_trajectories(dataset, skip_invalid, show_progress=True)
-    result = dataset_stats(ds)
+    from packseq.cli._output import console, dumps
+    from packseq.data import cache
+
+    use_cache = not no_cache and not cache.disabled_by_env()
+    options = stats_memo_options(skip_invalid)
+    fingerprint = cache.dataset_fingerprint(dataset) if use_cache and dataset.is_dir() else None
+    memo = cache.memo_get("stats", dataset, options, fingerprint)
+    if memo is not None:
+        saved = orjson.loads(memo)
+    else:
+        from packseq.data.stats import dataset_stats
+
+        ds = _open_with_trajectories(dataset, skip_invalid, show_progress=True, cache=use_cache)
+        anomalies = dict(Counter(a.kind for a in ds.anomalies).most_common())
+        body = dumps({"result": dataset_stats(ds), "anomalies": anomalies})
+        saved = orjson.loads(body)  # the same values a cached run prints
+        cache.memo_put("stats", dataset, options, fingerprint, body)
+        cache.memo_put("stats-json", dataset, options, fingerprint, stats_json(saved["result"]))
+    result = saved["result"]
     if as_json:
-        print_json(result)
+        sys.stdout.buffer.write(stats_json(result))
+        sys.stdout.buffer.flush()
         return
     console.print(render_stats(result, str(dataset)))
-    anomalies = Counter(a.kind for a in ds.anomalies)
+    anomalies = Counter(saved["anomalies"])
     if anomalies:
         kinds = ", ".join(f"{n} {kind}" for kind, n in anomalies.most_common())
         console.print(f"[dim]data anomalies kept as recorded: {kinds} (details: packseq data check)[/dim]")
+
+
+def stats_json(result: dict[str, Any]) -> bytes:
+    """The ``--json`` output of ``data stats`` (the fast entry point prints the same bytes)."""
+    import orjson
+
+    return orjson.dumps(result, option=orjson.OPT_INDENT_2 | orjson.OPT_NON_STR_KEYS) + b"\n"
 
 
 def render_stats(result: dict[str, Any], title: str) -> Any:
@@ -114,27 +151,54 @@ def render_stats(result: dict[str, Any], title: str) -> Any:
 @data_app.command("export")
 def export_command(
     dataset: Path = DATASET,
-    output: Path = typer.Option(..., "-o", "--output", help="File to write: .csv or .parquet (the extension decides)."),
+    output: Path = typer.Option(
+        ...,
+        "-o",
+        "--output",
+        help="A .csv or .parquet file (one table, the extension decides), or a folder (one file per scene and table).",
+    ),
+    what: str | None = typer.Option(
+        None,
+        "--what",
+        help="Tables, comma-separated: placements,trajectories,headset,layout (a folder export writes all four "
+        "by default; a file export without it writes the 12-column placement summary).",
+    ),
+    fmt: str = typer.Option("parquet", "--format", help="Folder export: parquet or csv."),
     skip_invalid: bool = SKIP,
     as_json: bool = JSON,
+    no_cache: bool = NO_CACHE,
 ) -> None:
-    """Write one row per placement (the columns of ``Dataset.to_frame``) as CSV or Parquet."""
+    """Write the dataset as tables: one file (CSV/Parquet) or a folder of long-format tables per scene."""
     from packseq.cli._output import console, print_json
 
     kind = EXPORT_FORMATS.get(output.suffix.lower())
-    if kind is None:
+    if kind is None and output.suffix and not output.is_dir():
         known = ", ".join(EXPORT_FORMATS)
         raise InputError(
-            f"{output}: unknown output format {output.suffix or '(no extension)'!r}; expected one of {known}"
+            f"{output}: unknown output format {output.suffix!r}; expected one of {known}, or a folder (no extension)"
         )
+    if kind is None:
+        _export_folder(dataset, output, what, fmt, skip_invalid, as_json, not no_cache)
+        return
     if not output.parent.is_dir():
         raise InputError(f"{output}: folder {str(output.parent)!r} does not exist")
-    ds = _open_with_trajectories(dataset, skip_invalid, show_progress=True)
-    frame = ds.to_frame()
-    if kind == "csv":
-        frame.to_csv(output, index=False)
+    ds = _open_with_trajectories(dataset, skip_invalid, show_progress=True, cache=not no_cache)
+    if what is None:
+        frame = ds.to_frame()
     else:
-        frame.to_parquet(output, index=False)
+        from packseq.data.export import parse_what
+
+        names = parse_what(what)
+        if len(names) != 1:
+            raise InputError(f"{output}: a file holds one table, got --what {what!r}; give a folder for several")
+        frame = ds.to_frame(what=names[0])
+    try:
+        if kind == "csv":
+            frame.to_csv(output, index=False)
+        else:
+            frame.to_parquet(output, index=False)
+    except OSError as exc:
+        raise InputError(f"{output}: cannot write ({exc.strerror or exc})") from None
     summary = {
         "output": str(output),
         "format": kind,
@@ -145,9 +209,42 @@ def export_command(
     if as_json:
         print_json(summary)
         return
-    console.print(f"wrote {len(frame)} placements ({len(ds)} scenes) to {escape(str(output))} as {kind}")
+    console.print(f"wrote {len(frame)} rows ({len(ds)} scenes) to {escape(str(output))} as {kind}")
     for s in ds.skipped:
         console.print(f"[yellow]skipped[/yellow] {escape(s.scene)}: {escape(s.reason)}")
+
+
+def _export_folder(
+    dataset: Path, output: Path, what: str | None, fmt: str, skip_invalid: bool, as_json: bool, cache: bool
+) -> None:
+    """The folder export: every scene that loads is written; what cannot be is listed, and exit 1 unless asked."""
+    from packseq.cli._output import console, err_console, print_json
+    from packseq.data import Dataset
+    from packseq.data.export import export_dataset, parse_what
+
+    names = parse_what(what)
+    with err_console.status(f"opening {dataset} ..."):
+        ds = Dataset.open(dataset, skip_invalid=skip_invalid)
+    if {"placements", "trajectories"} & set(names):
+        total = sum(len(s.placements) for s in ds)
+        with progress("reading trajectories", total, True) as bar:
+            loaded = ds.load_trajectories(skip_invalid=True, progress=bar, cache=cache)
+        if skip_invalid:
+            ds = loaded
+        # otherwise a scene with a broken trajectory stays: its layout is written, the other tables report it
+    with progress("writing tables", len(ds), True) as bar:
+        result = export_dataset(
+            ds, output, what=names, fmt=fmt, skipped=[(s.scene, s.reason) for s in ds.skipped], progress=bar
+        )
+    if as_json:
+        print_json(result.to_dict())
+    else:
+        tables = ", ".join(f"{n} {result.rows[n]} rows in {result.files[n]} files" for n in names)
+        console.print(f"wrote {output} ({fmt}): {tables}; metadata.json")
+        for item in result.skipped:
+            console.print(f"[yellow]skipped[/yellow] {item['scene']} ({item['table']}): {item['reason']}")
+    if result.skipped and not skip_invalid:
+        raise typer.Exit(1)
 
 
 @data_app.command("check")

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
+__all__ = ["evaluate_placements_command", "render_placements"]
+
 
 def render_placements(result: dict[str, Any], title: str) -> Any:
     """The summary of :func:`packseq.data.placements.placement_summary` as tables."""

@@ -21,6 +21,18 @@ from typing import Any
 
 import numpy as np
 
+__all__ = [
+    "BoxPoseFit",
+    "fit_box_pose",
+    "out_of_frame_kind",
+    "rotation_in_box",
+    "rotation_in_world",
+    "to_box_metres",
+    "to_normalised",
+    "world_to_box",
+]
+
+
 BOX_WIDTH_M = 0.345987
 """Inner size along box x (translation index 0); GitHub NunoDuarte/herb packingGame.py (object-facts.md)."""
 BOX_HEIGHT_M = 0.1637639

@@ -39,6 +39,19 @@ import numpy as np
 
 from packseq.errors import UnknownObjectError
 
+__all__ = [
+    "ObjectGeometry",
+    "face_rotation",
+    "fit_geometries",
+    "footprint",
+    "geometry",
+    "quaternion",
+    "raw_face",
+    "yaw_difference",
+    "yaw_of",
+]
+
+
 FACE_NAMES = ("upright", "upside down", "on its side", "on its edge")
 AXES = "xyz"
 RAW_FACES = ("+x", "-x", "+y", "-y", "+z", "-z")

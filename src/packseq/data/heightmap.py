@@ -17,6 +17,19 @@ import numpy as np
 from packseq.data.boxframe import BOX_LENGTH_M, BOX_WIDTH_M, rotation_in_box, to_box_metres
 from packseq.data.faces import ObjectGeometry
 
+__all__ = [
+    "BoxState",
+    "PlacedObject",
+    "Step",
+    "dataset_steps",
+    "footprint_mask",
+    "max_penetration",
+    "obb_penetration",
+    "place",
+    "scene_steps",
+]
+
+
 NX = 35
 NZ = 23
 CELL_X = BOX_WIDTH_M / NX

@@ -27,6 +27,9 @@ from packseq.data.boxframe import (
 from packseq.data.faces import fit_geometries, raw_face
 from packseq.data.heightmap import dataset_steps, place
 
+__all__ = ["placement_summary", "region"]
+
+
 ON_OBJECT_M = 0.02
 """A placement lands on another object when the bottom of its own bounding box is this high above the floor (m):
 it cannot float, so something is under it. (The height map under its footprint is not used: neighbours' boxes,

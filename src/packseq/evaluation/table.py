@@ -5,6 +5,9 @@ from __future__ import annotations
 
 __all__ = ["METRICS", "METRIC_LABELS", "UNSEEN_LABELS", "UNSEEN_METRICS", "format_cell"]
 
+
+__all__ = ["METRICS", "METRIC_LABELS", "UNSEEN_LABELS", "UNSEEN_METRICS", "format_cell"]
+
 METRIC_LABELS: dict[str, str] = {
     "kendall_tau": "Kendall τ-b",
     "footrule": "footrule sim.",
@@ -16,6 +19,7 @@ METRIC_LABELS: dict[str, str] = {
 """Per-scene figures of ``evaluate`` (definitions: docs/evaluation.md) and their column headings, in order."""
 
 METRICS: tuple[str, ...] = tuple(METRIC_LABELS)
+"""The per-scene figures of `packseq evaluate`, in table order."""
 
 UNSEEN_LABELS: dict[str, str] = {
     "position_mae": "position MAE (unseen)",

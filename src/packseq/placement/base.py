@@ -15,6 +15,9 @@ from packseq.data.heightmap import BoxState, Step, dataset_steps, place
 from packseq.errors import NotFittedError
 from packseq.placement.candidates import Candidates, candidates, origin_of
 
+__all__ = ["PlacementMethod", "Suggestion", "yaw_bin"]
+
+
 YAWS = (0.0, math.pi / 2)
 """Yaws searched, relative to the box walls: people set most objects square to the walls."""
 

@@ -7,6 +7,8 @@ import numpy as np
 from packseq.data.heightmap import BoxState
 from packseq.placement.base import PlacementMethod, Suggestion
 
+__all__ = ["CentreBaseline", "LowestSpotBaseline", "TypeMeanBaseline"]
+
 
 class CentreBaseline(PlacementMethod):
     """The object's most common face, set down at the centre of the box on whatever is there."""

@@ -16,6 +16,9 @@ from packseq.data.boxframe import BOX_HEIGHT_M, BOX_LENGTH_M, BOX_WIDTH_M
 from packseq.data.faces import ObjectGeometry, face_rotation, footprint
 from packseq.data.heightmap import CELL_X, CELL_Z, NX, NZ
 
+__all__ = ["Candidates", "Layout", "candidates", "layout", "origin_of", "window", "window_mean"]
+
+
 HEIGHT_MARGIN_M = 0.085
 """How far a suggestion may stand above the rim (m). BoxED's box has no lid and four objects are taller than it:
 the bleach cleanser (24.6 cm after scaling), mustard bottle, cracker box and sugar box stand out of it when

@@ -24,6 +24,9 @@ from packseq.evaluation.splits import EvalScene, grouped_folds
 from packseq.placement.candidates import HEIGHT_MARGIN_M
 from packseq.placement.learned import fit_all
 
+__all__ = ["evaluate_placements", "feasible", "markdown", "score_step", "summarise"]
+
+
 OVERLAP_M = 0.005
 TOLERANCE_M = 0.001
 

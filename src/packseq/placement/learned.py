@@ -27,6 +27,9 @@ from packseq.placement.candidates import HALF_X as GX
 from packseq.placement.candidates import HALF_Z as GZ
 from packseq.placement.candidates import Candidates
 
+__all__ = ["LearnedPlacement", "fit_all"]
+
+
 FEATURES = (
     "log_face",
     "log_yaw",

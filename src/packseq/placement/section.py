@@ -13,6 +13,8 @@ from typing import Any
 
 from packseq.errors import ModelError
 
+__all__ = ["section_from_dict", "section_to_dict", "train_placements", "train_section"]
+
 
 def train_section(scenes: Sequence[Any], *, source: str) -> Any:
     """Fit the learned placement model on BoxED scenes and record where it came from."""

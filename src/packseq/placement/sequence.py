@@ -8,6 +8,8 @@ from typing import Any
 from packseq.data.heightmap import BoxState, place
 from packseq.placement.base import Suggestion
 
+__all__ = ["place_sequence"]
+
 
 def place_sequence(method: Any, objects: Sequence[str], state: BoxState | None = None) -> list[Suggestion]:
     """One suggestion per object of ``objects`` in order; the box state is updated after each (a copy is used)."""
