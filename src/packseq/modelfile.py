@@ -193,6 +193,8 @@ def load_model(path: str | Path | None = None) -> Model:
         return default_model()
     path = Path(path)
     try:
+        if path.exists() and not path.is_file():  # a folder, or a pipe or device that would block or never end
+            raise ModelError(f"{path}: not a regular file; expected a model file (JSON)")
         data = path.read_bytes()
     except FileNotFoundError:
         raise ModelError(f"{path}: no such model file") from None

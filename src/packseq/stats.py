@@ -26,6 +26,10 @@ Alternative = Literal["two-sided", "greater", "less"]
 ALTERNATIVES: tuple[str, ...] = ("two-sided", "greater", "less")
 # statsmodels names the one-sided alternatives differently from scipy.
 _STATSMODELS_ALTERNATIVE = {"two-sided": "two-sided", "greater": "larger", "less": "smaller"}
+MAX_N_PER_GROUP = 10**12
+"""Largest group size the power analysis works with; an effect needing more is refused, not searched for."""
+MAX_EXACT_TRIALS = 500
+"""Largest group ``compare`` accepts: Boschloo's exact test takes time growing with n1·n2 (seconds at 200)."""
 _PROPORTION = re.compile(r"^\s*(\d+)\s*/\s*(\d+)\s*$")
 
 __all__ = [
@@ -93,8 +97,8 @@ def power(h: float, n1: int, n2: int, *, alpha: float = 0.05, alternative: str =
 
     _check_alternative(alternative)
     _check_alpha(alpha)
-    if n1 < 1 or n2 < 1:
-        raise InputError(f"group sizes must be at least 1, got {n1} and {n2}")
+    if not (1 <= n1 <= MAX_N_PER_GROUP and 1 <= n2 <= MAX_N_PER_GROUP):
+        raise InputError(f"group sizes must be from 1 to {MAX_N_PER_GROUP:.0e}, got {n1} and {n2}")
     value = NormalIndPower().power(
         effect_size=h, nobs1=n1, alpha=alpha, ratio=n2 / n1, alternative=_STATSMODELS_ALTERNATIVE[alternative]
     )
@@ -116,12 +120,30 @@ def n_per_group(
     # function itself (statsmodels' solve_power fails for very large h, where n is below 2).
     tail = alpha / 2 if alternative == "two-sided" else alpha
     z = NormalDist().inv_cdf(1 - tail) + NormalDist().inv_cdf(target_power)
-    n = max(1, math.ceil(2 * (z / abs(h)) ** 2) if z > 0 else 1)
-    while power(h, n, n, alpha=alpha, alternative=alternative) < target_power:
-        n += 1
-    while n > 1 and power(h, n - 1, n - 1, alpha=alpha, alternative=alternative) >= target_power:
-        n -= 1
-    return n
+    estimate = 2 * (z / abs(h)) ** 2 if z > 0 else 1.0
+    if estimate > MAX_N_PER_GROUP / 2:
+        raise InputError(
+            f"effect size h = {h:+.3g} is too small: about {estimate:.1e} trials per condition would be needed "
+            f"(more than {MAX_N_PER_GROUP:.0e}); no study of that size is practical"
+        )
+
+    def enough(n: int) -> bool:
+        return power(h, n, n, alpha=alpha, alternative=alternative) >= target_power
+
+    # Bracket the answer around the estimate, then bisect: O(log n) power evaluations, however large n is.
+    low, high = max(1, math.floor(estimate * 0.9)), max(1, math.ceil(estimate * 1.1))
+    while low > 1 and enough(low):
+        low = max(1, low // 2)
+    while not enough(high):
+        low, high = high, high * 2
+        if high > MAX_N_PER_GROUP:
+            raise InputError(f"effect size h = {h:+.3g}: no group size up to {MAX_N_PER_GROUP:.0e} reaches the power")
+    if enough(low):
+        return low
+    while high - low > 1:  # enough(high) and not enough(low)
+        middle = (low + high) // 2
+        low, high = (low, middle) if enough(middle) else (middle, high)
+    return high
 
 
 @dataclass(frozen=True)
@@ -174,6 +196,12 @@ def compare(k1: int, n1: int, k2: int, n2: int, *, alternative: str = "two-sided
 
     _check_counts(k1, n1, f"{k1}/{n1}")
     _check_counts(k2, n2, f"{k2}/{n2}")
+    for k, n in ((k1, n1), (k2, n2)):
+        if n > MAX_EXACT_TRIALS:
+            raise InputError(
+                f"proportion '{k}/{n}': at most {MAX_EXACT_TRIALS} trials per group (Boschloo's exact test "
+                "takes minutes beyond that); use 'packseq stats power' for planning larger studies"
+            )
     _check_alternative(alternative)
     _check_alpha(alpha)
     p1, p2 = k1 / n1, k2 / n2

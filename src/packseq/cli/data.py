@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import typer
 
+from packseq.cli import _validate as v
 from packseq.cli._output import progress
 from packseq.errors import InputError
 
@@ -22,7 +23,7 @@ if TYPE_CHECKING:
 
 data_app = typer.Typer(name="data", help="The BoxED dataset: statistics, export and checks.", no_args_is_help=True)
 
-DATASET = typer.Argument(..., help="A BoxED folder (one p<P>_s<S> sub-folder per scene).")
+DATASET = typer.Argument(..., help="A BoxED folder (one p<P>_s<S> sub-folder per scene).", callback=v.input_folder())
 SKIP = typer.Option(False, "--skip-invalid", help="Skip malformed scenes (each is reported) instead of failing.")
 JSON = typer.Option(False, "--json", help="Print JSON.")
 EXPORT_FORMATS = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}
@@ -109,7 +110,13 @@ def render_stats(result: dict[str, Any], title: str) -> Any:
 @data_app.command("export")
 def export_command(
     dataset: Path = DATASET,
-    output: Path = typer.Option(..., "-o", "--output", help="File to write: .csv or .parquet (the extension decides)."),
+    output: Path = typer.Option(
+        ...,
+        "-o",
+        "--output",
+        help="File to write: .csv or .parquet (the extension decides).",
+        callback=v.output_file(),
+    ),
     skip_invalid: bool = SKIP,
     as_json: bool = JSON,
 ) -> None:
@@ -126,10 +133,11 @@ def export_command(
         raise InputError(f"{output}: folder {str(output.parent)!r} does not exist")
     ds = _open_with_trajectories(dataset, skip_invalid, show_progress=True)
     frame = ds.to_frame()
-    if kind == "csv":
-        frame.to_csv(output, index=False)
-    else:
-        frame.to_parquet(output, index=False)
+    with v.atomic_output(output) as tmp:
+        if kind == "csv":
+            frame.to_csv(tmp, index=False)
+        else:
+            frame.to_parquet(tmp, index=False)
     summary = {
         "output": str(output),
         "format": kind,

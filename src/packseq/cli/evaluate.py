@@ -13,13 +13,14 @@ from pathlib import Path
 
 import typer
 
+from packseq.cli import _validate as v
 from packseq.cli._output import progress as progress_bar
 from packseq.errors import InputError
 
 
 def _write_report(path: Path, text: str) -> None:
     try:
-        path.write_text(text, encoding="utf-8")
+        v.write_bytes(path, text.encode("utf-8"))
     except OSError as exc:
         raise InputError(f"--report {path}: cannot write the markdown report ({exc.strerror or exc})") from None
 
@@ -40,18 +41,30 @@ def _rich_table(title: str, header: list[str], rows: list[list[str]]) -> object:
 
 
 def evaluate_command(
-    dataset: Path | None = typer.Argument(None, help="BoxED root to cross-validate on (omit with --train/--test)."),
-    folds: int = typer.Option(5, "--folds", "-k", help="Participant-grouped folds."),
+    dataset: Path | None = typer.Argument(
+        None, help="BoxED root to cross-validate on (omit with --train/--test).", callback=v.input_folder()
+    ),
+    folds: int = typer.Option(5, "--folds", "-k", help="Participant-grouped folds.", callback=v.integer(2, 1000)),
     methods: str | None = typer.Option(
         None, "--methods", "-m", help="Comma-separated methods (default: all baselines and all registered families)."
     ),
-    seed: int = typer.Option(0, "--seed", help="Seed for folds, random draws and bootstrap."),
+    seed: int = typer.Option(
+        0, "--seed", help="Seed for folds, random draws and bootstrap.", callback=v.integer(0, 2**32 - 1)
+    ),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
-    report: Path | None = typer.Option(None, "--report", help="Also write a markdown report to this file."),
-    train: Path | None = typer.Option(None, "--train", help="Train on this dataset (with --test) instead of CV."),
-    test: Path | None = typer.Option(None, "--test", help="Test on this dataset (with --train)."),
+    report: Path | None = typer.Option(
+        None, "--report", help="Also write a markdown report to this file.", callback=v.output_file()
+    ),
+    train: Path | None = typer.Option(
+        None, "--train", help="Train on this dataset (with --test) instead of CV.", callback=v.input_folder()
+    ),
+    test: Path | None = typer.Option(
+        None, "--test", help="Test on this dataset (with --train).", callback=v.input_folder()
+    ),
     unseen: bool = typer.Option(False, "--unseen", help="Leave-one-object-out: place objects never seen in training."),
-    min_support: float | None = typer.Option(None, "--min-support", help="Chain pruning threshold (default 0.032)."),
+    min_support: float | None = typer.Option(
+        None, "--min-support", help="Chain pruning threshold (default 0.032).", callback=v.fraction()
+    ),
     skip_invalid: bool = typer.Option(False, "--skip-invalid", help="Skip malformed scenes instead of failing."),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show a progress bar on stderr."),
 ) -> None:

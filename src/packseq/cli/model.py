@@ -9,12 +9,16 @@ from pathlib import Path
 
 import typer
 
+from packseq.cli import _validate as v
+
 model_app = typer.Typer(name="model", help="Model files: import the thesis's own model.", no_args_is_help=True)
 
 @model_app.command("import-legacy")
 def import_legacy_command(
-    pickle_file: Path = typer.Argument(..., metavar="FILE.pkl", help="The thesis's pickled level tables."),
-    output: Path = typer.Option(..., "-o", "--output", help="Model file to write (JSON)."),
+    pickle_file: Path = typer.Argument(
+        ..., metavar="FILE.pkl", help="The thesis's pickled level tables.", callback=v.input_file()
+    ),
+    output: Path = typer.Option(..., "-o", "--output", help="Model file to write (JSON).", callback=v.output_file()),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
     """Convert the thesis's own model (a pickle of level tables) to a packseq model file, levels kept exactly."""

@@ -19,19 +19,23 @@ from typing import Any
 
 import typer
 
+from packseq.cli import _validate as v
 from packseq.cli._output import progress
 from packseq.errors import InputError
 
 plot_app = typer.Typer(name="plot", help="Figures of the dataset, the model and the study.", no_args_is_help=True)
 
-OUTPUT = typer.Option(..., "-o", "--output", help="File to write; .png or .svg (the extension decides).")
+OUTPUT = typer.Option(
+    ..., "-o", "--output", help="File to write; .png or .svg (the extension decides).", callback=v.output_file()
+)
 JSON = typer.Option(False, "--json", help="Print what was plotted as JSON.")
+MAX_FOLDS = 1000
 DPI = typer.Option(150, "--dpi", min=20, max=600, help="Resolution of PNG output.")
 SKIP = typer.Option(False, "--skip-invalid", help="Skip malformed scenes instead of failing.")
 OBJECTS = typer.Option(
     None, "--objects", help="Comma-separated object names (default: every object, as small multiples)."
 )
-DATASET = typer.Argument(..., help="A BoxED folder (one sub-folder per scene).")
+DATASET = typer.Argument(..., help="A BoxED folder (one sub-folder per scene).", callback=v.input_folder())
 
 
 def _open(root: Path, skip_invalid: bool) -> Any:
@@ -158,11 +162,13 @@ def orientations_command(
 @plot_app.command("sweep")
 def sweep_command(
     source: Path = typer.Argument(
-        ..., help="A BoxED folder, a .jsonl/.csv/.parquet sequence file, or the JSON of `packseq train --sweep`."
+        ...,
+        help="A BoxED folder, a .jsonl/.csv/.parquet sequence file, or the JSON of `packseq train --sweep`.",
+        callback=v.input_folder(file_ok=True),
     ),
     output: Path = OUTPUT,
     thresholds: str = typer.Option("0.005:0.1:0.005", "--range", metavar="START:STOP:STEP", help="Thresholds."),
-    chosen: float = typer.Option(0.032, "--chosen", help="The threshold to mark."),
+    chosen: float = typer.Option(0.032, "--chosen", help="The threshold to mark.", callback=v.fraction()),
     no_self_loops: bool = typer.Option(False, "--no-self-loops", help="Drop A→A transitions, as train does."),
     dpi: int = DPI,
     as_json: bool = JSON,
@@ -228,11 +234,19 @@ def chain_command(
         None,
         help="Model file (default: the model shipped with packseq; '-' reads one from stdin), "
         "or a BoxED folder / sequence file to train a chain from.",
+        callback=v.input_file(folder_ok=True, stdin_ok=True),
     ),
-    output: Path = typer.Option(..., "-o", "--output", help="File to write: .svg, .png (Graphviz dot) or .dot."),
-    min_support: float = typer.Option(0.032, "--min-support", help="Threshold when MODEL is training data."),
+    output: Path = typer.Option(
+        ..., "-o", "--output", help="File to write: .svg, .png (Graphviz dot) or .dot.", callback=v.output_file()
+    ),
+    min_support: float = typer.Option(
+        0.032, "--min-support", help="Threshold when MODEL is training data.", callback=v.fraction()
+    ),
     min_probability: float = typer.Option(
-        0.0, "--min-probability", help="Leave out edges at or below this probability (drawing only)."
+        0.0,
+        "--min-probability",
+        help="Leave out edges at or below this probability (drawing only).",
+        callback=v.number(0.0, 1.0, high_open=True),
     ),
     as_json: bool = JSON,
 ) -> None:
@@ -261,7 +275,7 @@ def chain_command(
 
 @plot_app.command("study")
 def study_command(
-    db: Path = typer.Argument(..., help="A study database made by `packseq study create`."),
+    db: Path = typer.Argument(..., help="A study database made by `packseq study create`.", callback=v.input_file()),
     output: Path = OUTPUT,
     dpi: int = DPI,
     as_json: bool = JSON,
@@ -284,13 +298,20 @@ def study_command(
 
 def report_command(
     dataset: Path = DATASET,
-    output: Path = typer.Option(..., "-o", "--output", help="HTML file to write."),
+    output: Path = typer.Option(..., "-o", "--output", help="HTML file to write.", callback=v.output_file()),
     model: str | None = typer.Option(
-        None, "--model", help="Model file whose chain to show (default: a chain trained on DATASET)."
+        None,
+        "--model",
+        help="Model file whose chain to show (default: a chain trained on DATASET).",
+        callback=v.input_file(),
     ),
-    min_support: float = typer.Option(0.032, "--min-support", help="Threshold of the chain trained on DATASET."),
+    min_support: float = typer.Option(
+        0.032, "--min-support", help="Threshold of the chain trained on DATASET.", callback=v.fraction()
+    ),
     evaluate: bool = typer.Option(False, "--evaluate", help="Also cross-validate the methods (slower)."),
-    folds: int = typer.Option(5, "--folds", help="Participant-grouped folds for --evaluate."),
+    folds: int = typer.Option(
+        5, "--folds", help="Participant-grouped folds for --evaluate.", callback=v.integer(2, MAX_FOLDS)
+    ),
     methods: str | None = typer.Option(None, "--methods", help="Comma-separated methods for --evaluate."),
     figures: str = typer.Option("png", "--figures", help="How figures are embedded: png (base64) or svg (inline)."),
     dpi: int = typer.Option(110, "--dpi", min=20, max=600, help="Resolution of the embedded PNG figures."),

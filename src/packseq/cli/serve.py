@@ -19,7 +19,10 @@ from pathlib import Path
 
 import typer
 
+from packseq.cli import _validate as v
 from packseq.cli._output import err_console
+
+LOG_LEVELS = ("critical", "error", "warning", "info", "debug", "trace")
 
 
 def register(app: typer.Typer) -> None:
@@ -35,14 +38,23 @@ def serve(
     token: str | None = typer.Option(
         None, envvar="PACKSEQ_TOKEN", help="Require 'Authorization: Bearer <token>' on /v1 routes [env PACKSEQ_TOKEN]."
     ),
-    study: Path | None = typer.Option(None, "--study", help="Study database: also serve the study routes and page."),
+    study: Path | None = typer.Option(
+        None,
+        "--study",
+        help="Study database: also serve the study routes and page.",
+        callback=v.sqlite_file(must_exist=True),
+    ),
     max_objects: int = typer.Option(200, help="Longest object list a request may carry."),
     max_sessions: int = typer.Option(1000, help="Open planning sessions at once."),
     session_idle: float = typer.Option(900.0, "--session-idle", help="Seconds after which an unused session expires."),
     session_db: Path | None = typer.Option(
-        None, help="SQLite file for sessions (kept across restarts); default: memory, or a temp file with --workers."
+        None,
+        help="SQLite file for sessions (kept across restarts); default: memory, or a temp file with --workers.",
+        callback=v.sqlite_file(must_exist=False),
     ),
-    log_level: str = typer.Option("warning", help="uvicorn log level (critical, error, warning, info, debug)."),
+    log_level: str = typer.Option(
+        "warning", help="uvicorn log level (critical, error, warning, info, debug).", callback=v.choice(*LOG_LEVELS)
+    ),
     access_log: bool = typer.Option(False, "--access-log/--no-access-log", help="Log every request."),
 ) -> None:
     """Serve predictions and planning sessions over HTTP (JSON; schema at /openapi.json, docs at /docs)."""
@@ -55,6 +67,10 @@ def serve(
 
     if study is not None and not study.exists():
         raise InputError(f"--study {study}: no such study database (create one with 'packseq study')")
+    if study is not None:
+        from packseq.study.store import StudyStore
+
+        StudyStore(study)  # a file that is not a study fails here, before the banner
     temp_dir: str | None = None
     if workers > 1 and session_db is None:
         temp_dir = tempfile.mkdtemp(prefix="packseq-serve-")

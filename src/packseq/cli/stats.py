@@ -9,6 +9,9 @@ from enum import StrEnum
 
 import typer
 
+from packseq.cli import _validate as v
+from packseq.stats import MAX_N_PER_GROUP
+
 stats_app = typer.Typer(name="stats", help="Statistics for the human-likeness study.", no_args_is_help=True)
 
 
@@ -29,7 +32,7 @@ def compare_command(
     alternative: AlternativeChoice = typer.Option(
         AlternativeChoice.two_sided, "--alternative", help="H1 about p1 versus p2 (greater: p1 > p2)."
     ),
-    alpha: float = typer.Option(0.05, "--alpha", help="Significance level."),
+    alpha: float = typer.Option(0.05, "--alpha", help="Significance level.", callback=v.probability()),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
     """Compare two proportions: z-test, Fisher, Boschloo, Cohen's h, power and the n for 80% power."""
@@ -47,14 +50,16 @@ def compare_command(
 
 @stats_app.command("power")
 def power_command(
-    p1: float = typer.Argument(..., help="Expected proportion in group 1, e.g. 0.88."),
-    p2: float = typer.Argument(..., help="Expected proportion in group 2, e.g. 0.5."),
-    n: int | None = typer.Option(None, "--n", help="Also give the power with n per group."),
-    target: float = typer.Option(0.8, "--power", help="Target power for the sample size."),
+    p1: float = typer.Argument(..., help="Expected proportion in group 1, e.g. 0.88.", callback=v.fraction()),
+    p2: float = typer.Argument(..., help="Expected proportion in group 2, e.g. 0.5.", callback=v.fraction()),
+    n: int | None = typer.Option(
+        None, "--n", help="Also give the power with n per group.", callback=v.integer(1, MAX_N_PER_GROUP)
+    ),
+    target: float = typer.Option(0.8, "--power", help="Target power for the sample size.", callback=v.probability()),
     alternative: AlternativeChoice = typer.Option(
         AlternativeChoice.two_sided, "--alternative", help="H1 about p1 versus p2 (greater: p1 > p2)."
     ),
-    alpha: float = typer.Option(0.05, "--alpha", help="Significance level."),
+    alpha: float = typer.Option(0.05, "--alpha", help="Significance level.", callback=v.probability()),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
     """Plan a study: Cohen's h for two expected proportions and the trials per condition needed."""

@@ -17,9 +17,18 @@ from typing import Any
 
 import typer
 
+from packseq.cli import _validate as v
+from packseq.planning.options import MAX_BEAM_WIDTH
+
 study_app = typer.Typer(name="study", help="Run the human-likeness (Turing-style) study.", no_args_is_help=True)
 
-DB = typer.Argument(..., help="The study database (SQLite file).", show_default=False)
+DB = typer.Argument(..., help="The study database (SQLite file).", show_default=False, callback=v.input_file())
+NEW_DB = typer.Argument(
+    ..., help="The study database to create (SQLite file).", show_default=False, callback=v.output_file()
+)
+TRIAL = typer.Argument(..., help="The trial id from 'next'.", callback=v.integer(1))
+MAX_TRIALS = 100_000
+LEASE = v.number(0.0, low_open=True)  # the store refuses more than a year (study.store.MAX_LEASE_MINUTES)
 PARTICIPANT = typer.Option(None, "--participant", "-p", help="Who judges; their unanswered trial comes back first.")
 JSON = typer.Option(False, "--json", help="Print JSON.")
 
@@ -42,21 +51,35 @@ class ExportFormat(StrEnum):
 
 @study_app.command("create")
 def create_command(
-    db: Path = DB,
-    scenes: Path = typer.Option(..., "--scenes", help="BoxED dataset folder the scenes come from."),
+    db: Path = NEW_DB,
+    scenes: Path = typer.Option(
+        ..., "--scenes", help="BoxED dataset folder the scenes come from.", callback=v.input_folder()
+    ),
     conditions: str = typer.Option(
         "real,random,beam-n,beam-3", "--conditions", help="Comma-separated: real, random, METHOD, METHOD-n, METHOD-K."
     ),
     trials: int = typer.Option(
-        ..., "--trials", help="Trials per condition (see docs/study.md for the power analysis)."
+        ...,
+        "--trials",
+        help="Trials per condition (see docs/study.md for the power analysis).",
+        callback=v.integer(1, MAX_TRIALS),
     ),
     model: Path | None = typer.Option(
-        None, "--model", help="Model file for generated orders (default model if unset)."
+        None, "--model", help="Model file for generated orders (default model if unset).", callback=v.input_file()
     ),
-    seed: int | None = typer.Option(None, "--seed", help="Seed for schedule and orders (drawn and recorded if unset)."),
+    seed: int | None = typer.Option(
+        None,
+        "--seed",
+        help="Seed for schedule and orders (drawn and recorded if unset).",
+        callback=v.integer(0, v.INT64_MAX),
+    ),
     name: str | None = typer.Option(None, "--name", help="Study id used in URLs (default: the file name)."),
-    beam_width: int = typer.Option(5, "--beam-width", help="Beam width for beam conditions."),
-    lease: float = typer.Option(30.0, "--lease-minutes", help="After this long unanswered, a trial can go to another."),
+    beam_width: int = typer.Option(
+        5, "--beam-width", help="Beam width for beam conditions.", callback=v.integer(1, MAX_BEAM_WIDTH)
+    ),
+    lease: float = typer.Option(
+        30.0, "--lease-minutes", help="After this long unanswered, a trial can go to another.", callback=LEASE
+    ),
     as_json: bool = JSON,
 ) -> None:
     """Create a study database: a balanced, blocked schedule with every trial's order."""
@@ -114,7 +137,9 @@ def next_command(
     db: Path = DB,
     participant: str | None = PARTICIPANT,
     reveal: bool = typer.Option(False, "--reveal", help="Also show the condition and scene (unblinds!)."),
-    lease: float | None = typer.Option(None, "--lease-minutes", help="Override the study's lease for reclaiming."),
+    lease: float | None = typer.Option(
+        None, "--lease-minutes", help="Override the study's lease for reclaiming.", callback=LEASE
+    ),
     as_json: bool = JSON,
 ) -> None:
     """Hand out the next trial (the participant's unanswered one first)."""
@@ -150,7 +175,7 @@ def next_command(
 @study_app.command("answer")
 def answer_command(
     db: Path = DB,
-    trial: int = typer.Argument(..., help="The trial id from 'next'."),
+    trial: int = TRIAL,
     judgement: Judgement = typer.Argument(..., help="human or computer."),
     participant: str | None = PARTICIPANT,
     amend: bool = typer.Option(False, "--amend", help="Replace an earlier answer (it is kept in the audit table)."),
@@ -170,7 +195,9 @@ def answer_command(
 
 @study_app.command("release")
 def release_command(
-    db: Path = DB, trial: int = typer.Argument(..., help="An unanswered trial id."), as_json: bool = JSON
+    db: Path = DB,
+    trial: int = typer.Argument(..., help="An unanswered trial id.", callback=v.integer(1)),
+    as_json: bool = JSON,
 ) -> None:
     """Give a handed-out but unanswered trial back to the pool."""
     from packseq.cli._output import console, print_json
@@ -215,7 +242,7 @@ def report_command(
     alternative: AlternativeChoice = typer.Option(
         AlternativeChoice.two_sided, "--alternative", help="H1 for each pair A:B (greater: A judged human more often)."
     ),
-    alpha: float = typer.Option(0.05, "--alpha", help="Significance level."),
+    alpha: float = typer.Option(0.05, "--alpha", help="Significance level.", callback=v.probability()),
     pair: list[str] | None = typer.Option(None, "--pair", help="A:B to compare (repeatable; default every pair)."),
     as_json: bool = JSON,
 ) -> None:
@@ -312,7 +339,9 @@ def _report_tables(report: dict[str, Any], width: int = 80) -> list[Any]:
 def export_command(
     db: Path = DB,
     fmt: ExportFormat = typer.Option(ExportFormat.csv, "--format", help="csv (one row per trial) or json (all)."),
-    output: Path | None = typer.Option(None, "--output", "-o", help="Write here instead of stdout."),
+    output: Path | None = typer.Option(
+        None, "--output", "-o", help="Write here instead of stdout.", callback=v.output_file()
+    ),
     as_json: bool = typer.Option(False, "--json", help="Same as --format json."),
 ) -> None:
     """Every trial with its condition and answer (CSV), or everything incl. audit and hand-outs (JSON)."""
@@ -326,7 +355,7 @@ def export_command(
             sys.stdout.buffer.write(payload)
             sys.stdout.buffer.flush()
         else:
-            output.write_bytes(payload)
+            v.write_bytes(output, payload)
         return
     columns = [
         "trial_id",
@@ -342,15 +371,18 @@ def export_command(
         "hand_count",
         "order",
     ]
-    handle = sys.stdout if output is None else output.open("w", newline="", encoding="utf-8")
-    try:
-        writer = csv.DictWriter(handle, fieldnames=columns, extrasaction="ignore", lineterminator="\n")
-        writer.writeheader()
-        for trial in data["trials"]:
-            writer.writerow({**trial, "order": " > ".join(trial["order"])})
-    finally:
-        if output is not None:
-            handle.close()
+    if output is None:
+        _write_csv(sys.stdout, data, columns)
+        return
+    with v.atomic_output(output) as tmp, open(tmp, "w", newline="", encoding="utf-8") as handle:
+        _write_csv(handle, data, columns)
+
+
+def _write_csv(handle: Any, data: dict[str, Any], columns: list[str]) -> None:
+    writer = csv.DictWriter(handle, fieldnames=columns, extrasaction="ignore", lineterminator="\n")
+    writer.writeheader()
+    for trial in data["trials"]:
+        writer.writerow({**trial, "order": " > ".join(trial["order"])})
 
 
 def register(app: typer.Typer) -> None:

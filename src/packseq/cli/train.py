@@ -11,17 +11,26 @@ from typing import Any
 
 import typer
 
+from packseq.cli import _validate as v
 from packseq.markov.mining import DEFAULT_MIN_SUPPORT
 
 
 def train_command(
-    source: Path = typer.Argument(..., help="A BoxED folder, or a .jsonl / .csv / .parquet sequence file."),
-    output: Path | None = typer.Option(None, "-o", "--output", help="Model file to write (JSON)."),
+    source: Path = typer.Argument(
+        ...,
+        help="A BoxED folder, or a .jsonl / .csv / .parquet sequence file.",
+        callback=v.input_folder(file_ok=True),
+    ),
+    output: Path | None = typer.Option(
+        None, "-o", "--output", help="Model file to write (JSON).", callback=v.output_file()
+    ),
     min_support: float = typer.Option(
-        DEFAULT_MIN_SUPPORT, "--min-support", help="Support threshold for items and pairs."
+        DEFAULT_MIN_SUPPORT, "--min-support", help="Support threshold for items and pairs.", callback=v.fraction()
     ),
     no_self_loops: bool = typer.Option(False, "--no-self-loops", help="Drop A→A transitions (back-to-back copies)."),
-    attributes: Path | None = typer.Option(None, "--attributes", help="Object attribute file for the families."),
+    attributes: Path | None = typer.Option(
+        None, "--attributes", help="Object attribute file for the families.", callback=v.input_file()
+    ),
     families: str | None = typer.Option(
         None, "--families", metavar="KINDS", help="Families to train, comma-separated (default: all); 'none'."
     ),

@@ -311,6 +311,8 @@ def parse_range(spec: str) -> list[float]:
     if len(values) != 3:
         raise InputError(f"sweep {spec!r}: expected START:STOP:STEP, e.g. 0.005:0.1:0.005")
     start, stop, step = values
+    if not all(np.isfinite(values)):
+        raise InputError(f"sweep {spec!r}: START, STOP and STEP must be finite numbers")
     if step <= 0 or start < 0 or stop < start or stop > 1:
         raise InputError(f"sweep {spec!r}: expected 0 <= START <= STOP <= 1 and STEP > 0")
     count = int(np.floor((stop - start) / step + 1e-9)) + 1

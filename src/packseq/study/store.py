@@ -19,6 +19,7 @@ Durability and concurrency rules (docs/study.md, "Durability"):
 from __future__ import annotations
 
 import json
+import math
 import os
 import shlex
 import sqlite3
@@ -51,6 +52,13 @@ SCHEMA_VERSION = 1
 JUDGEMENTS = ("human", "computer")
 BUSY_TIMEOUT_S = 30.0
 DEFAULT_LEASE_MINUTES = 30.0
+MAX_LEASE_MINUTES = 525_600.0
+"""A year: a longer lease is no lease at all (and overflows date arithmetic far beyond it)."""
+
+def _check_lease(minutes: float) -> None:
+    if not (0 < minutes <= MAX_LEASE_MINUTES and math.isfinite(minutes)):
+        raise StudyConfigError(f"lease must be a number of minutes in (0, {MAX_LEASE_MINUTES:g}], got {minutes:g}")
+
 
 _SCHEMA = """
 CREATE TABLE meta (
@@ -255,8 +263,7 @@ class StudyStore:
         path = Path(path)
         if path.exists():
             raise StudyExistsError(f"{path} already exists; refusing to overwrite a study (choose another path)")
-        if lease_minutes <= 0:
-            raise StudyConfigError(f"lease must be a positive number of minutes, got {lease_minutes}")
+        _check_lease(lease_minutes)
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
         os.close(fd)
@@ -465,6 +472,7 @@ class StudyStore:
         """
         key = participant or ""
         lease = self.info.lease_minutes if lease_minutes is None else lease_minutes
+        _check_lease(lease)
         now = now or utc_now()
         stamp = _stamp(now)
         cutoff = _stamp(now - timedelta(minutes=lease))
