@@ -16,7 +16,7 @@ from packseq.cli.main import main
         (["nope"], "No such command 'nope'"),
         (["plan", "--beam-width", "abc", "banana"], "'--beam-width'"),
         (["stats", "compare", "1/2", "3/4", "--alternative", "bigger"], "'bigger'"),
-        (["data", "export", "somewhere"], "'--output'"),
+        (["data", "export", "."], "'--output'"),
         (["plan", "--no-such-option", "banana"], "--no-such-option"),
     ],
 )

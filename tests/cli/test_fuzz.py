@@ -100,8 +100,12 @@ VALID_BUT_SLOW = {
     ("plot sweep", "chosen", "0"): "threshold 0 is on the axis; drawing the sweep takes seconds",
     ("report", "min_support", "0"): "0 keeps every transition; the report draws every figure",
 }
-# Parameters whose bad values the PlanOptions branch (w11a) refuses; they may fail until it merges.
-PLAN_OPTIONS = {"beam_width", "max_length", "seed", "temperature"}
+# The plan/predict cases, which the PlanOptions branch (w11a) fixes; they may fail until it merges.
+PLAN_OPTION_CASES = {
+    f"{command}:{option}"
+    for command in ("plan", "predict")
+    for option in ("beam_width=1e30", "temperature=inf", "seed=1e30")
+}
 
 
 @dataclass(frozen=True)
@@ -481,7 +485,7 @@ def _param(case: Case) -> object:
     slow = VALID_BUT_SLOW.get((case.command, case.param, case.value))
     if slow:
         marks.append(pytest.mark.skip(reason=f"valid: {slow}"))
-    if case.command in ("plan", "predict") and case.param in PLAN_OPTIONS:
+    if case.id in PLAN_OPTION_CASES:
         marks.append(pytest.mark.xfail(strict=False, reason="fixed by PlanOptions on branch w11a"))
     return pytest.param(case, id=case.id, marks=marks)
 

@@ -1,10 +1,11 @@
 """Shared checks for command-line values, run while the command line is parsed, before any work.
 
-Each factory returns a typer ``callback``: a bad value becomes click's one-line usage error naming the option
-("Invalid value for '--alpha': expected a number in (0, 1), got nan"), exit code 2. Paths are checked the
-same way: an input must be a readable regular file (or folder), never a FIFO, a device or a symlink loop that
-would hang or fail half-way; an output's folder must exist and be writable. :func:`atomic_output` then writes
-through a temporary file renamed into place, so a failure leaves nothing half-written behind.
+Each factory returns a typer ``callback``: a bad value becomes an :class:`InputError` naming the option, one
+line and exit code 1 ("--alpha must be a finite number between 0 and 1 (exclusive), got nan"), like the
+commands' own checks. Paths are checked the same way, the message starting with the path: an input must be a
+readable regular file (or folder), never a FIFO, a device or a symlink loop that would hang or fail half-way;
+an output's folder must exist and be writable. :func:`atomic_output` then writes through a temporary file
+renamed into place, so a failure leaves nothing half-written behind.
 """
 
 from __future__ import annotations
@@ -25,10 +26,36 @@ from packseq.errors import InputError
 INT64_MAX = 2**63 - 1
 """Largest integer SQLite and numpy store; seeds and ids above it are refused rather than overflowing."""
 
-Callback = Callable[[Any], Any]
+Callback = Callable[..., Any]
+
+
+class _Bad(Exception):
+    """A value a check refuses; :func:`_callback` names the option and turns it into an InputError."""
+
+
+def _name(param: Any) -> str:
+    if getattr(param, "param_type_name", "") == "argument":
+        return str(param.metavar or (param.name or "value").upper())
+    opts = sorted(getattr(param, "opts", []) or [param.name or "value"], key=len)
+    return opts[-1]
+
+
+def _callback(check: Callable[[Any], Any], *, named: bool = True) -> Callback:
+    """A typer callback running ``check``; its message follows the option's name (or, for paths, stands alone:
+    it starts with the path)."""
+
+    def callback(param: typer.CallbackParam, value: Any) -> Any:
+        try:
+            return check(value)
+        except _Bad as exc:
+            raise InputError(f"{_name(param)} {exc}" if named else str(exc)) from None
+
+    return callback
 
 
 def _interval(low: float | None, high: float | None, low_open: bool, high_open: bool) -> str:
+    if low is not None and high is not None and low_open == high_open:
+        return f"between {low:g} and {high:g} ({'exclusive' if low_open else 'inclusive'})"
     left = "(" if low_open or low is None else "["
     right = ")" if high_open or high is None else "]"
     return f"{left}{'-inf' if low is None else f'{low:g}'}, {'inf' if high is None else f'{high:g}'}{right}"
@@ -39,6 +66,7 @@ def number(
 ) -> Callback:
     """A finite number in the given interval (``None`` passes: the option was not given)."""
     interval = _interval(low, high, low_open, high_open)
+    interval = interval if interval.startswith("between") else f"in {interval}"
 
     def check(value: float | None) -> float | None:
         if value is None:
@@ -47,10 +75,10 @@ def number(
         bad = bad or (low is not None and (value <= low if low_open else value < low))
         bad = bad or (high is not None and (value >= high if high_open else value > high))
         if bad:
-            raise typer.BadParameter(f"expected a finite number in {interval}, got {value:g}")
+            raise _Bad(f"must be a finite number {interval}, got {value:g}")
         return value
 
-    return check
+    return _callback(check)
 
 
 def probability() -> Callback:
@@ -63,15 +91,15 @@ def fraction() -> Callback:
     return number(0.0, 1.0)
 
 
-def integer(low: int, high: int = INT64_MAX) -> Callback:
+def integer(low: int = -INT64_MAX - 1, high: int = INT64_MAX) -> Callback:
     """An integer in ``[low, high]`` (``None`` passes)."""
 
     def check(value: int | None) -> int | None:
         if value is not None and not low <= value <= high:
-            raise typer.BadParameter(f"expected an integer from {low} to {high}, got {value}")
+            raise _Bad(f"must be an integer, at least {low} and at most {high}, got {value}")
         return value
 
-    return check
+    return _callback(check)
 
 
 def _stat(path: Path) -> os.stat_result | None:
@@ -80,7 +108,7 @@ def _stat(path: Path) -> os.stat_result | None:
     except FileNotFoundError:
         return None
     except OSError as exc:  # a symlink loop (ELOOP), a path through a regular file (ENOTDIR), no permission
-        raise typer.BadParameter(f"{path}: cannot be read ({exc.strerror or exc})") from None
+        raise _Bad(f"{path}: cannot be read ({exc.strerror or exc})") from None
 
 
 def input_file(*, folder_ok: bool = False, stdin_ok: bool = False) -> Callback:
@@ -92,58 +120,64 @@ def input_file(*, folder_ok: bool = False, stdin_ok: bool = False) -> Callback:
         path = Path(value)
         st = _stat(path)
         if st is None:
-            raise typer.BadParameter(f"{path}: no such file")
+            raise _Bad(f"{path}: no such file")
         if stat.S_ISDIR(st.st_mode):
             if not folder_ok:
-                raise typer.BadParameter(f"{path}: is a folder; expected a file")
+                raise _Bad(f"{path}: is a folder; expected a file")
         elif not stat.S_ISREG(st.st_mode):
-            raise typer.BadParameter(f"{path}: not a regular file (a pipe or device cannot be read as input)")
+            raise _Bad(f"{path}: not a regular file (a pipe or device cannot be read as input)")
         if not os.access(path, os.R_OK):
-            raise typer.BadParameter(f"{path}: no permission to read it")
+            raise _Bad(f"{path}: no permission to read it")
         return value
 
-    return check
+    return _callback(check, named=False)
 
 
-def input_folder(*, file_ok: bool = False) -> Callback:
-    """An existing folder (or a regular file too, with ``file_ok``: a sequence file)."""
+def input_folder(*, file_ok: bool = False, what: str | None = None) -> Callback:
+    """An existing folder (or a regular file too, with ``file_ok``: a sequence file); ``what`` it should be."""
 
     def check(value: Path | None) -> Path | None:
         if value is None:
             return None
         st = _stat(value)
         if st is None:
-            raise typer.BadParameter(f"{value}: no such folder")
+            raise _Bad(f"{value}: does not exist (expected {expected})")
         if stat.S_ISDIR(st.st_mode) or (file_ok and stat.S_ISREG(st.st_mode)):
             return value
-        what = "a folder or a regular sequence file" if file_ok else "a folder"
-        raise typer.BadParameter(f"{value}: expected {what}")
+        raise _Bad(f"{value}: not a folder (expected {expected})")
 
-    return check
+    expected = what or ("a folder or a regular sequence file" if file_ok else "a folder")
+
+    return _callback(check, named=False)
 
 
 SQLITE_HEADER = b"SQLite format 3\x00"
 
 
-def sqlite_file(*, must_exist: bool) -> Callback:
-    """A SQLite database: an existing file must start with SQLite's header (an empty file is a new database).
-
-    With ``must_exist`` it is an input (checked as :func:`input_file`), else a file that may be created.
-    """
-    as_input, as_output = input_file(), output_file()
+def sqlite_file(*, output: bool) -> Callback:
+    """A SQLite database file, which may be missing (the command says what that means): an existing one must be
+    a regular file starting with SQLite's header (an empty file is a new database). With ``output`` the
+    command may create it, so its folder must be writable."""
 
     def check(value: Path | None) -> Path | None:
         if value is None:
             return None
-        (as_input if must_exist else as_output)(value)
-        if value.is_file():
-            with open(value, "rb") as handle:
-                head = handle.read(len(SQLITE_HEADER))
-            if head and head != SQLITE_HEADER:
-                raise typer.BadParameter(f"{value}: not a SQLite database")
+        st = _stat(value)
+        if st is None:
+            if output:
+                check_output(value)
+            return value
+        if not stat.S_ISREG(st.st_mode):
+            raise _Bad(f"{value}: not a regular file; expected a SQLite database file")
+        with open(value, "rb") as handle:
+            head = handle.read(len(SQLITE_HEADER))
+        if head and head != SQLITE_HEADER:
+            raise _Bad(f"{value}: not a SQLite database")
+        if output:
+            check_output(value)
         return value
 
-    return check
+    return _callback(check, named=False)
 
 
 def choice(*allowed: str) -> Callback:
@@ -153,10 +187,10 @@ def choice(*allowed: str) -> Callback:
         if value is None:
             return None
         if value.lower() not in allowed:
-            raise typer.BadParameter(f"expected one of {', '.join(allowed)}, got {value!r}")
+            raise _Bad(f"must be one of {', '.join(allowed)}, got {value!r}")
         return value.lower()
 
-    return check
+    return _callback(check)
 
 
 def output_file() -> Callback:
@@ -167,27 +201,27 @@ def output_file() -> Callback:
             check_output(value)
         return value
 
-    return check
+    return _callback(check, named=False)
 
 
 def check_output(path: Path) -> None:
-    """Refuse an output path before any work (as a usage error naming the path and why)."""
+    """Refuse an output path before any work (naming the path and why)."""
     st = _stat(path)
     if st is not None and stat.S_ISDIR(st.st_mode):
-        raise typer.BadParameter(f"{path}: is a folder; expected a file name")
+        raise _Bad(f"{path}: is a folder; expected a file name")
     parent = path.parent
     parent_st = _stat(parent)
     if parent_st is None:
-        raise typer.BadParameter(f"{path}: folder {str(parent)!r} does not exist")
+        raise _Bad(f"{path}: folder {str(parent)!r} does not exist")
     if not stat.S_ISDIR(parent_st.st_mode):
-        raise typer.BadParameter(f"{path}: {str(parent)!r} is not a folder")
+        raise _Bad(f"{path}: {str(parent)!r} is not a folder")
     if st is not None and not stat.S_ISREG(st.st_mode):
         return  # a device or pipe (/dev/stdout): written in place; errors are reported when writing
     try:  # the only honest test of "can I create a file here" (read-only mounts, /proc, ACLs)
         with tempfile.NamedTemporaryFile(dir=parent, prefix=f".{path.name}.", suffix=".check"):
             pass
     except OSError as exc:
-        raise typer.BadParameter(f"{path}: cannot write in {str(parent)!r} ({exc.strerror or exc})") from None
+        raise _Bad(f"{path}: cannot write in {str(parent)!r} ({exc.strerror or exc})") from None
 
 
 @contextmanager

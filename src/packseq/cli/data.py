@@ -23,7 +23,11 @@ if TYPE_CHECKING:
 
 data_app = typer.Typer(name="data", help="The BoxED dataset: statistics, export and checks.", no_args_is_help=True)
 
-DATASET = typer.Argument(..., help="A BoxED folder (one p<P>_s<S> sub-folder per scene).", callback=v.input_folder())
+DATASET = typer.Argument(
+    ...,
+    help="A BoxED folder (one p<P>_s<S> sub-folder per scene).",
+    callback=v.input_folder(what="a BoxED root with p<P>_s<S> scene folders"),
+)
 SKIP = typer.Option(False, "--skip-invalid", help="Skip malformed scenes (each is reported) instead of failing.")
 JSON = typer.Option(False, "--json", help="Print JSON.")
 EXPORT_FORMATS = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}

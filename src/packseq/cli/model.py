@@ -13,6 +13,7 @@ from packseq.cli import _validate as v
 
 model_app = typer.Typer(name="model", help="Model files: import the thesis's own model.", no_args_is_help=True)
 
+
 @model_app.command("import-legacy")
 def import_legacy_command(
     pickle_file: Path = typer.Argument(

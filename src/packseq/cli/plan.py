@@ -15,6 +15,7 @@ import typer
 
 _BATCH_KEYS = ("objects", "method", "beam_width", "max_length", "seed", "temperature")
 
+
 def _planner_options(
     method: str | None, beam_width: int, max_length: int, seed: int | None, temperature: float
 ) -> dict:

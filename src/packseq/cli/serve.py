@@ -22,6 +22,10 @@ import typer
 from packseq.cli import _validate as v
 from packseq.cli._output import err_console
 
+MAX_WORKERS = 256
+MAX_OBJECTS = 100_000
+MAX_SESSIONS = 10_000_000
+MAX_SESSION_IDLE_S = 366 * 86_400.0  # a year
 LOG_LEVELS = ("critical", "error", "warning", "info", "debug", "trace")
 
 
@@ -34,7 +38,9 @@ def serve(
     model: Path | None = typer.Option(None, "--model", "-m", help="Model file to serve (default: the shipped model)."),
     host: str = typer.Option("127.0.0.1", help="Interface to listen on; 0.0.0.0 exposes the service to the network."),
     port: int = typer.Option(8000, help="TCP port."),
-    workers: int = typer.Option(1, help="Worker processes (sessions are shared between them)."),
+    workers: int = typer.Option(
+        1, help="Worker processes (sessions are shared between them).", callback=v.integer(high=MAX_WORKERS)
+    ),
     token: str | None = typer.Option(
         None, envvar="PACKSEQ_TOKEN", help="Require 'Authorization: Bearer <token>' on /v1 routes [env PACKSEQ_TOKEN]."
     ),
@@ -42,15 +48,24 @@ def serve(
         None,
         "--study",
         help="Study database: also serve the study routes and page.",
-        callback=v.sqlite_file(must_exist=True),
+        callback=v.sqlite_file(output=False),
     ),
-    max_objects: int = typer.Option(200, help="Longest object list a request may carry."),
-    max_sessions: int = typer.Option(1000, help="Open planning sessions at once."),
-    session_idle: float = typer.Option(900.0, "--session-idle", help="Seconds after which an unused session expires."),
+    max_objects: int = typer.Option(
+        200, help="Longest object list a request may carry.", callback=v.integer(high=MAX_OBJECTS)
+    ),
+    max_sessions: int = typer.Option(
+        1000, help="Open planning sessions at once.", callback=v.integer(high=MAX_SESSIONS)
+    ),
+    session_idle: float = typer.Option(
+        900.0,
+        "--session-idle",
+        help="Seconds after which an unused session expires.",
+        callback=v.number(0.0, MAX_SESSION_IDLE_S, low_open=True),
+    ),
     session_db: Path | None = typer.Option(
         None,
         help="SQLite file for sessions (kept across restarts); default: memory, or a temp file with --workers.",
-        callback=v.sqlite_file(must_exist=False),
+        callback=v.sqlite_file(output=True),
     ),
     log_level: str = typer.Option(
         "warning", help="uvicorn log level (critical, error, warning, info, debug).", callback=v.choice(*LOG_LEVELS)

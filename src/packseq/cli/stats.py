@@ -65,9 +65,13 @@ def power_command(
     """Plan a study: Cohen's h for two expected proportions and the trials per condition needed."""
     from packseq import stats
     from packseq.cli._output import console, print_json
+    from packseq.errors import InputError
 
     h = stats.cohens_h(p1, p2)
-    needed = stats.n_per_group(h, target_power=target, alpha=alpha, alternative=alternative.value)
+    try:
+        needed = stats.n_per_group(h, target_power=target, alpha=alpha, alternative=alternative.value)
+    except InputError as exc:
+        raise InputError(f"{p1!r} vs {p2!r}: {exc}") from None
     result = {
         "p1": p1,
         "p2": p2,

@@ -22,7 +22,9 @@ from packseq.planning.options import MAX_BEAM_WIDTH
 
 study_app = typer.Typer(name="study", help="Run the human-likeness (Turing-style) study.", no_args_is_help=True)
 
-DB = typer.Argument(..., help="The study database (SQLite file).", show_default=False, callback=v.input_file())
+DB = typer.Argument(
+    ..., help="The study database (SQLite file).", show_default=False, callback=v.sqlite_file(output=False)
+)
 NEW_DB = typer.Argument(
     ..., help="The study database to create (SQLite file).", show_default=False, callback=v.output_file()
 )
