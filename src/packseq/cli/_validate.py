@@ -206,15 +206,18 @@ def output_file() -> Callback:
 
 def check_output(path: Path) -> None:
     """Refuse an output path before any work (naming the path and why)."""
+    for ancestor in path.parents:  # a path through a regular file: name the file
+        if ancestor.is_file():
+            raise _Bad(f"{path}: '{ancestor}' is a file, not a folder")
     st = _stat(path)
     if st is not None and stat.S_ISDIR(st.st_mode):
-        raise _Bad(f"{path}: is a folder; expected a file name")
+        raise _Bad(f"{path}: is a folder, not a file; give a file name such as {path / ('output' + path.suffix)}")
     parent = path.parent
     parent_st = _stat(parent)
     if parent_st is None:
-        raise _Bad(f"{path}: folder {str(parent)!r} does not exist")
+        raise _Bad(f"{path}: folder '{parent}' does not exist")
     if not stat.S_ISDIR(parent_st.st_mode):
-        raise _Bad(f"{path}: {str(parent)!r} is not a folder")
+        raise _Bad(f"{path}: '{parent}' is not a folder")
     if st is not None and not stat.S_ISREG(st.st_mode):
         return  # a device or pipe (/dev/stdout): written in place; errors are reported when writing
     try:  # the only honest test of "can I create a file here" (read-only mounts, /proc, ACLs)

@@ -55,12 +55,8 @@ def evaluate_command(
     report: Path | None = typer.Option(
         None, "--report", help="Also write a markdown report to this file.", callback=v.output_file()
     ),
-    train: Path | None = typer.Option(
-        None, "--train", help="Train on this dataset (with --test) instead of CV.", callback=v.input_folder()
-    ),
-    test: Path | None = typer.Option(
-        None, "--test", help="Test on this dataset (with --train).", callback=v.input_folder()
-    ),
+    train: Path | None = typer.Option(None, "--train", help="Train on this dataset (with --test) instead of CV."),
+    test: Path | None = typer.Option(None, "--test", help="Test on this dataset (with --train)."),
     unseen: bool = typer.Option(False, "--unseen", help="Leave-one-object-out: place objects never seen in training."),
     min_support: float | None = typer.Option(
         None, "--min-support", help="Chain pruning threshold (default 0.032).", callback=v.fraction()
