@@ -162,10 +162,10 @@ def sqlite_file(*, output: bool) -> Callback:
     def check(value: Path | None) -> Path | None:
         if value is None:
             return None
+        if output:
+            check_output(value)
         st = _stat(value)
         if st is None:
-            if output:
-                check_output(value)
             return value
         if not stat.S_ISREG(st.st_mode):
             raise _Bad(f"{value}: not a regular file; expected a SQLite database file")
@@ -173,8 +173,6 @@ def sqlite_file(*, output: bool) -> Callback:
             head = handle.read(len(SQLITE_HEADER))
         if head and head != SQLITE_HEADER:
             raise _Bad(f"{value}: not a SQLite database")
-        if output:
-            check_output(value)
         return value
 
     return _callback(check, named=False)
