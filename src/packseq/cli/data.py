@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 import typer
 from rich.markup import escape
 
+from packseq.cli import _validate as v
 from packseq.cli._output import progress
 from packseq.errors import InputError
 
@@ -27,13 +28,24 @@ __all__ = ["check_command", "export_command", "register", "render_stats", "stats
 
 data_app = typer.Typer(name="data", help="The BoxED dataset: statistics, export and checks.", no_args_is_help=True)
 
-DATASET = typer.Argument(..., help="A BoxED folder (one p<P>_s<S> sub-folder per scene).")
+DATASET = typer.Argument(
+    ...,
+    help="A BoxED folder (one p<P>_s<S> sub-folder per scene).",
+    callback=v.input_folder(what="a BoxED root with p<P>_s<S> scene folders"),
+)
 SKIP = typer.Option(False, "--skip-invalid", help="Skip malformed scenes (each is reported) instead of failing.")
 JSON = typer.Option(False, "--json", help="Print JSON.")
 NO_CACHE = typer.Option(
     False, "--no-cache", help="Read every file again; neither use nor fill the cache (see docs/data.md)."
 )
 EXPORT_FORMATS = {".csv": "csv", ".parquet": "parquet", ".pq": "parquet"}
+
+
+def _export_output(param: typer.CallbackParam, value: Path) -> Path:
+    """A file export's output is checked like any output; a folder export's is made by the command."""
+    if value is not None and value.suffix.lower() in EXPORT_FORMATS:
+        return v.output_file()(param, value)
+    return value
 
 
 def _open_with_trajectories(
@@ -156,6 +168,7 @@ def export_command(
         "-o",
         "--output",
         help="A .csv or .parquet file (one table, the extension decides), or a folder (one file per scene and table).",
+        callback=_export_output,
     ),
     what: str | None = typer.Option(
         None,
@@ -192,13 +205,11 @@ def export_command(
         if len(names) != 1:
             raise InputError(f"{output}: a file holds one table, got --what {what!r}; give a folder for several")
         frame = ds.to_frame(what=names[0])
-    try:
+    with v.atomic_output(output) as tmp:
         if kind == "csv":
-            frame.to_csv(output, index=False)
+            frame.to_csv(tmp, index=False)
         else:
-            frame.to_parquet(output, index=False)
-    except OSError as exc:
-        raise InputError(f"{output}: cannot write ({exc.strerror or exc})") from None
+            frame.to_parquet(tmp, index=False)
     summary = {
         "output": str(output),
         "format": kind,

@@ -12,6 +12,8 @@ from typing import Any
 
 import typer
 
+from packseq.cli import _validate as v
+
 __all__ = ["diff_command", "import_legacy_command", "info_command", "register"]
 
 model_app = typer.Typer(
@@ -19,6 +21,13 @@ model_app = typer.Typer(
 )
 
 _MODEL_ARG_HELP = "A model file (.json), the thesis's pickle (.pkl), or 'default' (the model shipped with packseq)."
+
+
+def _model_arg(param: typer.CallbackParam, value: str | None) -> str | None:
+    """'default' names the packaged model; anything else must be a readable file (checked before any work)."""
+    if value is not None and value.strip().lower() != "default":
+        v.input_file()(param, value)
+    return value
 
 
 def _open_model(spec: str) -> Any:
@@ -33,8 +42,10 @@ def _open_model(spec: str) -> Any:
 
 @model_app.command("import-legacy")
 def import_legacy_command(
-    pickle_file: Path = typer.Argument(..., metavar="FILE.pkl", help="The thesis's pickled level tables."),
-    output: Path = typer.Option(..., "-o", "--output", help="Model file to write (JSON)."),
+    pickle_file: Path = typer.Argument(
+        ..., metavar="FILE.pkl", help="The thesis's pickled level tables.", callback=v.input_file()
+    ),
+    output: Path = typer.Option(..., "-o", "--output", help="Model file to write (JSON).", callback=v.output_file()),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
     """Convert the thesis's own model (a pickle of level tables) to a packseq model file, levels kept exactly."""
@@ -60,7 +71,7 @@ def import_legacy_command(
 
 @model_app.command("info")
 def info_command(
-    model: str = typer.Argument("default", metavar="MODEL", help=_MODEL_ARG_HELP),
+    model: str = typer.Argument("default", metavar="MODEL", help=_MODEL_ARG_HELP, callback=_model_arg),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
     """What a model holds and where it came from (data hash, scene count, training options)."""
@@ -91,12 +102,12 @@ def info_command(
         ("data hash", str(p.get("content_hash", "?"))),
         ("created", f"{p.get('created', '?')} by packseq {p.get('packseq_version', '?')}"),
         ("chain", f"{summary['objects']} objects, {summary['transitions']} transitions"),
-        ("options", ", ".join(f"{k}={v}" for k, v in loaded.options.items()) or "-"),
+        ("options", ", ".join(f"{k}={val}" for k, val in loaded.options.items()) or "-"),
         ("families", ", ".join(summary["families"]) or "none"),
         ("default method", loaded.default_method),
     ]
     if p.get("selection"):
-        rows.append(("selection", ", ".join(f"{k}={v}" for k, v in p["selection"].items())))
+        rows.append(("selection", ", ".join(f"{k}={val}" for k, val in p["selection"].items())))
     for row in rows:
         table.add_row(*row)
     console.print(table)
@@ -104,10 +115,13 @@ def info_command(
 
 @model_app.command("diff")
 def diff_command(
-    a: str = typer.Argument(..., metavar="A", help=_MODEL_ARG_HELP),
-    b: str = typer.Argument(..., metavar="B", help=_MODEL_ARG_HELP),
+    a: str = typer.Argument(..., metavar="A", help=_MODEL_ARG_HELP, callback=_model_arg),
+    b: str = typer.Argument(..., metavar="B", help=_MODEL_ARG_HELP, callback=_model_arg),
     dataset: Path | None = typer.Option(
-        None, "--dataset", help="Plan every scene's object set of this BoxED folder with both models."
+        None,
+        "--dataset",
+        help="Plan every scene's object set of this BoxED folder with both models.",
+        callback=v.input_folder(),
     ),
     sets: int = typer.Option(200, "--sets", min=0, max=100_000, help="Random object sets, when no --dataset."),
     seed: int = typer.Option(0, "--seed", min=0, max=2**32 - 1, help="Seed of the random object sets."),

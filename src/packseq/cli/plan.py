@@ -35,6 +35,7 @@ def _as_typed(message: str, names: tuple[str, ...], spell: Any = _flag) -> str:
 
 
 
+
 def _planner_options(
     method: str | None, beam_width: int, max_length: int, seed: int | None, temperature: float
 ) -> PlanOptions:

@@ -19,9 +19,16 @@ from pathlib import Path
 
 import typer
 
+from packseq.cli import _validate as v
 from packseq.cli._output import err_console
 
 __all__ = ["check_can_listen", "register", "serve"]
+
+MAX_WORKERS = 256
+MAX_OBJECTS = 100_000
+MAX_SESSIONS = 10_000_000
+MAX_SESSION_IDLE_S = 366 * 86_400.0  # a year
+LOG_LEVELS = ("critical", "error", "warning", "info", "debug", "trace")
 
 
 def register(app: typer.Typer) -> None:
@@ -33,18 +40,38 @@ def serve(
     model: Path | None = typer.Option(None, "--model", "-m", help="Model file to serve (default: the shipped model)."),
     host: str = typer.Option("127.0.0.1", help="Interface to listen on; 0.0.0.0 exposes the service to the network."),
     port: int = typer.Option(8000, help="TCP port."),
-    workers: int = typer.Option(1, help="Worker processes (sessions are shared between them)."),
+    workers: int = typer.Option(
+        1, help="Worker processes (sessions are shared between them).", callback=v.integer(high=MAX_WORKERS)
+    ),
     token: str | None = typer.Option(
         None, envvar="PACKSEQ_TOKEN", help="Require 'Authorization: Bearer <token>' on /v1 routes [env PACKSEQ_TOKEN]."
     ),
-    study: Path | None = typer.Option(None, "--study", help="Study database: also serve the study routes and page."),
-    max_objects: int = typer.Option(200, help="Longest object list a request may carry."),
-    max_sessions: int = typer.Option(1000, help="Open planning sessions at once."),
-    session_idle: float = typer.Option(900.0, "--session-idle", help="Seconds after which an unused session expires."),
-    session_db: Path | None = typer.Option(
-        None, help="SQLite file for sessions (kept across restarts); default: memory, or a temp file with --workers."
+    study: Path | None = typer.Option(
+        None,
+        "--study",
+        help="Study database: also serve the study routes and page.",
+        callback=v.sqlite_file(output=False),
     ),
-    log_level: str = typer.Option("warning", help="uvicorn log level (critical, error, warning, info, debug)."),
+    max_objects: int = typer.Option(
+        200, help="Longest object list a request may carry.", callback=v.integer(high=MAX_OBJECTS)
+    ),
+    max_sessions: int = typer.Option(
+        1000, help="Open planning sessions at once.", callback=v.integer(high=MAX_SESSIONS)
+    ),
+    session_idle: float = typer.Option(
+        900.0,
+        "--session-idle",
+        help="Seconds after which an unused session expires.",
+        callback=v.number(0.0, MAX_SESSION_IDLE_S, low_open=True),
+    ),
+    session_db: Path | None = typer.Option(
+        None,
+        help="SQLite file for sessions (kept across restarts); default: memory, or a temp file with --workers.",
+        callback=v.sqlite_file(output=True),
+    ),
+    log_level: str = typer.Option(
+        "warning", help="uvicorn log level (critical, error, warning, info, debug).", callback=v.choice(*LOG_LEVELS)
+    ),
     access_log: bool = typer.Option(False, "--access-log/--no-access-log", help="Log every request."),
 ) -> None:
     """Serve predictions and planning sessions over HTTP (JSON; schema at /openapi.json, docs at /docs)."""
@@ -59,6 +86,10 @@ def serve(
 
     if study is not None and not study.exists():
         raise InputError(f"--study {study}: no such study database (create one with 'packseq study')")
+    if study is not None:
+        from packseq.study.store import StudyStore
+
+        StudyStore(study)  # a file that is not a study fails here, before the banner
     temp_dir: str | None = None
     if workers > 1 and session_db is None:
         temp_dir = tempfile.mkdtemp(prefix="packseq-serve-")

@@ -13,16 +13,26 @@ from typing import Any
 import typer
 from rich.markup import escape
 
+from packseq.cli import _validate as v
 from packseq.markov.mining import DEFAULT_MIN_SUPPORT
 
 __all__ = ["register", "train_command"]
 
 
 def train_command(
-    source: Path = typer.Argument(..., help="A BoxED folder, or a .jsonl / .csv / .parquet sequence file."),
-    output: Path | None = typer.Option(None, "-o", "--output", help="Model file to write (JSON)."),
+    source: Path = typer.Argument(
+        ...,
+        help="A BoxED folder, or a .jsonl / .csv / .parquet sequence file.",
+        callback=v.input_folder(file_ok=True),
+    ),
+    output: Path | None = typer.Option(
+        None, "-o", "--output", help="Model file to write (JSON).", callback=v.output_file()
+    ),
     min_support: float | None = typer.Option(
-        None, "--min-support", help=f"Support threshold for items and pairs [default: {DEFAULT_MIN_SUPPORT}]."
+        None,
+        "--min-support",
+        help=f"Support threshold for items and pairs [default: {DEFAULT_MIN_SUPPORT}].",
+        callback=v.fraction(),
     ),
     no_self_loops: bool = typer.Option(False, "--no-self-loops", help="Drop A→A transitions (back-to-back copies)."),
     events: str | None = typer.Option(
@@ -32,7 +42,11 @@ def train_command(
         help="BoxED scenes as cleaned orders (each object once) or raw PickPlace events [default: cleaned].",
     ),
     min_direction_ratio: float | None = typer.Option(
-        None, "--min-direction-ratio", metavar="R", help="Keep A→B only if it occurs ≥ R times as often as B→A."
+        None,
+        "--min-direction-ratio",
+        metavar="R",
+        help="Keep A→B only if it occurs ≥ R times as often as B→A.",
+        callback=v.number(0.0, low_open=True),
     ),
     participants: str | None = typer.Option(
         None, "--participants", metavar="SPEC", help="Only these participant sessions of a BoxED folder, e.g. 1-69,72."
@@ -45,7 +59,10 @@ def train_command(
         "--participants 1-69 --min-support 0.032, self-loops kept (docs/planning.md).",
     ),
     attributes: Path | None = typer.Option(
-        None, "--attributes", help="Object attribute file of the attributes family (= attributes.attributes=FILE)."
+        None,
+        "--attributes",
+        help="Object attribute file of the attributes family (= attributes.attributes=FILE).",
+        callback=v.input_file(),
     ),
     family_option: list[str] | None = typer.Option(
         None,
@@ -90,7 +107,7 @@ def train_command(
         options.setdefault("attributes", {})["attributes"] = attributes
     with err_console.status(f"reading {source} ..."):
         data = read_sequences(source, events=chosen["events"], participants=who)
-    selection = {k: v for k, v in chosen.items() if k in ("events", "participants", "preset") and v is not None}
+    selection = {k: val for k, val in chosen.items() if k in ("events", "participants", "preset") and val is not None}
     result: dict[str, Any] = {"source": str(source), "sequences": len(data)}
     if thresholds is not None:
         with err_console.status(f"counting supports over {len(data)} sequences ..."):
@@ -161,7 +178,7 @@ def _preset_options(
             raise InputError("--preset thesis keeps self-loops; drop --no-self-loops")
         base.update(PRESETS[preset.strip().lower()], preset=preset.strip().lower())
     given = {"min_support": min_support, "events": events, "min_direction_ratio": ratio, "participants": participants}
-    base.update({k: v for k, v in given.items() if v is not None})
+    base.update({k: val for k, val in given.items() if val is not None})
     return base
 
 
