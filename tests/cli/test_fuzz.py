@@ -31,6 +31,9 @@ import typer
 from packseq.cli.main import app
 
 TIMEOUT_S = 10.0
+# Base command lines whose valid work alone takes seconds (placement cross-validation): a longer budget, so a
+# bad output found only when writing (/dev/full) is told apart from a hang on a loaded machine.
+TIMEOUTS_S = {"evaluate --placements": 40.0}
 PARALLEL = max(1, min(2, os.cpu_count() or 1))
 
 NUMBERS = ("nan", "inf", "-inf", "-1", "0", "1e30", str(2**63), str(-(2**63) - 1))
@@ -47,12 +50,17 @@ BASE: dict[str, dict[str, object]] = {
     "data stats": {"dataset": "ds"},
     "data export": {"dataset": "ds", "output": "out.csv"},
     "data check": {"dataset": "ds"},
+    "data placements": {"dataset": "ds"},
     "train": {"source": "ds", "output": "out.json", "families": "none"},
+    "train --preset": {"source": "ds", "output": "out.json", "families": "none", "preset": "thesis"},
     "predict": {"objects": ["banana", "cracker box"]},
     "plan": {"objects": ["banana", "cracker box"]},
     "model import-legacy": {"pickle_file": "legacy.pkl", "output": "out.json"},
+    "model info": {"model": "model.json"},
+    "model diff": {"a": "model.json", "b": "model.json", "sets": "5"},
     "serve": {"port": "BUSY_PORT"},
     "evaluate": {"dataset": "ds", "methods": "random", "folds": "2", "progress": False},
+    "evaluate --placements": {"dataset": "ds", "folds": "2", "progress": False, "placements": True},
     "stats compare": {"first": "15/17", "second": "8/16"},
     "stats power": {"p1": "0.88", "p2": "0.5"},
     "study create": {"db": "new.db", "scenes": "ds", "trials": "4", "conditions": "real,random", "model": "model.json"},
@@ -69,16 +77,23 @@ BASE: dict[str, dict[str, object]] = {
     "plot chain": {"model": "model.json", "output": "out.dot"},
     "plot study": {"db": "study.db", "output": "out.png"},
     "report": {"dataset": "ds", "output": "out.html"},
+    "view": {"dataset": "ds", "scene": "p1_s1", "save": "out.rrd", "no_plan": True},
 }
+# Base command lines that are a variant of a command (another mode of it): walked like a command of their own.
+VARIANTS = {name: name.split(" --")[0] for name in BASE if " --" in name}
 
 # Paths: which parameter is an output, a file read, or a folder read (folder or sequence file for "source").
-OUTPUT_PARAMS = {"output", "report", "session_db"}
+OUTPUT_PARAMS = {"output", "report", "session_db", "save"}
 INPUT_FILE_PARAMS = {"model", "pickle_file", "attributes", "study", "db", "batch"}
 INPUT_DIR_PARAMS = {"dataset", "scenes", "source", "train", "test"}
 # Parameters that are probabilities, alphas or support thresholds: also get PROBABILITIES.
 PROBABILITY_PARAMS = {"alpha", "min_probability", "min_support", "chosen", "target", "p1", "p2"}
 SPECIAL = {"first": PROPORTIONS, "second": PROPORTIONS, "thresholds": RANGES, "sweep": RANGES}
-INPUT_OVERRIDES = {("study create", "db"): "output"}  # study create makes its database: an output
+INPUT_OVERRIDES = {  # study create makes its database: an output; model diff's A and B are model files
+    ("study create", "db"): "output",
+    ("model diff", "a"): "input_file",
+    ("model diff", "b"): "input_file",
+}
 
 # (command, parameter, value) that are valid and must succeed: the harness is honest about what it accepts.
 ALLOWED: dict[tuple[str, str, str], str] = {
@@ -94,17 +109,19 @@ ALLOWED: dict[tuple[str, str, str], str] = {
     ("evaluate", "min_support", "0"): "0 keeps every transition",
     ("stats power", "p1", "0"): "a proportion of 0 is a proportion",
     ("stats power", "p2", "0"): "a proportion of 0 is a proportion",
+    ("train --preset", "min_support", "0"): "0 keeps every transition",
+    ("evaluate --placements", "seed", "0"): "seed 0 is a seed",
+    ("model diff", "sets", "0"): "no random object sets: the transitions are still compared",
+    ("train", "min_direction_ratio", "1e30"): "a huge ratio keeps only one-way transitions",
+    ("train", "min_direction_ratio", str(2**63)): "a huge ratio keeps only one-way transitions",
+    ("train --preset", "min_direction_ratio", "1e30"): "a huge ratio keeps only one-way transitions",
+    ("train --preset", "min_direction_ratio", str(2**63)): "a huge ratio keeps only one-way transitions",
+    ("model diff", "seed", "0"): "seed 0 is a seed",
 }
 # Valid values whose command does its whole (slow) work: not run, so the suite stays within its time budget.
 VALID_BUT_SLOW = {
     ("plot sweep", "chosen", "0"): "threshold 0 is on the axis; drawing the sweep takes seconds",
     ("report", "min_support", "0"): "0 keeps every transition; the report draws every figure",
-}
-# The issue's plan/predict cases, which the PlanOptions branch (w11a) fixes; they may fail until it merges.
-PLAN_OPTION_CASES = {
-    f"{command}:{option}"
-    for command in ("plan", "predict")
-    for option in ("beam_width=1e30", "temperature=inf", "seed=1e30")
 }
 
 
@@ -115,11 +132,16 @@ class Case:
     value: str
     kind: str
     also: tuple[tuple[str, str], ...] = ()  # other parameters changed from the base, for an issue's exact case
+    variant: str = ""  # a key of VARIANTS: the base command line used instead of the command's own
+
+    @property
+    def base(self) -> str:
+        return self.variant or self.command
 
     @property
     def id(self) -> str:
         extra = "".join(f",{name}={value}" for name, value in self.also)
-        return f"{self.command}:{self.param}={self.value}{extra}"
+        return f"{self.base}:{self.param}={self.value}{extra}"
 
 
 def _leaves(group: Any, prefix: tuple[str, ...] = ()) -> list[tuple[str, Any]]:
@@ -175,14 +197,17 @@ def _values(command: str, param: Any, kind: str) -> tuple[str, ...]:
 
 def _cases() -> list[Case]:
     cases = []
-    for command, cmd in COMMANDS.items():
+    for command in COMMANDS:
         assert command in BASE, f"no valid base command line for {command!r}: add one to BASE"
-        for param in cmd.params:
+    for base in BASE:
+        command = VARIANTS.get(base, base)
+        assert command in COMMANDS, f"BASE names {base!r}, which is no command"
+        for param in COMMANDS[command].params:
             kind = _kind(command, param)
             if kind is None:
                 continue
             for value in _values(command, param, kind):
-                cases.append(Case(command, param.name or "", value, kind))
+                cases.append(Case(command, param.name or "", value, kind, variant=base if base != command else ""))
     return cases
 
 
@@ -314,7 +339,7 @@ def _resolve(value: str, base_value: object, ws: Path) -> str:
 def _argv(case: Case, ws: Path, busy_port: int) -> tuple[list[str], str]:
     """The command line for a case, and the bad value as it appears in it."""
     cmd = COMMANDS[case.command]
-    values: dict[str, object] = {**BASE[case.command], **dict(case.also)}
+    values: dict[str, object] = {**BASE[case.base], **dict(case.also)}
     shown = _resolve(case.value, values.get(case.param, "x.db" if case.param in ("study", "session_db") else ""), ws)
     values[case.param] = shown
     argv = case.command.split()
@@ -436,7 +461,7 @@ def _reap(running: dict, results: dict[str, Result], *, block: bool) -> None:
             code: int | None
             if done:
                 code = os.waitstatus_to_exitcode(status)
-            elif elapsed > TIMEOUT_S:
+            elif elapsed > TIMEOUTS_S.get(case.base, TIMEOUT_S):
                 os.killpg(pid, signal.SIGKILL)
                 os.waitpid(pid, 0)
                 code = None
@@ -482,11 +507,9 @@ def results(request: pytest.FixtureRequest, shared: Path, busy_port: int, tmp_pa
 
 def _param(case: Case) -> object:
     marks = []
-    slow = VALID_BUT_SLOW.get((case.command, case.param, case.value))
+    slow = VALID_BUT_SLOW.get((case.base, case.param, case.value))
     if slow:
         marks.append(pytest.mark.skip(reason=f"valid: {slow}"))
-    if case.id in PLAN_OPTION_CASES:
-        marks.append(pytest.mark.xfail(strict=False, reason="fixed by PlanOptions on branch w11a"))
     return pytest.param(case, id=case.id, marks=marks)
 
 
@@ -503,10 +526,10 @@ def _names(case: Case) -> list[str]:
 def test_bad_value_is_refused_with_one_line(case: Case, results: dict[str, Result]) -> None:
     result = results[case.id]
     command_line = "packseq " + " ".join(result.argv)
-    assert result.code is not None, f"{command_line}: still running after {TIMEOUT_S:g} s"
+    assert result.code is not None, f"{command_line}: still running after {TIMEOUTS_S.get(case.base, TIMEOUT_S):g} s"
     assert "Traceback" not in result.stderr, f"{command_line}: {result.stderr}"
     assert "internal error" not in result.stderr, f"{command_line}: {result.stderr.strip()}"
-    key = (case.command, case.param, case.value)
+    key = (case.base, case.param, case.value)
     if key in ALLOWED:
         expected = 1 if case.command == "serve" else 0
         assert result.code == expected, f"{command_line} is valid ({ALLOWED[key]}): {result.stderr.strip()}"

@@ -51,6 +51,7 @@ def evaluate_placements_command(
     from rich.table import Table
 
     from packseq.cli._output import console, print_json, progress
+    from packseq.cli._validate import write_bytes
     from packseq.data import Dataset
     from packseq.errors import InputError
     from packseq.placement.evaluation import evaluate_placements, markdown
@@ -60,7 +61,7 @@ def evaluate_placements_command(
         result = evaluate_placements(scenes, folds=folds, seed=seed, progress=bar)
     if report is not None:
         try:
-            Path(report).write_text(markdown(result), encoding="utf-8")
+            write_bytes(Path(report), markdown(result).encode("utf-8"))  # atomic: no half-written report
         except OSError as exc:
             raise InputError(f"--report {report}: cannot write the markdown report ({exc.strerror or exc})") from None
     if as_json:

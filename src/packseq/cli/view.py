@@ -14,18 +14,29 @@ from pathlib import Path
 
 import typer
 
+from packseq.cli import _validate as v
 from packseq.errors import InputError, PackseqError
 
 __all__ = ["register", "view_command"]
 
 
 def view_command(
-    dataset: Path = typer.Argument(..., help="A BoxED folder (one p<P>_s<S> sub-folder per scene)."),
+    dataset: Path = typer.Argument(
+        ...,
+        help="A BoxED folder (one p<P>_s<S> sub-folder per scene).",
+        callback=v.input_folder(what="a BoxED root with p<P>_s<S> scene folders"),
+    ),
     scene: str = typer.Argument(..., help="Scene folder name, e.g. p10_s1."),
-    save: Path | None = typer.Option(None, "--save", help="Write a .rrd recording instead of showing it."),
+    save: Path | None = typer.Option(
+        None, "--save", help="Write a .rrd recording instead of showing it.", callback=v.output_file()
+    ),
     web: bool = typer.Option(False, "--web", help="Serve Rerun's web viewer (until Ctrl-C) instead of spawning it."),
-    web_port: int = typer.Option(9090, "--web-port", help="Port of the web viewer with --web."),
-    model: Path | None = typer.Option(None, "--model", "-m", help="Model file for the plan (default: packaged)."),
+    web_port: int = typer.Option(
+        9090, "--web-port", help="Port of the web viewer with --web.", callback=v.integer(1, 65535)
+    ),
+    model: Path | None = typer.Option(
+        None, "--model", "-m", help="Model file for the plan (default: packaged).", callback=v.input_file()
+    ),
     method: str | None = typer.Option(None, "--method", help="Planning method (default: the model's)."),
     no_plan: bool = typer.Option(False, "--no-plan", help="Show only the person's order."),
     no_cache: bool = typer.Option(False, "--no-cache", help="Read the trajectories from the JSON files."),
@@ -90,11 +101,7 @@ def _check_writable(path: Path) -> None:
         raise InputError(f"{path}: --save expects a .rrd file")
     if not path.parent.is_dir():
         raise InputError(f"{path}: folder {str(path.parent)!r} does not exist")
-    try:
-        with open(path, "ab"):
-            pass
-    except OSError as exc:
-        raise InputError(f"{path}: cannot write ({exc.strerror or exc})") from None
+    # writability was checked by --save's callback (v.output_file), without leaving an empty file behind
 
 
 def _find_scene(ds: object, name: str) -> object:
