@@ -42,6 +42,9 @@ def serve(
     session_db: Path | None = typer.Option(
         None, help="SQLite file for sessions (kept across restarts); default: memory, or a temp file with --workers."
     ),
+    sessions: str | None = typer.Option(
+        None, "--sessions", metavar="URL", help="Redis for sessions shared by several servers: redis://HOST:6379/0."
+    ),
     log_level: str = typer.Option("warning", help="uvicorn log level (critical, error, warning, info, debug)."),
     access_log: bool = typer.Option(False, "--access-log/--no-access-log", help="Log every request."),
 ) -> None:
@@ -56,7 +59,9 @@ def serve(
     if study is not None and not study.exists():
         raise InputError(f"--study {study}: no such study database (create one with 'packseq study')")
     temp_dir: str | None = None
-    if workers > 1 and session_db is None:
+    if sessions is not None and session_db is not None:
+        raise InputError("--sessions and --session-db both name a session store; give one")
+    if workers > 1 and session_db is None and sessions is None:
         temp_dir = tempfile.mkdtemp(prefix="packseq-serve-")
         session_db = Path(temp_dir) / "sessions.sqlite"
     try:
@@ -71,7 +76,10 @@ def serve(
             session_idle_s=session_idle,
             session_db=session_db,
             study_db=study,
+            sessions_url=sessions,
         )
+        if sessions is not None:
+            _check_sessions(settings)
         loaded = load_model(model)  # fail here, once, on a bad model file, not in every worker
         check_can_listen(host, port)  # before the banner, so a busy port is one error line, not a banner and a log
         _announce(settings)
@@ -87,6 +95,20 @@ def serve(
     finally:
         if temp_dir is not None:
             shutil.rmtree(temp_dir, ignore_errors=True)
+
+
+def _check_sessions(settings: object) -> None:
+    """Reach the shared session store once before serving, so a wrong URL is one error line."""
+    from packseq.errors import InputError
+    from packseq.server.redis_sessions import SessionStoreUnavailable, open_store
+
+    store = open_store(settings)
+    try:
+        store.ping()
+    except SessionStoreUnavailable as exc:
+        raise InputError(f"--sessions: {exc}".replace("; retry in a moment", "; expected a running Redis")) from None
+    finally:
+        store.close()
 
 
 def check_can_listen(host: str, port: int) -> None:
@@ -115,6 +137,10 @@ def _announce(settings: object) -> None:
     shown = f"[{settings.host}]" if ":" in settings.host else settings.host
     auth = "bearer token required" if settings.token else "no authentication"
     sessions = f"sessions in {settings.session_db}" if settings.session_db else "sessions in memory"
+    if settings.sessions_url:
+        from packseq.server.redis_sessions import shown_url
+
+        sessions = f"sessions in {shown_url(settings.sessions_url)}"
     err_console.print(
         f"packseq serving on http://{shown}:{settings.port} ({settings.workers} worker(s), {auth}, {sessions}); "
         "schema at /openapi.json, docs at /docs (the docs page needs internet access for its scripts)",

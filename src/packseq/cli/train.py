@@ -16,7 +16,9 @@ from packseq.markov.mining import DEFAULT_MIN_SUPPORT
 
 
 def train_command(
-    source: Path = typer.Argument(..., help="A BoxED folder, or a .jsonl / .csv / .parquet sequence file."),
+    source: Path = typer.Argument(
+        ..., help="A BoxED folder, a .jsonl / .csv / .parquet sequence file, or a folder or glob of Parquet logs."
+    ),
     output: Path | None = typer.Option(None, "-o", "--output", help="Model file to write (JSON)."),
     min_support: float | None = typer.Option(
         None, "--min-support", help=f"Support threshold for items and pairs [default: {DEFAULT_MIN_SUPPORT}]."
@@ -48,6 +50,17 @@ def train_command(
     sweep: str | None = typer.Option(
         None, "--sweep", metavar="START:STOP:STEP", help="Report the chain at each threshold, e.g. 0.005:0.1:0.005."
     ),
+    engine: str | None = typer.Option(
+        None, "--engine", help="memory, duckdb or spark (default: duckdb for a folder or glob of Parquet logs)."
+    ),
+    memory_limit: str | None = typer.Option(None, "--memory-limit", help="Engine memory limit, e.g. 2GB."),
+    master: str | None = typer.Option(None, "--master", help="Spark master, e.g. local[2] or spark://host:7077."),
+    family_sample: int = typer.Option(
+        100_000, "--family-sample", metavar="N", help="duckdb/spark: sequences the families fit on; 0 skips them."
+    ),
+    family_max_objects: int = typer.Option(
+        1000, "--family-max-objects", metavar="N", help="Skip the families past N objects (0: no limit)."
+    ),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
 ) -> None:
     """Learn a model from demonstrations (chain + every model family); or --sweep the support threshold."""
@@ -69,13 +82,22 @@ def train_command(
         raise InputError(f"--min-direction-ratio must be a positive finite number, got {ratio}")
     who = parse_participants(chosen["participants"]) if chosen["participants"] is not None else None
     thresholds = mining.parse_range(sweep) if sweep is not None else None
-    with err_console.status(f"reading {source} ..."):
-        data = read_sequences(source, events=chosen["events"], participants=who)
+    from packseq.cli.engines import EngineRun, resolve_engine
+
+    run = EngineRun(source, resolve_engine(source, engine), memory_limit, master, family_sample)
+    if run.engine == "memory":
+        with err_console.status(f"reading {source} ..."):
+            data = read_sequences(source, events=chosen["events"], participants=who)
+    else:
+        with err_console.status(f"counting {source} with {run.engine} ..."):
+            data = run.count(wants_families=output is not None and (families or "").strip().lower() != "none")
     selection = {k: v for k, v in chosen.items() if k in ("events", "participants", "preset") and v is not None}
     result: dict[str, Any] = {"source": str(source), "sequences": len(data)}
+    if run.engine != "memory":
+        result["engine"] = run.engine
     if thresholds is not None:
         with err_console.status(f"counting supports over {len(data)} sequences ..."):
-            table = mining.count_support(data.encoded)
+            table = mining.count_support(data.encoded) if run.engine == "memory" else data.table
         rows = mining.sweep(table, thresholds, self_loops=not no_self_loops)
         result["self_loops"] = not no_self_loops
         result["sweep"] = [r.as_dict() for r in rows]
@@ -89,13 +111,15 @@ def train_command(
         if families is not None:
             kinds = [] if families.strip().lower() == "none" else [k.strip() for k in families.split(",") if k.strip()]
         with err_console.status(f"training on {len(data)} sequences ..."):
-            model = train_model(
+            fit = train_model if run.engine == "memory" else run.build
+            model = fit(
                 data,
                 min_support=min_support,
                 self_loops=not no_self_loops,
                 min_direction_ratio=ratio,
                 selection=selection if selection != {"events": "cleaned"} else None,
                 families=kinds,
+                family_max_objects=family_max_objects or None,
                 **options,
             )
         save_model(model, output)

@@ -4,7 +4,8 @@
 below a route becomes a 4xx: its class attributes ``status`` and ``code`` are used when present (the study
 module's errors carry them), otherwise the defaults in :data:`DEFAULTS` apply by class, nearest first.
 Request validation errors become 422 ``validation_error`` with the failing field locations; a body that
-is not JSON becomes 400 ``malformed_json``. Only a bug in packseq can produce a 5xx (``internal_error``).
+is not JSON becomes 400 ``malformed_json``. Apart from a 503 when a shared session store (Redis) is
+unreachable, only a bug in packseq can produce a 5xx (``internal_error``).
 """
 
 from __future__ import annotations
@@ -87,7 +88,7 @@ def status_and_code(exc: PackseqError) -> tuple[int, str]:
     status = getattr(type(exc), "status", None)
     code = getattr(type(exc), "code", None)
     default_status, default_code = next((s, c) for cls, s, c in DEFAULTS if isinstance(exc, cls))
-    if not isinstance(status, int) or not 400 <= status < 500:
+    if not isinstance(status, int) or not (400 <= status < 500 or status == 503):  # 503: a store is down
         status = default_status
     if not isinstance(code, str) or not code:
         code = default_code if default_code != "bad_request" else _snake(type(exc).__name__)

@@ -24,7 +24,8 @@ from starlette.concurrency import run_in_threadpool
 from packseq.catalogue import CATALOGUE, resolve_in_vocabulary
 from packseq.errors import InputError, UnknownObjectError
 from packseq.server.errors import TooManyObjects
-from packseq.server.sessions import SessionRecord, SessionStore
+from packseq.server.redis_sessions import open_store
+from packseq.server.sessions import SessionRecord
 from packseq.server.settings import Settings
 
 T = TypeVar("T")
@@ -63,9 +64,7 @@ class Service:
         self.model = model
         self.settings = settings
         self.started = time.time()
-        self.store = SessionStore(
-            settings.session_db, max_sessions=settings.max_sessions, idle_s=settings.session_idle_s
-        )
+        self.store: Any = open_store(settings)
         self.vocabulary: tuple[str, ...] = tuple(getattr(model, "vocabulary", ()) or ())
         self._boxed = bool(self.vocabulary) and all(v in CATALOGUE.keys for v in self.vocabulary)
         # the model's own name resolution (catalogue or vocabulary, as it was trained) when it has one

@@ -42,6 +42,8 @@ class Settings:
     session_idle_s: float = 900.0
     # SQLite file that holds sessions; None = in this process's memory (one worker only)
     session_db: Path | None = None
+    # Redis URL for sessions shared by several servers (redis://HOST:6379/0); None = SQLite (session_db)
+    sessions_url: str | None = None
     # the study database whose router is mounted under /v1/studies, /v1/trials and /study; None = no study
     study_db: Path | None = None
 
@@ -60,7 +62,7 @@ class Settings:
             raise InputError(f"session_idle_s must be positive, got {self.session_idle_s}")
         if self.token is not None and not self.token.strip():
             raise InputError("token must not be empty (leave it unset to disable authentication)")
-        if self.workers > 1 and self.session_db is None:
+        if self.workers > 1 and self.session_db is None and self.sessions_url is None:
             raise InputError(
                 f"workers={self.workers} needs session_db: sessions must be shared between worker processes"
             )
@@ -99,7 +101,7 @@ def _default_type(name: str) -> type:
     default = getattr(Settings, name, None)
     if name in {"model", "session_db", "study_db"}:
         return Path
-    if name == "token":
+    if name in ("token", "sessions_url"):
         return str
     return type(default)
 

@@ -1,0 +1,213 @@
+"""Count a Parquet order log in DuckDB: streaming, out of core, under a memory limit.
+
+The counts are three SQL aggregations over ``read_parquet``; DuckDB spills to a temporary folder when
+they outgrow ``memory_limit``. The content hash and the families' sample come from one ordered scan of the
+log (:class:`packseq.engines.counts.OrderedStream`), read in file order, or re-read sorted when the rows are
+not grouped by sequence.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+from packseq.engines.counts import COLUMNS, DEFAULT_SAMPLE, LogCounts, OrderedStream, log_files, log_name, support_table
+from packseq.errors import InputError
+
+BATCH_ROWS = 1 << 20
+
+_NUMERIC = ("TINYINT", "SMALLINT", "INTEGER", "BIGINT", "HUGEINT", "UTINYINT", "USMALLINT", "UINTEGER", "UBIGINT")
+_NUMERIC += ("FLOAT", "DOUBLE", "REAL")
+
+
+def _connect(memory_limit: str | None, threads: int | None, temp: str) -> Any:
+    try:
+        import duckdb
+    except ImportError:
+        raise InputError("the duckdb engine needs DuckDB: pip install 'packseq[duckdb]'") from None
+    con = duckdb.connect(":memory:")
+    try:
+        if memory_limit:
+            con.execute(f"SET memory_limit = '{_limit(memory_limit)}'")
+        if threads:
+            con.execute(f"SET threads = {int(threads)}")
+        con.execute(f"SET temp_directory = '{temp}'")
+    except duckdb.Error as exc:
+        raise InputError(f"--memory-limit {memory_limit!r}: DuckDB refused it ({exc}); expected e.g. 2GB") from None
+    return con
+
+
+def _limit(text: str) -> str:
+    if not all(c.isalnum() or c in ". " for c in text):
+        raise InputError(f"--memory-limit {text!r}: expected a size such as 2GB or 512MB")
+    return text
+
+
+def count_logs(
+    source: str | Path,
+    *,
+    memory_limit: str | None = None,
+    threads: int | None = None,
+    sample: int = DEFAULT_SAMPLE,
+) -> LogCounts:
+    """Items, pairs, the content hash and the first ``sample`` sequences of a Parquet log."""
+    files = log_files(source)
+    temp = tempfile.mkdtemp(prefix="packseq-duckdb-")
+    try:
+        con = _connect(memory_limit, threads, temp)
+        try:
+            return _count(con, files, log_name(source), sample)
+        finally:
+            con.close()
+    finally:
+        shutil.rmtree(temp, ignore_errors=True)
+
+
+def _count(con: Any, files: list[Path], name: str, sample: int) -> LogCounts:
+    import duckdb
+    import pandas as pd
+
+    paths = [str(f) for f in files]
+    try:
+        _check_schema(con, paths)
+        con.execute(
+            "CREATE TEMP VIEW log AS SELECT sequence_id, CAST(position AS DOUBLE) AS position, object, "
+            f"filename, file_row_number FROM read_parquet({_sql_list(paths)}, filename = true, "
+            "file_row_number = true, union_by_name = true)"
+        )
+        _check_values(con)
+        # objects as integer codes first: grouping and sorting integers is about twice as fast as strings
+        con.execute(
+            "CREATE TEMP TABLE names AS SELECT object, (row_number() OVER (ORDER BY object) - 1)::INTEGER AS code "
+            "FROM (SELECT DISTINCT object FROM log)"
+        )
+        con.execute("CREATE TEMP VIEW coded AS SELECT sequence_id, position, code FROM log JOIN names USING (object)")
+        names = con.execute("SELECT object FROM names ORDER BY code").df()["object"].to_numpy(dtype=object)
+        items = con.execute(
+            "SELECT code, count(*) AS sequences FROM (SELECT DISTINCT sequence_id, code FROM coded) GROUP BY code"
+        ).df()
+        items["object"] = names[items["code"].to_numpy()]
+        pairs = con.execute(_PAIRS).df()
+        if int(pairs["duplicates"].sum()):
+            _raise_duplicate(con)
+        starts = pairs["src"].isna().to_numpy()
+        n_sequences = int(pairs["sequences"].to_numpy()[starts].sum())  # one start per sequence
+        pairs["src"] = pd.Series(names[pairs["src"].fillna(0).astype("int64").to_numpy()], dtype=object).where(
+            ~starts, None
+        )
+        pairs["dst"] = names[pairs["dst"].to_numpy()]
+        table = support_table(items, pairs, n_sequences)
+        digest, first = _ordered(con, paths, table.items, table.n_sequences, sample)
+    except duckdb.Error as exc:
+        raise InputError(f"{name}: DuckDB could not read the log ({type(exc).__name__}: {exc})") from None
+    return LogCounts(table, digest, first, name)
+
+
+# consecutive pairs: each row with the one before it in its sequence (none before: <start>, src null);
+# two-level grouping counts occurrences and distinct sequences without a hash set per pair
+_PAIRS = """
+WITH steps AS (
+    SELECT sequence_id, code AS dst,
+           lag(code) OVER w AS src,
+           lag(position) OVER w = position AS duplicate
+    FROM coded WINDOW w AS (PARTITION BY sequence_id ORDER BY position)
+), per_sequence AS (
+    SELECT src, dst, count(*) AS n, count(*) FILTER (WHERE duplicate) AS d
+    FROM steps GROUP BY sequence_id, src, dst
+)
+SELECT src, dst, sum(n)::BIGINT AS count, count(*)::BIGINT AS sequences, sum(d)::BIGINT AS duplicates
+FROM per_sequence GROUP BY src, dst
+"""
+
+
+def _sql_list(values: Sequence[str]) -> str:
+    """A SQL list literal of strings (views cannot take prepared parameters)."""
+    return "[" + ", ".join("'" + v.replace("'", "''") + "'" for v in values) + "]"
+
+
+def _check_schema(con: Any, paths: Sequence[str]) -> None:
+    """Every file has the three columns, ``object`` holds strings and ``position`` numbers."""
+    rows = con.execute(
+        "SELECT file_name, name, type, logical_type, converted_type FROM parquet_schema(?)", [list(paths)]
+    ).fetchall()
+    schema: dict[str, dict[str, str]] = {p: {} for p in paths}
+    for file, col, physical, logical, converted in rows:
+        schema.setdefault(file, {})[col] = f"{physical} {logical or ''} {converted or ''}"
+    for path in paths:
+        cols = schema.get(path, {})
+        missing = [c for c in COLUMNS if c not in cols]
+        if missing:
+            raise InputError(f"{path}: missing column(s) {', '.join(missing)}; expected columns {', '.join(COLUMNS)}")
+    types = dict(
+        con.execute(
+            "SELECT column_name, column_type FROM (DESCRIBE SELECT * FROM read_parquet(?, union_by_name = true))",
+            [list(paths)],
+        ).fetchall()
+    )
+    if types["object"] != "VARCHAR":
+        raise InputError(f"{paths[0]}: column 'object' has type {types['object']}; expected object names (strings)")
+    if not types["position"].startswith(_NUMERIC) and not types["position"].startswith("DECIMAL"):
+        raise InputError(f"{paths[0]}: column 'position' has type {types['position']}; expected integers")
+
+
+def _check_values(con: Any) -> None:
+    """The first row with a null or empty value, named by file and row, as the in-memory reader names it."""
+    bad = con.execute(
+        "SELECT filename, file_row_number, sequence_id IS NULL, position IS NULL OR isnan(position), object "
+        "FROM log WHERE sequence_id IS NULL OR position IS NULL OR isnan(position) OR object IS NULL OR object = '' "
+        "LIMIT 1"
+    ).fetchone()
+    if bad is None:
+        return
+    file, row, no_seq, no_pos, obj = bad
+    at = f"{file}: row {row + 1}"
+    if no_seq:
+        raise InputError(f"{at}: column 'sequence_id' is empty")
+    if no_pos:
+        raise InputError(f"{at}: column 'position' must be a number, got null")
+    raise InputError(f"{at}: column 'object' must be a non-empty name, got {obj!r}")
+
+
+def _raise_duplicate(con: Any) -> None:
+    row = con.execute(
+        "SELECT filename, file_row_number, sequence_id, position FROM log QUALIFY row_number() OVER "
+        "(PARTITION BY sequence_id, position ORDER BY filename, file_row_number) = 2 "
+        "ORDER BY filename, file_row_number LIMIT 1"
+    ).fetchone()
+    file, at, seq, pos = row
+    raise InputError(f"{file}: row {at + 1}: sequence {seq!r} has position {pos:g} twice")
+
+
+def _ordered(
+    con: Any, paths: list[str], items: tuple[str, ...], n_sequences: int, sample: int
+) -> tuple[str, list[tuple[str, ...]]]:
+    """Hash and sample from a scan in file order; if that shows the log is not grouped, from a sorted scan."""
+    stream = OrderedStream(items, sample)
+    for seq, pos, obj in _batches(con, "SELECT sequence_id, position, object FROM log"):
+        stream.feed(seq, pos, obj)
+        if not stream.in_order:
+            break
+    if stream.in_order:
+        digest, first = stream.finish(n_sequences)
+        if stream.in_order:
+            return digest, first
+    # sequences in order of first appearance (file, then row), each by position
+    stream = OrderedStream(items, sample)
+    sorted_query = """
+        WITH files AS (SELECT f AS filename, i FROM unnest(?) WITH ORDINALITY AS t(f, i)),
+        firsts AS (SELECT sequence_id, min((i, file_row_number)) AS first FROM log JOIN files USING (filename)
+                   GROUP BY sequence_id)
+        SELECT sequence_id, position, object FROM log JOIN firsts USING (sequence_id) ORDER BY first, position
+    """
+    for seq, pos, obj in _batches(con, sorted_query, [paths]):
+        stream.feed(seq, pos, obj)
+    return stream.finish(n_sequences)
+
+
+def _batches(con: Any, query: str, params: list[Any] | None = None) -> Iterator[tuple[Any, Any, Any]]:
+    reader = con.sql(query, params=params).to_arrow_reader(BATCH_ROWS)
+    for batch in reader:
+        yield batch.column(0), batch.column(1), batch.column(2)
