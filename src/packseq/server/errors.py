@@ -5,6 +5,8 @@ Domain errors (:mod:`packseq.errors`, :mod:`packseq.study.errors`, the ones belo
 (:mod:`packseq.server.middleware`) read it through :func:`status_and_code`, and :mod:`packseq.client` reads it
 backwards through :func:`error_class` to raise the class a code stands for. This module imports neither
 FastAPI nor starlette, so the client can use it without the ``serve`` extra.
+A shared session store (Redis) that cannot be reached is the one 503; otherwise only a bug in packseq
+produces a 5xx (``internal_error``).
 """
 
 from __future__ import annotations
@@ -29,8 +31,10 @@ __all__ = [
     "BodyTooLarge",
     "ErrorCode",
     "NotInSession",
+    "SessionConflict",
     "SessionLimitError",
     "SessionNotFound",
+    "SessionStoreUnavailable",
     "TooManyObjects",
     "Unauthorized",
     "UnsupportedMediaType",
@@ -71,6 +75,18 @@ class SessionNotFound(SessionError):
         super().__init__(message)
 
 
+class SessionStoreUnavailable(SessionError):
+    """The shared session store (Redis) cannot be reached: the request may be retried."""
+
+
+class SessionConflict(SessionError):
+    """Another server changed the session while this one held an expired lock: retry the request."""
+
+    def __init__(self, message: str, session_id: str = "") -> None:
+        self.session_id = session_id
+        super().__init__(message)
+
+
 class SessionLimitError(SessionError):
     """The store already holds ``max_sessions`` live sessions."""
 
@@ -96,6 +112,8 @@ ERROR_CODES: tuple[ErrorCode, ...] = (
     ErrorCode(NotInSession, 422, "not_in_session"),
     ErrorCode(SessionNotFound, 404, "session_not_found"),
     ErrorCode(SessionLimitError, 429, "too_many_sessions"),
+    ErrorCode(SessionStoreUnavailable, 503, "sessions_unavailable"),
+    ErrorCode(SessionConflict, 503, "session_busy"),
     # the study database's refusals (subclasses before their parents)
     ErrorCode(study.StudyNotFoundError, 404, "study_not_found"),
     ErrorCode(study.NotAStudyError, 400, "not_a_study"),
@@ -137,7 +155,7 @@ del _BY_CODE["bad_request"]  # a generic 400 says nothing about the class
 
 
 def status_and_code(exc: PackseqError) -> tuple[int, str]:
-    """HTTP status and machine-readable code for a packseq error (always a 4xx)."""
+    """HTTP status and machine-readable code for a packseq error (a 4xx; 503 when a shared session store is down)."""
     row = next(r for r in ERROR_CODES if isinstance(exc, r.cls))
     if row.cls is PackseqError:
         return row.status, _snake(type(exc).__name__)
