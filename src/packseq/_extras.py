@@ -20,6 +20,9 @@ EXTRAS: dict[str, tuple[str, ...]] = {
     "study": ("statsmodels",),
     "serve": ("fastapi", "starlette", "uvicorn", "httpx", "pydantic"),
     "view": ("rerun",),
+    "duckdb": ("duckdb",),
+    "spark": ("pyspark",),
+    "redis": ("redis",),
 }
 """Extra -> the top-level modules it provides (kept in step with pyproject.toml by tests/test_imports.py)."""
 

@@ -19,11 +19,18 @@ from packseq.markov.mining import DEFAULT_MIN_SUPPORT
 __all__ = ["register", "train_command"]
 
 
+def _source_arg(param: typer.CallbackParam, value: Path) -> Path:
+    """A glob of Parquet logs is expanded by the engine; any other source must be a folder or a regular file."""
+    if value is not None and not any(c in str(value) for c in "*?["):
+        v.input_folder(file_ok=True)(param, value)
+    return value
+
+
 def train_command(
     source: Path = typer.Argument(
         ...,
-        help="A BoxED folder, or a .jsonl / .csv / .parquet sequence file.",
-        callback=v.input_folder(file_ok=True),
+        help="A BoxED folder, a .jsonl / .csv / .parquet sequence file, or a folder or glob of Parquet logs.",
+        callback=_source_arg,
     ),
     output: Path | None = typer.Option(
         None, "-o", "--output", help="Model file to write (JSON).", callback=v.output_file()
@@ -76,6 +83,25 @@ def train_command(
     sweep: str | None = typer.Option(
         None, "--sweep", metavar="START:STOP:STEP", help="Report the chain at each threshold, e.g. 0.005:0.1:0.005."
     ),
+    engine: str | None = typer.Option(
+        None, "--engine", help="memory, duckdb or spark (default: duckdb for a folder or glob of Parquet logs)."
+    ),
+    memory_limit: str | None = typer.Option(None, "--memory-limit", help="Engine memory limit, e.g. 2GB."),
+    master: str | None = typer.Option(None, "--master", help="Spark master, e.g. local[2] or spark://host:7077."),
+    family_sample: int = typer.Option(
+        100_000,
+        "--family-sample",
+        metavar="N",
+        help="duckdb/spark: sequences the families fit on; 0 skips them.",
+        callback=v.integer(0),
+    ),
+    family_max_objects: int = typer.Option(
+        1000,
+        "--family-max-objects",
+        metavar="N",
+        help="Skip the families past N objects (0: no limit).",
+        callback=v.integer(0),
+    ),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
     placements: bool = typer.Option(
         False, "--placements", help="Also learn where objects go (needs a BoxED folder; docs/placements.md)."
@@ -105,13 +131,22 @@ def train_command(
         if "attributes" in options.get("attributes", {}):
             raise InputError("give the attribute file once: --attributes or --family-option attributes.attributes")
         options.setdefault("attributes", {})["attributes"] = attributes
-    with err_console.status(f"reading {source} ..."):
-        data = read_sequences(source, events=chosen["events"], participants=who)
+    from packseq.cli.engines import EngineRun, resolve_engine
+
+    run = EngineRun(source, resolve_engine(source, engine), memory_limit, master, family_sample)
+    if run.engine == "memory":
+        with err_console.status(f"reading {source} ..."):
+            data = read_sequences(source, events=chosen["events"], participants=who)
+    else:
+        with err_console.status(f"counting {source} with {run.engine} ..."):
+            data = run.count(wants_families=output is not None and (families or "").strip().lower() != "none")
     selection = {k: val for k, val in chosen.items() if k in ("events", "participants", "preset") and val is not None}
     result: dict[str, Any] = {"source": str(source), "sequences": len(data)}
+    if run.engine != "memory":
+        result["engine"] = run.engine
     if thresholds is not None:
         with err_console.status(f"counting supports over {len(data)} sequences ..."):
-            table = mining.count_support(data.encoded)
+            table = mining.count_support(data.encoded) if run.engine == "memory" else data.table
         rows = mining.sweep(table, thresholds, self_loops=not no_self_loops)
         result["self_loops"] = not no_self_loops
         result["sweep"] = [r.as_dict() for r in rows]
@@ -122,13 +157,15 @@ def train_command(
         if families is not None:
             kinds = [] if families.strip().lower() == "none" else [k.strip() for k in families.split(",") if k.strip()]
         with err_console.status(f"training on {len(data)} sequences ..."):
-            model = train_model(
+            fit = train_model if run.engine == "memory" else run.build
+            model = fit(
                 data,
                 min_support=min_support,
                 self_loops=not no_self_loops,
                 min_direction_ratio=ratio,
                 selection=selection if selection != {"events": "cleaned"} else None,
                 families=kinds,
+                family_max_objects=family_max_objects or None,
                 family_options=options,
             )
         if placements:
