@@ -54,27 +54,32 @@ FAR_MARGIN = 0.1
 
 def to_box_metres(translation: Any) -> np.ndarray:
     """Normalised place translation(s) ``(..., 3)`` -> box-frame metres."""
-    return np.asarray(translation, dtype=float) * HALF
+    out: np.ndarray = np.asarray(translation, dtype=float) * HALF
+    return out
 
 
 def to_normalised(position_m: Any) -> np.ndarray:
     """Box-frame metres -> BoxED's normalised translation."""
-    return np.asarray(position_m, dtype=float) / HALF
+    out: np.ndarray = np.asarray(position_m, dtype=float) / HALF
+    return out
 
 
 def rotation_in_box(world_rotation: Any) -> np.ndarray:
     """A world-frame rotation (object -> world) as object -> box frame."""
-    return BOX_ROTATION_WORLD.T @ np.asarray(world_rotation, dtype=float)
+    out: np.ndarray = BOX_ROTATION_WORLD.T @ np.asarray(world_rotation, dtype=float)
+    return out
 
 
 def rotation_in_world(box_rotation: Any) -> np.ndarray:
     """Inverse of :func:`rotation_in_box`."""
-    return BOX_ROTATION_WORLD @ np.asarray(box_rotation, dtype=float)
+    out: np.ndarray = BOX_ROTATION_WORLD @ np.asarray(box_rotation, dtype=float)
+    return out
 
 
 def world_to_box(points_world: Any) -> np.ndarray:
     """World points ``(..., 3)`` -> box-frame metres."""
-    return (np.asarray(points_world, dtype=float) - BOX_ORIGIN_WORLD) @ BOX_ROTATION_WORLD
+    out: np.ndarray = (np.asarray(points_world, dtype=float) - BOX_ORIGIN_WORLD) @ BOX_ROTATION_WORLD
+    return out
 
 
 OUT_OF_FRAME_KINDS = {

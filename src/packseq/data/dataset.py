@@ -13,7 +13,7 @@ from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from packseq.data import layout
 from packseq.data.reader import read_scene
@@ -222,7 +222,8 @@ class Dataset:
             return to_frame(self)
         from packseq.data.export import table
 
-        return table(self, what).to_pandas()
+        frame: pd.DataFrame = table(self, what).to_pandas()
+        return frame
 
 
 def _no_scenes_message(root: Path) -> str:
@@ -262,7 +263,7 @@ def _load_batch(
 ) -> list[tuple[Scene, Placement, Trajectory | DataError]]:
     """Read the trajectories of a few scenes in one batched parse (cached scenes from the cache)."""
     out: list[tuple[Scene, Placement, Trajectory | DataError]] = []
-    keys: dict[tuple[int, int], list | None] = {}
+    keys: dict[tuple[int, int], list[list[Any]] | None] = {}
     if cache is not None:
         rest = []
         for s in scenes:

@@ -20,9 +20,10 @@ import os
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from packseq.errors import DataError, InputError
 
@@ -62,7 +63,8 @@ def box_frame_metres(normalised: np.ndarray) -> np.ndarray:
     knows the conversion, so it can be unified with the placement code later.
     """
     width, length, height = BOX_INNER_M
-    return np.asarray(normalised, dtype=np.float64) * np.array([width / 2, height, length / 2])
+    out: np.ndarray = np.asarray(normalised, dtype=np.float64) * np.array([width / 2, height, length / 2])
+    return out
 
 
 def quaternions(rotations: np.ndarray) -> np.ndarray:
@@ -72,10 +74,11 @@ def quaternions(rotations: np.ndarray) -> np.ndarray:
     rotations = np.asarray(rotations, dtype=np.float64).reshape(-1, 3, 3)
     if not len(rotations):
         return np.empty((0, 4))
-    return Rotation.from_matrix(rotations).as_quat()
+    quat: np.ndarray = Rotation.from_matrix(rotations).as_quat()
+    return quat
 
 
-def _pose_columns(prefix: str, translations: np.ndarray, rotations: np.ndarray | None) -> dict[str, np.ndarray]:
+def _pose_columns(prefix: str, translations: ArrayLike, rotations: ArrayLike | None) -> dict[str, np.ndarray]:
     t = np.asarray(translations, dtype=np.float64).reshape(-1, 3)
     out = {f"{prefix}x": t[:, 0], f"{prefix}y": t[:, 1], f"{prefix}z": t[:, 2]}
     if rotations is not None:
@@ -240,7 +243,7 @@ def _empty(name: str) -> pa.Table:
 
     none = Trajectory(np.empty(0, np.int64), np.empty((0, 3, 3)), np.empty((0, 3)))
     blank = SimpleNamespace(name="", participant=0, scene=0, placements=(), initial=(), headset_trajectory=none)
-    return BUILDERS[name](blank).slice(0, 0)
+    return BUILDERS[name](cast("Scene", blank)).slice(0, 0)  # a duck-typed stand-in
 
 
 @dataclass

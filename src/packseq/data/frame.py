@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
 if TYPE_CHECKING:
     import pandas as pd
+    from pandas import DataFrame
 
     from packseq.data.dataset import Dataset
 
@@ -57,4 +58,4 @@ def to_frame(ds: Dataset) -> pd.DataFrame:
         },
         columns=list(COLUMNS),
     )
-    return frame
+    return cast("DataFrame", frame)  # `require` returns an untyped module

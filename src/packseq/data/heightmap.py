@@ -55,7 +55,8 @@ class PlacedObject:
 
     def corners(self) -> np.ndarray:
         """``(8, 3)`` corners of the bounding box in the box frame."""
-        return self.centre + (_SIGNS * (2 * self.half)) @ self.rotation.T
+        out: np.ndarray = self.centre + (_SIGNS * (2 * self.half)) @ self.rotation.T
+        return out
 
     @property
     def top(self) -> float:
@@ -80,15 +81,15 @@ def _hull(points: np.ndarray) -> np.ndarray:
     if len(pts) <= 2:
         return np.array(pts)
 
-    def cross(o: tuple, a: tuple, b: tuple) -> float:
+    def cross(o: tuple[float, ...], a: tuple[float, ...], b: tuple[float, ...]) -> float:
         return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 
-    lower: list[tuple] = []
+    lower: list[tuple[float, ...]] = []
     for p in pts:
         while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
             lower.pop()
         lower.append(p)
-    upper: list[tuple] = []
+    upper: list[tuple[float, ...]] = []
     for p in reversed(pts):
         while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
             upper.pop()

@@ -237,7 +237,7 @@ def clean(events: tuple[Event, ...], folder: Path) -> tuple[tuple[Placement, ...
 
 def _left_on_table(
     initial: tuple[InitialObject, ...], placements: tuple[Placement, ...]
-) -> tuple[tuple[str, ...], dict]:
+) -> tuple[tuple[str, ...], dict[str, int]]:
     """Initial multiset minus packed multiset, and what was packed beyond what was on the table."""
     remaining = Counter(o.object for o in initial)
     remaining.subtract(Counter(p.object for p in placements))

@@ -199,7 +199,7 @@ def beam_decode(
     rem = tuple(query.counts if remaining is None else remaining)
     beams: list[tuple[tuple[int, ...], float, Sequence[int], int]] = [((), 1.0, rem, _START)]
     while True:
-        steps = []
+        steps: list[tuple[int, list[tuple[int, float]]]] = []
         best = 0
         for seq, _, left, last in beams:
             if max_length is not None and len(seq) >= max_length:
@@ -221,7 +221,7 @@ def beam_decode(
                 ranked.append((-(prob * p), n, b, j))
                 n += 1
         ranked.sort()
-        kept = []
+        kept: list[tuple[tuple[int, ...], float, Sequence[int], int]] = []
         for neg, _, b, j in ranked[:beam_width]:
             seq, _, left, _ = beams[b]
             after = list(left)

@@ -117,7 +117,8 @@ class SupportTable:
         times as often as ``B → A`` (the author's rule, see docs/planning.md); self-loops are not affected.
         """
         state_kept = np.concatenate(([True], self.kept_items(min_support)))
-        keep = (self.pair_support >= min_support - _EPS) & state_kept[self.pair_src] & state_kept[self.pair_dst]
+        kept_pair: np.ndarray = state_kept[self.pair_src] & state_kept[self.pair_dst]
+        keep: np.ndarray = (self.pair_support >= min_support - _EPS) & kept_pair
         if not self_loops:
             keep &= self.pair_src != self.pair_dst
         if min_direction_ratio is not None:

@@ -137,7 +137,7 @@ def chain_from_dict(data: Any, *, where: str = "chain", cls: type[MarkovChain] =
             seq_m = CSR.from_coo(seqs, rows, cols, (n, n), dtype=np.int64)
     for i in np.flatnonzero(sums > 1 + 1e-6).tolist():
         raise _fail(f"{where}.transitions", f"probabilities out of {states[i]!r} sum to {sums[i]:.9g}, more than 1")
-    explicit = None
+    explicit: list[list[list[tuple[int, float]]]] | None = None
     levels = data.get("levels")
     if levels is not None:
         if not isinstance(levels, Mapping):

@@ -336,7 +336,8 @@ def minimise_lbfgs(
 def softmax(scores: np.ndarray) -> np.ndarray:
     """``exp(s) / sum exp(s)`` computed stably."""
     w = np.exp(scores - scores.max())
-    return w / w.sum()
+    out: np.ndarray = w / w.sum()
+    return out
 
 
 _max_at, _row_sum, _exp, _log = np.maximum.reduceat, np.add.reduce, np.exp, np.log
@@ -356,7 +357,9 @@ class Tables(ABC):
 
     def row(self, progress: float, copies: np.ndarray, back: list[int]) -> np.ndarray:
         """The scores ``(K,)`` of one partial order at fill level ``progress`` (``copies``: shape ``(K,)``)."""
-        return self.scorer(np.array([progress]), False, 1)(0, copies[None, :], [np.array([b]) for b in back])[0]
+        scores = self.scorer(np.array([progress]), False, 1)(0, copies[None, :], [np.array([b]) for b in back])
+        out: np.ndarray = scores[0]
+        return out
 
     @abstractmethod
     def scorer(self, progress: np.ndarray, distinct: bool, width: int) -> StepScorer:
@@ -548,7 +551,8 @@ class ChoiceModel(OrderModel):
                 break  # every beam has copies of one type left
             s = score(t, term, back)
             s -= _max_at(s.reshape(-1), offsets[len(s)]).reshape(-1, 1)  # the max is exact in any order
-            grown = _log(_row_sum(_exp(s), 1, None, None, True)) - s
+            # numpy's stub makes keepdims keyword-only, reduce takes it positionally (kept so: hot loop)
+            grown = _log(_row_sum(_exp(s), 1, None, None, True)) - s  # type: ignore[call-overload]
             grown += cost
             flat = grown.ravel()
             best = flat.argsort(kind="stable")[:width] if width > 1 else flat.argmin(keepdims=True)
@@ -585,6 +589,7 @@ class ChoiceModel(OrderModel):
 
     def _beam_indices(self, width: int, n_types: int) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
         """Beam and type of each flattened (beam, type) cell, and the first cell of each row for ``n`` beams."""
+        cache: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, list[np.ndarray]]]
         cache = self._cached("beams", dict)
         key = (width, n_types)
         found = cache.get(key)
@@ -631,10 +636,12 @@ def field_scalar(kind: str, data: Mapping[str, Any], field: str) -> float:
 def group_normalise(weights: np.ndarray, steps: Steps) -> np.ndarray:
     """Rescale non-negative row weights so that each choice's rows sum to 1."""
     totals = np.add.reduceat(weights, steps.starts)
-    return weights / totals[steps.group]
+    out: np.ndarray = weights / totals[steps.group]
+    return out
 
 
 def row_probabilities(scores: np.ndarray, steps: Steps) -> np.ndarray:
     """Softmax of row scores within each choice."""
     logp, _ = _group_log_softmax(scores, steps)
-    return np.exp(logp)
+    out: np.ndarray = np.exp(logp)
+    return out

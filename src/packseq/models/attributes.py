@@ -295,7 +295,7 @@ class AttributeModel(ChoiceModel):
         trained = field_strings(cls.kind, data, "trained")
         if not set(trained) <= set(table.objects):
             raise ModelError(f"attributes model: field 'trained' names objects without attributes: {trained!r:.80}")
-        parameters = {
+        parameters: dict[str, Any] = {
             "features": names,
             "center": field_array(cls.kind, data, "center", (k,)),
             "scale": field_array(cls.kind, data, "scale", (k,)),

@@ -78,7 +78,7 @@ class BackoffTables(Tables):
 
     def row(self, progress: float, copies: np.ndarray, back: list[int]) -> np.ndarray:
         """The scores of one partial order (``next_distribution``): the same sum, on vectors."""
-        s = self.base + copies
+        s: np.ndarray = self.base + copies
         for k in range(1, self.depth + 1):
             s += self.dense[k - 1][tuple(back[:k])] if k <= len(self.dense) else self.vector(tuple(back[:k]))
         return s
@@ -89,7 +89,7 @@ class BackoffTables(Tables):
         seen: dict[tuple[int, ...], np.ndarray] = {}
 
         def score(t: int, copies: np.ndarray, back: list[np.ndarray]) -> np.ndarray:
-            s = base + copies
+            s: np.ndarray = base + copies
             for k in range(1, depth + 1):
                 if k == 1 and dense:
                     s += dense[0].take(back[0], axis=0)
@@ -233,7 +233,7 @@ class VariableOrderMarkovModel(ChoiceModel):
         the object axis a zero column ``n`` for an unseen object; absent entries are 0 (= log 1). ``None`` when
         the array would exceed :data:`MODEL_CELLS` (such contexts are then looked up as they are reached).
         """
-        cache = self._cached("levels", dict)
+        cache: dict[int, np.ndarray | None] = self._cached("levels", dict)
         if k not in cache:
             n = len(self.vocabulary_)
             if (n + 2) ** k * (n + 1) > MODEL_CELLS:
