@@ -13,6 +13,7 @@ installed) is skipped with a warning and kept verbatim, so saving the model agai
 from __future__ import annotations
 
 import functools
+import os
 import warnings
 from collections.abc import Mapping
 from importlib import resources
@@ -208,7 +209,7 @@ def loads_model(data: bytes | str, *, origin: str = "model", strict_families: bo
     return model_from_dict(doc, origin=origin, strict_families=strict_families)
 
 
-def load_model(path: str | Path | None = None) -> Model:
+def load_model(path: str | os.PathLike[str] | None = None) -> Model:
     """Read and validate a model file; ``None`` gives the default model shipped in the package (cached)."""
     if path is None:
         return default_model()

@@ -41,9 +41,10 @@ def _planner_options(
     """PlanOptions from the command line; errors name the option as typed (--beam-width)."""
     from packseq.errors import InputError
 
-    values = {"method": method, "beam_width": beam_width, "max_length": max_length, "seed": seed}
     try:
-        return PlanOptions(**values, temperature=temperature)
+        return PlanOptions(
+            method=method, beam_width=beam_width, max_length=max_length, seed=seed, temperature=temperature
+        )
     except InputError as exc:
         raise InputError(_as_typed(str(exc), _CLI_OPTIONS)) from None
 
@@ -145,7 +146,7 @@ def _common(
     kind: str,
     objects: list[str] | None,
     model_path: Path | None,
-    method: str,
+    method: str | None,
     beam_width: int,
     max_length: int,
     seed: int | None,

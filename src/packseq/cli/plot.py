@@ -331,7 +331,7 @@ def report_command(
     if scene is not None:
         from packseq.cli.view import _find_scene
 
-        scene = _find_scene(ds, scene).name  # type: ignore[attr-defined]
+        scene = _find_scene(ds, scene).name
     total = sum(len(s.placements) for s in ds)
     with progress("reading trajectories", total, not as_json) as bar:
         ds = ds.load_trajectories(skip_invalid=skip_invalid, progress=bar)

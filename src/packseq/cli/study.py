@@ -301,7 +301,7 @@ def _report_tables(report: dict[str, Any], width: int = 80) -> list[Any]:
         [name, pct(c["human_pct"]), pct(c["computer_pct"]), str(c["n"])] for name, c in report["conditions"].items()
     ]
     title = f"study {report['study_id']}: {report['answered']} of {report['trials']} trials answered"
-    headers = ("sequence type", "human generated", "computer generated", "number of evaluations")
+    headers: tuple[str, ...] = ("sequence type", "human generated", "computer generated", "number of evaluations")
     tables = [build(title, headers, rows, 1, None)]
     if report["comparisons"]:
         relation = {"two-sided": "≠", "greater": ">", "less": "<"}[report["alternative"]]

@@ -11,10 +11,14 @@ from __future__ import annotations
 import difflib
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import typer
 
 from packseq.errors import InputError, PackseqError
+
+if TYPE_CHECKING:
+    from packseq.data import Dataset, Scene
 
 __all__ = ["register", "view_command"]
 
@@ -97,28 +101,28 @@ def _check_writable(path: Path) -> None:
         raise InputError(f"{path}: cannot write ({exc.strerror or exc})") from None
 
 
-def _find_scene(ds: object, name: str) -> object:
+def _find_scene(ds: Dataset, name: str) -> Scene:
     from packseq.data import layout
 
-    names = [s.name for s in ds]  # type: ignore[attr-defined]
+    names = [s.name for s in ds]
     key = layout.parse_scene_name(name)
-    if key is not None and key in ds:  # type: ignore[operator]
-        return ds[key]  # type: ignore[index]
-    for skipped in ds.skipped:  # type: ignore[attr-defined]
+    if key is not None and key in ds:
+        return ds[key]
+    for skipped in ds.skipped:
         if skipped.scene == name:
             raise InputError(f"scene {name!r} cannot be shown: {skipped.reason}")
     close = difflib.get_close_matches(name, names, n=3, cutoff=0.6)
     hint = f"; did you mean {', '.join(repr(c) for c in close)}?" if close else " (names look like p10_s1)"
-    raise InputError(f"no scene {name!r} in {ds.root}{hint}")  # type: ignore[attr-defined]
+    raise InputError(f"no scene {name!r} in {ds.root}{hint}")
 
 
-def _plan(scene: object, model: Path | None, method: str | None) -> tuple[list[str] | None, str, str | None]:
+def _plan(scene: Scene, model: Path | None, method: str | None) -> tuple[list[str] | None, str, str | None]:
     """The model's order for the objects the person packed, or a one-line reason it is not shown."""
     from packseq.planning import Planner
 
     try:
         planner = Planner(model, method=method) if method is not None else Planner(model)
-        order = list(scene.order)  # type: ignore[attr-defined]
+        order = list(scene.order)
         plan = planner.plan(order).plan if order else []
     except PackseqError as exc:
         if model is not None or method is not None:

@@ -11,7 +11,7 @@ inside the box: for those the translation is outside only because the mesh origi
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
@@ -46,7 +46,7 @@ def region(translation: Any) -> tuple[str, str]:
     return f"{THIRDS[ix]}x{THIRDS[iz]}z", ("centre", "wall", "corner")[outer]
 
 
-def placement_summary(scenes: Sequence[Any]) -> dict[str, Any]:
+def placement_summary(scenes: Iterable[Any]) -> dict[str, Any]:
     """The report as a JSON-ready dict."""
     scenes = list(scenes)
     geometries = fit_geometries(scenes)

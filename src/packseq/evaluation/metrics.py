@@ -148,7 +148,7 @@ def normalised_positions(order: Sequence[str]) -> dict[str, float]:
 
 
 def step_scores(
-    actual: Sequence[str],
+    actual: str,
     ranking: Sequence[str],
     probabilities: Mapping[str, float] | None,
 ) -> tuple[float, float, float | None]:

@@ -72,7 +72,7 @@ class UnseenEvaluation:
                 rows = [r for r in self.records[name] if r[0] == obj]
                 entry["scenes"] = max(entry["scenes"], len(rows))
                 entry["methods"][name] = {
-                    metric: _summary([r[2 + k] for r in rows], [r[1] for r in rows], self.seed, self.groups)
+                    metric: _summary([r[2:][k] for r in rows], [r[1] for r in rows], self.seed, self.groups)
                     for k, metric in enumerate(UNSEEN_METRICS)
                 }
             out[obj] = entry
@@ -87,7 +87,7 @@ class UnseenEvaluation:
         for name in self.methods:
             rows = self.records[name]
             figures = {
-                metric: _summary([r[2 + k] for r in rows], [r[1] for r in rows], self.seed, self.groups)
+                metric: _summary([r[2:][k] for r in rows], [r[1] for r in rows], self.seed, self.groups)
                 for k, metric in enumerate(UNSEEN_METRICS)
             }
             if name in self.seen:

@@ -6,7 +6,7 @@ import math
 from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Self
 
 import numpy as np
 
@@ -64,7 +64,7 @@ class PlacementMethod:
         self.face_alpha = face_alpha
 
     # --- fitting --------------------------------------------------------------------------------------
-    def fit(self, scenes: Sequence[Any], *, geometries: Mapping[str, ObjectGeometry] | None = None) -> PlacementMethod:
+    def fit(self, scenes: Sequence[Any], *, geometries: Mapping[str, ObjectGeometry] | None = None) -> Self:
         """Fit on BoxED scenes (``packseq.data.Scene``); ``geometries`` default to :func:`fit_geometries`."""
         self.geometries_ = dict(geometries) if geometries is not None else fit_geometries(scenes)
         steps = dataset_steps(scenes, self.geometries_)

@@ -67,6 +67,8 @@ class LearnedPlacement(PlacementMethod):
     """Conditional logit over candidate poses. Hyperparameters are keyword-only; fitted state ends in ``_``."""
 
     name = "learned"
+    provenance_: dict[str, Any]
+    """Where a packaged model came from (set by :mod:`packseq.placement.section`; absent on a plain fit)."""
 
     def __init__(
         self,
@@ -274,21 +276,23 @@ class LearnedPlacement(PlacementMethod):
             face = max(mass, key=lambda f: float(np.logaddexp.reduce(mass[f])))
             if self.decision == "mean":
                 return self._nearest_to_mean(key, state, [(c, s) for c, s in scored if c.raw == face])
-            best = None
+            best: tuple[float, Candidates, int, int] | None = None
             for c, score in scored:
                 if c.raw != face or not c.feasible.any():
                     continue
                 masked = np.where(c.feasible, score, -np.inf)
                 k = int(np.argmax(masked))
                 if best is None or masked.flat[k] > best[0]:
-                    best = (float(masked.flat[k]), c, *np.unravel_index(k, score.shape))
+                    i, j = np.unravel_index(k, score.shape)
+                    best = (float(masked.flat[k]), c, int(i), int(j))
             assert best is not None
             return self.suggestion(key, state, best[1], int(best[2]), int(best[3]), True)
-        fallback = None
+        fallback: tuple[float, Candidates, int, int] | None = None
         for c, _ in scored:
             k = int(np.argmin(c.top))
             if fallback is None or c.top.flat[k] < fallback[0]:
-                fallback = (float(c.top.flat[k]), c, *np.unravel_index(k, c.top.shape))
+                i, j = np.unravel_index(k, c.top.shape)
+                fallback = (float(c.top.flat[k]), c, int(i), int(j))
         if fallback is None:
             raise ValueError(f"{key}: no face of its bounding box fits inside the box")
         return self.suggestion(key, state, fallback[1], int(fallback[2]), int(fallback[3]), False)
@@ -312,7 +316,7 @@ class LearnedPlacement(PlacementMethod):
             total += float(p.sum())
             mean += [float(p.sum(axis=1) @ c.cx), float((p * y).sum()), float(p.sum(axis=0) @ c.cz)]
         mean /= total
-        best = None
+        best: tuple[float, Candidates, int, int] | None = None
         for c, _ in scored:
             if not c.feasible.any():
                 continue
@@ -324,7 +328,8 @@ class LearnedPlacement(PlacementMethod):
             d2 = np.where(c.feasible, d2, np.inf)
             k = int(np.argmin(d2))
             if best is None or d2.flat[k] < best[0]:
-                best = (float(d2.flat[k]), c, *np.unravel_index(k, d2.shape))
+                i, j = np.unravel_index(k, d2.shape)
+                best = (float(d2.flat[k]), c, int(i), int(j))
         assert best is not None
         return self.suggestion(key, state, best[1], int(best[2]), int(best[3]), True)
 
@@ -395,5 +400,7 @@ def fit_all(scenes: Sequence[Any], geometries: Mapping[str, ObjectGeometry] | No
     geoms = dict(geometries) if geometries is not None else fit_geometries(scenes)
     methods = [CentreBaseline(), TypeMeanBaseline(), LowestSpotBaseline(), LearnedPlacement()]
     fitted = {m.name: m.fit(scenes, geometries=geoms) for m in methods}
-    fitted["learned-mean"] = fitted["learned"].with_decision("mean")
+    learned = fitted["learned"]
+    assert isinstance(learned, LearnedPlacement)
+    fitted["learned-mean"] = learned.with_decision("mean")
     return fitted

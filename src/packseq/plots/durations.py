@@ -7,13 +7,14 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from packseq.errors import InputError
 from packseq.plots import style
 from packseq.plots._display import Display, Frame
 
 
-def fit_gamma(durations_s: Sequence[float]) -> tuple[float, float]:
+def fit_gamma(durations_s: ArrayLike) -> tuple[float, float]:
     """Maximum-likelihood gamma fit with the location fixed at 0: ``(shape k, scale θ in s)``, NaN when undefined.
 
     This is :func:`packseq.data.stats.gamma_fit`, the fit ``packseq data stats`` prints (rounded to 4 decimals).
@@ -34,8 +35,8 @@ class DurationsDisplay(Display):
 
     def __init__(
         self,
-        durations_s: Sequence[float],
-        n_objects: Sequence[int],
+        durations_s: ArrayLike,
+        n_objects: ArrayLike,
         *,
         scenes: Sequence[str] | None = None,
         gamma_shape: float = float("nan"),
@@ -78,7 +79,9 @@ class DurationsDisplay(Display):
             from packseq.data.stats import seconds_per_object
 
             fit = stats.linregress(n, d)  # intercept and r; the slope is the one ``packseq data stats`` prints
-            slope = float(seconds_per_object(n, d))
+            per_object = seconds_per_object(n, d)
+            assert per_object is not None  # two scenes or more, different object counts
+            slope = float(per_object)
             intercept, r = float(fit.intercept), float(fit.rvalue)
         return cls(
             d,

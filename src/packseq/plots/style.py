@@ -95,7 +95,8 @@ def style() -> Iterator[None]:
         raise InputError("plotting needs matplotlib: pip install matplotlib") from exc
     from cycler import cycler
 
-    with matplotlib.rc_context({**RC, "axes.prop_cycle": cycler(color=PALETTE)}):
+    # matplotlib's stub types rc keys as literals; RC is a plain dict that matplotlib validates when it is set
+    with matplotlib.rc_context({**RC, "axes.prop_cycle": cycler(color=PALETTE)}):  # type: ignore[dict-item]
         yield
 
 

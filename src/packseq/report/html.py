@@ -134,7 +134,7 @@ def object_rows(dataset: Any, placements: Any) -> list[list[str]]:
 def _evaluation_html(evaluation: Mapping[str, Any]) -> str:
     methods = evaluation.get("methods", {})
     given = list(dict.fromkeys(m for figures in methods.values() for m in figures))
-    metrics = [m for m in METRICS if m in given] + [m for m in given if m not in METRICS]
+    metrics: list[str] = [m for m in METRICS if m in given] + [m for m in given if m not in METRICS]
 
     def cell(v: Any) -> str:
         if not isinstance(v, Mapping):

@@ -107,7 +107,7 @@ def _mount(app: FastAPI, router: APIRouter, dependencies: list[Any]) -> None:
             description=route.description,
             response_description=route.response_description,
             responses=route.responses,
-            methods=route.methods,
+            methods=None if route.methods is None else sorted(route.methods),  # FastAPI keeps a set of them
             name=route.name,
         )
 

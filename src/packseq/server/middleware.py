@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import logging
 import re
+from collections.abc import Sequence
 from typing import Any
 
 import orjson
@@ -76,7 +77,7 @@ async def _validation_error(request: Request, exc: Exception) -> Response:
         if err.get("type") == "json_invalid":
             ctx = err.get("ctx") or {}
             detail = ctx.get("error", "invalid JSON")
-            loc = err.get("loc") or ()
+            loc: Sequence[Any] = err.get("loc") or ()
             position = loc[1] if len(loc) > 1 and isinstance(loc[1], int) else None
             message = f"request body is not valid JSON: {detail}"
             if position is not None:

@@ -177,9 +177,9 @@ def _order_for(
     options = PlanOptions(method=condition.method, beam_width=beam_width, max_length=condition.max_length, seed=seed)
     planner = Planner(model, options)
     plan = planner.plan(objects)
-    order = list(getattr(plan, "plan", plan))
-    chunks = [list(c) for c in getattr(plan, "chunks", [order])]
-    unreachable = list(getattr(plan, "unreachable", []) or [])
+    order = list(plan.plan)
+    chunks = [list(c) for c in plan.chunks]
+    unreachable = list(plan.unreachable)
     missing = Counter(objects) - Counter(order)
     extra = Counter(order) - Counter(objects)
     if extra:
@@ -192,7 +192,12 @@ def _order_for(
             if need[obj] > 0:
                 order.append(obj)
                 need[obj] -= 1
-    detail = {"seed": seed, "method": condition.method, "max_length": condition.max_length, "chunks": chunks}
+    detail: dict[str, Any] = {
+        "seed": seed,
+        "method": condition.method,
+        "max_length": condition.max_length,
+        "chunks": chunks,
+    }
     if unreachable or missing:
         detail["unreachable"] = sorted(missing.elements()) if missing else unreachable
     return order, detail

@@ -232,6 +232,7 @@ def _log_image(rr: Any, rec: Any, scene: Scene, out: SceneLog) -> None:
     except DataError as exc:
         out.problems.append(f"{scene.name}: image not shown: {exc}")
         return
+    assert image is not None  # has_image
     rec.log("image/top_down", rr.Image(np.asarray(image.convert("RGB"))), static=True)
 
 

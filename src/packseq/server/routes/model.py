@@ -16,7 +16,7 @@ __all__ = ["model"]
 
 router = APIRouter(prefix="/v1", tags=["model"])
 
-_AUTH = {401: {"model": ErrorResponse, "description": "Missing or wrong bearer token"}}
+_AUTH: dict[int | str, dict[str, Any]] = {401: {"model": ErrorResponse, "description": "Missing or wrong bearer token"}}
 
 
 @router.get("/model", responses=_AUTH, response_model=ModelPublic, summary="The served model")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from fastapi import APIRouter, Request
 from starlette.responses import Response
 
@@ -14,7 +16,7 @@ __all__ = ["objects"]
 
 router = APIRouter(prefix="/v1", tags=["model"])
 
-_AUTH = {401: {"model": ErrorResponse, "description": "Missing or wrong bearer token"}}
+_AUTH: dict[int | str, dict[str, Any]] = {401: {"model": ErrorResponse, "description": "Missing or wrong bearer token"}}
 
 
 @router.get("/objects", responses=_AUTH, response_model=ObjectsPublic, summary="The object catalogue")

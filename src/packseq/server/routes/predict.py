@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from fastapi import APIRouter, Request
 from starlette.responses import Response
 
@@ -14,7 +16,7 @@ __all__ = ["plan", "predict"]
 
 router = APIRouter(prefix="/v1", tags=["planning"])
 
-_ERRORS = {
+_ERRORS: dict[int | str, dict[str, Any]] = {
     400: {"model": ErrorResponse, "description": "Malformed JSON"},
     401: {"model": ErrorResponse, "description": "Missing or wrong bearer token"},
     413: {"model": ErrorResponse, "description": "Request body too large"},

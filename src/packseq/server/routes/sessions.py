@@ -7,6 +7,8 @@ the chunk is used up, or when the object landed near the top of the box: stack d
 
 from __future__ import annotations
 
+from typing import Any
+
 from fastapi import APIRouter, Path, Request
 from starlette.responses import Response
 
@@ -21,14 +23,14 @@ router = APIRouter(prefix="/v1/sessions", tags=["sessions"])
 
 SessionId = Path(min_length=1, max_length=64, description="The id returned by `POST /v1/sessions`.")
 
-_AUTH = {401: {"model": ErrorResponse, "description": "Missing or wrong bearer token"}}
-_GONE = {404: {"model": ErrorResponse, "description": "Unknown or expired session"}}
-_BAD = {
+_AUTH: dict[int | str, dict[str, Any]] = {401: {"model": ErrorResponse, "description": "Missing or wrong bearer token"}}
+_GONE: dict[int | str, dict[str, Any]] = {404: {"model": ErrorResponse, "description": "Unknown or expired session"}}
+_BAD: dict[int | str, dict[str, Any]] = {
     400: {"model": ErrorResponse, "description": "Malformed JSON"},
     413: {"model": ErrorResponse, "description": "Request body too large"},
     422: {"model": ErrorResponse, "description": "Unknown object, object not in the session, bad value"},
 }
-_FULL = {429: {"model": ErrorResponse, "description": "Too many open sessions"}}
+_FULL: dict[int | str, dict[str, Any]] = {429: {"model": ErrorResponse, "description": "Too many open sessions"}}
 
 
 @router.post(
