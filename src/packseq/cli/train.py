@@ -104,6 +104,7 @@ def train_command(
     from packseq.cli.engines import EngineRun, resolve_engine
 
     run = EngineRun(source, resolve_engine(source, engine), memory_limit, master, family_sample)
+    data: Any  # the sequences (in memory), or an engine's counts sized like them (.table)
     if run.engine == "memory":
         with err_console.status(f"reading {source} ..."):
             data = read_sequences(source, events=chosen["events"], participants=who)

@@ -22,8 +22,8 @@ __all__ = ["count_logs"]
 
 BATCH_ROWS = 1 << 20
 
-_NUMERIC = ("TINYINT", "SMALLINT", "INTEGER", "BIGINT", "HUGEINT", "UTINYINT", "USMALLINT", "UINTEGER", "UBIGINT")
-_NUMERIC += ("FLOAT", "DOUBLE", "REAL")
+_INTEGERS = ("TINYINT", "SMALLINT", "INTEGER", "BIGINT", "HUGEINT", "UTINYINT", "USMALLINT", "UINTEGER", "UBIGINT")
+_NUMERIC = (*_INTEGERS, "FLOAT", "DOUBLE", "REAL")
 
 
 def _connect(memory_limit: str | None, threads: int | None, temp: str) -> Any:
