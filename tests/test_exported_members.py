@@ -15,13 +15,7 @@ import packseq
 
 ROOT = Path(__file__).resolve().parents[1]
 SRC = ROOT / "src" / "packseq"
-PENDING = {
-    "packseq.models": "w11b (estimator conventions in models/)",
-    "packseq.markov": "w11b (markov/ package)",
-    "packseq.plots": "the Display conventions of issue 11 (plots/)",
-    "packseq.server.schemas": "w11a (PlanOptions in the request schema)",
-    "packseq.server.service": "w11a (PlanOptions in the service)",
-}
+PENDING: dict[str, str] = {}
 """Modules another branch of issue 11 is rewriting: their ``__all__`` lands with that branch."""
 
 

@@ -92,7 +92,7 @@ sys.exit(main(%r))
     ("blocked", "argv", "extra"),
     [
         (("uvicorn",), ["serve", "--port", "0"], "serve"),
-        (("matplotlib",), ["plot", "durations", "nowhere", "-o", "x.png"], "plots"),
+        (("matplotlib",), ["plot", "durations", ".", "-o", "x.png"], "plots"),
         (("statsmodels",), ["stats", "compare", "15/17", "8/16"], "study"),
     ],
 )

@@ -29,6 +29,9 @@ from packseq.errors import ModelError, UnknownObjectError
 from packseq.markov._sparse import CSR
 from packseq.markov.mining import DEFAULT_MIN_SUPPORT, Encoded, SupportTable, count_support
 
+__all__ = ["MarkovChain", "Reach"]
+
+
 SMALL_CHAIN = 256
 """Chains with at most this many states keep complete level tables as Python lists (see :meth:`ordered`)."""
 

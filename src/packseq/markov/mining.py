@@ -28,6 +28,19 @@ import numpy as np
 from packseq.catalogue import START
 from packseq.errors import InputError
 
+__all__ = [
+    "Encoded",
+    "SupportTable",
+    "SweepRow",
+    "count_support",
+    "encode",
+    "graph_report",
+    "parse_range",
+    "sweep",
+    "transition_report",
+]
+
+
 _EPS = 1e-12
 
 DEFAULT_MIN_SUPPORT = 0.032

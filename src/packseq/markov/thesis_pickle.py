@@ -29,6 +29,9 @@ from packseq.errors import ModelError
 from packseq.markov._sparse import CSR
 from packseq.markov.chain import MarkovChain
 
+__all__ = ["RestrictedUnpickler", "chain_from_tables", "dumps_tables", "load_chain", "parse_tables", "safe_loads"]
+
+
 _SCALAR = ("numpy.core.multiarray", "numpy._core.multiarray")
 _NUMERIC_KINDS = "biuf"
 

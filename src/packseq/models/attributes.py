@@ -44,6 +44,9 @@ from packseq.models._choice import (
 )
 from packseq.models.base import Sequences, register
 
+__all__ = ["AttributeModel", "default_features"]
+
+
 DEFAULTS: dict[str, float] = {
     "l2": 1.0,
     "l2_slope": 1.0,

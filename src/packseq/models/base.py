@@ -27,6 +27,7 @@ from packseq.errors import ModelError, NotFittedError
 __all__ = ["OrderModel", "Sequences", "available", "get", "register"]
 
 Sequences = Sequence[Sequence[str]]
+"""What a family fits on: orders of object names."""
 
 
 class OrderModel(ABC):

@@ -18,6 +18,9 @@ import numpy as np
 from packseq.errors import ModelError
 from packseq.models.base import OrderModel, Sequences, register
 
+__all__ = ["PositionModel", "choice_steps", "fit_beta", "fit_inverse_temperature", "mean_positions", "softmax"]
+
+
 MAX_BETA = 200.0
 """Largest inverse temperature fitted (a near-deterministic softmax); keeps probabilities above 0."""
 

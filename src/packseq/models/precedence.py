@@ -19,6 +19,8 @@ from packseq.errors import ModelError
 from packseq.models.base import OrderModel, Sequences, register
 from packseq.models.position import choice_steps, fit_beta, softmax
 
+__all__ = ["PrecedenceModel"]
+
 
 @register
 class PrecedenceModel(OrderModel):

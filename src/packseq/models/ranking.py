@@ -40,6 +40,9 @@ from packseq.models._choice import (
 )
 from packseq.models.base import Sequences, register
 
+__all__ = ["PlackettLuceModel"]
+
+
 DEFAULTS: dict[str, float] = {"l2": 3.0, "l2_slope": 1.0, "l2_transition": 3.0, "beam_width": 3}
 """Penalties (inverse prior variances) and the decoder's beam width, as participant-grouped inner
 cross-validation of the next-object log-likelihood chose them on BoxED (``docs/models.md``)."""

@@ -46,6 +46,9 @@ from packseq.models._choice import (
 )
 from packseq.models.base import Sequences, register
 
+__all__ = ["BackoffTables", "VariableOrderMarkovModel"]
+
+
 MODEL_CELLS = 1 << 22
 """Largest dense table of one context order a model keeps for decoding (32 MiB; BoxED's order 2: 17,000 cells)."""
 

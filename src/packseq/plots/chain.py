@@ -23,6 +23,9 @@ from packseq.errors import InputError
 from packseq.plots import style
 from packseq.plots._display import Display, Frame
 
+__all__ = ["ChainDisplay", "bfs_depths", "dot_available"]
+
+
 FORMATS = (".svg", ".png", ".dot")
 _KEYS = frozenset(CATALOGUE.keys)
 LEGEND = (
@@ -178,9 +181,7 @@ class ChainDisplay(Display):
                 lines.append(f"  {{ rank=same; // depth {k}\n    " + "; ".join(ids[s] for s in layer) + "; }")
         if unreachable:
             lines.append(
-                "  { rank=sink; // unreachable from <start>\n    "
-                + "; ".join(ids[s] for s in unreachable)
-                + "; }"
+                "  { rank=sink; // unreachable from <start>\n    " + "; ".join(ids[s] for s in unreachable) + "; }"
             )
         back = {(a, b) for a, b, _ in self.back_edges}
         for a, b, p in self.edges:

@@ -13,6 +13,8 @@ from packseq.errors import InputError
 from packseq.plots import style
 from packseq.plots._display import Display, Frame
 
+__all__ = ["DurationsDisplay", "fit_gamma"]
+
 
 def fit_gamma(durations_s: ArrayLike) -> tuple[float, float]:
     """Maximum-likelihood gamma fit with the location fixed at 0: ``(shape k, scale θ in s)``, NaN when undefined.

@@ -31,6 +31,9 @@ from packseq.plots import style
 from packseq.plots._display import Display, Frame
 from packseq.plots._objects import label, parse_objects, placements_by_object
 
+__all__ = ["OrientationsDisplay", "circular_stats", "euler_yxz"]
+
+
 AXES = ("X", "Y", "Z")
 REFERENCES = ("initial", "world")
 TICKS = (0, 45, 90, 135, 180, -135, -90, -45)

@@ -25,6 +25,9 @@ from packseq.plots._objects import (
     placements_by_object,
 )
 
+__all__ = ["PlacementsDisplay", "to_metres"]
+
+
 MARGIN = 0.12
 """Fraction of the box shown beyond each wall, at least."""
 MAX_VIEW = 1.5

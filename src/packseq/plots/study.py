@@ -13,6 +13,8 @@ from packseq.errors import InputError
 from packseq.plots import style
 from packseq.plots._display import Display, Frame
 
+__all__ = ["StudyDisplay", "wilson"]
+
 
 def wilson(k: int, n: int) -> tuple[float, float]:
     """95% Wilson score interval for ``k`` of ``n``, in percent (NaN when ``n`` is 0)."""

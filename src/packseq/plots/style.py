@@ -19,6 +19,25 @@ from packseq.errors import InputError
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+__all__ = [
+    "check_output",
+    "figure_bytes",
+    "footnote",
+    "image_format",
+    "legend_columns",
+    "new_figure",
+    "panel_legend",
+    "panel_title",
+    "save_figure",
+    "settle",
+    "style",
+    "suptitle",
+    "text_width",
+    "wrap",
+    "write_bytes",
+]
+
+
 OKABE_ITO: dict[str, str] = {
     "orange": "#E69F00",
     "sky blue": "#56B4E9",

@@ -17,6 +17,9 @@ from packseq.markov.mining import DEFAULT_MIN_SUPPORT
 from packseq.plots import style
 from packseq.plots._display import Display, Frame
 
+__all__ = ["SweepDisplay", "rows_from_mapping"]
+
+
 DEFAULT_RANGE = "0.005:0.1:0.005"
 DEFAULT_THRESHOLD = DEFAULT_MIN_SUPPORT
 """The threshold marked unless told otherwise: the thesis's choice (§4.3.1), the training default."""

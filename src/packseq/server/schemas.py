@@ -13,6 +13,25 @@ from pydantic import BaseModel, ConfigDict, Field, StringConstraints
 
 from packseq.planning.options import PlanOptions
 
+__all__ = [
+    "ErrorDetail",
+    "ErrorResponse",
+    "Health",
+    "ModelPublic",
+    "ObjectPublic",
+    "ObjectsPublic",
+    "PlacedRequest",
+    "PlacedResponse",
+    "Placement",
+    "PlanResponse",
+    "PredictRequest",
+    "PredictResponse",
+    "RequestOptions",
+    "SessionCreate",
+    "SessionPublic",
+]
+
+
 MAX_NAME_LENGTH = 100
 """Longest object name accepted (bounds the cost of fuzzy suggestions for a wrong name)."""
 

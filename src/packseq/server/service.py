@@ -30,6 +30,9 @@ from packseq.server.redis_sessions import open_store
 from packseq.server.sessions import SessionRecord
 from packseq.server.settings import Settings
 
+__all__ = ["Service", "is_heavy"]
+
+
 T = TypeVar("T")
 
 _PLANNER_CACHE = 64
