@@ -33,6 +33,17 @@ def test_bad_arguments_fail_before_serving(capsys, args, message) -> None:
     assert message in capsys.readouterr().err
 
 
+def test_the_banner_names_the_models_provenance(capsys) -> None:
+    from packseq.modelfile import load_model
+
+    model = load_model(None)
+    _announce(Settings(), model)
+    err = capsys.readouterr().err
+    p = model.provenance
+    assert f"model: trained on {p['sequences']} sequences from {p['source']}" in err
+    assert p["content_hash"][:19] in err and "default method attributes" in err
+
+
 def test_exposed_without_token_warns(capsys) -> None:
     _announce(Settings(host="0.0.0.0"))
     err = capsys.readouterr().err

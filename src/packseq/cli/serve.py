@@ -117,7 +117,7 @@ def serve(
             _check_sessions(settings)
         loaded = load_model(model)  # fail here, once, on a bad model file, not in every worker
         check_can_listen(host, port)  # before the banner, so a busy port is one error line, not a banner and a log
-        _announce(settings)
+        _announce(settings, loaded)
         common = {"host": host, "port": port, "log_level": log_level, "access_log": access_log}
         if workers == 1:
             app = create_app(loaded, settings=settings)
@@ -165,7 +165,8 @@ def check_can_listen(host: str, port: int) -> None:
         raise InputError(f"cannot listen on {shown}:{port}: {reason}") from None
 
 
-def _announce(settings: object) -> None:
+def _announce(settings: object, model: object = None) -> None:
+    """The banner: where it serves, how, and which model (its provenance: data hash and sequence count)."""
     from packseq.server.settings import Settings
 
     assert isinstance(settings, Settings)
@@ -182,6 +183,16 @@ def _announce(settings: object) -> None:
         highlight=False,
         soft_wrap=True,
     )
+    provenance = dict(getattr(model, "provenance", None) or {})
+    if provenance:
+        digest = str(provenance.get("content_hash", "?"))
+        err_console.print(
+            f"model: trained on {provenance.get('sequences', '?')} sequences from {provenance.get('source', '?')} "
+            f"({digest[:19]}{'…' if len(digest) > 19 else ''}), default method {getattr(model, 'default_method', '?')}",
+            highlight=False,
+            markup=False,
+            soft_wrap=True,
+        )
     if not settings.loopback and settings.token is None:
         print(
             f"warning: serving on {settings.host}, which other machines can reach, without a token: anyone on the "
