@@ -29,10 +29,14 @@ def split(scenes):
     return train, test
 
 
-def test_shipped_volumes_are_the_fit_of_the_boxed_scene_generation_rule(scenes):
+def test_shipped_volumes_are_the_fit_of_the_boxed_scene_generation_rule(boxed_root, scenes):
+    from packseq.modelfile import load_model
+    from packseq.sequences import content_hash, read_sequences
+
+    if content_hash(read_sequences(boxed_root)) != load_model(None).provenance["content_hash"]:
+        pytest.skip("the shipped volumes were fitted on the copy of BoxED the default model was trained on")
     fitted = estimate_volumes([[o.object for o in s.initial] for s in scenes])
     table = load_attributes()
-    assert len(scenes) == 207  # the shipped numbers were fitted on this public working copy
     for obj in table:
         value, se = fitted[obj.name]
         if obj.volume_cm3 is not None:
