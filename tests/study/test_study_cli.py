@@ -301,3 +301,21 @@ def test_report_with_long_condition_names_drops_columns_not_letters() -> None:
     assert "Fisher p: --json or packseq stats compare" in " ".join(text.split())  # says where the rest is
     wide = set(_rendered(long, 120).split())
     assert {"Fisher", "z"} <= wide
+
+
+@pytest.mark.parametrize("participant", ['=HYPERLINK("http://x","y")', "@SUM(A1)", "+1+1", "-2+3", "\tx"])
+def test_csv_export_neutralises_formula_cells(
+    tmp_path: Path, data: tuple[Path, Path], capsys: pytest.CaptureFixture[str], participant: str
+) -> None:
+    from tests.fixtures.study_support import make_study
+
+    db = tmp_path / "s.db"
+    store = make_study(db, *data)
+    handout = store.next_trial(participant)
+    store.answer(handout.trial_id, "human", participant=participant)
+    code, out, _ = run(capsys, "study", "export", str(db))
+    assert code == 0
+    cells = [row["participant"] for row in csv.DictReader(io.StringIO(out)) if row["participant"]]
+    assert cells == ["'" + participant]  # shown as text by a spreadsheet, the value readable after the quote
+    stored = next(t for t in StudyStore(db).export()["trials"] if t["trial_id"] == handout.trial_id)
+    assert stored["participant"] == participant  # the database and the JSON export keep it as given

@@ -407,11 +407,27 @@ def export_command(
         _write_csv(handle, data, columns)
 
 
+_FORMULA_LEAD = ("=", "+", "-", "@", "\t", "\r")
+"""What a spreadsheet reads as the start of a formula (OWASP's CSV-injection rule)."""
+
+
+def csv_cell(value: Any) -> Any:
+    """A text cell a spreadsheet will show as text: one starting like a formula gets a leading ``'``.
+
+    Participant ids come from whoever took part (``=HYPERLINK(...)``, ``@SUM(...)``, ``+1+1``); numbers are
+    left alone. The JSON export keeps every value exactly as stored.
+    """
+    if isinstance(value, str) and value.startswith(_FORMULA_LEAD):
+        return "'" + value
+    return value
+
+
 def _write_csv(handle: Any, data: dict[str, Any], columns: list[str]) -> None:
     writer = csv.DictWriter(handle, fieldnames=columns, extrasaction="ignore", lineterminator="\n")
     writer.writeheader()
     for trial in data["trials"]:
-        writer.writerow({**trial, "order": " > ".join(trial["order"])})
+        row = {**trial, "order": " > ".join(trial["order"])}
+        writer.writerow({k: csv_cell(row.get(k)) for k in columns})
 
 
 def register(app: typer.Typer) -> None:
