@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any, cast
 import numpy as np
 from numpy.typing import ArrayLike
 
+from packseq.data.boxframe import BOX_HEIGHT_M, BOX_LENGTH_M, BOX_WIDTH_M, to_box_metres
 from packseq.errors import DataError, InputError
 
 if TYPE_CHECKING:
@@ -49,7 +50,7 @@ __all__ = [
 
 TABLES = ("placements", "trajectories", "headset", "layout")
 FORMATS = ("parquet", "csv")
-BOX_INNER_M = (0.345987, 0.227554, 0.1637639)
+BOX_INNER_M = (BOX_WIDTH_M, BOX_LENGTH_M, BOX_HEIGHT_M)
 """Inner width (x), length (z) and height (y) of the BoxED box in metres (/work/shared/reference/object-facts.md)."""
 METADATA = "metadata.json"
 CARD = "README.md"
@@ -59,12 +60,10 @@ def box_frame_metres(normalised: np.ndarray) -> np.ndarray:
     """Place translations ``(n, 3)`` from BoxED's normalised box frame to metres in the box frame.
 
     Normalised: x (width) and z (length) in [-1, 1] from the centre, y (height) in [0, 1] from the floor.
-    Metres: origin at the centre of the box floor, axes as the world's (Unity, Y up). The one place that
-    knows the conversion, so it can be unified with the placement code later.
+    Metres: origin at the centre of the box floor, axes as the world's (Unity, Y up); the conversion is
+    :func:`packseq.data.boxframe.to_box_metres`, shared with the placement code.
     """
-    width, length, height = BOX_INNER_M
-    out: np.ndarray = np.asarray(normalised, dtype=np.float64) * np.array([width / 2, height, length / 2])
-    return out
+    return to_box_metres(normalised)
 
 
 def quaternions(rotations: np.ndarray) -> np.ndarray:
