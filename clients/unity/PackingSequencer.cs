@@ -1,0 +1,278 @@
+// One packing episode driven by packseq serve: start a session, highlight next[0], report each placement,
+// finish. Placements made before the session exists are queued; a session that expired while idle is
+// re-created with the same seed and the placements so far are replayed.
+// Part of packseq (clients/unity/); docs/unity.md explains the set-up. Needs PackseqClient.cs.
+using System;
+using System.Collections;
+using System.Collections.Generic;
+using UnityEngine;
+
+namespace Packseq
+{
+    public class PackingSequencer : MonoBehaviour
+    {
+        [Header("Service")]
+        public string baseUrl = "http://127.0.0.1:8000";    // on a standalone headset: the PC's LAN address
+        public string token = "";                            // empty if the server runs without --token
+        [Tooltip("Empty = the served model's default (GET /v1/model, defaults.method); or beam, beam-3, beam-n, greedy, sample, random, a model family")]
+        public string method = "";
+        [Tooltip("Longest chunk of one prediction: 3 = Beam-3 (the service's default), 0 = no limit (Beam-N)")]
+        public int maxLength = 3;
+        [Tooltip("Box-normalised height at or above which a placement ends the chunk (stack detection; the service's default is 0.8)")]
+        public float stackHeight = 0.8f;
+        public int timeoutSeconds = 5;
+
+        [Header("Box frame")]
+        public Transform box;                                // the packing box; none = heights are sent as null
+        public float boxFloorY = 0f;                         // local y of the box floor (0 if the pivot is at the floor centre)
+        public float boxInnerHeight = 0.1637639f;            // inner height in the box's local units (BoxED box, metres)
+        [Tooltip("Also send where each object went (box frame, metres) for the service's placement suggestions; needs a server with placement poses")]
+        public bool sendPose = false;
+
+        [Header("Highlight")]
+        public Color highlightColor = new Color(1f, 0.85f, 0.2f, 1f);
+
+        public event Action<string[]> NextChanged;           // the new `next` after every answer
+        public event Action<Suggestion> SuggestionChanged;   // where to put next[0], when the server suggests it
+        public event Action Finished;
+
+        public string SessionId { get { return sessionId; } }
+        public bool Busy { get { return starting || pumping; } }
+
+        class Placement
+        {
+            public GameObject obj;
+            public float? height;
+            public Vector3? position;
+            public Quaternion? rotation;
+            public string key;                               // canonical key, known once the session exists
+        }
+
+        PackseqClient client;
+        string sessionId;
+        bool starting, pumping;
+        string[] episodeNames = new string[0];
+        long? seed;
+        // Canonical key ("003 cracker box") -> the scene objects with that key still on the table.
+        readonly Dictionary<string, List<GameObject>> onTableByKey = new Dictionary<string, List<GameObject>>();
+        readonly Dictionary<GameObject, string> keyOf = new Dictionary<GameObject, string>();
+        readonly Queue<Placement> pending = new Queue<Placement>();
+        readonly List<Placement> reported = new List<Placement>();
+        List<GameObject> episodeObjects = new List<GameObject>();
+        GameObject highlighted;
+        MaterialPropertyBlock block;
+
+        // Any spelling the catalogue knows is fine; Unity calls instances "003 cracker box(Clone)", so drop that.
+        static string ObjectName(GameObject go) { return go.name.Replace("(Clone)", "").Trim(); }
+
+        // Box-normalised height of an object's origin: 0 on the floor of the box, 1 at its rim (BoxED, Fig. 4.4).
+        public float BoxHeight(Transform obj)
+        {
+            Vector3 local = box.InverseTransformPoint(obj.position);
+            return (local.y - boxFloorY) / boxInnerHeight;
+        }
+
+        // 1. Start a session with the objects on the table (also: StartCoroutine(sequencer.StartEpisode(list))).
+        public void Begin(List<GameObject> onTable) { StartCoroutine(StartEpisode(onTable)); }
+
+        public IEnumerator StartEpisode(List<GameObject> onTable)
+        {
+            client = new PackseqClient(baseUrl, token, timeoutSeconds);
+            sessionId = null;
+            seed = null;
+            pending.Clear();
+            reported.Clear();
+            keyOf.Clear();
+            onTableByKey.Clear();
+            episodeObjects = new List<GameObject>(onTable);
+            episodeNames = new string[onTable.Count];
+            for (int i = 0; i < onTable.Count; i++) episodeNames[i] = ObjectName(onTable[i]);
+            yield return CreateSession();
+            if (sessionId != null && pending.Count > 0 && !pumping) StartCoroutine(Pump());
+        }
+
+        // 3. Call this when an object has settled in the box; any time, even before the session reply arrives.
+        public void OnPlaced(GameObject obj)
+        {
+            OnPlaced(obj, box != null ? BoxHeight(obj.transform) : (float?)null);
+        }
+
+        // The same with the height given: null = not measured (the service then skips stack detection for it).
+        public void OnPlaced(GameObject obj, float? height)
+        {
+            var placement = new Placement { obj = obj, height = height };
+            if (sendPose && box != null)   // measured now, where the object settled, not when the request goes out
+            {
+                Vector3 local = box.InverseTransformPoint(obj.transform.position);
+                placement.position = new Vector3(local.x, local.y - boxFloorY, local.z);
+                placement.rotation = Quaternion.Inverse(box.rotation) * obj.transform.rotation;
+            }
+            pending.Enqueue(placement);
+            if (sessionId != null && !pumping && !starting) StartCoroutine(Pump());
+        }
+
+        IEnumerator CreateSession()
+        {
+            starting = true;
+            SessionReply reply = null;
+            PackseqError error = null;
+            string body = PackseqJson.SessionCreate(episodeNames, method, maxLength, stackHeight, seed);
+            yield return client.Send("POST", "/v1/sessions", body, json => reply = Parse<SessionReply>(json), e => error = e);
+            starting = false;
+            if (reply == null || string.IsNullOrEmpty(reply.id) || reply.remaining == null)
+            {
+                Debug.LogError(error != null ? error.ToString() : "packseq: POST /v1/sessions answered something unexpected");
+                yield break;
+            }
+            if (keyOf.Count == 0)
+            {
+                // The first "remaining" holds the canonical key of each object, in the order they were sent.
+                for (int i = 0; i < episodeObjects.Count && i < reply.remaining.Length; i++)
+                {
+                    string key = reply.remaining[i];
+                    keyOf[episodeObjects[i]] = key;
+                    if (!onTableByKey.ContainsKey(key)) onTableByKey[key] = new List<GameObject>();
+                    onTableByKey[key].Add(episodeObjects[i]);
+                }
+            }
+            if (reply.options != null) seed = reply.options.seed;
+            sessionId = reply.id;
+            Show(reply.next, reply.suggestion);
+        }
+
+        // Sends the queued placements one at a time, in the order they happened.
+        IEnumerator Pump()
+        {
+            pumping = true;
+            int failures = 0;
+            while (pending.Count > 0 && sessionId != null)
+            {
+                Placement placement = pending.Peek();
+                string key;
+                if (!keyOf.TryGetValue(placement.obj, out key))
+                {
+                    Debug.LogWarning("packseq: " + placement.obj.name + " was not on the table when the episode started; ignored");
+                    pending.Dequeue();
+                    continue;
+                }
+                placement.key = key;
+                PlacedReply reply = null;
+                PackseqError error = null;
+                yield return SendPlacement(placement, r => reply = r, e => error = e);
+                if (reply != null)
+                {
+                    failures = 0;
+                    pending.Dequeue();
+                    reported.Add(placement);
+                    List<GameObject> left;
+                    if (onTableByKey.TryGetValue(key, out left)) left.Remove(placement.obj);
+                    Show(reply.next, reply.suggestion);
+                    if (reply.done) { StartCoroutine(Finish()); break; }
+                }
+                else if (error.IsSessionGone)
+                {
+                    Debug.LogWarning("packseq: " + error.message + "; starting it again and replaying " + reported.Count + " placements");
+                    yield return Recreate();
+                    if (sessionId == null) break;                  // could not re-create it: logged
+                }
+                else if (error.IsConnectionError && ++failures <= 3)
+                {
+                    Debug.LogWarning(error + "; trying again in " + failures + " s");
+                    yield return new WaitForSeconds(failures);
+                }
+                else
+                {
+                    Debug.LogError(error + " (placement of " + key + " dropped)");
+                    pending.Dequeue();
+                    failures = 0;
+                }
+            }
+            pumping = false;
+        }
+
+        IEnumerator SendPlacement(Placement p, Action<PlacedReply> onReply, Action<PackseqError> onError)
+        {
+            string body = PackseqJson.Placed(p.key, p.height, p.position, p.rotation);
+            PlacedReply reply = null;
+            PackseqError error = null;
+            yield return client.Send("POST", "/v1/sessions/" + sessionId + "/placed", body,
+                json => reply = Parse<PlacedReply>(json), e => error = e);
+            if (reply != null && reply.next != null) onReply(reply);
+            else onError(error ?? new PackseqError(200, "unexpected_answer", "the placement's answer is not the service's"));
+        }
+
+        // A session that expired (or a server restarted without its session store): the same objects, options
+        // and seed, then every placement reported so far, so the new session is where the old one was.
+        IEnumerator Recreate()
+        {
+            sessionId = null;
+            yield return CreateSession();
+            if (sessionId == null) yield break;
+            foreach (Placement done in reported)
+            {
+                PackseqError error = null;
+                PlacedReply reply = null;
+                yield return SendPlacement(done, r => reply = r, e => error = e);
+                if (reply == null)
+                {
+                    Debug.LogError(error + " (while replaying " + done.key + "; the episode cannot continue)");
+                    sessionId = null;
+                    yield break;
+                }
+                Show(reply.next, reply.suggestion);
+            }
+        }
+
+        // 4. Finish: free the session (the server keeps at most --max-sessions, and expires idle ones).
+        IEnumerator Finish()
+        {
+            string id = sessionId;
+            sessionId = null;
+            Highlight(null);
+            yield return client.Send("DELETE", "/v1/sessions/" + id, null, _ => Debug.Log("packseq: episode done"),
+                e => Debug.LogWarning(e.ToString()));
+            if (Finished != null) Finished();
+        }
+
+        void Show(string[] next, Suggestion suggestion)
+        {
+            next = next ?? new string[0];
+            Highlight(next);
+            if (NextChanged != null) NextChanged(next);
+            if (SuggestionChanged != null && suggestion != null && suggestion.IsSet) SuggestionChanged(suggestion);
+        }
+
+        // 2. Highlight what to pack now: one of the scene objects whose key is next[0]. Every renderer below the
+        // object is tinted through a MaterialPropertyBlock, so no material is copied (Renderer.material would
+        // instantiate one per call) and meshes on child objects are found too.
+        void Highlight(string[] next)
+        {
+            if (highlighted != null) Tint(highlighted, false);
+            highlighted = null;
+            List<GameObject> candidates;
+            if (next == null || next.Length == 0 || !onTableByKey.TryGetValue(next[0], out candidates)) return;
+            if (candidates.Count == 0) return;
+            highlighted = candidates[0];
+            Tint(highlighted, true);
+        }
+
+        void Tint(GameObject go, bool on)
+        {
+            if (block == null) block = new MaterialPropertyBlock();
+            foreach (Renderer r in go.GetComponentsInChildren<Renderer>())
+            {
+                if (!on) { r.SetPropertyBlock(null); continue; }
+                r.GetPropertyBlock(block);
+                block.SetColor("_Color", highlightColor);       // built-in render pipeline (Standard shader)
+                block.SetColor("_BaseColor", highlightColor);   // URP / HDRP Lit
+                r.SetPropertyBlock(block);
+            }
+        }
+
+        static T Parse<T>(string json) where T : class
+        {
+            try { return JsonUtility.FromJson<T>(json); }
+            catch (Exception) { return null; }
+        }
+    }
+}
