@@ -31,7 +31,9 @@ DOC = ROOT / "docs" / "unity.md"
 def _tool(name: str) -> str:
     path = shutil.which(name)
     if path is None:
-        in_ci = os.environ.get("CI", "").lower() not in ("", "0", "false") or os.environ.get("PACKSEQ_REQUIRE_DATA") == "1"
+        in_ci = (
+            os.environ.get("CI", "").lower() not in ("", "0", "false") or os.environ.get("PACKSEQ_REQUIRE_DATA") == "1"
+        )
         if in_ci:
             pytest.fail(f"{name} is missing but this is CI (.ci/run installs Debian's mono-mcs)")
         pytest.skip(f"{name} is not installed (Debian: apt-get install mono-mcs)")
@@ -114,7 +116,10 @@ def test_a_real_server_accepts_the_bodies(bodies: dict[str, str], tmp_path: Path
             answer = http.post(f"/v1/sessions/{session['id']}/placed", content=bodies[name])
             assert answer.status_code == 200, answer.text
         state = http.get(f"/v1/sessions/{session['id']}").json()
-        assert state["placed"] == [{"object": "003 cracker box", "height": None}, {"object": "011 banana", "height": 0.25}]
+        assert state["placed"] == [
+            {"object": "003 cracker box", "height": None},
+            {"object": "011 banana", "height": 0.25},
+        ]
 
         again = http.post("/v1/sessions", content=bodies["session_options"])
         assert again.status_code == 201, again.text

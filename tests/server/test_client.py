@@ -142,3 +142,32 @@ def test_client_against_a_real_server() -> None:
             session = client.placed(session.id, session.next[0], 0.2)
         client.delete_session(session.id)
         assert client.plan(["mug", "banana"]).plan
+
+
+def test_async_client_in_process(model) -> None:
+    """AsyncClient over an ASGI transport: same answers and the same error classes as Client."""
+    import asyncio
+
+    import httpx
+
+    from packseq.client import AsyncClient
+
+    app = create_app(model, settings=Settings(token=TOKEN, max_objects=30))
+
+    async def run() -> None:
+        async with httpx.AsyncClient(transport=httpx.ASGITransport(app), base_url="http://test") as http:
+            api = AsyncClient(token=TOKEN, http=http)
+            assert (await api.health())["status"] == "ok"
+            plan = await api.plan(OBJECTS, max_length=2)
+            assert plan.plan == Planner(model, max_length=2).plan(OBJECTS).plan
+            with pytest.raises(UnknownObjectError) as info:
+                await api.predict(["bananna split"])
+            assert info.value.status == 422  # type: ignore[attr-defined]
+            session = await api.start_session(["banana", "mug"])
+            state = await api.placed(session.id, "mug")
+            assert state.placed == [("025 mug", None)] and state.options == session.options
+            await api.delete_session(session.id)
+            await api.close()  # does not close the httpx client it was given
+            assert not http.is_closed
+
+    asyncio.run(run())
