@@ -46,6 +46,7 @@ namespace Packseq
             public Vector3? position;
             public Quaternion? rotation;
             public string key;                               // canonical key, known once the session exists
+            public bool unconfirmed;                         // sent, but the answer was lost: read the session before resending
         }
 
         PackseqClient client;
@@ -53,6 +54,7 @@ namespace Packseq
         bool starting, pumping;
         string[] episodeNames = new string[0];
         long? seed;
+        int remainingCount;                                  // objects left after the last answer
         // Canonical key ("003 cracker box") -> the scene objects with that key still on the table.
         readonly Dictionary<string, List<GameObject>> onTableByKey = new Dictionary<string, List<GameObject>>();
         readonly Dictionary<GameObject, string> keyOf = new Dictionary<GameObject, string>();
@@ -117,7 +119,16 @@ namespace Packseq
             SessionReply reply = null;
             PackseqError error = null;
             string body = PackseqJson.SessionCreate(episodeNames, method, maxLength, stackHeight, seed);
-            yield return client.Send("POST", "/v1/sessions", body, json => reply = Parse<SessionReply>(json), e => error = e);
+            for (int attempt = 1; ; attempt++)
+            {
+                yield return client.Send("POST", "/v1/sessions", body, json => reply = Parse<SessionReply>(json), e => error = e);
+                // No connection (the server is starting, or the network dropped): try again after 1, 2, 3 s. At
+                // worst the server got a request whose answer was lost and keeps one unused session until it expires.
+                if (reply != null || error == null || !error.IsConnectionError || attempt > 3) break;
+                Debug.LogWarning(error + "; trying again in " + attempt + " s");
+                error = null;
+                yield return new WaitForSeconds(attempt);
+            }
             starting = false;
             if (reply == null || string.IsNullOrEmpty(reply.id) || reply.remaining == null)
             {
@@ -136,6 +147,7 @@ namespace Packseq
                 }
             }
             if (reply.options != null) seed = reply.options.seed;
+            remainingCount = reply.remaining.Length;
             sessionId = reply.id;
             Show(reply.next, reply.suggestion);
         }
@@ -144,7 +156,6 @@ namespace Packseq
         IEnumerator Pump()
         {
             pumping = true;
-            int failures = 0;
             while (pending.Count > 0 && sessionId != null)
             {
                 Placement placement = pending.Peek();
@@ -158,12 +169,28 @@ namespace Packseq
                 placement.key = key;
                 PlacedReply reply = null;
                 PackseqError error = null;
-                yield return SendPlacement(placement, r => reply = r, e => error = e);
+                if (!placement.unconfirmed) yield return SendPlacement(placement, r => reply = r, e => error = e);
+                if (placement.unconfirmed || (reply == null && error.IsConnectionError))
+                {
+                    // The request may have reached the server before the connection broke: sending it again could
+                    // place a second copy. Read the session back instead, and send it again only if it was not applied.
+                    placement.unconfirmed = true;
+                    bool? applied = null;
+                    yield return WasApplied(v => applied = v);
+                    if (applied == null)
+                    {
+                        Debug.LogError(error + " (placement of " + key + " not confirmed yet; checked again at the next OnPlaced)");
+                        break;
+                    }
+                    placement.unconfirmed = false;
+                    if (applied == false) continue;                // it did not arrive: send it again
+                    reply = lastRead;                              // it arrived: go on from the session as read
+                }
                 if (reply != null)
                 {
-                    failures = 0;
                     pending.Dequeue();
                     reported.Add(placement);
+                    remainingCount = reply.remaining != null ? reply.remaining.Length : remainingCount - 1;
                     List<GameObject> left;
                     if (onTableByKey.TryGetValue(key, out left)) left.Remove(placement.obj);
                     Show(reply.next, reply.suggestion);
@@ -175,19 +202,39 @@ namespace Packseq
                     yield return Recreate();
                     if (sessionId == null) break;                  // could not re-create it: logged
                 }
-                else if (error.IsConnectionError && ++failures <= 3)
-                {
-                    Debug.LogWarning(error + "; trying again in " + failures + " s");
-                    yield return new WaitForSeconds(failures);
-                }
                 else
                 {
                     Debug.LogError(error + " (placement of " + key + " dropped)");
                     pending.Dequeue();
-                    failures = 0;
                 }
             }
             pumping = false;
+        }
+
+        PlacedReply lastRead;
+
+        // Whether the placement in flight reached the session: one object fewer left than after the last answer.
+        // Reads the session after 1, 2 and 3 s; null if it cannot be read at all.
+        IEnumerator WasApplied(Action<bool?> onResult)
+        {
+            for (int attempt = 1; attempt <= 3; attempt++)
+            {
+                yield return new WaitForSeconds(attempt);
+                SessionReply state = null;
+                PackseqError error = null;
+                yield return client.Send("GET", "/v1/sessions/" + sessionId, null,
+                    json => state = Parse<SessionReply>(json), e => error = e);
+                if (state != null && state.remaining != null)
+                {
+                    bool applied = state.remaining.Length == remainingCount - 1;
+                    lastRead = new PlacedReply { next = state.next, remaining = state.remaining, done = state.done, suggestion = state.suggestion };
+                    onResult(applied);
+                    yield break;
+                }
+                if (error != null && error.IsSessionGone) { onResult(false); yield break; }   // re-created on the next send
+                Debug.LogWarning(error + "; reading the session again in " + (attempt + 1) + " s");
+            }
+            onResult(null);
         }
 
         IEnumerator SendPlacement(Placement p, Action<PlacedReply> onReply, Action<PackseqError> onError)
@@ -219,6 +266,7 @@ namespace Packseq
                     sessionId = null;
                     yield break;
                 }
+                remainingCount = reply.remaining != null ? reply.remaining.Length : remainingCount - 1;
                 Show(reply.next, reply.suggestion);
             }
         }
