@@ -232,7 +232,7 @@ namespace Packseq
                     yield break;
                 }
                 if (error != null && error.IsSessionGone) { onResult(false); yield break; }   // re-created on the next send
-                Debug.LogWarning(error + "; reading the session again in " + (attempt + 1) + " s");
+                if (attempt < 3) Debug.LogWarning(error + "; reading the session again in " + (attempt + 1) + " s");
             }
             onResult(null);
         }

@@ -1,0 +1,104 @@
+"""PackingSequencer.cs run under Mono against a real ``packseq serve``: Unity itself is replaced by
+tests/clients/unity_runtime/ (coroutines, GameObjects with child renderers, UnityWebRequest over
+HttpWebRequest, JsonUtility), the script is the shipped file. Each scenario is a separate process printing
+what happened (tests/clients/unity_episode.cs); the answers are checked against the planner.
+"""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import httpx
+import pytest
+
+from packseq.catalogue import resolve
+from packseq.planning.planner import Planner
+from tests.clients.test_unity_scripts import ROOT, SCRIPTS, _compile, _tool
+from tests.fixtures.server_support import ServerProcess, make_model, write_model
+
+RUNTIME = sorted((ROOT / "tests" / "clients" / "unity_runtime").glob("*.cs"))
+DRIVER = ROOT / "tests" / "clients" / "unity_episode.cs"
+TABLE = ["003 cracker box(Clone)", "banana", "mug", "sugar box"]  # the driver's objects, in order
+
+
+@pytest.fixture(scope="module")
+def episode(tmp_path_factory: pytest.TempPathFactory):
+    tmp = tmp_path_factory.mktemp("episode")
+    exe, _ = _compile(tmp, *SCRIPTS, *RUNTIME, DRIVER, library=False)
+    mono = _tool("mono")
+    model = write_model(tmp / "model.json")
+    with ServerProcess("--model", str(model), "--session-idle", "1") as server:
+
+        def run(scenario: str) -> list[list[str]]:
+            done = subprocess.run([mono, str(exe), server.url, scenario], capture_output=True, text=True, timeout=180)
+            assert done.returncode == 0, done.stdout + done.stderr
+            return [line.split("\t") for line in done.stdout.splitlines()]
+
+        yield run, server
+
+
+def _key(name: str) -> str:
+    return resolve(name.replace("(Clone)", ""))
+
+
+def _check_against_the_planner(lines: list[list[str]]) -> None:
+    """After each placement, the last `next` shown is the planner's, and next[0] is the object highlighted."""
+    reference = Planner(make_model(), method="beam").start([_key(n) for n in TABLE])
+    shown: list[list[str]] = [[]]
+    expected: list[list[str]] = [list(reference.next)]
+    for line in lines:
+        if line[0] == "placed":
+            reference.placed(_key(line[1]), float(line[2]))
+            expected.append(list(reference.next))
+            shown.append([])
+        elif line[0] == "next":
+            next_ = [k for k in line[1].split(",") if k]
+            shown[-1].append(next_)
+            tinted = [t.split("/")[0] for t in line[3].split(",") if t]
+            if next_ and tinted:  # an object already in the box is not highlighted
+                assert [_key(t) for t in tinted] == [next_[0]], line
+    # the queue scenario places before the first answer: that group shows two states, the last one counts
+    assert [group[-1] for group in shown if group] == [e for e, group in zip(expected, shown, strict=True) if group]
+    assert ["finished"] in lines and expected[-1] == []
+
+
+def test_an_episode_with_a_placement_before_the_session_exists(episode) -> None:
+    run, _ = episode
+    lines = run("queue")
+    assert lines[0] == ["placed", "banana", "0.2"]  # reported before the POST /v1/sessions answer was read
+    assert [line[0] for line in lines[:3]] == ["placed", "next", "next"]
+    # the cracker box's mesh is on a child object: that child's renderer is tinted
+    assert lines[1][3] == "003 cracker box(Clone)/cracker mesh"
+    assert not any(line[0] == "error" for line in lines), lines
+    _check_against_the_planner(lines)
+
+
+def test_an_expired_session_is_recreated_and_replayed(episode) -> None:
+    run, _ = episode
+    lines = run("expiry")
+    warnings = [line[1] for line in lines if line[0] == "warning"]
+    assert any("expired" in w and "replaying 1 placements" in w for w in warnings), lines
+    assert not any(line[0] == "error" for line in lines), lines
+    _check_against_the_planner(lines)  # as if the session had never expired
+
+
+def test_heights_are_null_without_a_box(episode) -> None:
+    run, server = episode
+    lines = run("nullheight")
+    session = [line[1] for line in lines if line[0] == "session"][-1]
+    state = httpx.get(f"{server.url}/v1/sessions/{session}").json()
+    assert state["placed"] == [{"object": "003 cracker box", "height": None}, {"object": "025 mug", "height": 0.3}]
+    assert state["options"]["method"] == "beam" and state["options"]["stack_height"] == 0.8
+
+
+def test_the_runtime_has_the_stubs_surface() -> None:
+    """The runtime stands in for the same API as the compile stubs (so the episode runs what CI compiles)."""
+    import re
+
+    def members(paths: list[Path]) -> set[str]:
+        text = "\n".join(p.read_text() for p in paths)
+        return set(re.findall(r"public (?:static |sealed |readonly )*[\w<>\[\],.?]+ (\w+)[ ({;]", text))
+
+    stubs = members(sorted((ROOT / "clients" / "unity" / "stubs").glob("*.cs")))
+    assert stubs <= members(RUNTIME), stubs - members(RUNTIME)
