@@ -176,9 +176,9 @@ def test_request_validates_into_plan_options():
 
 
 def test_client_declares_no_defaults():
-    from packseq.client import Client, _body
+    from packseq.client import AsyncClient, Client, _body
 
-    for route in (Client.predict, Client.plan, Client.start_session):
+    for route in (Client.predict, Client.plan, Client.start_session, AsyncClient.predict, AsyncClient.start_session):
         params = inspect.signature(route).parameters
         assert list(params) == ["self", "objects", "options", "changes"], route.__name__
     assert _body(["banana"], None, {}, session=True) == {"objects": ["banana"], **PlanOptions().to_dict()}
