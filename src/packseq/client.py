@@ -20,9 +20,10 @@ service's) is a :class:`ServiceError`.
 
 Retries: a request that could not even connect (connection refused, connect timeout: nothing reached the
 server) is retried for every route, up to ``retries`` times (3 by default) after ``backoff * 2**n`` seconds
-(0.2, 0.4, 0.8 s by default). A connection dropped after the request was sent is retried only for calls
-that change nothing on the server (``GET`` routes, ``predict``, ``plan``); a session POST or an answer is
-then raised, since the server may have applied it. Timeouts while waiting for an answer are never retried.
+(0.2, 0.4, 0.8 s by default; no wait longer than 5 s). A connection dropped after the request was sent is
+retried only for calls that change nothing on the server (``GET`` routes, ``predict``, ``plan``); a session
+POST or an answer is then raised, since the server may have applied it. Timeouts while waiting for an answer
+are never retried.
 """
 
 from __future__ import annotations
@@ -66,6 +67,8 @@ DEFAULT_RETRIES = 3
 """Retries of a request that failed to connect (or, for calls that change nothing, lost its connection)."""
 DEFAULT_BACKOFF_S = 0.2
 """First retry delay; each further retry waits twice as long (0.2, 0.4, 0.8 s: 1.4 s in all by default)."""
+_MAX_DELAY_S = 5.0
+"""No single wait between retries is longer than this, however many retries are asked for."""
 
 logger = logging.getLogger("packseq.client")
 
@@ -291,7 +294,7 @@ class _Routes:
             return None
         if not (isinstance(exc, _NOT_SENT) or (call.pure and isinstance(exc, _DROPPED))):
             return None
-        delay = self.backoff * 2**attempt
+        delay = min(self.backoff * 2**attempt, _MAX_DELAY_S)
         name = type(exc).__name__
         logger.info("%s %s: %s; retry %d/%d in %.2f s", call.method, call.path, name, attempt + 1, self.retries, delay)
         return delay

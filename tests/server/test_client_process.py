@@ -159,14 +159,14 @@ def test_a_server_that_starts_late_is_retried(model_file: Path, caplog: pytest.L
     caplog.set_level(logging.INFO, logger="packseq.client")
     thread = _late_server(late, 0.3)
     try:
-        with Client(late.url, retries=9, backoff=0.1) as api:  # waits up to 51 s in all
+        with Client(late.url, retries=15, backoff=0.1) as api:  # waits up to 51 s in all (5 s at most each)
             assert api.health().status == "ok"
             assert api.start_session(["banana"]).remaining == ["011 banana"]
     finally:
         thread.join(60)
         late.__exit__()
     retries = [r.getMessage() for r in caplog.records if r.name == "packseq.client"]
-    assert retries and retries[0].startswith("GET /healthz: ConnectError; retry 1/9 in 0.10 s"), retries
+    assert retries and retries[0].startswith("GET /healthz: ConnectError; retry 1/15 in 0.10 s"), retries
 
 
 def test_the_async_client_retries_a_late_server(model_file: Path, caplog: pytest.LogCaptureFixture) -> None:
@@ -174,7 +174,7 @@ def test_the_async_client_retries_a_late_server(model_file: Path, caplog: pytest
     caplog.set_level(logging.INFO, logger="packseq.client")
 
     async def run() -> list[str]:
-        async with AsyncClient(late.url, retries=9, backoff=0.1) as api:
+        async with AsyncClient(late.url, retries=15, backoff=0.1) as api:
             return (await api.plan(["banana", "cracker box"])).plan
 
     thread = _late_server(late, 0.3)
@@ -183,7 +183,7 @@ def test_the_async_client_retries_a_late_server(model_file: Path, caplog: pytest
     finally:
         thread.join(60)
         late.__exit__()
-    assert any("POST /v1/plan: ConnectError; retry 1/9" in r.getMessage() for r in caplog.records)
+    assert any("POST /v1/plan: ConnectError; retry 1/15" in r.getMessage() for r in caplog.records)
 
 
 def test_no_retries_when_asked_and_the_count_is_stated() -> None:
