@@ -32,6 +32,7 @@ import asyncio
 import dataclasses
 import logging
 import math
+import threading
 import time
 from collections import Counter, OrderedDict
 from collections.abc import Iterator, Sequence
@@ -284,6 +285,7 @@ class _Routes:
         self.retries = retries
         self.backoff = float(backoff)
         self._known: OrderedDict[str, SessionState] = OrderedDict()
+        self._known_lock = threading.Lock()  # a Client may be shared by threads, as its httpx.Client can
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.base_url!r})"
@@ -314,11 +316,16 @@ class _Routes:
         return _Call("POST", route, _body(objects, options, changes, session=session), pure=not session)
 
     def _remember(self, state: SessionState) -> SessionState:
-        self._known[state.id] = state
-        self._known.move_to_end(state.id)
-        while len(self._known) > self.MAX_KNOWN_SESSIONS:
-            self._known.popitem(last=False)
+        with self._known_lock:
+            self._known[state.id] = state
+            self._known.move_to_end(state.id)
+            while len(self._known) > self.MAX_KNOWN_SESSIONS:
+                self._known.popitem(last=False)
         return state
+
+    def _forget(self, session_id: str) -> None:
+        with self._known_lock:
+            self._known.pop(session_id, None)
 
     def _session_from(self, data: Any) -> SessionState:
         return self._remember(_session(data))
@@ -342,7 +349,8 @@ class _Routes:
 
     def _after_placed(self, session_id: str, height: float | None, data: Any) -> SessionState | None:
         """The state after a placement from the last state seen, or None if it must be read back."""
-        before = self._known.get(session_id)
+        with self._known_lock:
+            before = self._known.get(session_id)
         if before is None:
             return None
         left = Counter(before.remaining)
@@ -476,7 +484,7 @@ class Client(_Routes):
 
     def delete_session(self, session_id: str) -> None:
         """``DELETE /v1/sessions/{id}``."""
-        self._known.pop(session_id, None)
+        self._forget(session_id)
         self._send(_Call("DELETE", f"/v1/sessions/{session_id}"))
 
     # --- study (when the server runs with --study) --------------------------------------------------
@@ -590,7 +598,7 @@ class AsyncClient(_Routes):
 
     async def delete_session(self, session_id: str) -> None:
         """``DELETE /v1/sessions/{id}``."""
-        self._known.pop(session_id, None)
+        self._forget(session_id)
         await self._send(_Call("DELETE", f"/v1/sessions/{session_id}"))
 
     async def next_trial(self, study_id: str, **params: Any) -> dict[str, Any]:
