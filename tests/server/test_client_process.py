@@ -10,6 +10,7 @@ import socket
 import threading
 from pathlib import Path
 
+import httpx
 import pytest
 
 from packseq.client import AsyncClient, CatalogueEntry, Client, Health, ModelInfo, ServiceError, SessionState
@@ -256,3 +257,53 @@ def test_a_dropped_connection_is_retried_only_for_pure_calls() -> None:
 def _alias(key: str) -> str:
     """A spelling other than the canonical key ("003 cracker box" -> "cracker box")."""
     return key.split(" ", 1)[1]
+
+
+# --- placement poses (CONTRACT.md): the client mirrors whatever the server answers --------------------------
+
+
+@pytest.fixture(scope="module")
+def placement_server(tmp_path_factory: pytest.TempPathFactory):
+    """A server on a model file with a placement section, trained on synthetic scenes."""
+    import numpy as np
+
+    from packseq.cli.main import main
+    from packseq.data.boxframe import BOX_ROTATION_WORLD
+    from packseq.data.faces import face_rotation
+    from tests.fixtures.factories import write_scene
+
+    root = tmp_path_factory.mktemp("placements")
+    up = BOX_ROTATION_WORLD @ face_rotation("+y", 0.0)
+    rng = np.random.default_rng(0)
+    for p in range(1, 5):
+        for s in (1, 2):
+            places = [([rng.uniform(-0.5, 0.5), 0.0, rng.uniform(-0.5, 0.5)], up) for _ in range(3)]
+            write_scene(root, p, s, order=["003 cracker box", "013 apple", "004 sugar box"], places=places)
+    model = root / "model.json"
+    assert main(["train", str(root), "-o", str(model), "--families", "none", "--placements", "--json"]) == 0
+    with ServerProcess("--model", str(model)) as process:
+        yield process
+
+
+def test_suggestions_and_poses_follow_the_server(placement_server: ServerProcess) -> None:
+    """Before the service has placement poses, `.suggestion` is None and a pose is refused (422, extra field);
+    once it has them, `.suggestion` is the server's for next[0] and a unit quaternion is accepted."""
+    raw = httpx.Client(base_url=placement_server.url)
+    with Client(placement_server.url) as api:
+        session = api.start_session(["cracker box", "apple", "sugar box"], method="greedy")
+        served = raw.get(f"/v1/sessions/{session.id}").json()
+        has_poses = "suggestion" in served
+        assert session.suggestion == served.get("suggestion") == api.get_session(session.id).suggestion
+        if has_poses and session.suggestion is not None:
+            assert session.suggestion["object"] == session.next[0]
+            assert len(session.suggestion["position"]) == 3 and len(session.suggestion["quaternion"]) == 4
+        pose = {"position": [0.05, 0.0, -0.03], "quaternion": [0.0, 0.0, 0.0, 1.0]}
+        if has_poses:
+            state = api.placed(session.id, session.next[0], 0.1, **pose)
+            assert state.suggestion == raw.get(f"/v1/sessions/{session.id}").json().get("suggestion")
+        else:
+            with pytest.raises(InputError, match="Extra inputs are not permitted") as info:
+                api.placed(session.id, session.next[0], 0.1, **pose)
+            assert info.value.status == 422  # type: ignore[attr-defined]
+        api.delete_session(session.id)
+    raw.close()
