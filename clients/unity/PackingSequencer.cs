@@ -79,6 +79,11 @@ namespace Packseq
 
         public IEnumerator StartEpisode(List<GameObject> onTable)
         {
+            if (Busy)
+            {
+                Debug.LogWarning("packseq: the last episode is still starting or reporting a placement; StartEpisode ignored");
+                yield break;
+            }
             client = new PackseqClient(baseUrl, token, timeoutSeconds);
             sessionId = null;
             seed = null;
