@@ -16,18 +16,22 @@ import shutil
 import sys
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import typer
 
 from packseq.cli import _validate as v
 from packseq.cli._output import err_console
 
-__all__ = ["check_can_listen", "register", "serve"]
+__all__ = ["check_can_listen", "raise_open_file_limit", "register", "serve"]
 
 MAX_WORKERS = 256
 MAX_OBJECTS = 100_000
 MAX_SESSIONS = 10_000_000
 MAX_SESSION_IDLE_S = 366 * 86_400.0  # a year
+MAX_HEADER_BYTES = 1024 * 1024
+MAX_TIMEOUT_S = 3600.0
+MAX_CONCURRENCY = 1_000_000
 LOG_LEVELS = ("critical", "error", "warning", "info", "debug", "trace")
 
 
@@ -76,17 +80,61 @@ def serve(
         None, "--sessions", metavar="URL", help="Redis for sessions shared by several servers: redis://HOST:6379/0."
     ),
     access_log: bool = typer.Option(False, "--access-log/--no-access-log", help="Log every request."),
+    max_sessions_per_client: int = typer.Option(
+        100,
+        help="Open sessions one client address may hold (at most --max-sessions).",
+        callback=v.integer(1, MAX_SESSIONS),
+    ),
+    session_reclaim: float = typer.Option(
+        60.0,
+        "--session-reclaim",
+        help="When --max-sessions is reached, sessions unused this many seconds are reclaimed, oldest first.",
+        callback=v.number(0.0, MAX_SESSION_IDLE_S, low_open=True),
+    ),
+    max_header_bytes: int = typer.Option(
+        16 * 1024,
+        help="Largest request line + headers in bytes; beyond it 431 and close.",
+        callback=v.integer(1024, MAX_HEADER_BYTES),
+    ),
+    header_timeout: float = typer.Option(
+        10.0,
+        "--header-timeout",
+        help="Seconds a client may take to send its request line and headers; then 408 and close.",
+        callback=v.number(0.0, MAX_TIMEOUT_S, low_open=True),
+    ),
+    keep_alive_timeout: float = typer.Option(
+        5.0,
+        "--keep-alive-timeout",
+        help="Seconds a kept-alive connection may stay idle between requests.",
+        callback=v.number(0.0, MAX_TIMEOUT_S, low_open=True),
+    ),
+    limit_concurrency: int = typer.Option(
+        1000,
+        help="Connections per worker; a new one first sheds the longest-idle, else gets 503.",
+        callback=v.integer(1, MAX_CONCURRENCY),
+    ),
+    graceful_timeout: float = typer.Option(
+        10.0,
+        "--graceful-timeout",
+        help="After SIGTERM or Ctrl+C, seconds running requests get to finish before they are cancelled.",
+        callback=v.number(0.0, MAX_TIMEOUT_S, low_open=True),
+    ),
 ) -> None:
     """Serve predictions and planning sessions over HTTP (JSON; schema at /openapi.json, docs at /docs)."""
     from packseq._extras import require
 
     uvicorn = require("serve", "uvicorn", feature="packseq serve")
     require("serve", "fastapi", feature="packseq serve")
+    require("serve", "httptools", feature="packseq serve")
     from packseq.errors import InputError
     from packseq.modelfile import load_model
     from packseq.server.app import create_app, freeze_startup_objects, single_threaded_blas
     from packseq.server.settings import Settings
+    from packseq.server.work import short_gil_turns
 
+    if token is None and os.environ.get("PACKSEQ_TOKEN") is not None and not os.environ["PACKSEQ_TOKEN"].strip():
+        # click reads an empty variable as unset, which would serve without authentication
+        raise InputError("PACKSEQ_TOKEN is set but empty: give it a token, or unset it to serve without one")
     if study is not None and not study.exists():
         raise InputError(f"--study {study}: no such study database (create one with 'packseq study')")
     if study is not None:
@@ -112,24 +160,91 @@ def serve(
             session_db=session_db,
             study_db=study,
             sessions_url=sessions,
+            max_sessions_per_client=min(max_sessions_per_client, max_sessions),
+            session_reclaim_s=session_reclaim,
+            max_header_bytes=max_header_bytes,
+            header_timeout_s=header_timeout,
+            keep_alive_s=keep_alive_timeout,
+            limit_concurrency=limit_concurrency,
+            graceful_timeout_s=graceful_timeout,
         )
         if sessions is not None:
             _check_sessions(settings)
         loaded = load_model(model)  # fail here, once, on a bad model file, not in every worker
         check_can_listen(host, port)  # before the banner, so a busy port is one error line, not a banner and a log
-        _announce(settings, loaded)
-        common = {"host": host, "port": port, "log_level": log_level, "access_log": access_log}
+        files = raise_open_file_limit()
+        _announce(settings, loaded, files)
         if workers == 1:
             app = create_app(loaded, settings=settings)
             single_threaded_blas()
+            short_gil_turns()
             freeze_startup_objects()
-            uvicorn.run(app, **common)
+            _run(uvicorn, app, settings, log_level=log_level, access_log=access_log)
         else:
             os.environ.update(settings.to_env())
-            uvicorn.run("packseq.server.app:create_app_from_env", factory=True, workers=workers, **common)
+            factory = "packseq.server.app:create_app_from_env"
+            _run(uvicorn, factory, settings, log_level=log_level, access_log=access_log)
     finally:
         if temp_dir is not None:
             shutil.rmtree(temp_dir, ignore_errors=True)
+
+
+def _run(uvicorn: Any, app: Any, settings: Any, *, log_level: str, access_log: bool) -> None:
+    """uvicorn.run with the connection guard of :mod:`packseq.server.protocol` as the HTTP protocol.
+
+    The limits travel on the ``Config`` object, which uvicorn pickles into each worker process.
+    """
+    from uvicorn.supervisors import Multiprocess
+
+    from packseq.server.protocol import ConnectionLimits, GuardedHttpToolsProtocol
+
+    config = uvicorn.Config(
+        app,
+        host=settings.host,
+        port=settings.port,
+        workers=settings.workers,
+        factory=isinstance(app, str),
+        log_level=log_level,
+        access_log=access_log,
+        http=GuardedHttpToolsProtocol,
+        ws="none",
+        timeout_keep_alive=settings.keep_alive_s,
+        timeout_graceful_shutdown=settings.graceful_timeout_s,
+        limit_concurrency=settings.limit_concurrency,
+    )
+    config.packseq_limits = ConnectionLimits(  # type: ignore[attr-defined]
+        max_header_bytes=settings.max_header_bytes,
+        header_timeout_s=settings.header_timeout_s,
+        limit_concurrency=settings.limit_concurrency,
+    )
+    server = uvicorn.Server(config)
+    if settings.workers > 1:
+        Multiprocess(config, sockets=[config.bind_socket()]).run()
+        return
+    server.run()
+    if not server.started:
+        raise SystemExit(3)  # uvicorn's own start-up failure code; it has logged why
+
+
+def raise_open_file_limit() -> int:
+    """Raise this process's soft limit on open files to its hard limit (the workers inherit it).
+
+    Every connection is a file descriptor; a soft limit of 1,024 (a common default) is what 19,995 slow
+    connections ran into. Returns the soft limit now in force.
+    """
+    try:
+        import resource
+    except ImportError:  # not on this platform (Windows)
+        return -1
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    target = hard if hard != resource.RLIM_INFINITY else max(soft, 1 << 20)
+    if soft == resource.RLIM_INFINITY or (target != resource.RLIM_INFINITY and soft >= target):
+        return int(soft)
+    try:
+        resource.setrlimit(resource.RLIMIT_NOFILE, (target, hard))
+    except (ValueError, OSError):  # e.g. a hard limit above the kernel's nr_open
+        return int(soft)
+    return int(target)
 
 
 def _check_sessions(settings: object) -> None:
@@ -165,7 +280,7 @@ def check_can_listen(host: str, port: int) -> None:
         raise InputError(f"cannot listen on {shown}:{port}: {reason}") from None
 
 
-def _announce(settings: object, model: object = None) -> None:
+def _announce(settings: object, model: object = None, files: int = -1) -> None:
     """The banner: where it serves, how, and which model (its provenance: data hash and sequence count)."""
     from packseq.server.settings import Settings
 
@@ -180,6 +295,15 @@ def _announce(settings: object, model: object = None) -> None:
     err_console.print(
         f"packseq serving on http://{shown}:{settings.port} ({settings.workers} worker(s), {auth}, {sessions}); "
         "schema at /openapi.json, docs at /docs (the docs page needs internet access for its scripts)",
+        highlight=False,
+        soft_wrap=True,
+    )
+    fd = f", {files} open files" if files > 0 else ""
+    err_console.print(
+        f"limits: headers {settings.max_header_bytes} bytes in {settings.header_timeout_s:g} s, keep-alive "
+        f"{settings.keep_alive_s:g} s, {settings.limit_concurrency} connections per worker{fd}, "
+        f"{settings.max_sessions} sessions ({settings.max_sessions_per_client} per client), "
+        f"shutdown grace {settings.graceful_timeout_s:g} s",
         highlight=False,
         soft_wrap=True,
     )

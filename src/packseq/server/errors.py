@@ -5,8 +5,8 @@ Domain errors (:mod:`packseq.errors`, :mod:`packseq.study.errors`, the ones belo
 (:mod:`packseq.server.middleware`) read it through :func:`status_and_code`, and :mod:`packseq.client` reads it
 backwards through :func:`error_class` to raise the class a code stands for. This module imports neither
 FastAPI nor starlette, so the client can use it without the ``serve`` extra.
-A shared session store (Redis) that cannot be reached is the one 503; otherwise only a bug in packseq
-produces a 5xx (``internal_error``).
+A shared session store (Redis) that cannot be reached and a worker at its connection limit are the two
+503s; otherwise only a bug in packseq produces a 5xx (``internal_error``).
 """
 
 from __future__ import annotations
@@ -29,8 +29,12 @@ __all__ = [
     "ERROR_CODES",
     "REQUEST_CODES",
     "BodyTooLarge",
+    "ClientDisconnected",
     "ErrorCode",
+    "HeaderTimeout",
+    "HeadersTooLarge",
     "NotInSession",
+    "ServerBusy",
     "SessionConflict",
     "SessionLimitError",
     "SessionNotFound",
@@ -57,6 +61,23 @@ class UnsupportedMediaType(InputError):
 
 class BodyTooLarge(InputError):
     """A request body larger than the server's ``max_body_bytes``."""
+
+
+class HeadersTooLarge(InputError):
+    """A request line and headers larger than the server's ``max_header_bytes`` (answered before the app)."""
+
+
+class HeaderTimeout(InputError):
+    """A request line and headers that did not arrive within the server's ``header_timeout_s``."""
+
+
+class ServerBusy(PackseqError):
+    """A worker at its connection limit (``--limit-concurrency``): the request may be retried."""
+
+
+class ClientDisconnected(PackseqError):
+    """The client closed the connection while its request computed: the work was stopped (no one reads the
+    answer; 499 is the status nginx logs for it)."""
 
 
 class NotInSession(InputError):
@@ -109,6 +130,10 @@ ERROR_CODES: tuple[ErrorCode, ...] = (
     ErrorCode(TooManyObjects, 422, "too_many_objects"),
     ErrorCode(UnsupportedMediaType, 415, "unsupported_media_type"),
     ErrorCode(BodyTooLarge, 413, "body_too_large"),
+    ErrorCode(HeadersTooLarge, 431, "headers_too_large"),
+    ErrorCode(HeaderTimeout, 408, "header_timeout"),
+    ErrorCode(ServerBusy, 503, "server_busy"),
+    ErrorCode(ClientDisconnected, 499, "client_disconnected"),
     ErrorCode(NotInSession, 422, "not_in_session"),
     ErrorCode(SessionNotFound, 404, "session_not_found"),
     ErrorCode(SessionLimitError, 429, "too_many_sessions"),

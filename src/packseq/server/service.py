@@ -3,9 +3,10 @@
 The routes are thin; this class does the work and holds every piece of state, so two apps built in one
 process (as tests do) share nothing.
 
-Planning a BoxED-sized request takes about a millisecond, so it runs right on the event loop (a thread hop
-would cost more than the work). A request that may take longer (many objects, wide beams) runs in the
-thread pool instead, so it cannot stall the other connections of its worker. Answers to deterministic
+Planning a BoxED-sized request (24 objects) takes about a millisecond, so it runs right on the event loop
+(a thread hop would cost more than the work). A request that may take longer (more objects, wider beams)
+runs in the app's :class:`~packseq.server.work.WorkPool` instead, so it cannot stall the other connections
+of its worker, and it stops when its client disconnects. Answers to deterministic
 requests (a method the registry calls deterministic, see :meth:`packseq.planning.options.Method.is_deterministic`,
 or any method with a seed) are kept in a bounded cache keyed by the resolved objects, in the order given, and
 the :class:`~packseq.planning.options.PlanOptions`: the same object set asked again costs no planning.
@@ -20,8 +21,6 @@ from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
-from starlette.concurrency import run_in_threadpool
-
 from packseq.catalogue import CATALOGUE, resolve_in_vocabulary
 from packseq.errors import UnknownObjectError
 from packseq.planning.options import PlanOptions, methods_for
@@ -29,6 +28,7 @@ from packseq.server.errors import NotInSession, TooManyObjects
 from packseq.server.redis_sessions import open_store
 from packseq.server.sessions import SessionRecord
 from packseq.server.settings import Settings
+from packseq.server.work import WorkPool
 
 __all__ = ["Service", "is_heavy"]
 
@@ -38,8 +38,9 @@ T = TypeVar("T")
 _PLANNER_CACHE = 64
 _RESULT_CACHE = 4096
 """Answers kept for repeated deterministic requests (a lab asks for the same object sets again and again)."""
-_INLINE_OBJECTS = 48
-"""Requests with at most this many objects (and a beam of at most 16) run on the event loop."""
+_INLINE_OBJECTS = 24
+"""Requests with at most this many objects (a BoxED scene's 24; and a beam of at most 16) run on the event
+loop: 48 objects take about 6 ms, which on the loop held ``/healthz`` at 86 ms under load (issue 19)."""
 
 
 def is_heavy(n_objects: int, options: PlanOptions) -> bool:
@@ -66,6 +67,7 @@ class Service:
         # this process's rebuilt planning sessions: id -> (version, PlanningSession); the store is the truth
         self._live: OrderedDict[str, tuple[int, Any]] = OrderedDict()
         self._sessions_lock = threading.RLock()
+        self.work = WorkPool()
 
     def warm_up(self) -> None:
         """Plan once with the default options, so the chain's lazy tables are built before the first request."""
@@ -77,13 +79,18 @@ class Service:
             return
 
     def close(self) -> None:
-        """Release the session database."""
+        """Release the session database and the heavy-request threads."""
+        self.work.close()
         self.store.close()
 
-    async def run(self, heavy: bool, fn: Callable[..., T], *args: Any) -> T:
-        """Call ``fn`` on the event loop, or in the thread pool when ``heavy``."""
+    async def run(
+        self, heavy: bool, fn: Callable[..., T], *args: Any, receive: Any = None, interruptible: bool = False
+    ) -> T:
+        """Call ``fn`` on the event loop, or in the work pool when ``heavy`` (stopped if ``receive``, the
+        request's ASGI receive, reports a disconnect; ``interruptible`` only for pure computation, not for work
+        that writes the session store)."""
         if heavy:
-            return await run_in_threadpool(fn, *args)
+            return await self.work.run(fn, *args, receive=receive, interruptible=interruptible)
         return fn(*args)
 
     # --- names --------------------------------------------------------------------------------------

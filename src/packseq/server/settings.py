@@ -48,6 +48,19 @@ class Settings:
     sessions_url: str | None = None
     # the study database whose router is mounted under /v1/studies, /v1/trials and /study; None = no study
     study_db: Path | None = None
+    # open sessions one client (address) may hold; at most max_sessions
+    max_sessions_per_client: int = 100
+    # when the store is full, a session unused for this many seconds is reclaimed (oldest first) for a new one
+    session_reclaim_s: float = 60.0
+    # limits before the app (packseq.server.protocol): request line + headers, and the seconds they may take
+    max_header_bytes: int = 16 * 1024
+    header_timeout_s: float = 10.0
+    # a kept-alive connection idle this long between requests is closed
+    keep_alive_s: float = 5.0
+    # connections (and requests in progress) per worker process
+    limit_concurrency: int = 1000
+    # after SIGTERM, requests still running after this many seconds are cancelled
+    graceful_timeout_s: float = 10.0
 
     def __post_init__(self) -> None:
         if not 0 < self.port < 65536:
@@ -62,6 +75,16 @@ class Settings:
             raise InputError(f"max_sessions must be at least 1, got {self.max_sessions}")
         if not self.session_idle_s > 0:
             raise InputError(f"session_idle_s must be positive, got {self.session_idle_s}")
+        if self.max_sessions_per_client < 1:
+            raise InputError(f"max_sessions_per_client must be at least 1, got {self.max_sessions_per_client}")
+        for name in ("session_reclaim_s", "header_timeout_s", "keep_alive_s", "graceful_timeout_s"):
+            value = getattr(self, name)
+            if not 0 < value < float("inf"):
+                raise InputError(f"{name} must be a positive number of seconds, got {value}")
+        if self.max_header_bytes < 1024:
+            raise InputError(f"max_header_bytes must be at least 1024, got {self.max_header_bytes}")
+        if self.limit_concurrency < 1:
+            raise InputError(f"limit_concurrency must be at least 1, got {self.limit_concurrency}")
         if self.token is not None and not self.token.strip():
             raise InputError("token must not be empty (leave it unset to disable authentication)")
         if self.workers > 1 and self.session_db is None and self.sessions_url is None:

@@ -30,7 +30,9 @@ async def predict(body: PredictRequest, request: Request) -> Response:
     service = service_of(request)
     options = body.plan_options()
     heavy = is_heavy(len(body.objects), options)
-    return json_response(await service.run(heavy, service.predict, body.objects, options))
+    return json_response(
+        await service.run(heavy, service.predict, body.objects, options, receive=request.receive, interruptible=True)
+    )
 
 
 @router.post("/plan", response_model=PlanResponse, responses=_ERRORS, summary="Plan a whole packing order")
@@ -39,4 +41,6 @@ async def plan(body: PredictRequest, request: Request) -> Response:
     service = service_of(request)
     options = body.plan_options()
     heavy = is_heavy(len(body.objects), options)
-    return json_response(await service.run(heavy, service.plan, body.objects, options))
+    return json_response(
+        await service.run(heavy, service.plan, body.objects, options, receive=request.receive, interruptible=True)
+    )

@@ -28,6 +28,7 @@ from fastapi import APIRouter, Depends, Query, Request
 from fastapi.responses import HTMLResponse
 from pydantic import AliasChoices, BaseModel, ConfigDict, Field
 
+from packseq.server.work import WorkPool
 from packseq.stats import ALTERNATIVES
 from packseq.study.errors import NotJSONError
 from packseq.study.report import build_report
@@ -63,6 +64,15 @@ def _participant(value: str | None) -> str | None:
     return value or None
 
 
+_POOL = WorkPool(threads=1)
+
+
+def _work_pool(request: Request) -> WorkPool:
+    """The app's heavy-request threads (a router mounted on another app gets a pool of its own)."""
+    service = getattr(request.app.state, "service", None)
+    return service.work if service is not None else _POOL
+
+
 def create_router(db_path: str | Path, *, include_page: bool = True) -> APIRouter:
     """Routes for the study in ``db_path`` (opened now, so a bad path fails at start-up, not per request).
 
@@ -93,7 +103,8 @@ def create_router(db_path: str | Path, *, include_page: bool = True) -> APIRoute
         return {k: v for k, v in status.items() if k not in ("conditions", "path")}
 
     @router.get("/v1/studies/{study_id}/report")
-    def study_report(
+    async def study_report(
+        request: Request,
         study_id: str,
         alternative: Annotated[Literal["two-sided", "greater", "less"], Query()] = "two-sided",
         alpha: Annotated[float, Query(gt=0, lt=1)] = 0.05,
@@ -101,8 +112,13 @@ def create_router(db_path: str | Path, *, include_page: bool = True) -> APIRoute
     ) -> dict[str, Any]:
         """Table 4.2 and the pairwise comparisons (reveals the conditions)."""
         assert alternative in ALTERNATIVES
-        store.check_study(study_id)
-        return build_report(store, alternative=alternative, alpha=alpha, pairs=pair)
+
+        def report() -> dict[str, Any]:
+            store.check_study(study_id)
+            return build_report(store, alternative=alternative, alpha=alpha, pairs=pair)
+
+        # a long computation: in a thread, stopped when the client leaves (packseq.server.work)
+        return await _work_pool(request).run(report, receive=request.receive, interruptible=True)
 
     @router.post("/v1/trials/{trial_id}/answer", dependencies=[Depends(_require_json)])
     def answer_trial(trial_id: int, body: AnswerRequest) -> dict[str, Any]:
