@@ -248,11 +248,12 @@ def test_status_and_code_come_from_the_one_table_nearest_class_first() -> None:
 
 
 def test_domain_errors_carry_no_http_status() -> None:
-    from packseq.server.errors import SessionConflict, SessionStoreUnavailable
+    from packseq.server.errors import ServerBusy, SessionConflict, SessionStoreUnavailable
 
     for row in ERROR_CODES:
-        # a client's fault is a 4xx; only an unreachable or racing shared session store is a (retryable) 503
-        expected_503 = row.cls in (SessionStoreUnavailable, SessionConflict)
+        # a client's fault is a 4xx; only an unreachable or racing shared session store and a worker at its
+        # connection limit are a (retryable) 503
+        expected_503 = row.cls in (SessionStoreUnavailable, SessionConflict, ServerBusy)
         assert (row.status == 503) if expected_503 else (400 <= row.status < 500), row
         for klass in row.cls.__mro__:
             assert "status" not in vars(klass) and "code" not in vars(klass), klass

@@ -99,7 +99,7 @@ def serve(
     header_timeout: float = typer.Option(
         10.0,
         "--header-timeout",
-        help="Seconds a client may take to send its request line and headers; then 408 and close.",
+        help="Seconds a client may take to send its request (line, headers, body); then 408 and close.",
         callback=v.number(0.0, MAX_TIMEOUT_S, low_open=True),
     ),
     keep_alive_timeout: float = typer.Option(

@@ -68,7 +68,7 @@ class HeadersTooLarge(InputError):
 
 
 class HeaderTimeout(InputError):
-    """A request line and headers that did not arrive within the server's ``header_timeout_s``."""
+    """A request (line, headers and body) that did not arrive within the server's ``header_timeout_s``."""
 
 
 class ServerBusy(PackseqError):

@@ -5,9 +5,10 @@ without a deadline (a connection that never finishes its headers is kept forever
 the port could exhaust memory or the file table without a token. :class:`GuardedHttpToolsProtocol` adds:
 
 * a cap on the request line and headers together (``max_header_bytes``): beyond it, 431 and close;
-* a deadline for them (``header_timeout_s``, counted from the connection or from the first byte of the next
-  request on a kept-alive connection, not reset by each byte, so trickling bytes does not extend it): 408
-  and close. uvicorn's ``timeout_keep_alive`` still closes a connection idle between requests;
+* a deadline for them and the body (``header_timeout_s``, counted from the connection or from the first
+  byte of the next request on a kept-alive connection, not reset by each byte, so trickling bytes does not
+  extend it): 408 and close. A connection that sent nothing is closed without an answer; uvicorn's
+  ``timeout_keep_alive`` still closes a connection idle between requests;
 * a cap on connections per worker (``limit_concurrency``): a new connection beyond it first sheds the
   connection that has waited longest without a complete request (idle or slow), so a flood of slow clients
   cannot lock out the others; if every connection has a request in progress, the new one gets 503
@@ -124,8 +125,7 @@ class GuardedHttpToolsProtocol(HttpToolsProtocol):
         self._arm_header_timer()  # from the first byte of a request that follows a kept-alive one
 
     def on_headers_complete(self) -> None:
-        self._reading_headers = False
-        self._cancel_header_timer()
+        self._reading_headers = False  # the deadline runs on until the body is in
         self._stop_waiting()
         limit = self._limit
         busy = limit is not None and (len(self.connections) > limit or len(self.tasks) >= limit)
@@ -139,6 +139,7 @@ class GuardedHttpToolsProtocol(HttpToolsProtocol):
             self.app = app
 
     def on_message_complete(self) -> None:
+        self._cancel_header_timer()
         super().on_message_complete()
         self._reading_headers = True  # whatever comes next on this connection is the next request's head
         self._header_bytes = 0
@@ -161,13 +162,22 @@ class GuardedHttpToolsProtocol(HttpToolsProtocol):
 
     def _header_timed_out(self) -> None:
         self._header_timer = None
-        if not self._reading_headers or self.transport.is_closing():
-            return
-        if self._header_bytes == 0:  # nothing was asked: close, as for an idle kept-alive connection
-            self._close()
+        if self.transport.is_closing():
             return
         seconds = f"{self._header_timeout_s:g}"
-        self._refuse(HeaderTimeout(f"the request line and headers did not arrive within {seconds} s"))
+        if self._reading_headers:
+            if self._header_bytes == 0:  # nothing was asked: close, as for an idle kept-alive connection
+                self._close()
+                return
+            self._refuse(HeaderTimeout(f"the request line and headers did not arrive within {seconds} s"))
+            return
+        cycle = self.cycle  # the body is late: the app is waiting for it
+        if cycle is None or cycle.response_started:
+            return
+        self.transport.write(error_bytes(HeaderTimeout(f"the request did not arrive within {seconds} s")))
+        cycle.disconnected = True  # the app's receive() now reports a disconnect, and what it sends is dropped
+        cycle.message_event.set()
+        self._close()
 
     def _start_waiting(self) -> None:
         self._waiting[self] = None

@@ -6,7 +6,14 @@ key prefix (``packseq:`` by default):
 * ``session:{id}``: a hash with the record's fields (``objects``, ``options``, ``placed`` as JSON,
   ``created``, ``last_used``); Redis expires it after ``idle_s`` seconds without a request;
 * ``sessions``: a sorted set of the ids, scored by when each expires, for the ``max_sessions`` limit;
-* ``lock:{id}``: held while one server applies a placement (``SET NX PX``, released only by its owner).
+* ``lock:{id}``: held while one server applies a placement (``SET NX PX``, released only by its owner);
+* ``client:{address}``: a sorted set of the ids one client created, for ``max_per_client`` (ids whose session
+  is gone are dropped from it when that client creates its next session; the set expires after a day, or
+  ``idle_s`` if longer, without a new session).
+
+A full store reclaims, for a new session, the sessions unused longest if unused for ``reclaim_s`` at least
+(as the SQLite store does). The scripts touch the per-client keys they compute, so they need a single
+Redis (or one cluster slot per prefix), as the rest of this layout does.
 
 Every change is one Lua script, so it is atomic. An update holds the session's lock while the caller
 decides on a placement, and its write is guarded by the version it read (the number of placements): if
@@ -31,8 +38,8 @@ from urllib.parse import urlsplit, urlunsplit
 import orjson
 
 from packseq.errors import InputError
-from packseq.server.errors import SessionConflict, SessionLimitError, SessionNotFound, SessionStoreUnavailable
-from packseq.server.sessions import SessionRecord, _height, _Update
+from packseq.server.errors import SessionConflict, SessionNotFound, SessionStoreUnavailable
+from packseq.server.sessions import SessionRecord, _height, _Update, client_limit_error, total_limit_error
 
 __all__ = ["RedisSessionStore", "open_store", "shown_url"]
 
@@ -48,15 +55,43 @@ LOCK_WAIT_S = 15.0
 
 _NOW = "local t = redis.call('TIME'); local now = tonumber(t[1]) + tonumber(t[2]) / 1e6\n"
 
-# KEYS: session key, index; ARGV: id, objects, options, idle_ms, max_sessions
+# KEYS: session key, index, client's set; ARGV: id, objects, options, idle_ms, max_sessions, client,
+# max_per_client, reclaim_s (negative: never), key prefix. Returns {1, now}, {0} (store full), {-1} (client's limit)
 _CREATE = (
     _NOW
     + """
 redis.call('ZREMRANGEBYSCORE', KEYS[2], '-inf', now)
-if redis.call('ZCARD', KEYS[2]) >= tonumber(ARGV[5]) then return {0} end
-redis.call('HSET', KEYS[1], 'objects', ARGV[2], 'options', ARGV[3], 'placed', '[]', 'created', now, 'last_used', now)
+local idle = tonumber(ARGV[4]) / 1000
+if ARGV[6] ~= '' then
+  for _, member in ipairs(redis.call('ZRANGE', KEYS[3], 0, -1)) do
+    if not redis.call('ZSCORE', KEYS[2], member) then redis.call('ZREM', KEYS[3], member) end
+  end
+  if redis.call('ZCARD', KEYS[3]) >= tonumber(ARGV[7]) then return {-1} end
+end
+local total = redis.call('ZCARD', KEYS[2])
+local reclaim = tonumber(ARGV[8])
+if total >= tonumber(ARGV[5]) and reclaim >= 0 then
+  -- an index score is last_used + idle: unused for at least reclaim <=> score <= now + idle - reclaim
+  local oldest = redis.call('ZRANGEBYSCORE', KEYS[2], '-inf', now + idle - reclaim, 'LIMIT', 0,
+    total - tonumber(ARGV[5]) + 1)
+  for _, victim in ipairs(oldest) do
+    local key = ARGV[9] .. 'session:' .. victim
+    local owner = redis.call('HGET', key, 'client')
+    if owner and owner ~= '' then redis.call('ZREM', ARGV[9] .. 'client:' .. owner, victim) end
+    redis.call('DEL', key)
+    redis.call('ZREM', KEYS[2], victim)
+  end
+  total = redis.call('ZCARD', KEYS[2])
+end
+if total >= tonumber(ARGV[5]) then return {0} end
+redis.call('HSET', KEYS[1], 'objects', ARGV[2], 'options', ARGV[3], 'placed', '[]', 'created', now, 'last_used', now,
+  'client', ARGV[6])
 redis.call('PEXPIRE', KEYS[1], ARGV[4])
-redis.call('ZADD', KEYS[2], now + tonumber(ARGV[4]) / 1000, ARGV[1])
+redis.call('ZADD', KEYS[2], now + idle, ARGV[1])
+if ARGV[6] ~= '' then
+  redis.call('ZADD', KEYS[3], now, ARGV[1])
+  redis.call('PEXPIRE', KEYS[3], math.max(tonumber(ARGV[4]), 86400000))
+end
 return {1, tostring(now)}
 """
 )
@@ -94,8 +129,13 @@ return {1, tostring(now)}
 
 _UNLOCK = "if redis.call('GET', KEYS[1]) == ARGV[1] then return redis.call('DEL', KEYS[1]) end return 0"
 
-# KEYS: session key, index; ARGV: id
-_DELETE = "redis.call('ZREM', KEYS[2], ARGV[1]); return redis.call('DEL', KEYS[1])"
+# KEYS: session key, index; ARGV: id, key prefix
+_DELETE = """
+local owner = redis.call('HGET', KEYS[1], 'client')
+if owner and owner ~= '' then redis.call('ZREM', ARGV[2] .. 'client:' .. owner, ARGV[1]) end
+redis.call('ZREM', KEYS[2], ARGV[1])
+return redis.call('DEL', KEYS[1])
+"""
 
 _PURGE = _NOW + "return redis.call('ZREMRANGEBYSCORE', KEYS[1], '-inf', now)"
 _LIVE = _NOW + "return redis.call('ZCOUNT', KEYS[1], '(' .. now, '+inf')"
@@ -132,7 +172,16 @@ def _guarded(method: Callable[..., T]) -> Callable[..., T]:
 class RedisSessionStore:
     """Bounded, expiring session records in Redis, shared by every server that names the same URL."""
 
-    def __init__(self, url: str, *, max_sessions: int = 1000, idle_s: float = 900.0, prefix: str = "packseq:") -> None:
+    def __init__(
+        self,
+        url: str,
+        *,
+        max_sessions: int = 1000,
+        idle_s: float = 900.0,
+        max_per_client: int | None = None,
+        reclaim_s: float | None = None,
+        prefix: str = "packseq:",
+    ) -> None:
         try:
             import redis
         except ImportError:
@@ -141,6 +190,8 @@ class RedisSessionStore:
         self.path = None  # the SQLite store's file; a Redis store has none
         self.max_sessions = max_sessions
         self.idle_s = idle_s
+        self.max_per_client = max_sessions if max_per_client is None else min(max_per_client, max_sessions)
+        self.reclaim_s = reclaim_s
         self._idle_ms = max(1, round(idle_s * 1000))
         self._prefix = prefix
         self._index = prefix + "sessions"
@@ -180,20 +231,30 @@ class RedisSessionStore:
         self._redis.close()
 
     @_guarded
-    def create(self, objects: Sequence[str], options: dict[str, Any]) -> SessionRecord:
-        """Store a new session; raises :class:`SessionLimitError` when the store is full."""
+    def create(self, objects: Sequence[str], options: dict[str, Any], client: str = "") -> SessionRecord:
+        """Store a new session for ``client`` (an address; "" = not counted per client); raises
+        :class:`SessionLimitError` when the client holds its limit, or the store is full of sessions in use."""
         session_id = secrets.token_urlsafe(12)
         objects_json, options_json = orjson.dumps(list(objects)), orjson.dumps(dict(options))
+        reclaim = -1.0 if self.reclaim_s is None else self.reclaim_s
         result = self._create(
-            keys=[self._key(session_id), self._index],
-            args=[session_id, objects_json, options_json, self._idle_ms, self.max_sessions],
-        )
-        if int(result[0]) == 0:
-            raise SessionLimitError(
-                f"too many open sessions (limit {self.max_sessions}); delete finished sessions with "
-                f"DELETE /v1/sessions/{{id}} or wait: unused sessions expire after {self.idle_s:g} s",
+            keys=[self._key(session_id), self._index, f"{self._prefix}client:{client}"],
+            args=[
+                session_id,
+                objects_json,
+                options_json,
+                self._idle_ms,
                 self.max_sessions,
-            )
+                client,
+                self.max_per_client,
+                reclaim,
+                self._prefix,
+            ],
+        )
+        if int(result[0]) < 0:
+            raise client_limit_error(client, self.max_per_client, self.idle_s)
+        if int(result[0]) == 0:
+            raise total_limit_error(self.max_sessions, self.idle_s, self.reclaim_s)
         now = float(result[1])
         return SessionRecord(session_id, tuple(objects), dict(options), (), now, now)
 
@@ -288,7 +349,7 @@ class RedisSessionStore:
     @_guarded
     def delete(self, session_id: str) -> None:
         """Remove a session; raises :class:`SessionNotFound` if there is none (or it had expired)."""
-        if not int(self._delete(keys=[self._key(session_id), self._index], args=[session_id])):
+        if not int(self._delete(keys=[self._key(session_id), self._index], args=[session_id, self._prefix])):
             raise SessionNotFound(
                 f"unknown session {session_id!r}: it never existed, was deleted, or expired "
                 f"(sessions expire after {self.idle_s:g} s without a request)",
@@ -311,8 +372,14 @@ def open_store(settings: Any) -> Any:
     from packseq.server.sessions import SessionStore
 
     url = getattr(settings, "sessions_url", None)
+    limits = {
+        "max_sessions": settings.max_sessions,
+        "idle_s": settings.session_idle_s,
+        "max_per_client": getattr(settings, "max_sessions_per_client", None),
+        "reclaim_s": getattr(settings, "session_reclaim_s", None),
+    }
     if url:
         if not url.startswith(("redis://", "rediss://", "unix://")):
             raise InputError(f"--sessions {shown_url(url)}: expected redis://HOST:6379/0 (or rediss://, unix://)")
-        return RedisSessionStore(url, max_sessions=settings.max_sessions, idle_s=settings.session_idle_s)
-    return SessionStore(settings.session_db, max_sessions=settings.max_sessions, idle_s=settings.session_idle_s)
+        return RedisSessionStore(url, **limits)
+    return SessionStore(settings.session_db, **limits)

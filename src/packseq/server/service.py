@@ -203,14 +203,17 @@ class Service:
 
     # --- sessions -----------------------------------------------------------------------------------
 
-    def start_session(self, names: Sequence[str], options: PlanOptions) -> dict[str, Any]:
-        """``POST /v1/sessions``; the session gets a fixed seed so that every worker replays it identically."""
+    def start_session(self, names: Sequence[str], options: PlanOptions, client: str = "") -> dict[str, Any]:
+        """``POST /v1/sessions``; the session gets a fixed seed so that every worker replays it identically.
+
+        ``client`` (the caller's address) is what the per-client session limit counts.
+        """
         objects = self.resolve(names)
         if options.seed is None:
             options = options.replace(seed=secrets.randbits(63))
         session = self.planner(options).start(objects)
         with self._sessions_lock:
-            record = self.store.create(objects, options.to_dict())
+            record = self.store.create(objects, options.to_dict(), client)
             self._remember(record.id, record.version, session)
             return self._public(record, session)
 

@@ -7,9 +7,11 @@ connections. The store is one SQLite table: in memory for a single worker, or a 
 workers of one server open (``Settings.session_db``). Every read-modify-write runs inside ``BEGIN
 IMMEDIATE``, so two workers cannot both apply a placement to the same version of a session.
 
-Bounds: at most ``max_sessions`` sessions exist at once (creating one more is a 429
-``too_many_sessions``; sessions are never evicted while in use), and a session unused for ``idle_s``
-seconds is expired (a 404 that says so).
+Bounds: at most ``max_sessions`` sessions exist at once, at most ``max_per_client`` of them for one client
+(its address), and a session unused for ``idle_s`` seconds is expired (a 404 that says so). When the store
+is full, a new session reclaims the sessions that have been unused longest, if unused for at least
+``reclaim_s`` seconds; only if there is none is it a 429 ``too_many_sessions``. So one client filling the
+store locks no one out for longer than ``reclaim_s``, and a session in use is never reclaimed.
 """
 
 from __future__ import annotations
@@ -28,7 +30,14 @@ import orjson
 
 from packseq.server.errors import SessionLimitError, SessionNotFound
 
-__all__ = ["SessionLimitError", "SessionNotFound", "SessionRecord", "SessionStore"]
+__all__ = [
+    "SessionLimitError",
+    "SessionNotFound",
+    "SessionRecord",
+    "SessionStore",
+    "client_limit_error",
+    "total_limit_error",
+]
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS sessions (
@@ -41,6 +50,10 @@ CREATE TABLE IF NOT EXISTS sessions (
 );
 CREATE INDEX IF NOT EXISTS sessions_last_used ON sessions (last_used);
 """
+_CLIENT_COLUMN = """
+ALTER TABLE sessions ADD COLUMN client TEXT NOT NULL DEFAULT '';
+"""
+_CLIENT_INDEX = "CREATE INDEX IF NOT EXISTS sessions_client ON sessions (client);"
 
 
 @dataclass(frozen=True, slots=True)
@@ -69,11 +82,15 @@ class SessionStore:
         *,
         max_sessions: int = 1000,
         idle_s: float = 900.0,
+        max_per_client: int | None = None,
+        reclaim_s: float | None = None,
         clock: Callable[[], float] = time.time,
     ) -> None:
         self.path = Path(path) if path is not None else None
         self.max_sessions = max_sessions
         self.idle_s = idle_s
+        self.max_per_client = max_sessions if max_per_client is None else min(max_per_client, max_sessions)
+        self.reclaim_s = reclaim_s  # None: never reclaim (a full store refuses until sessions expire)
         self._clock = clock
         self._lock = threading.Lock()
         self._db: sqlite3.Connection | None = None
@@ -93,6 +110,10 @@ class SessionStore:
                 db.execute("PRAGMA journal_mode = WAL")
                 db.execute("PRAGMA synchronous = NORMAL")
             db.executescript(_SCHEMA)
+            columns = {row[1] for row in db.execute("PRAGMA table_info(sessions)")}
+            if "client" not in columns:  # a session file from before per-client limits
+                db.executescript(_CLIENT_COLUMN)
+            db.execute(_CLIENT_INDEX)
             self._db = db
         return self._db
 
@@ -119,22 +140,31 @@ class SessionStore:
     def _expired_before(self) -> float:
         return self._clock() - self.idle_s
 
-    def create(self, objects: Sequence[str], options: dict[str, Any]) -> SessionRecord:
-        """Store a new session; raises :class:`SessionLimitError` when the store is full."""
+    def create(self, objects: Sequence[str], options: dict[str, Any], client: str = "") -> SessionRecord:
+        """Store a new session for ``client`` (an address; "" = not counted per client); raises
+        :class:`SessionLimitError` when the client holds its limit, or the store is full of sessions in use."""
         now = self._clock()
         record = SessionRecord(secrets.token_urlsafe(12), tuple(objects), dict(options), (), now, now)
         with self._transaction() as db:
             db.execute("DELETE FROM sessions WHERE last_used < ?", (now - self.idle_s,))
+            if client:
+                (held,) = db.execute("SELECT COUNT(*) FROM sessions WHERE client = ?", (client,)).fetchone()
+                if held >= self.max_per_client:
+                    raise client_limit_error(client, self.max_per_client, self.idle_s)
             (count,) = db.execute("SELECT COUNT(*) FROM sessions").fetchone()
-            if count >= self.max_sessions:
-                raise SessionLimitError(
-                    f"too many open sessions (limit {self.max_sessions}); delete finished sessions with "
-                    f"DELETE /v1/sessions/{{id}} or wait: unused sessions expire after {self.idle_s:g} s",
-                    self.max_sessions,
+            if count >= self.max_sessions and self.reclaim_s is not None:
+                db.execute(
+                    "DELETE FROM sessions WHERE id IN (SELECT id FROM sessions WHERE last_used <= ? "
+                    "ORDER BY last_used LIMIT ?)",
+                    (now - self.reclaim_s, count - self.max_sessions + 1),
                 )
+                (count,) = db.execute("SELECT COUNT(*) FROM sessions").fetchone()
+            if count >= self.max_sessions:
+                raise total_limit_error(self.max_sessions, self.idle_s, self.reclaim_s)
             db.execute(
-                "INSERT INTO sessions VALUES (?, ?, ?, ?, ?, ?)",
-                (record.id, orjson.dumps(record.objects), orjson.dumps(record.options), b"[]", now, now),
+                "INSERT INTO sessions (id, objects, options, placed, created, last_used, client) "
+                "VALUES (?, ?, ?, ?, ?, ?, ?)",
+                (record.id, orjson.dumps(record.objects), orjson.dumps(record.options), b"[]", now, now, client),
             )
         return record
 
@@ -145,7 +175,7 @@ class SessionStore:
         if row is None:
             raise SessionNotFound(
                 f"unknown session {session_id!r}: it never existed, was deleted, or expired "
-                f"(sessions expire after {self.idle_s:g} s without a request)",
+                f"(sessions expire after {self.idle_s:g} s without a request; a full server reclaims idle ones)",
                 session_id,
             )
         objects, options, placed, created, last_used = row
@@ -219,6 +249,25 @@ class SessionStore:
                 .fetchone()
             )
         return int(count)
+
+
+def client_limit_error(client: str, limit: int, idle_s: float) -> SessionLimitError:
+    """The 429 for a client that already holds ``limit`` open sessions."""
+    return SessionLimitError(
+        f"client {client} already holds {limit} open sessions (the limit per client); delete finished ones "
+        f"with DELETE /v1/sessions/{{id}} or wait: unused sessions expire after {idle_s:g} s",
+        limit,
+    )
+
+
+def total_limit_error(limit: int, idle_s: float, reclaim_s: float | None) -> SessionLimitError:
+    """The 429 for a store full of sessions in use."""
+    reclaim = f"none has been unused for {reclaim_s:g} s, the age at which one is reclaimed" if reclaim_s else ""
+    return SessionLimitError(
+        f"too many open sessions (limit {limit}){'; ' + reclaim if reclaim else ''}; delete finished sessions "
+        f"with DELETE /v1/sessions/{{id}} or wait: unused sessions expire after {idle_s:g} s",
+        limit,
+    )
 
 
 def _height(value: Any) -> float | None:

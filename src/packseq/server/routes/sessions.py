@@ -30,7 +30,9 @@ _BAD: dict[int | str, dict[str, Any]] = {
     413: {"model": ErrorResponse, "description": "Request body too large"},
     422: {"model": ErrorResponse, "description": "Unknown object, object not in the session, bad value"},
 }
-_FULL: dict[int | str, dict[str, Any]] = {429: {"model": ErrorResponse, "description": "Too many open sessions"}}
+_FULL: dict[int | str, dict[str, Any]] = {
+    429: {"model": ErrorResponse, "description": "Too many open sessions (for this client, or in use in total)"}
+}
 
 
 @router.post(
@@ -45,7 +47,8 @@ async def create_session(body: SessionCreate, request: Request) -> Response:
     service = service_of(request)
     options = body.plan_options()
     heavy = is_heavy(len(body.objects), options)
-    return json_response(await service.run(heavy, service.start_session, body.objects, options), 201)
+    client = request.client.host if request.client is not None else ""  # after uvicorn's proxy-header handling
+    return json_response(await service.run(heavy, service.start_session, body.objects, options, client), 201)
 
 
 @router.post(
