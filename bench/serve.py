@@ -1,9 +1,11 @@
 """Latency and throughput of ``packseq serve`` on loopback.
 
     .venv/bin/python bench/serve.py [--workers 2] [--requests 4000] [--concurrency 8] [--time-cap 60] [--json]
+    .venv/bin/python bench/serve.py --heavy [--workers 2] [--concurrency 8]
 
 Targets (issue 4): p99 under 5 ms for ``POST /v1/plan`` with the 24 BoxED objects, and at least 1,000
-requests/s with 2 workers.
+requests/s with 2 workers. ``--heavy`` (issue 19): ``GET /healthz`` p99 under 5 ms while ``--concurrency``
+connections keep the workers busy with 48-object, beam-16 plans (which run in the work pool, off the loop).
 
 The machine has two cores, shared by the server, this client and whatever else runs: ``req/s`` and p99 are
 what this run got, the load average is printed with them, and ``cpu ms/req`` (user + system time of the
@@ -210,6 +212,61 @@ def start_server(workers: int, port: int) -> tuple[subprocess.Popen[bytes], set[
     raise SystemExit(f"server did not start {workers} worker(s) within 60 s (saw {len(pids)})")
 
 
+def heavy_load(port: int, seconds: float, concurrency: int) -> None:
+    """``concurrency`` connections busy with new 48-object, beam-16 plans for ``seconds`` (a child process)."""
+    rng = random.Random(1)
+    raws = [
+        request_bytes("POST", "/v1/plan", json.dumps({"objects": rng.sample(OBJECTS_24 * 2, 48), "beam_width": 16})
+                      .encode(), port)
+        for _ in range(2000)
+    ]  # fmt: skip
+    asyncio.run(drive(port, raws, 10**9, concurrency, seconds))
+
+
+def run_heavy(args: argparse.Namespace) -> int:
+    """``--heavy``: /healthz latency on one connection, idle and while heavy plans keep the workers busy."""
+    import multiprocessing as mp
+
+    port = free_port()
+    proc, pids = start_server(args.workers, port)
+    health = [request_bytes("GET", "/healthz", None, port)]
+    n = min(args.requests, 2000)
+    try:
+        idle = run_phase(port, pids, HEALTH, health, health, "idle", n, 1, args.time_cap)
+        load = mp.get_context("fork").Process(target=heavy_load, args=(port, args.time_cap + 5, args.concurrency))
+        load.start()
+        time.sleep(1.0)  # the load is running
+        busy = run_phase(port, pids, HEALTH, health, health, "heavy plans", n, 1, args.time_cap)
+        load.terminate()
+        load.join()
+    finally:
+        proc.terminate()
+        proc.wait(30)
+    ratio = busy.p99_ms / idle.p99_ms
+    summary = {
+        "workers": args.workers,
+        "load_average_1min": round(os.getloadavg()[0], 2),
+        "heavy_connections": args.concurrency,
+        "idle": asdict(idle),
+        "heavy": asdict(busy),
+        "ratio_p99_to_idle": round(ratio, 2),
+        "target_p99_under_5ms": busy.p99_ms < 5.0,
+    }
+    if args.json:
+        print(json.dumps(summary, indent=2))
+        return 0
+    print(
+        f"packseq serve, {args.workers} worker(s): GET /healthz on one keep-alive connection, idle and while "
+        f"{args.concurrency} connections send new 48-object beam-16 plans (load average {summary['load_average_1min']})"
+    )
+    print(f"{'phase':<12} {'requests':>8} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8}")
+    for p in (idle, busy):
+        print(f"{p.phase:<12} {p.requests:>8} {p.p50_ms:>8.3f} {p.p99_ms:>8.3f} {p.max_ms:>8.2f}")
+    verdict = "PASS" if summary["target_p99_under_5ms"] else "FAIL"
+    print(f"/healthz p99 under heavy plans: {busy.p99_ms:.3f} ms ({verdict} < 5 ms), x{ratio:.2f} of idle")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--method", default=None, help="planning method in every request (default: the model's)")
@@ -225,9 +282,16 @@ def main(argv: list[str] | None = None) -> int:
         help="niceness increment for this client and the server (negative needs root): on a shared machine, "
         "-10 approximates a dedicated one",
     )
+    parser.add_argument(
+        "--heavy",
+        action="store_true",
+        help="measure /healthz while --concurrency connections send 48-object beam-16 plans (issue 19)",
+    )
     args = parser.parse_args(argv)
     if args.nice:
         os.nice(args.nice)  # the server subprocess inherits it
+    if args.heavy:
+        return run_heavy(args)
 
     port = free_port()
     rng = random.Random(0)

@@ -212,7 +212,7 @@ def _run(uvicorn: Any, app: Any, settings: Any, *, log_level: str, access_log: b
         timeout_graceful_shutdown=settings.graceful_timeout_s,
         limit_concurrency=settings.limit_concurrency,
     )
-    config.packseq_limits = ConnectionLimits(  # type: ignore[attr-defined]
+    config.packseq_limits = ConnectionLimits(  # read by GuardedHttpToolsProtocol in each worker
         max_header_bytes=settings.max_header_bytes,
         header_timeout_s=settings.header_timeout_s,
         limit_concurrency=settings.limit_concurrency,

@@ -12,16 +12,18 @@ cancels the request, the request ends at once and the job is stopped:
   not interrupted: they finish (in milliseconds) so a transaction is never cut in half.
 
 The GIL still makes a computing thread and the event loop take turns; :func:`short_gil_turns` shortens a
-turn from 5 ms to 1 ms in server processes so a probe waits at most about a millisecond for the loop.
+turn from 5 ms to 1 ms in server processes so a probe waits at most about a millisecond for the loop, and
+the pool's threads run at a lower scheduling priority than the loop's (Linux), so the loop gets a core first.
 """
 
 from __future__ import annotations
 
 import asyncio
 import ctypes
+import os
 import sys
 import threading
-from collections.abc import Awaitable, Callable
+from collections.abc import Awaitable, Callable, MutableMapping
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, TypeVar
 
@@ -31,8 +33,12 @@ __all__ = ["HEAVY_THREADS", "RequestCancelled", "WorkPool", "short_gil_turns"]
 
 T = TypeVar("T")
 
-HEAVY_THREADS = 4
+HEAVY_THREADS = 2
 """Threads per worker process for heavy requests (more would only queue on the GIL)."""
+
+HEAVY_NICE = 10
+"""Niceness added to the heavy-request threads (Linux keeps it per thread): the event loop's thread, which
+answers every light request, is then scheduled first whenever it has something to do."""
 
 GIL_TURN_S = 0.001
 
@@ -74,7 +80,7 @@ class _Job:
                 ctypes.pythonapi.PyThreadState_SetAsyncExc(thread, exc)
 
 
-async def _until_disconnect(receive: Callable[[], Awaitable[dict[str, Any]]]) -> None:
+async def _until_disconnect(receive: Callable[[], Awaitable[MutableMapping[str, Any]]]) -> None:
     """Return when the client has gone (the request body was read already: only the disconnect is left)."""
     while (await receive())["type"] != "http.disconnect":
         pass
@@ -91,14 +97,16 @@ class WorkPool:
     def _executor(self) -> ThreadPoolExecutor:
         with self._lock:
             if self._pool is None:
-                self._pool = ThreadPoolExecutor(self.threads, thread_name_prefix="packseq-heavy")
+                self._pool = ThreadPoolExecutor(
+                    self.threads, thread_name_prefix="packseq-heavy", initializer=_lower_priority
+                )
             return self._pool
 
     async def run(
         self,
         fn: Callable[..., T],
         *args: Any,
-        receive: Callable[[], Awaitable[dict[str, Any]]] | None = None,
+        receive: Callable[[], Awaitable[MutableMapping[str, Any]]] | None = None,
         interruptible: bool = True,
     ) -> T:
         """``fn(*args)`` in a pool thread; raises :class:`ClientDisconnected` if ``receive`` says the client left."""
@@ -126,6 +134,18 @@ class WorkPool:
             if self._pool is not None:
                 self._pool.shutdown(wait=False, cancel_futures=True)
                 self._pool = None
+
+
+def _lower_priority() -> None:
+    """Lower this pool thread's scheduling priority (Linux: per thread; elsewhere it may be per process,
+    so it is done only where the thread has an id of its own)."""
+    if sys.platform != "linux":
+        return
+    try:
+        tid = threading.get_native_id()
+        os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid) + HEAVY_NICE))
+    except OSError:
+        pass
 
 
 def short_gil_turns() -> None:
