@@ -1,6 +1,6 @@
 """``/healthz`` latency while a real 2-worker ``packseq serve`` is abused (issue 19).
 
-    .venv/bin/python bench/abuse.py [--seconds 6] [--slow 3000] [--json]
+    .venv/bin/python bench/abuse.py [--seconds 6] [--slow 3000] [--nice -10] [--json]
     .venv/bin/python bench/abuse.py --src /path/to/other/checkout/src   # the same against other code
 
 Scenarios, each for ``--seconds`` while a separate probe process sends ``GET /healthz`` on a new
@@ -189,7 +189,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=6.0, help="length of each scenario")
     parser.add_argument("--slow", type=int, default=3000, help="connections in the slow-client scenario")
     parser.add_argument("--json", action="store_true")
+    parser.add_argument(
+        "--nice", type=int, default=0, help="niceness increment for this script and the server (negative needs root)"
+    )
     args = parser.parse_args(argv)
+    if args.nice:
+        os.nice(args.nice)  # the server and the probe inherit it
     _, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
     resource.setrlimit(resource.RLIMIT_NOFILE, (hard, hard))  # this client holds the slow connections
     port = free_port()
@@ -205,14 +210,15 @@ def main(argv: list[str] | None = None) -> int:
             proc.wait(30)
         except subprocess.TimeoutExpired:
             proc.kill()
-    summary = {"src": str(args.src), "load_average_1min": round(os.getloadavg()[0], 2), "rows": rows}
+    load = round(os.getloadavg()[0], 2)
+    summary = {"src": str(args.src), "load_average_1min": load, "niceness": os.nice(0), "rows": rows}
     if args.json:
         print(json.dumps(summary, indent=2))
         return 0
     idle = rows[0]
     print(f"packseq serve --workers 2 ({args.src}), server soft limit {SERVER_SOFT_FILES} open files at start")
     print(f"  /healthz on a new connection every {PROBE_EVERY_S * 1000:.0f} ms, failed = no answer in 3 s")
-    print(f"  machine: {os.cpu_count()} cores, load average {summary['load_average_1min']} at the end")
+    print(f"  machine: {os.cpu_count()} cores, load average {load} at the end, niceness {summary['niceness']}")
     print(f"{'scenario':<14} {'probes':>6} {'failed':>6} {'p50 ms':>8} {'p99 ms':>8} {'p50/idle':>8}")
     for r in rows:
         ratio = f"{r['p50_ms'] / idle['p50_ms']:.1f}" if r["p50_ms"] and idle["p50_ms"] else "-"

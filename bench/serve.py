@@ -212,58 +212,95 @@ def start_server(workers: int, port: int) -> tuple[subprocess.Popen[bytes], set[
     raise SystemExit(f"server did not start {workers} worker(s) within 60 s (saw {len(pids)})")
 
 
-def heavy_load(port: int, seconds: float, concurrency: int) -> None:
-    """``concurrency`` connections busy with new 48-object, beam-16 plans for ``seconds`` (a child process)."""
-    rng = random.Random(1)
-    raws = [
-        request_bytes("POST", "/v1/plan", json.dumps({"objects": rng.sample(OBJECTS_24 * 2, 48), "beam_width": 16})
-                      .encode(), port)
-        for _ in range(2000)
-    ]  # fmt: skip
+def heavy_load(port: int, raws: list[bytes], seconds: float, concurrency: int) -> None:
+    """``concurrency`` connections busy with ``raws`` (new plans) for ``seconds`` (run in a child process)."""
     asyncio.run(drive(port, raws, 10**9, concurrency, seconds))
 
 
+def probe_healthz(port: int, seconds: float) -> list[float]:
+    """Milliseconds of ``GET /healthz``, each on a new connection (so the kernel spreads them over the
+    workers, as a load balancer's probes are), one after another for ``seconds``."""
+    raw = request_bytes("GET", "/healthz", None, port)
+    times = []
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        t0 = time.perf_counter()
+        with socket.create_connection(("127.0.0.1", port), timeout=10) as sock:
+            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            sock.sendall(raw)
+            data = b""
+            while b"}" not in data:
+                chunk = sock.recv(4096)
+                if not chunk:
+                    raise RuntimeError("/healthz: connection closed without an answer")
+                data += chunk
+        if not data.startswith(b"HTTP/1.1 200"):
+            raise RuntimeError(f"/healthz: {data[:100]!r}")
+        times.append((time.perf_counter() - t0) * 1000)
+    return times
+
+
 def run_heavy(args: argparse.Namespace) -> int:
-    """``--heavy``: /healthz latency on one connection, idle and while heavy plans keep the workers busy."""
+    """``--heavy``: /healthz latency, idle and while heavy plans keep the workers busy."""
     import multiprocessing as mp
 
     port = free_port()
+    rng = random.Random(1)
+    # more bodies than the load sends: the server's answer cache never hits
+    raws = [
+        request_bytes("POST", "/v1/plan", json.dumps({"objects": rng.sample(OBJECTS_24 * 2, 48), "beam_width": 16})
+                      .encode(), port)
+        for _ in range(20_000)
+    ]  # fmt: skip
     proc, pids = start_server(args.workers, port)
-    health = [request_bytes("GET", "/healthz", None, port)]
-    n = min(args.requests, 2000)
+    seconds = min(args.time_cap, 8.0)
     try:
-        idle = run_phase(port, pids, HEALTH, health, health, "idle", n, 1, args.time_cap)
-        load = mp.get_context("fork").Process(target=heavy_load, args=(port, args.time_cap + 5, args.concurrency))
+        probe_healthz(port, 1.0)  # warm-up
+        idle = probe_healthz(port, seconds)
+        load = mp.get_context("fork").Process(target=heavy_load, args=(port, raws, seconds + 4, args.concurrency))
         load.start()
-        time.sleep(1.0)  # the load is running
-        busy = run_phase(port, pids, HEALTH, health, health, "heavy plans", n, 1, args.time_cap)
+        time.sleep(1.5)  # the load is running
+        cpu0 = cpu_seconds(pids)
+        busy = probe_healthz(port, seconds)
+        cpu = cpu_seconds(pids) - cpu0
         load.terminate()
         load.join()
     finally:
         proc.terminate()
         proc.wait(30)
-    ratio = busy.p99_ms / idle.p99_ms
+
+    def figures(ms: list[float]) -> dict:
+        return {"probes": len(ms), "p50_ms": round(statistics.median(ms), 3), "p99_ms": round(percentile(ms, 0.99), 3)}
+
     summary = {
         "workers": args.workers,
         "load_average_1min": round(os.getloadavg()[0], 2),
+        "niceness": os.nice(0),
         "heavy_connections": args.concurrency,
-        "idle": asdict(idle),
-        "heavy": asdict(busy),
-        "ratio_p99_to_idle": round(ratio, 2),
-        "target_p99_under_5ms": busy.p99_ms < 5.0,
+        "idle": figures(idle),
+        "heavy": figures(busy),
+        # how busy the workers were: a run where they were not is no test
+        "server_cores_busy": round(cpu / seconds, 2),
     }
+    summary["ratio_p99_to_idle"] = round(summary["heavy"]["p99_ms"] / summary["idle"]["p99_ms"], 2)
+    summary["target_p99_under_5ms"] = summary["heavy"]["p99_ms"] < 5.0
     if args.json:
         print(json.dumps(summary, indent=2))
         return 0
     print(
-        f"packseq serve, {args.workers} worker(s): GET /healthz on one keep-alive connection, idle and while "
-        f"{args.concurrency} connections send new 48-object beam-16 plans (load average {summary['load_average_1min']})"
+        f"packseq serve, {args.workers} worker(s): GET /healthz on a new connection each, idle and while "
+        f"{args.concurrency} connections send new 48-object beam-16 plans"
     )
-    print(f"{'phase':<12} {'requests':>8} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8}")
-    for p in (idle, busy):
-        print(f"{p.phase:<12} {p.requests:>8} {p.p50_ms:>8.3f} {p.p99_ms:>8.3f} {p.max_ms:>8.2f}")
+    print(
+        f"  load average {summary['load_average_1min']}, niceness {summary['niceness']}; the workers used "
+        f"{summary['server_cores_busy']} cores during the heavy phase"
+    )
+    print(f"{'phase':<12} {'probes':>7} {'p50 ms':>8} {'p99 ms':>8}")
+    for name, row in (("idle", summary["idle"]), ("heavy plans", summary["heavy"])):
+        print(f"{name:<12} {row['probes']:>7} {row['p50_ms']:>8.3f} {row['p99_ms']:>8.3f}")
     verdict = "PASS" if summary["target_p99_under_5ms"] else "FAIL"
-    print(f"/healthz p99 under heavy plans: {busy.p99_ms:.3f} ms ({verdict} < 5 ms), x{ratio:.2f} of idle")
+    p99 = summary["heavy"]["p99_ms"]
+    print(f"/healthz p99 under heavy plans: {p99:.3f} ms ({verdict} < 5 ms), x{summary['ratio_p99_to_idle']} of idle")
     return 0
 
 
