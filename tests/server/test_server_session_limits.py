@@ -65,8 +65,10 @@ def test_one_client_cannot_take_every_session(make_store) -> None:
 
 
 def test_a_full_store_reclaims_the_longest_unused_sessions(make_store) -> None:
-    store = make_store(max_sessions=4, idle_s=60, max_per_client=4, reclaim_s=0.3)
-    flood = [store.create(["a"], {}, "10.0.0.66") for _ in range(4)]
+    store = make_store(max_sessions=4, idle_s=60, max_per_client=3, reclaim_s=0.3)
+    flood = [store.create(["a"], {}, "10.0.0.66") for _ in range(3)] + [store.create(["a"], {}, "10.0.0.67")]
+    with pytest.raises(SessionLimitError, match="already holds 3"):
+        store.create(["a"], {}, "10.0.0.66")
     # full of sessions in use: refused, and the message says why
     with pytest.raises(SessionLimitError, match=r"too many open sessions \(limit 4\); none has been unused for 0\.3 s"):
         store.create(["a"], {}, "10.0.0.7")
@@ -79,7 +81,7 @@ def test_a_full_store_reclaims_the_longest_unused_sessions(make_store) -> None:
         store.get(flood[0].id)  # the oldest went first
     with pytest.raises(SessionNotFound):
         store.get(flood[1].id)
-    # the flooding client's reclaimed sessions no longer count against it; its last unused one goes now
+    # the flooding client's reclaimed sessions no longer count against it; the last unused session goes now
     store.create(["a"], {}, "10.0.0.66")
     with pytest.raises(SessionNotFound):
         store.get(flood[3].id)

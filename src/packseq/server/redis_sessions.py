@@ -245,7 +245,7 @@ class RedisSessionStore:
                 options_json,
                 self._idle_ms,
                 self.max_sessions,
-                client,
+                client if self.max_per_client < self.max_sessions else "",  # else the total's limit says it all
                 self.max_per_client,
                 reclaim,
                 self._prefix,

@@ -147,7 +147,7 @@ class SessionStore:
         record = SessionRecord(secrets.token_urlsafe(12), tuple(objects), dict(options), (), now, now)
         with self._transaction() as db:
             db.execute("DELETE FROM sessions WHERE last_used < ?", (now - self.idle_s,))
-            if client:
+            if client and self.max_per_client < self.max_sessions:  # else the total's limit says it all
                 (held,) = db.execute("SELECT COUNT(*) FROM sessions WHERE client = ?", (client,)).fetchone()
                 if held >= self.max_per_client:
                     raise client_limit_error(client, self.max_per_client, self.idle_s)
