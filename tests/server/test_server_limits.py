@@ -202,8 +202,10 @@ def test_a_heavy_plan_stops_when_its_client_leaves() -> None:
         assert httpx.get(server.url + "/healthz", timeout=2).status_code == 200
 
 
-def test_sigterm_in_a_long_request_stops_within_the_grace_period() -> None:
-    with ServerProcess("--max-objects", "100000", "--graceful-timeout", "1", env={"PACKSEQ_TOKEN": TOKEN}) as server:
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_sigterm_in_a_long_request_stops_within_the_grace_period(workers) -> None:
+    args = ("--max-objects", "100000", "--graceful-timeout", "1", "--workers", workers)
+    with ServerProcess(*args, env={"PACKSEQ_TOKEN": TOKEN}) as server:
         assert server.proc is not None
         socks = [connect(server) for _ in range(5)]  # about 10 s of planning between them, more on a loaded machine
         for sock in socks:

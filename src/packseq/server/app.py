@@ -22,6 +22,7 @@ from packseq.server.routes import health, objects, predict, sessions
 from packseq.server.routes import model as model_info
 from packseq.server.service import Service
 from packseq.server.settings import Settings
+from packseq.server.work import short_gil_turns
 
 __all__ = ["create_app", "create_app_from_env", "freeze_startup_objects", "single_threaded_blas"]
 
@@ -116,6 +117,7 @@ def create_app_from_env() -> FastAPI:
     """The app for one uvicorn worker, configured by ``PACKSEQ_*`` environment variables."""
     app = create_app(settings=Settings.from_env())
     single_threaded_blas()
+    short_gil_turns()
     freeze_startup_objects()
     return app
 
