@@ -71,6 +71,7 @@ class _Job:
         finally:
             with self._lock:
                 self._thread = None
+            _checkpoint()  # an interrupt that came in just now is raised here, not in the pool's own code
 
     def interrupt(self) -> None:
         with self._lock:
@@ -78,6 +79,10 @@ class _Job:
             if self._thread is not None and self._interruptible:
                 thread, exc = ctypes.c_ulong(self._thread), ctypes.py_object(RequestCancelled)
                 ctypes.pythonapi.PyThreadState_SetAsyncExc(thread, exc)
+
+
+def _checkpoint() -> None:
+    """A Python call: CPython raises a pending asynchronous exception when a function starts."""
 
 
 async def _until_disconnect(receive: Callable[[], Awaitable[MutableMapping[str, Any]]]) -> None:
