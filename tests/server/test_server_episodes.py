@@ -171,7 +171,7 @@ def test_session_bound_holds_over_http(model) -> None:
 
 def test_many_concurrent_sessions(model) -> None:
     """200 episodes interleaved on one event loop: each ends exactly as the planner alone would end it."""
-    app = create_app(model, settings=Settings(max_sessions=200))
+    app = create_app(model, settings=Settings(max_sessions=200, max_sessions_per_client=200))  # all from one client
     heights = [0.1, 0.5, 0.9, 0.3, 0.85, 0.2, 0.6]
     objects = [*OBJECTS, "golf ball"]
 

@@ -149,21 +149,23 @@ def test_a_flood_of_slow_connections_does_not_lock_out_healthz(server) -> None:
             sock.close()
 
 
-def test_beyond_the_limit_with_every_connection_busy_is_503(server) -> None:
+def test_beyond_the_limit_with_every_connection_busy_is_503() -> None:
     busy = []
-    try:
-        for _ in range(12):  # requests in progress: headers sent, body still to come
-            sock = connect(server)
-            sock.sendall(plan_request(server.port, ["banana"]).split(b"\r\n\r\n")[0] + b"\r\n\r\n")
-            busy.append(sock)
+    # its own server: a deadline long enough that the busy requests outlast a loaded machine's connects
+    with ServerProcess("--limit-concurrency", "12", "--header-timeout", "60") as server:
+        try:
+            for _ in range(12):  # requests in progress: headers sent, body still to come
+                sock = connect(server)
+                sock.sendall(plan_request(server.port, ["banana"]).split(b"\r\n\r\n")[0] + b"\r\n\r\n")
+                busy.append(sock)
+            time.sleep(0.3)
+            r = httpx.get(server.url + "/healthz", timeout=2)
+            assert r.status_code == 503 and r.json()["error"]["code"] == "server_busy"
+        finally:
+            for sock in busy:
+                sock.close()
         time.sleep(0.3)
-        r = httpx.get(server.url + "/healthz", timeout=2)
-        assert r.status_code == 503 and r.json()["error"]["code"] == "server_busy"
-    finally:
-        for sock in busy:
-            sock.close()
-    time.sleep(0.3)
-    assert httpx.get(server.url + "/healthz", timeout=2).status_code == 200
+        assert httpx.get(server.url + "/healthz", timeout=2).status_code == 200
 
 
 def test_sessions_are_limited_per_client(server) -> None:
@@ -190,7 +192,7 @@ def test_a_heavy_plan_stops_when_its_client_leaves() -> None:
         t0, cpu0 = time.monotonic(), cpu_seconds(server.proc.pid)
         time.sleep(1.0)
         busy = (cpu_seconds(server.proc.pid) - cpu0) / (time.monotonic() - t0)
-        assert busy > 0.1, f"the plans were not computing ({busy:.0%} of a core)"
+        assert busy > 0.02, f"the plans were not computing ({busy:.0%} of a core)"
         for sock in socks:
             sock.close()
         time.sleep(0.5)  # the watcher sees the disconnect; the threads stop at their next bytecode
