@@ -79,6 +79,7 @@ def test_interrupts_at_any_moment_leave_every_thread_working() -> None:
 
     try:
         assert len(asyncio.run(main())) == 4
-        assert sum(t.name.startswith("packseq-heavy") for t in threading.enumerate()) == 2
+        threads = pool._executor()._threads  # this pool's (other tests' apps have pools of their own)
+        assert len(threads) == 2 and all(t.is_alive() for t in threads)
     finally:
         pool.close()
