@@ -199,7 +199,10 @@ def test_no_retries_when_asked_and_the_count_is_stated() -> None:
 
 
 class _Dropper:
-    """A TCP listener that accepts each connection, reads the request and closes without answering."""
+    """A TCP listener that accepts each connection, reads the request and closes without answering.
+
+    The close may land while the client still writes (a reset) or after (a protocol error): both are drops.
+    """
 
     def __init__(self) -> None:
         self.sock = socket.create_server(("127.0.0.1", 0))
@@ -231,10 +234,10 @@ def test_a_dropped_connection_is_retried_only_for_pure_calls() -> None:
     dropper = _Dropper()
     try:
         with Client(dropper.url, retries=2, backoff=0.01) as api:
-            with pytest.raises(ServiceError, match=r"RemoteProtocolError.*after 3 attempts"):
+            with pytest.raises(ServiceError, match=r"(RemoteProtocolError|ReadError|WriteError).*after 3 attempts"):
                 api.plan(["banana"])
             assert dropper.accepted == 3
-            with pytest.raises(ServiceError, match="RemoteProtocolError") as info:
+            with pytest.raises(ServiceError, match="RemoteProtocolError|ReadError|WriteError") as info:
                 api.placed("some-session", "banana", 0.2)
             assert "attempts" not in str(info.value) and dropper.accepted == 4
             with pytest.raises(ServiceError):
