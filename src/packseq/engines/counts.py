@@ -11,6 +11,11 @@ and then streams the rows once in log order (sequences in order of first appeara
 through :class:`OrderedStream`, which computes :func:`packseq.sequences.content_hash` without holding the
 log and keeps the first ``sample`` sequences for the families. :func:`support_table` turns the two frames
 into the :class:`packseq.markov.mining.SupportTable` the in-memory path computes.
+
+An engine that streams the rows anyway (DuckDB) can have the stream count them too (``count=True``):
+each batch of whole sequences is counted by :func:`packseq.markov.mining.count_support`, the in-memory
+path's own function, and the partial tables are summed (:class:`PartialCounts`), so the work is linear in
+the rows and the memory bounded by a batch plus the distinct pairs.
 """
 
 from __future__ import annotations
@@ -24,9 +29,9 @@ from typing import Any
 import numpy as np
 
 from packseq.errors import InputError
-from packseq.markov.mining import Encoded, SupportTable
+from packseq.markov.mining import Encoded, SupportTable, count_support
 
-__all__ = ["LogCounts", "OrderedStream", "is_log_source", "log_files", "log_name", "support_table"]
+__all__ = ["LogCounts", "OrderedStream", "PartialCounts", "is_log_source", "log_files", "log_name", "support_table"]
 
 
 COLUMNS = ("sequence_id", "position", "object")
@@ -113,6 +118,69 @@ def support_table(items: Any, pairs: Any, n_sequences: int) -> SupportTable:
     )
 
 
+class PartialCounts:
+    """Sum the :class:`SupportTable` of batches of whole sequences into the table of all of them.
+
+    Pairs are kept as sorted state-space keys (``src * (items + 1) + dst``) with their two counts; the
+    batches' arrays are merged whenever they hold more rows than the merged table does (so the merging
+    costs amortised linear time) and memory is a few times the number of distinct pairs.
+    """
+
+    def __init__(self, items: tuple[str, ...]) -> None:
+        self.items = items
+        self._width = len(items) + 1
+        self.n_sequences = 0
+        self._item_sequences = np.zeros(len(items), dtype=np.int64)
+        self._keys = np.zeros(0, dtype=np.int64)
+        self._count = np.zeros(0, dtype=np.int64)
+        self._seqs = np.zeros(0, dtype=np.int64)
+        self._pending: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self._pending_rows = 0
+
+    def add(self, codes: np.ndarray, offsets: np.ndarray) -> None:
+        """Sequences ``codes[offsets[j]:offsets[j + 1]]`` (each whole, none empty) in item codes."""
+        if offsets.size < 2:
+            return
+        part = count_support(Encoded(self.items, codes, offsets))
+        self.n_sequences += part.n_sequences
+        self._item_sequences += part.item_sequences
+        keys = part.pair_src.astype(np.int64) * self._width + part.pair_dst
+        self._pending.append((keys, part.pair_count, part.pair_sequences))
+        self._pending_rows += keys.size
+        if self._pending_rows > max(self._keys.size, 1 << 20):
+            self._merge()
+
+    def _merge(self) -> None:
+        if not self._pending:
+            return
+        keys = np.concatenate([self._keys, *(k for k, _, _ in self._pending)])
+        count = np.concatenate([self._count, *(c for _, c, _ in self._pending)])
+        seqs = np.concatenate([self._seqs, *(s for _, _, s in self._pending)])
+        self._pending, self._pending_rows = [], 0
+        order = np.argsort(keys, kind="stable")
+        keys = keys[order]
+        first = np.ones(keys.size, dtype=bool)
+        first[1:] = keys[1:] != keys[:-1]
+        at = np.flatnonzero(first)
+        self._keys = keys[at]
+        self._count = np.add.reduceat(count[order], at) if at.size else count[:0]
+        self._seqs = np.add.reduceat(seqs[order], at) if at.size else seqs[:0]
+
+    def table(self) -> SupportTable:
+        """The summed table, as :func:`count_support` gives it for all the sequences at once."""
+        self._merge()
+        return SupportTable(
+            items=self.items,
+            n_sequences=self.n_sequences,
+            n_empty=0,
+            item_sequences=self._item_sequences.copy(),
+            pair_src=(self._keys // self._width).astype(np.int32),
+            pair_dst=(self._keys % self._width).astype(np.int32),
+            pair_count=self._count.astype(np.int64),
+            pair_sequences=self._seqs.astype(np.int64),
+        )
+
+
 class OrderedStream:
     """Feed a log's rows in log order, batch by batch; get the content hash and the first sequences.
 
@@ -120,9 +188,11 @@ class OrderedStream:
     order, then every sequence's length. Codes go straight into the digest; only the sequence start
     offsets (8 bytes a sequence) and the sample are kept. ``in_order`` turns False when a batch shows
     the rows are not grouped by sequence with increasing positions: the engine then re-reads them sorted.
+    With ``count=True`` the rows are also counted (:attr:`counts`): the last, possibly unfinished, sequence
+    of each batch waits for the next one, so that every count covers whole sequences.
     """
 
-    def __init__(self, items: tuple[str, ...], sample: int) -> None:
+    def __init__(self, items: tuple[str, ...], sample: int, *, count: bool = False) -> None:
         import pyarrow as pa
 
         self.items = items
@@ -139,6 +209,8 @@ class OrderedStream:
         self._sample_codes: list[np.ndarray] = []
         self._sample_done = sample <= 0
         self.in_order = True
+        self.counts = PartialCounts(items) if count else None
+        self._tail = np.zeros(0, dtype=np.int32)
 
     def feed(self, seq: Any, pos: Any, obj: Any) -> None:
         """One batch of rows as pyarrow arrays (``sequence_id``, ``position`` as float64, ``object``)."""
@@ -171,9 +243,26 @@ class OrderedStream:
         self._rows += n
         self._last_seq = seq[n - 1].as_py()
         self._last_pos = float(p[-1])
+        if self.counts is not None and self.in_order:
+            self._count(codes.astype(np.int32), starts)
+
+    def _count(self, codes: np.ndarray, starts: np.ndarray) -> None:
+        """Count the whole sequences of tail + batch; keep the last one (it may go on in the next batch)."""
+        assert self.counts is not None
+        if starts.size == 0:
+            self._tail = np.concatenate([self._tail, codes])
+            return
+        rows = np.concatenate([self._tail, codes])
+        starts = starts + self._tail.size
+        bounds = np.concatenate([[0], starts]) if self._tail.size else starts
+        self.counts.add(rows[: bounds[-1]], bounds.astype(np.int64))
+        self._tail = rows[bounds[-1] :]
 
     def finish(self, n_sequences: int) -> tuple[str, list[tuple[str, ...]]]:
-        """The content hash and the sample; ``n_sequences`` (from the counts) checks the grouping."""
+        """The content hash and the sample; ``n_sequences`` (the distinct sequence ids) checks the grouping."""
+        if self.counts is not None and self.in_order and self._tail.size:
+            self.counts.add(self._tail, np.array([0, self._tail.size], dtype=np.int64))
+            self._tail = self._tail[:0]
         starts = np.concatenate(self._starts) if self._starts else np.zeros(0, dtype=np.int64)
         if starts.size != n_sequences:  # a sequence's rows are split: the log is not grouped
             self.in_order = False

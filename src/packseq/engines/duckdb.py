@@ -1,9 +1,15 @@
 """Count a Parquet order log in DuckDB: streaming, out of core, under a memory limit.
 
-The counts are three SQL aggregations over ``read_parquet``; DuckDB spills to a temporary folder when
-they outgrow ``memory_limit``. The content hash and the families' sample come from one ordered scan of the
-log (:class:`packseq.engines.counts.OrderedStream`), read in file order, or re-read sorted when the rows are
-not grouped by sequence.
+DuckDB reads and checks the Parquet files (schema, nulls), finds the object names and the number of
+sequences, and streams the rows in log order in batches of about a million rows; each batch of whole
+sequences is counted with the in-memory path's own numpy counting and the partial counts are summed
+(:class:`packseq.engines.counts.OrderedStream` with ``count=True``), which also gives the content hash and
+the families' sample. The work is one pass, linear in the rows, and the memory a batch plus the distinct
+pairs. A log whose rows are not grouped by sequence with increasing positions (found while streaming) is
+streamed again sorted by DuckDB, which spills to a temporary folder past ``memory_limit``.
+
+(Counting in SQL instead, with a window over every row partitioned by sequence and a grouping by sequence
+and pair, was 3 to 5 times slower at a million sequences and grew faster than linearly as the sort spilled.)
 """
 
 from __future__ import annotations
@@ -11,11 +17,13 @@ from __future__ import annotations
 import shutil
 import tempfile
 from collections.abc import Iterator, Sequence
+from contextlib import closing
 from pathlib import Path
 from typing import Any
 
-from packseq.engines.counts import COLUMNS, DEFAULT_SAMPLE, LogCounts, OrderedStream, log_files, log_name, support_table
+from packseq.engines.counts import COLUMNS, DEFAULT_SAMPLE, LogCounts, OrderedStream, log_files, log_name
 from packseq.errors import InputError
+from packseq.markov.mining import SupportTable
 
 __all__ = ["count_logs"]
 
@@ -71,7 +79,6 @@ def count_logs(
 
 def _count(con: Any, files: list[Path], name: str, sample: int) -> LogCounts:
     import duckdb
-    import pandas as pd
 
     paths = [str(f) for f in files]
     try:
@@ -82,48 +89,13 @@ def _count(con: Any, files: list[Path], name: str, sample: int) -> LogCounts:
             "file_row_number = true, union_by_name = true)"
         )
         _check_values(con)
-        # objects as integer codes first: grouping and sorting integers is about twice as fast as strings
-        con.execute(
-            "CREATE TEMP TABLE names AS SELECT object, (row_number() OVER (ORDER BY object) - 1)::INTEGER AS code "
-            "FROM (SELECT DISTINCT object FROM log)"
-        )
-        con.execute("CREATE TEMP VIEW coded AS SELECT sequence_id, position, code FROM log JOIN names USING (object)")
-        names = con.execute("SELECT object FROM names ORDER BY code").df()["object"].to_numpy(dtype=object)
-        items = con.execute(
-            "SELECT code, count(*) AS sequences FROM (SELECT DISTINCT sequence_id, code FROM coded) GROUP BY code"
-        ).df()
-        items["object"] = names[items["code"].to_numpy()]
-        pairs = con.execute(_PAIRS).df()
-        if int(pairs["duplicates"].sum()):
-            _raise_duplicate(con)
-        starts = pairs["src"].isna().to_numpy()
-        n_sequences = int(pairs["sequences"].to_numpy()[starts].sum())  # one start per sequence
-        pairs["src"] = pd.Series(names[pairs["src"].fillna(0).astype("int64").to_numpy()], dtype=object).where(
-            ~starts, None
-        )
-        pairs["dst"] = names[pairs["dst"].to_numpy()]
-        table = support_table(items, pairs, n_sequences)
-        digest, first = _ordered(con, paths, table.items, table.n_sequences, sample)
+        names = con.execute("SELECT DISTINCT object FROM log").fetchall()
+        items = tuple(sorted(str(n) for (n,) in names))  # Python's order, as the in-memory path codes them
+        [(n_sequences,)] = con.execute("SELECT count(DISTINCT sequence_id) FROM log").fetchall()
+        table, digest, first = _ordered(con, paths, items, int(n_sequences), sample)
     except duckdb.Error as exc:
         raise InputError(f"{name}: DuckDB could not read the log ({type(exc).__name__}: {exc})") from None
     return LogCounts(table, digest, first, name)
-
-
-# consecutive pairs: each row with the one before it in its sequence (none before: <start>, src null);
-# two-level grouping counts occurrences and distinct sequences without a hash set per pair
-_PAIRS = """
-WITH steps AS (
-    SELECT sequence_id, code AS dst,
-           lag(code) OVER w AS src,
-           lag(position) OVER w = position AS duplicate
-    FROM coded WINDOW w AS (PARTITION BY sequence_id ORDER BY position)
-), per_sequence AS (
-    SELECT src, dst, count(*) AS n, count(*) FILTER (WHERE duplicate) AS d
-    FROM steps GROUP BY sequence_id, src, dst
-)
-SELECT src, dst, sum(n)::BIGINT AS count, count(*)::BIGINT AS sequences, sum(d)::BIGINT AS duplicates
-FROM per_sequence GROUP BY src, dst
-"""
 
 
 def _sql_list(values: Sequence[str]) -> str:
@@ -180,37 +152,56 @@ def _raise_duplicate(con: Any) -> None:
         "(PARTITION BY sequence_id, position ORDER BY filename, file_row_number) = 2 "
         "ORDER BY filename, file_row_number LIMIT 1"
     ).fetchone()
+    if row is None:  # the sorted stream broke order without a repeated position: should not happen
+        raise InputError(
+            "the log's rows could not be put in sequence order (sequence_id values that DuckDB "
+            "and Arrow compare differently?)"
+        )
     file, at, seq, pos = row
     raise InputError(f"{file}: row {at + 1}: sequence {seq!r} has position {pos:g} twice")
 
 
 def _ordered(
     con: Any, paths: list[str], items: tuple[str, ...], n_sequences: int, sample: int
-) -> tuple[str, list[tuple[str, ...]]]:
-    """Hash and sample from a scan in file order; if that shows the log is not grouped, from a sorted scan."""
-    stream = OrderedStream(items, sample)
-    for seq, pos, obj in _batches(con, "SELECT sequence_id, position, object FROM log"):
-        stream.feed(seq, pos, obj)
-        if not stream.in_order:
-            break
+) -> tuple[SupportTable, str, list[tuple[str, ...]]]:
+    """Counts, hash and sample from one scan in file order, or, if that shows the log is not grouped by
+    sequence with increasing positions, from a scan DuckDB sorts (out of core) into log order."""
+    stream = OrderedStream(items, sample, count=True)
+    with closing(_batches(con, "SELECT sequence_id, position, object FROM log")) as batches:
+        for seq, pos, obj in batches:
+            stream.feed(seq, pos, obj)
+            if not stream.in_order:
+                break
     if stream.in_order:
         digest, first = stream.finish(n_sequences)
-        if stream.in_order:
-            return digest, first
+        if stream.in_order and stream.counts is not None:
+            return stream.counts.table(), digest, first
     # sequences in order of first appearance (file, then row), each by position
-    stream = OrderedStream(items, sample)
+    stream = OrderedStream(items, sample, count=True)
     sorted_query = """
         WITH files AS (SELECT f AS filename, i FROM unnest(?) WITH ORDINALITY AS t(f, i)),
         firsts AS (SELECT sequence_id, min((i, file_row_number)) AS first FROM log JOIN files USING (filename)
                    GROUP BY sequence_id)
         SELECT sequence_id, position, object FROM log JOIN firsts USING (sequence_id) ORDER BY first, position
     """
-    for seq, pos, obj in _batches(con, sorted_query, [paths]):
-        stream.feed(seq, pos, obj)
-    return stream.finish(n_sequences)
+    with closing(_batches(con, sorted_query, [paths])) as batches:
+        for seq, pos, obj in batches:
+            stream.feed(seq, pos, obj)
+            if not stream.in_order:  # sorted, so only a position given twice in one sequence breaks the order
+                break
+    if not stream.in_order:
+        _raise_duplicate(con)
+    digest, first = stream.finish(n_sequences)
+    if not stream.in_order or stream.counts is None:
+        _raise_duplicate(con)
+    assert stream.counts is not None
+    return stream.counts.table(), digest, first
 
 
 def _batches(con: Any, query: str, params: list[Any] | None = None) -> Iterator[tuple[Any, Any, Any]]:
     reader = con.sql(query, params=params).to_arrow_reader(BATCH_ROWS)
-    for batch in reader:
-        yield batch.column(0), batch.column(1), batch.column(2)
+    try:
+        for batch in reader:
+            yield batch.column(0), batch.column(1), batch.column(2)
+    finally:
+        reader.close()  # the connection runs no other query while a result is open
