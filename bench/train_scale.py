@@ -14,8 +14,10 @@ in a fresh process per engine, so that each peak resident set size (``ru_maxrss`
 Python side, the count tables) must fit in what is left of 2 GB. Both engines write the model file, and the
 two files are compared (they must be identical apart from their creation time).
 
-Columns: seconds, peak MB, seconds per million sequences, and the ratios that check the targets: the time
-per million against the smallest size's (linear growth: ~1.0), and DuckDB's time against in-memory's.
+Columns: wall seconds, CPU seconds (user + system over all threads, from the same ``wait4``), peak MB, wall
+seconds per million sequences, and the ratios that check the targets: the time per million against the
+smallest size's (linear growth: ~1.0), for wall time and for CPU time, and DuckDB's wall time against
+in-memory's. On a shared machine the wall times follow the load; the CPU ratio is the fair growth figure.
 """
 
 from __future__ import annotations
@@ -36,8 +38,8 @@ sys.path.insert(0, str(ROOT / "src"))
 from packseq.engines.synthetic import write_log  # noqa: E402
 
 
-def run_train(log: Path, engine: str, out: Path, memory_limit: str) -> tuple[float, float]:
-    """Seconds and peak MB of one ``packseq train`` in a fresh process."""
+def run_train(log: Path, engine: str, out: Path, memory_limit: str) -> tuple[float, float, float]:
+    """Wall seconds, CPU seconds (user + system, all threads) and peak MB of one ``packseq train``, own process."""
     cmd = [sys.executable, "-c", "from packseq.cli.main import run; run()", "train", str(log), "-o", str(out)]
     cmd += ["--engine", engine, "--families", "none", "--min-support", "2e-5", "--json"]
     if engine == "duckdb":
@@ -50,7 +52,7 @@ def run_train(log: Path, engine: str, out: Path, memory_limit: str) -> tuple[flo
     err = proc.stderr.read().decode() if proc.stderr else ""
     if os.waitstatus_to_exitcode(status) != 0:
         raise SystemExit(f"packseq train --engine {engine} failed on {log}: {err.strip()}")
-    return seconds, usage.ru_maxrss / 1024
+    return seconds, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1024
 
 
 def same_model(a: Path, b: Path) -> bool:
@@ -88,9 +90,12 @@ def main() -> None:
                     flush=True,
                 )
             row = {"sequences": n}
-            row["duckdb_s"], row["duckdb_mb"] = run_train(log, "duckdb", folder / "duckdb.json", args.memory_limit)
+            duck = run_train(log, "duckdb", folder / "duckdb.json", args.memory_limit)
+            row["duckdb_s"], row["duckdb_cpu_s"], row["duckdb_mb"] = duck
             if n <= args.memory_max:
-                row["memory_s"], row["memory_mb"] = run_train(log, "memory", folder / "memory.json", "")
+                row["memory_s"], row["memory_cpu_s"], row["memory_mb"] = run_train(
+                    log, "memory", folder / "memory.json", ""
+                )
                 row["identical"] = same_model(folder / "duckdb.json", folder / "memory.json")
             rows.append(row)
             print(json.dumps(row), flush=True)
@@ -98,22 +103,27 @@ def main() -> None:
         if args.keep is None:
             shutil.rmtree(work, ignore_errors=True)
     base = rows[0]["duckdb_s"] / rows[0]["sequences"] * 1e6
+    base_cpu = rows[0]["duckdb_cpu_s"] / rows[0]["sequences"] * 1e6
     print()
     print(
-        f"{'sequences':>11} {'duckdb s':>9} {'peak MB':>8} {'s/1M':>6} {'vs first':>8} "
-        f"{'memory s':>9} {'peak MB':>8} {'duck/mem':>8} {'same file':>9}"
+        f"{'sequences':>11} {'duckdb s':>9} {'cpu s':>7} {'peak MB':>8} {'s/1M':>6} {'vs first':>8} "
+        f"{'cpu vs first':>12} {'memory s':>9} {'cpu s':>7} {'peak MB':>8} {'duck/mem':>8} {'same file':>9}"
     )
     for r in rows:
         per = r["duckdb_s"] / r["sequences"] * 1e6
+        per_cpu = r["duckdb_cpu_s"] / r["sequences"] * 1e6
         mem = (
             (
-                f"{r['memory_s']:>9.1f} {r['memory_mb']:>8.0f} {r['duckdb_s'] / r['memory_s']:>8.2f} "
-                f"{'yes' if r['identical'] else 'NO':>9}"
+                f"{r['memory_s']:>9.1f} {r['memory_cpu_s']:>7.1f} {r['memory_mb']:>8.0f} "
+                f"{r['duckdb_s'] / r['memory_s']:>8.2f} {'yes' if r['identical'] else 'NO':>9}"
             )
             if "memory_s" in r
-            else f"{'-':>9} {'-':>8} {'-':>8} {'-':>9}"
+            else f"{'-':>9} {'-':>7} {'-':>8} {'-':>8} {'-':>9}"
         )
-        print(f"{r['sequences']:>11} {r['duckdb_s']:>9.1f} {r['duckdb_mb']:>8.0f} {per:>6.1f} {per / base:>8.2f} {mem}")
+        print(
+            f"{r['sequences']:>11} {r['duckdb_s']:>9.1f} {r['duckdb_cpu_s']:>7.1f} {r['duckdb_mb']:>8.0f} {per:>6.1f} "
+            f"{per / base:>8.2f} {per_cpu / base_cpu:>12.2f} {mem}"
+        )
     worst = max(r["duckdb_mb"] for r in rows)
     print(f"\nDuckDB peak {worst:.0f} MB (target < 2048 MB): {'ok' if worst < 2048 else 'OVER'}")
 
