@@ -85,3 +85,24 @@ def test_compose_runs_two_servers_on_one_redis_behind_a_proxy() -> None:
     assert any(v.startswith("./Caddyfile:") for v in proxy["volumes"])
     for name in servers:
         assert f"{name}:8000" in caddyfile
+
+
+def _hadolint() -> str:
+    import shutil
+
+    found = shutil.which("hadolint")
+    if found is None:
+        pytest.skip("hadolint is not installed (pip install 'packseq[lint]'); the parse checks above still ran")
+    return found
+
+
+def test_hadolint_passes_the_dockerfile_and_fails_a_bad_one(tmp_path: Path) -> None:
+    import subprocess
+
+    hadolint = _hadolint()
+    ok = subprocess.run([hadolint, "--failure-threshold", "info", str(DEPLOY / "Dockerfile")], capture_output=True)
+    assert ok.returncode == 0, ok.stdout.decode() + ok.stderr.decode()
+    bad = tmp_path / "Dockerfile"
+    bad.write_text("FROM python:latest\nRUN apt-get update && apt-get install -y curl\nUSER root\n")
+    failed = subprocess.run([hadolint, str(bad)], capture_output=True, text=True)
+    assert failed.returncode == 1 and "DL3007" in failed.stdout and "DL3002" in failed.stdout  # really linting
