@@ -19,9 +19,10 @@ from packseq.sequences import SequenceSource, content_hash
 __all__ = ["FAMILY_MAX_OBJECTS", "model_from_counts", "train_model"]
 
 FAMILY_MAX_OBJECTS = 1000
-"""Most objects the families are trained over by default: their fits grow with objects x choice steps (and
-precedence's table with objects squared), so past this ``train`` skips them with a warning naming the option
-that raises it (``--family-max-objects``); the chain has no such limit (docs/scale.md)."""
+"""Most objects the families are trained over by default: most fits grow with objects x choice steps (and
+precedence's and plackett-luce's tables with objects squared), so past this ``train`` skips them with one
+warning naming the option that raises it (``--family-max-objects``). The families whose fit is bounded at
+any size (``OrderModel.scales``: position) are still trained; the chain has no such limit (docs/scale.md)."""
 
 
 LEGACY_OPTIONS = {"attributes": "attributes"}
@@ -103,8 +104,8 @@ def model_from_counts(
 
     ``family_sequences`` are the non-empty sequences the families fit on (all of them in memory, a bounded
     sample for an engine); ``provenance`` adds entries (e.g. that sample's size) to the recorded ones.
-    With more than ``family_max_objects`` objects (None: no limit) the families are skipped with one warning,
-    or, when they were asked for by name, refused.
+    With more than ``family_max_objects`` objects (None: no limit) the families that do not scale
+    (``OrderModel.scales``) are skipped with one warning, or, when they were asked for by name, refused.
     """
     from packseq import models
 
@@ -123,11 +124,15 @@ def model_from_counts(
             f"{len(table.items)} objects is more than the families' limit of {family_max_objects} "
             "(--family-max-objects N raises it; their fits grow with the number of objects)"
         )
-        if families is not None:
-            raise ModelError(f"cannot train families {', '.join(kinds)}: {reason}")
-        warnings.warn(f"model families not trained: {reason}", stacklevel=3)
-        skipped = dict.fromkeys(kinds, reason)
-        kinds = []
+        unbounded = [k for k in kinds if not models.get(k).scales]
+        if families is not None and unbounded:
+            raise ModelError(f"cannot train families {', '.join(unbounded)}: {reason}")
+        if unbounded:
+            kept = [k for k in kinds if k not in unbounded]
+            also = f"; trained: {', '.join(kept)}" if kept else ""
+            warnings.warn(f"model families {', '.join(unbounded)} not trained: {reason}{also}", stacklevel=3)
+        skipped = dict.fromkeys(unbounded, reason)
+        kinds = [k for k in kinds if k not in unbounded]
     for k in kinds:
         if k in CHAIN_METHOD_NAMES:
             raise ModelError(f"family kind {k!r} clashes with a chain method ({', '.join(CHAIN_METHOD_NAMES)})")

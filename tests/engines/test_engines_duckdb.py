@@ -172,24 +172,31 @@ def test_sweep_with_duckdb_matches_the_in_memory_sweep(synthetic: Path, tmp_path
     assert rows[0] == rows[1] and len(rows[0]) == 4
 
 
-def test_families_are_skipped_past_the_object_limit_with_one_warning(tmp_path: Path) -> None:
+def test_past_the_object_limit_only_the_families_that_scale_are_trained(tmp_path: Path) -> None:
+    from packseq import models
     from packseq.engines.synthetic import object_names
     from packseq.errors import ModelError
     from packseq.training import train_model
 
     names = object_names(60)
     orders = [names[i : i + 5] for i in range(0, 56)]
+    unbounded = {k for k in models.available() if not models.get(k).scales}
+    assert unbounded and "position" not in unbounded
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         model = train_model(orders, min_support=0.0, family_max_objects=50)
     messages = [str(w.message) for w in caught]
     assert len(messages) == 1 and "60 objects is more than the families' limit of 50" in messages[0]
-    assert "--family-max-objects" in messages[0] and model.families == {}
-    assert set(model.provenance["families_skipped"]) == set(__import__("packseq").models.available())
+    assert "--family-max-objects" in messages[0] and messages[0].endswith("; trained: position")
+    assert set(model.families) == {"position"}
+    assert set(model.provenance["families_skipped"]) == unbounded
+    assert model.families["position"].to_dict() == train_model(orders, families=["position"]).families[
+        "position"
+    ].to_dict()  # the same fit as without a limit (60 objects: the full candidate mask)
     assert len(model.chain.states) == 61  # the chain has no limit
-    with pytest.raises(ModelError, match="cannot train families position: 60 objects"):
-        train_model(orders, families=["position"], family_max_objects=50)
-    assert set(train_model(orders, families=["position"], family_max_objects=None).families) == {"position"}
+    with pytest.raises(ModelError, match="cannot train families plackett-luce: 60 objects"):
+        train_model(orders, families=["plackett-luce"], family_max_objects=50)
+    assert set(train_model(orders, families=["position"], family_max_objects=50).families) == {"position"}
     path = tmp_path / "log.parquet"
     log_frame(orders).to_parquet(path)
     with warnings.catch_warnings(record=True) as caught:
@@ -197,4 +204,6 @@ def test_families_are_skipped_past_the_object_limit_with_one_warning(tmp_path: P
         from packseq.engines.train import train_from_logs
 
         logged = train_from_logs(path, min_support=0.0, family_max_objects=50, family_sample=10)
-    assert len(caught) == 1 and logged.families == {}
+    messages = [str(w.message) for w in caught]
+    assert len(messages) == 2 and "first 10 of 56 sequences" in messages[0] and "limit of 50" in messages[1]
+    assert set(logged.families) == {"position"} and logged.provenance["families_sample"] == 10

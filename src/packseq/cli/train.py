@@ -99,7 +99,7 @@ def train_command(
         1000,
         "--family-max-objects",
         metavar="N",
-        help="Skip the families past N objects (0: no limit).",
+        help="Past N objects train only the families that scale (position); 0: no limit.",
         callback=v.integer(0),
     ),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),

@@ -94,8 +94,6 @@ def build_model(
     if wants_families and family_sample == 0:
         warnings.warn("model families not trained: --family-sample is 0 (give a number of sequences)", stacklevel=2)
         families = []
-    elif family_max_objects is not None and len(counts.table.items) > family_max_objects:
-        pass  # model_from_counts skips the families, with its own warning
     elif wants_families and n > family_sample:
         warnings.warn(
             f"model families trained on the first {family_sample} of {n} sequences "

@@ -41,6 +41,10 @@ class OrderModel(ABC):
     """
 
     kind: ClassVar[str]
+    scales: ClassVar[bool] = False
+    """Whether the fit's time and memory stay bounded at any number of objects (linear in the tokens, a
+    bounded sample for anything more): only such families are trained past ``train``'s object limit
+    (:data:`packseq.training.FAMILY_MAX_OBJECTS`)."""
 
     @classmethod
     def _param_names(cls) -> list[str]:

@@ -18,7 +18,7 @@ import numpy as np
 from packseq.errors import ModelError
 from packseq.models.base import OrderModel, Sequences, register
 
-__all__ = ["PositionModel", "choice_steps", "fit_beta", "fit_inverse_temperature", "mean_positions", "softmax"]
+__all__ = ["PositionModel", "choice_steps", "compact_steps", "fit_beta", "fit_inverse_temperature", "mean_positions", "softmax"]
 
 
 MAX_BETA = 200.0
@@ -26,6 +26,14 @@ MAX_BETA = 200.0
 
 UNSEEN_POSITION = 0.5
 """Mean normalised position assumed for an object absent from the training orders."""
+
+COMPACT_ABOVE = 1000
+"""Past this many objects ``beta`` is fitted on compact steps (one column per distinct object left in the
+order, not per object of the vocabulary) of the first orders up to :data:`BETA_CELLS` cells; below it the
+steps are a full candidate mask, as they always were (the same numbers to the last bit)."""
+
+BETA_CELLS = 4_000_000
+"""Most (step, candidate) cells ``beta`` is fitted on past :data:`COMPACT_ABOVE` objects (~100 MB a copy)."""
 
 
 def choice_steps(sequences: Sequences, index: dict[str, int]) -> tuple[np.ndarray, np.ndarray]:
@@ -50,6 +58,37 @@ def choice_steps(sequences: Sequences, index: dict[str, int]) -> tuple[np.ndarra
     if not masks:
         return np.zeros((0, width), dtype=bool), np.zeros(0, dtype=np.int64)
     return np.concatenate(masks), np.concatenate(chosen)
+
+
+def compact_steps(
+    sequences: Sequences, positions: dict[str, float], max_cells: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(utilities, mask, chosen)`` for :func:`fit_beta` with one column per distinct object left in the order.
+
+    The utilities are ``-mu`` of the candidates; the steps are those of the first orders whose cells
+    (steps x longest order so far) fit in ``max_cells``, so memory is bounded whatever the vocabulary.
+    """
+    rows: list[tuple[list[float], int]] = []
+    width = 1
+    for seq in sequences:
+        steps = []
+        for t in range(len(seq) - 1):
+            left = list(dict.fromkeys(seq[t:]))  # distinct objects still on the table, the chosen one first
+            if len(left) > 1:
+                steps.append(([-positions.get(o, UNSEEN_POSITION) for o in left], 0))
+        if not steps:
+            continue
+        wider = max(width, len(seq))
+        if rows and (len(rows) + len(steps)) * wider > max_cells:
+            break
+        rows += steps
+        width = wider
+    utilities = np.zeros((len(rows), width))
+    mask = np.zeros((len(rows), width), dtype=bool)
+    for r, (u, _) in enumerate(rows):
+        utilities[r, : len(u)] = u
+        mask[r, : len(u)] = True
+    return utilities, mask, np.array([c for _, c in rows], dtype=np.int64)
 
 
 def fit_inverse_temperature(steps: list[tuple[np.ndarray, int]]) -> float:
@@ -144,6 +183,7 @@ class PositionModel(OrderModel):
     """
 
     kind = "position"
+    scales = True
 
     def __init__(self, *, beta: float | None = None) -> None:
         self.beta = beta
@@ -155,6 +195,8 @@ class PositionModel(OrderModel):
         self._set_state(positions, counts, 0.0)
         if beta is not None:
             self.beta_ = beta
+        elif len(positions) > COMPACT_ABOVE:
+            self.beta_ = fit_beta(*compact_steps(sequences, self.positions_, BETA_CELLS))
         else:
             vocabulary = sorted({o for seq in sequences for o in seq})
             mask, chosen = choice_steps(sequences, {o: i for i, o in enumerate(vocabulary)})
