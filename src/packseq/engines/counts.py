@@ -126,6 +126,9 @@ class PartialCounts:
     costs amortised linear time) and memory is a few times the number of distinct pairs.
     """
 
+    MERGE_ROWS = 1 << 20
+    """Pending pair rows that trigger a merge at the least (the merged table's size when it is larger)."""
+
     def __init__(self, items: tuple[str, ...]) -> None:
         self.items = items
         self._width = len(items) + 1
@@ -147,7 +150,7 @@ class PartialCounts:
         keys = part.pair_src.astype(np.int64) * self._width + part.pair_dst
         self._pending.append((keys, part.pair_count, part.pair_sequences))
         self._pending_rows += keys.size
-        if self._pending_rows > max(self._keys.size, 1 << 20):
+        if self._pending_rows > max(self._keys.size, self.MERGE_ROWS):
             self._merge()
 
     def _merge(self) -> None:
