@@ -8,8 +8,9 @@ plans a 40-object set in under 10 ms. The log is the synthetic one of ``bench/tr
 sequence in this process) and ``packseq train FOLDER`` (the DuckDB engine, families on the first 100,000) each
 run in a fresh process, with wall and CPU seconds and the peak resident set from ``os.wait4``. Then each
 model's kept families and the chain's default method plan 200 sets of 40 distinct objects drawn from the
-10,000 (weighted by how often they occur, as a warehouse's orders would be), and the median and worst
-milliseconds per plan are printed; the baseline is the same plans by the chain's ``greedy`` method.
+10,000 (weighted by how often they occur, as a warehouse's orders would be), and the median, 99th
+percentile and worst milliseconds per plan are printed; the baseline is the same plans by the chain's
+``greedy`` method. (On a loaded machine the worst case is a preemption, not the method.)
 """
 
 from __future__ import annotations
@@ -50,8 +51,8 @@ def run_train(source: Path, out: Path) -> dict:
     }
 
 
-def plan_times(model_file: Path, sets: list[list[str]]) -> dict[str, tuple[float, float]]:
-    """Median and worst ms per plan, for the chain's default and greedy methods and each family."""
+def plan_times(model_file: Path, sets: list[list[str]]) -> dict[str, tuple[float, float, float]]:
+    """Median, 99th-percentile and worst ms per plan, for the chain's default and greedy methods and each family."""
     from packseq.modelfile import load_model
     from packseq.planning.planner import Planner
 
@@ -67,7 +68,7 @@ def plan_times(model_file: Path, sets: list[list[str]]) -> dict[str, tuple[float
             plan = planner.plan(objects)
             times.append((time.perf_counter() - t) * 1000)
             assert sorted(plan.plan) == sorted(objects), method
-        out[method] = (float(np.median(times)), float(np.max(times)))
+        out[method] = (float(np.median(times)), float(np.percentile(times, 99)), float(np.max(times)))
     return out
 
 
@@ -111,14 +112,15 @@ def main() -> None:
             f"{r['engine']:>7} {r['seconds']:>7.1f} {r['cpu_s']:>7.1f} {r['peak_mb']:>8.0f} {ok:>14}  "
             f"{', '.join(r['families']) or '-'}"
         )
-    print(f"\nplanning {args.sets} sets of 40 objects: median / worst ms per plan (target < 10 ms for each family)")
+    print(f"\nplanning {args.sets} sets of 40 objects, ms per plan (target < 10 ms for each family)")
+    print(f"{'engine':>7} {'method':>17} {'median':>8} {'p99':>8} {'worst':>8}")
     for r in rows:
-        for method, (median, worst) in r["plans"].items():
-            tag = "family" if method in r["families"] else "chain"
-            print(f"{r['engine']:>7} {method:>14} ({tag}) {median:>8.3f} {worst:>8.3f}")
+        for method, (median, p99, worst) in r["plans"].items():
+            tag = f"{method} ({'family' if method in r['families'] else 'chain'})"
+            print(f"{r['engine']:>7} {tag:>17} {median:>8.3f} {p99:>8.3f} {worst:>8.3f}")
     for r in rows:
         for line in r["warnings"]:
-            print(f"{r['engine']} warning: {line}")
+            print(f"{r['engine']}: {line}")
 
 
 if __name__ == "__main__":
