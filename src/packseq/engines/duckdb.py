@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import shutil
 import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Generator, Sequence
 from contextlib import closing
 from pathlib import Path
 from typing import Any
@@ -198,7 +198,7 @@ def _ordered(
     return stream.counts.table(), digest, first
 
 
-def _batches(con: Any, query: str, params: list[Any] | None = None) -> Iterator[tuple[Any, Any, Any]]:
+def _batches(con: Any, query: str, params: list[Any] | None = None) -> Generator[tuple[Any, Any, Any], None, None]:
     reader = con.sql(query, params=params).to_arrow_reader(BATCH_ROWS)
     try:
         for batch in reader:

@@ -18,7 +18,15 @@ import numpy as np
 from packseq.errors import ModelError
 from packseq.models.base import OrderModel, Sequences, register
 
-__all__ = ["PositionModel", "choice_steps", "compact_steps", "fit_beta", "fit_inverse_temperature", "mean_positions", "softmax"]
+__all__ = [
+    "PositionModel",
+    "choice_steps",
+    "compact_steps",
+    "fit_beta",
+    "fit_inverse_temperature",
+    "mean_positions",
+    "softmax",
+]
 
 
 MAX_BETA = 200.0
