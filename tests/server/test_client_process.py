@@ -237,7 +237,7 @@ def test_a_dropped_connection_is_retried_only_for_pure_calls() -> None:
             with pytest.raises(ServiceError, match=r"(RemoteProtocolError|ReadError|WriteError).*after 3 attempts"):
                 api.plan(["banana"])
             assert dropper.accepted == 3
-            with pytest.raises(ServiceError, match="RemoteProtocolError|ReadError|WriteError") as info:
+            with pytest.raises(ServiceError, match=r"RemoteProtocolError|ReadError|WriteError") as info:
                 api.placed("some-session", "banana", 0.2)
             assert "attempts" not in str(info.value) and dropper.accepted == 4
             with pytest.raises(ServiceError):
