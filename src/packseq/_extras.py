@@ -2,7 +2,8 @@
 
 ``pip install packseq`` gives reading the data, training, planning and the CLI. The rest is in extras
 (pyproject.toml): ``data`` (pandas: ``to_frame``, CSV/Parquet export and sequence tables), ``plots``
-(matplotlib, pillow), ``study`` (statsmodels), ``serve`` (FastAPI, uvicorn, httpx, ...), ``all``.
+(matplotlib, pillow), ``study`` (statsmodels), ``serve`` (FastAPI, uvicorn, httpx, ...), ``sim`` (MuJoCo,
+Gymnasium, imageio), ``all``.
 Code that needs one calls :func:`require` at the point of use, never at module level, so a missing extra
 costs only the command that needs it.
 """
@@ -23,6 +24,7 @@ EXTRAS: dict[str, tuple[str, ...]] = {
     "duckdb": ("duckdb",),
     "spark": ("pyspark",),
     "redis": ("redis",),
+    "sim": ("mujoco", "gymnasium", "imageio"),
 }
 """Extra -> the top-level modules it provides (kept in step with pyproject.toml by tests/test_imports.py)."""
 

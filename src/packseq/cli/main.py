@@ -14,7 +14,7 @@ import warnings
 import typer
 
 from packseq import __version__
-from packseq.cli import data, evaluate, model, plan, plot, serve, stats, study, train, view
+from packseq.cli import data, evaluate, model, plan, plot, serve, sim, stats, study, train, view
 from packseq.errors import PackseqError
 
 __all__ = ["app", "main", "run"]
@@ -42,7 +42,7 @@ def _root(
     """Learn the order in which people pack groceries into a box, and predict it."""
 
 
-for _module in (data, train, plan, model, serve, evaluate, stats, study, plot, view):
+for _module in (data, train, plan, model, serve, evaluate, stats, study, plot, view, sim):
     _module.register(app)
 
 

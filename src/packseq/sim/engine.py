@@ -11,7 +11,9 @@ quasi-static states.
 from __future__ import annotations
 
 import math
+import os
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -19,7 +21,7 @@ import numpy as np
 
 from packseq._extras import require
 from packseq.data.boxframe import BOX_HEIGHT_M, BOX_LENGTH_M, BOX_WIDTH_M
-from packseq.data.heightmap import BoxState, PlacedObject, place
+from packseq.data.heightmap import BoxState, PlacedObject, footprint_mask, place
 from packseq.errors import InputError
 from packseq.sim.objects import SimObject
 from packseq.sim.scene import PARK_Z, TO_WORLD, WALL_M, SimParams, scene_xml
@@ -49,6 +51,8 @@ def nearest_rotation(r: Any) -> np.ndarray:
 
 
 def _mujoco() -> Any:
+    """The mujoco module (its GL backend defaults to EGL: offscreen rendering without a display)."""
+    os.environ.setdefault("MUJOCO_GL", "egl")
     return require("sim", "mujoco", feature="packseq sim")
 
 
@@ -116,9 +120,14 @@ class Simulator:
             )
             self.model.geom_contype[geoms] = 0
             self.model.geom_conaffinity[geoms] = 0
+            self.model.tree_sleep_policy[self.model.body_treeid[b]] = mj.mjtSleepPolicy.mjSLEEP_NEVER
         self._steps_per_check = max(1, round(self.params.check_every_s / self.params.timestep))
         mj.mj_forward(self.model, self.data)
         self.cpu_s = 0.0
+        self.order: list[int] = []
+        """Body indices in the order they were released."""
+        self.on_step: Callable[[], None] | None = None
+        """Called at every settle check (a video recorder)."""
 
     # --- poses ------------------------------------------------------------------------------------
     def pose(self, i: int) -> tuple[np.ndarray, np.ndarray]:
@@ -147,6 +156,12 @@ class Simulator:
         q[b.qadr + 3 : b.qadr + 7] = _quat_wxyz(TO_WORLD @ rotation)
         self.data.qvel[b.dadr : b.dadr + 6] = 0.0
 
+    def _wake(self, i: int) -> None:
+        """Objects waiting to be placed never sleep (a sleeping body ignores a new pose); placed ones may."""
+        mj = _mujoco()
+        tree = int(self.model.body_treeid[self.bodies[i].body])
+        self.model.tree_sleep_policy[tree] = mj.mjtSleepPolicy.mjSLEEP_ALLOWED
+
     def _collides(self, i: int, position: np.ndarray, rotation: np.ndarray) -> bool:
         """Whether body ``i`` at this pose overlaps anything (contacts on, everything else where it is)."""
         mj = _mujoco()
@@ -161,12 +176,15 @@ class Simulator:
                 return True
         return False
 
-    def resting_position(self, i: int, position: Any, rotation: np.ndarray) -> np.ndarray:
+    def resting_position(
+        self, i: int, position: Any, rotation: np.ndarray, state: BoxState | None = None
+    ) -> np.ndarray:
         """``position`` (mesh origin, box frame) at the height where the object, lowered straight down, first
         touches what is there (the box, the table beside it, or placed objects), plus the release gap.
 
-        Lowered from above the highest thing under it in ``SCAN_M`` steps, then bisected to 0.2 mm, with the
-        object's contacts on: a vertical drop, never a pocket under an overhang.
+        The scan starts where the bounding box clears the height map of the placed objects' bounding boxes (and
+        the rim, if it overhangs a wall), goes down in ``SCAN_M`` steps with the object's contacts on, and is
+        bisected to 0.2 mm: a vertical drop, never into a pocket under an overhang.
         """
         b = self.bodies[i]
         saved = (self.model.geom_contype[b.geoms].copy(), self.model.geom_conaffinity[b.geoms].copy())
@@ -174,12 +192,21 @@ class Simulator:
         self.model.geom_conaffinity[b.geoms] = b.conaffinity
         try:
             p = np.array(position, dtype=float)
+            p[1] = 0.0
             obj = place(b.obj.geometry, p, rotation)
-            lift = p[1] - obj.bottom  # origin height above the bottom of the bounding box
-            top = max([BOX_HEIGHT_M] + [self.placed_object(k).top for k, o in enumerate(self.bodies) if o.placed])
-            y = top + lift + 0.01
-            p[1] = y
+            lift = -obj.bottom  # origin height above the bottom of the bounding box
+            state = state if state is not None else self.box_state()
+            mask = footprint_mask(obj)
+            surface = float(state.heights[mask].max()) if mask.any() else 0.0
+            corners = obj.corners()
+            hw, hl = BOX_WIDTH_M / 2, BOX_LENGTH_M / 2
+            if np.abs(corners[:, 0]).max() > hw or np.abs(corners[:, 2]).max() > hl:
+                surface = max(surface, BOX_HEIGHT_M)
+            y = surface + lift + 0.002
             floor = -WALL_M + lift - 0.001
+            p[1] = y
+            if self._collides(i, p, rotation):  # a tilted neighbour pokes above its bounding box: start higher
+                y += 0.05
             while y > floor:
                 below = max(floor, y - SCAN_M)
                 p[1] = below
@@ -197,27 +224,62 @@ class Simulator:
         finally:
             self.model.geom_contype[b.geoms], self.model.geom_conaffinity[b.geoms] = saved
 
-    # --- stepping ----------------------------------------------------------------------------------
-    def release(self, i: int, position: Any, rotation: Any, *, rest: bool = True) -> bool:
-        """Let object ``i`` go at ``position``/``rotation`` (box frame; resting height if ``rest``); True if settled."""
+    def snapped_position(self, i: int, position: Any, rotation: np.ndarray, radius: float) -> np.ndarray:
+        """The resting position within ``radius`` (x, z) of ``position`` whose height is nearest ``position``'s.
+
+        Recorded poses overlap the bounding boxes of earlier objects by centimetres (sizes are judged, and the
+        earlier objects are where they settled here, not where they settled in VR); dropped straight down, such a
+        pose lands on the neighbour it overlaps. Searched on a 5 x 5 grid; ties go to the smaller move.
+        """
+        p0 = np.asarray(position, dtype=float)
+        best, best_cost = None, np.inf
+        steps = np.linspace(-radius, radius, 5)
+        hw, hl = BOX_WIDTH_M / 2, BOX_LENGTH_M / 2
+        state = self.box_state()
+        for dx in steps:
+            for dz in steps:
+                p = p0 + np.array([dx, 0.0, dz])
+                c = place(self.bodies[i].obj.geometry, p, rotation).centre
+                if (abs(c[0]) > hw or abs(c[2]) > hl) and (dx or dz):
+                    continue
+                rest = self.resting_position(i, p, rotation, state)
+                cost = abs(rest[1] - p0[1]) + 0.25 * float(np.hypot(dx, dz))
+                if cost < best_cost:
+                    best, best_cost = rest, cost
+        assert best is not None
+        return best
+
+    def release(self, i: int, position: Any, rotation: Any, *, rest: bool = True, snap_m: float = 0.0) -> bool:
+        """Let object ``i`` go at ``position``/``rotation`` (box frame; resting height if ``rest``); True if settled.
+
+        ``snap_m`` > 0 lets the release point move that far (x, z) towards the recorded height
+        (:meth:`snapped_position`).
+        """
         mj = _mujoco()
         b = self.bodies[i]
         if b.placed:
             raise InputError(f"object {i} ({b.obj.key}) is already in the box")
         r = nearest_rotation(rotation)
-        p = self.resting_position(i, position, r) if rest else np.asarray(position, dtype=float)
+        if not rest:
+            p = np.asarray(position, dtype=float)
+        elif snap_m > 0:
+            p = self.snapped_position(i, position, r, snap_m)
+        else:
+            p = self.resting_position(i, position, r)
         self._set_pose(i, p, r)
+        self._wake(i)
         self.model.body_gravcomp[b.body] = 0.0
         self.model.geom_contype[b.geoms] = b.contype
         self.model.geom_conaffinity[b.geoms] = b.conaffinity
         b.placed = True
+        self.order.append(i)
         b.release_position, b.release_rotation = p, r
         b.release_centre = place(b.obj.geometry, p, r).centre
         mj.mj_forward(self.model, self.data)
         b.settled = self.settle()
         return b.settled
 
-    def settle(self) -> bool:
+    def settle(self, timeout_s: float | None = None) -> bool:
         """Step until quasi-static (no placed object faster than the threshold at consecutive checks) or timeout."""
         mj = _mujoco()
         prm = self.params
@@ -226,8 +288,11 @@ class Simulator:
         cpu = time.process_time()
         settled = False
         lin, ang, reach = self._moving()
-        while self.data.time - start < prm.timeout_s:
+        timeout = prm.timeout_s if timeout_s is None else timeout_s
+        while self.data.time - start < timeout:
             mj.mj_step(self.model, self.data, nstep=self._steps_per_check)
+            if self.on_step is not None:
+                self.on_step()
             if self._freeze_fallen():
                 lin, ang, reach = self._moving()
             if not len(reach):

@@ -12,9 +12,8 @@ the height is always the resting height on the simulated box plus the release ga
 from __future__ import annotations
 
 import json
-import math
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -66,7 +65,8 @@ class RecordedPoses:
 
     name = "recorded"
 
-    def __init__(self, scene: Any) -> None:
+    def __init__(self, scene: Any, snap_m: float = 0.0) -> None:
+        self.snap_m = snap_m
         self.poses = [
             (to_box_metres(p.place.translation), nearest_rotation(rotation_in_box(p.place.rotation)))
             for p in scene.placements
@@ -164,22 +164,27 @@ def run_episode(
     meshes: Path | None = None,
     params: SimParams | None = None,
     keep: list[Simulator] | None = None,
+    watch: Callable[[Simulator], Callable[[], None]] | None = None,
 ) -> EpisodeResult:
-    """Simulate ``objects`` in order at the poses of ``poses``; ``keep`` receives the simulator (for images)."""
+    """Simulate ``objects`` in order at the poses of ``poses``.
+
+    ``keep`` receives the simulator (for images); ``watch(sim)`` returns a hook called at every settle check
+    (a video recorder).
+    """
     wall, cpu = time.perf_counter(), time.process_time()
     sim = make_simulator(objects, geometries, meshes=meshes, params=params)
+    if watch is not None:
+        sim.on_step = watch(sim)
     for i, key in enumerate(objects):
         state = sim.box_state()
         position, rotation = poses.pose(i, key, state)
         sim.bodies[i].sources["pose"] = poses.name
-        sim.release(i, position, rotation)
-    result = measure(sim, EpisodeResult(name, method or poses.name))
+        sim.release(i, position, rotation, snap_m=float(getattr(poses, "snap_m", 0.0)))
+    at_rest = sim.settle(sim.params.final_timeout_s)
+    result = measure(sim, EpisodeResult(name, method or poses.name), at_rest)
     result.wall_time_s = time.perf_counter() - wall
     result.cpu_time_s = time.process_time() - cpu
     if keep is not None:
         keep.append(sim)
     return result
 
-
-def _finite(x: float) -> bool:
-    return math.isfinite(x)

@@ -55,7 +55,11 @@ class EpisodeResult:
     method: str
     objects: list[ObjectResult] = field(default_factory=list)
     success: bool = False
-    """Every object inside the box and every release settled."""
+    """Every object inside the box and the box at rest at the end."""
+    at_rest: bool = False
+    """The box came to rest after the last release (within ``SimParams.final_timeout_s``)."""
+    unsettled: int = 0
+    """Releases after which the box was still moving at the timeout (the next object was placed anyway)."""
     fill_height_m: float = math.nan
     fill_ratio: float = math.nan
     compactness: float = math.nan
@@ -93,13 +97,12 @@ def _angle_deg(a: np.ndarray, b: np.ndarray) -> float:
     return math.degrees(math.acos(max(-1.0, min(1.0, c))))
 
 
-def measure(sim: Simulator, result: EpisodeResult) -> EpisodeResult:
+def measure(sim: Simulator, result: EpisodeResult, at_rest: bool = True) -> EpisodeResult:
     """Fill ``result`` with the measures of the placed objects of ``sim`` as it is now."""
     hw, hl = BOX_WIDTH_M / 2, BOX_LENGTH_M / 2
     tops, volume, shifts = [], 0.0, []
-    for i, b in enumerate(sim.bodies):
-        if not b.placed:
-            continue
+    for i in sim.order:
+        b = sim.bodies[i]
         obj = sim.placed_object(i)
         assert b.release_centre is not None and b.release_rotation is not None
         inside = bool(abs(obj.centre[0]) <= hw and abs(obj.centre[2]) <= hl and obj.centre[1] > -0.001)
@@ -127,7 +130,9 @@ def measure(sim: Simulator, result: EpisodeResult) -> EpisodeResult:
             tops.append(obj.top)
             volume += b.obj.volume_m3
     objs = result.objects
-    result.success = bool(objs) and all(o.inside and o.settled for o in objs)
+    result.at_rest = at_rest
+    result.unsettled = sum(not o.settled for o in objs)
+    result.success = bool(objs) and at_rest and all(o.inside for o in objs)
     result.fill_height_m = max(tops) if tops else 0.0
     result.fill_ratio = result.fill_height_m / BOX_HEIGHT_M
     floor = BOX_WIDTH_M * BOX_LENGTH_M

@@ -59,8 +59,12 @@ class SimParams:
     """...made this often (simulated time)..."""
     min_settle_s: float = 0.06
     """...and not before this long after the release."""
+    sleep_tolerance: float = 0.002
+    """MuJoCo puts an island of touching objects to sleep (no cost) when its velocities stay below this."""
     timeout_s: float = 1.5
     """Simulated seconds after a release after which the episode moves on unsettled."""
+    final_timeout_s: float = 2.0
+    """Simulated seconds the box has after the last release to come to rest."""
 
 
 def box_to_world(v: np.ndarray) -> np.ndarray:
@@ -141,7 +145,7 @@ def scene_xml(objects: Sequence[SimObject], params: SimParams, meshes: Mapping[i
     return f"""<mujoco model="packseq-box">
 <compiler angle="radian" autolimits="true"/>
 <option timestep="{params.timestep}" integrator="implicitfast" solver="Newton" iterations="{params.iterations}"
-        ls_iterations="8" tolerance="1e-6"/>
+        ls_iterations="8" tolerance="1e-6" sleep_tolerance="{params.sleep_tolerance}"><flag sleep="enable"/></option>
 <visual><global offwidth="800" offheight="600"/><quality shadowsize="1024"/></visual>
 <asset>
 <texture name="grid" type="2d" builtin="checker" rgb1="0.82 0.82 0.8" rgb2="0.74 0.74 0.72" width="64" height="64"/>
