@@ -41,6 +41,10 @@ class SimParams:
 
     timestep: float = 0.004
     """s. Contacts of 2 cm objects stay stable at 4 ms with the implicit-fast integrator."""
+    cone: str = "elliptic"
+    """Friction cone: elliptic with a high ``impratio`` stops the slow creep of resting objects that pyramidal
+    cones allow (MuJoCo's advice for grasping and stacking); it also settles sooner, so costs less overall."""
+    impratio: float = 10.0
     iterations: int = 20
     """Newton solver iterations per step (it converges in a few on resting stacks)."""
     friction: float = 0.5
@@ -50,7 +54,7 @@ class SimParams:
     """Rolling friction (m) of round objects, so fruit comes to rest as real fruit does instead of rolling on."""
     release_gap_m: float = 0.003
     """Height above its resting height at which an object is let go."""
-    settle_speed: float = 0.01
+    settle_speed: float = 0.02
     """m/s: quasi-static when no point of any placed object's bounding box moves faster than this (the centre's
     speed plus the spin times half the diagonal)..."""
     settle_checks: int = 3
@@ -61,7 +65,7 @@ class SimParams:
     """...and not before this long after the release."""
     sleep_tolerance: float = 0.002
     """MuJoCo puts an island of touching objects to sleep (no cost) when its velocities stay below this."""
-    timeout_s: float = 1.5
+    timeout_s: float = 1.0
     """Simulated seconds after a release after which the episode moves on unsettled."""
     final_timeout_s: float = 2.0
     """Simulated seconds the box has after the last release to come to rest."""
@@ -145,7 +149,7 @@ def scene_xml(objects: Sequence[SimObject], params: SimParams, meshes: Mapping[i
     return f"""<mujoco model="packseq-box">
 <compiler angle="radian" autolimits="true"/>
 <option timestep="{params.timestep}" integrator="implicitfast" solver="Newton" iterations="{params.iterations}"
-        ls_iterations="8" tolerance="1e-6" sleep_tolerance="{params.sleep_tolerance}"><flag sleep="enable"/></option>
+        cone="{params.cone}" impratio="{params.impratio}" ls_iterations="8" tolerance="1e-6" sleep_tolerance="{params.sleep_tolerance}"><flag sleep="enable"/></option>
 <visual><global offwidth="800" offheight="600"/><quality shadowsize="1024"/></visual>
 <asset>
 <texture name="grid" type="2d" builtin="checker" rgb1="0.82 0.82 0.8" rgb2="0.74 0.74 0.72" width="64" height="64"/>
