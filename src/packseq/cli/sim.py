@@ -10,6 +10,7 @@ packseq sim compare ../shared/boxed/Dataset --methods human,beam-3,position,rand
 from __future__ import annotations
 
 import difflib
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -155,9 +156,9 @@ def run_command(
     if method_key not in (HUMAN, HEAVY_FIRST) or (placements == "auto" and (method_key != HUMAN or service)):
         the_model = _model(model)
     if method_key not in (HUMAN, HEAVY_FIRST):
-        from packseq.planning.options import get_method, methods_for
+        from packseq.planning.options import get_method
 
-        get_method(method_key, [m for m in methods_for(the_model)])
+        get_method(method_key, sorted(getattr(the_model, "families", None) or {}))
     geometries = _geometries([s for s in ds if s.placements])
     policy, policy_name = (None, "recorded")
     if file_poses:
@@ -325,8 +326,8 @@ def compare_command(
     """Pack every scene in each method's order (same placement policy): success, stability, crushing, space."""
     import time
 
-    from packseq.cli._output import console, err_console, print_json
-    from packseq.planning.options import get_method, methods_for
+    from packseq.cli._output import console, print_json
+    from packseq.planning.options import get_method
     from packseq.sim.runner import HEAVY_FIRST, HUMAN, Job, compare_table, order_for
 
     _sim()
@@ -336,7 +337,7 @@ def compare_command(
     ds = _open(dataset)
     chosen = _select(ds, scenes)
     the_model = _model(model)
-    families = methods_for(the_model)
+    families = sorted(getattr(the_model, "families", None) or {})
     skipped: dict[str, str] = {}
     usable = []
     for name in names:
@@ -385,7 +386,7 @@ def compare_command(
         print_json(doc)
         return
     for name, why in skipped.items():
-        err_console.print(f"skipped {name}: {why}", markup=False, highlight=False)
+        print(f"skipped {name}: {why}", file=sys.stderr)
     console.print(_compare_rich(table, f"sim compare: {len(chosen)} scenes, poses from {policy_name}"))
     for e in errors:
         console.print(f"{e['scene']} ({e['method']}): failed: {e['error']}", markup=False, highlight=False)

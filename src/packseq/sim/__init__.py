@@ -7,7 +7,10 @@ Gymnasium environment ``packseq/Packing-v0``. Importing this package needs no Mu
 
 from __future__ import annotations
 
+import os
 from typing import Any
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering; read by mujoco when it is first imported
 
 __all__ = [
     "EpisodeResult",
