@@ -31,9 +31,9 @@ import typer
 from packseq.cli.main import app
 
 TIMEOUT_S = 10.0
-# Base command lines whose valid work alone takes seconds (placement cross-validation): a longer budget, so a
+# Base command lines whose valid work alone takes seconds (placement cross-validation, physics): a longer budget, so a
 # bad output found only when writing (/dev/full) is told apart from a hang on a loaded machine.
-TIMEOUTS_S = {"evaluate --placements": 40.0}
+TIMEOUTS_S = {"evaluate --placements": 40.0, "sim run": 40.0, "sim replay": 40.0, "sim compare": 40.0}
 PARALLEL = max(1, min(2, os.cpu_count() or 1))
 
 NUMBERS = ("nan", "inf", "-inf", "-1", "0", "1e30", str(2**63), str(-(2**63) - 1))
@@ -78,14 +78,17 @@ BASE: dict[str, dict[str, object]] = {
     "plot study": {"db": "study.db", "output": "out.png"},
     "report": {"dataset": "ds", "output": "out.html"},
     "view": {"dataset": "ds", "scene": "p1_s1", "save": "out.rrd", "no_plan": True},
+    "sim run": {"dataset": "ds", "scene": "p1_s1"},
+    "sim replay": {"dataset": "ds", "scenes": "p1_s1", "show_progress": False},
+    "sim compare": {"dataset": "ds", "methods": "human", "scenes": "p1_s1", "show_progress": False},
 }
 # Base command lines that are a variant of a command (another mode of it): walked like a command of their own.
 VARIANTS = {name: name.split(" --")[0] for name in BASE if " --" in name}
 
 # Paths: which parameter is an output, a file read, or a folder read (folder or sequence file for "source").
-OUTPUT_PARAMS = {"output", "report", "session_db", "save"}
+OUTPUT_PARAMS = {"output", "report", "session_db", "save", "image", "video", "figure"}
 INPUT_FILE_PARAMS = {"model", "pickle_file", "attributes", "study", "db", "batch"}
-INPUT_DIR_PARAMS = {"dataset", "scenes", "source", "train", "test"}
+INPUT_DIR_PARAMS = {"dataset", "scenes", "source", "train", "test", "meshes"}
 # Parameters that are probabilities, alphas or support thresholds: also get PROBABILITIES.
 PROBABILITY_PARAMS = {"alpha", "min_probability", "min_support", "chosen", "target", "p1", "p2"}
 SPECIAL = {"first": PROPORTIONS, "second": PROPORTIONS, "thresholds": RANGES, "sweep": RANGES}
@@ -121,6 +124,10 @@ ALLOWED: dict[tuple[str, str, str], str] = {
     ("train --preset", "min_direction_ratio", "1e30"): "a huge ratio keeps only one-way transitions",
     ("train --preset", "min_direction_ratio", str(2**63)): "a huge ratio keeps only one-way transitions",
     ("model diff", "seed", "0"): "seed 0 is a seed",
+    ("sim run", "seed", "0"): "seed 0 is a seed",
+    ("sim compare", "seed", "0"): "seed 0 is a seed",
+    ("sim run", "snap", "0"): "0 drops a recorded pose straight down (the default)",
+    ("sim replay", "snap", "0"): "0 drops a recorded pose straight down (the default)",
 }
 # Valid values whose command does its whole (slow) work: not run, so the suite stays within its time budget.
 VALID_BUT_SLOW = {

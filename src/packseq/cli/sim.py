@@ -87,6 +87,15 @@ def _select(ds: Any, scenes: str | None) -> list[Any]:
     return chosen
 
 
+def _check_meshes(meshes: Path | None, scenes: list[Any]) -> None:
+    """A mesh folder must hold a usable .obj for every object to simulate: checked before any episode."""
+    if meshes is None:
+        return
+    from packseq.sim.objects import build_objects
+
+    build_objects(sorted({p.object for s in scenes for p in s.placements}), {}, meshes)
+
+
 def _geometries(scenes: list[Any]) -> Any:
     from packseq.data.faces import fit_geometries
 
@@ -149,6 +158,7 @@ def run_command(
     chosen = _scene(ds, scene)
     if not chosen.placements:
         raise InputError(f"scene {chosen.name!r} has no placement to simulate")
+    _check_meshes(meshes, [chosen])
     method_key = method.strip().lower()
     objects = [p.object for p in chosen.placements]
     file_poses = Path(placements).suffix.lower() == ".json" or Path(placements).is_file()
@@ -279,6 +289,7 @@ def replay_command(
     _sim()
     ds = _open(dataset)
     chosen = _select(ds, scenes)
+    _check_meshes(meshes, chosen)
     geometries = _geometries([s for s in ds if s.placements])
     work = [
         Job(s.name, "human", tuple(p.object for p in s.placements), str(s.participant), recorded(s), snap)
@@ -336,6 +347,7 @@ def compare_command(
         raise InputError("--methods: expected comma-separated method names such as human,beam-3")
     ds = _open(dataset)
     chosen = _select(ds, scenes)
+    _check_meshes(meshes, chosen)
     the_model = _model(model)
     families = sorted(getattr(the_model, "families", None) or {})
     skipped: dict[str, str] = {}

@@ -1,0 +1,99 @@
+"""A simulated episode through a real ``packseq serve`` process: the service names the objects, the
+simulation packs them and reports the heights it measured; a service that is down is a failed episode."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("mujoco")
+pytest.importorskip("httpx")
+
+from packseq.cli.main import main  # noqa: E402
+from packseq.data.boxframe import BOX_HEIGHT_M  # noqa: E402
+from packseq.placement import LowestSpotBaseline  # noqa: E402
+from packseq.sim.service import service_episode  # noqa: E402
+from tests.fixtures.factories import write_dataset  # noqa: E402
+from tests.fixtures.server_support import ServerProcess, free_port  # noqa: E402
+
+OBJECTS = ["003 cracker box", "021 bleach cleanser", "011 banana", "013 apple", "025 mug", "012 strawberry"]
+TOKEN = "sim-test-token"
+
+
+@pytest.fixture(scope="module")
+def server():
+    with ServerProcess("--token", TOKEN) as running:
+        yield running
+
+
+def _policy() -> LowestSpotBaseline:
+    policy = LowestSpotBaseline().fit([], geometries={})
+    for key in OBJECTS:
+        policy.geometry_of(key)
+    return policy
+
+
+def test_an_episode_through_the_service_packs_what_it_names_and_reports_measured_heights(server) -> None:
+    from packseq.client import Client
+
+    policy = _policy()
+    result = service_episode(server.url, OBJECTS, policy, policy.geometries_, token=TOKEN, name="svc")
+    assert result.ok, result.error
+    assert sorted(o.object for o in result.objects) == sorted(OBJECTS)
+    log = result.extra
+    assert log["suggested"] + log["policy"] == len(OBJECTS)
+    # the service kept the session until the end: its placements are the heights the simulation measured
+    with Client(server.url, token=TOKEN) as client:
+        with pytest.raises(Exception):  # the episode deleted its session when done
+            client.get_session(log["session"])
+
+
+def test_the_service_sees_the_measured_heights(server) -> None:
+    """Run the loop by hand through the same client the episode uses and compare what the server stored."""
+    from packseq.client import Client
+    from packseq.sim.episode import make_simulator
+
+    policy = _policy()
+    sim = make_simulator(OBJECTS, policy.geometries_)
+    with Client(server.url, token=TOKEN) as client:
+        state = client.start_session(OBJECTS)
+        sent = []
+        while not state.done:
+            obj = state.next[0]
+            i = next(k for k, b in enumerate(sim.bodies) if b.obj.key == obj and not b.placed)
+            s = policy.suggest(obj, sim.box_state())
+            sim.release(i, s.position, s.rotation)
+            height = float(sim.pose(i)[0][1] / BOX_HEIGHT_M)
+            sent.append((obj, round(height, 5)))
+            state = client.placed(state.id, obj, round(height, 5))
+        stored = client.get_session(state.id).placed
+        client.delete_session(state.id)
+    assert [(o, pytest.approx(h)) for o, h in sent] == [(o, h) for o, h in stored]
+
+
+def test_the_cli_runs_an_episode_through_the_service(server, tmp_path: Path, capsys) -> None:
+    ds = write_dataset(tmp_path / "ds", participants=1, scenes_per_participant=1, seed=2)
+    code = main(["sim", "run", str(ds), "p1_s1", "--service", server.url, "--token", TOKEN, "--json"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["error"] is None and doc["extra"]["service"] == server.url and doc["n_objects"] >= 1
+
+
+def test_a_service_that_is_down_is_a_failed_episode_not_a_traceback(tmp_path: Path, capsys) -> None:
+    policy = _policy()
+    url = f"http://127.0.0.1:{free_port()}"
+    result = service_episode(url, OBJECTS, policy, policy.geometries_)
+    assert not result.ok and not result.success and url in (result.error or "")
+    ds = write_dataset(tmp_path / "ds", participants=1, scenes_per_participant=1, seed=2)
+    code = main(["sim", "run", str(ds), "p1_s1", "--service", url])
+    _, err = capsys.readouterr()
+    assert code == 1 and err.count("\n") == 1 and err.startswith("error:") and "Traceback" not in err
+
+
+def test_a_wrong_token_is_a_failed_episode(server) -> None:
+    policy = _policy()
+    result = service_episode(server.url, OBJECTS, policy, policy.geometries_, token="wrong")
+    assert not result.ok and "401" in (result.error or "")
