@@ -9,8 +9,8 @@ import pytest
 
 pytest.importorskip("mujoco")
 
-from packseq.cli.main import main  # noqa: E402
-from tests.fixtures.factories import write_dataset  # noqa: E402
+from packseq.cli.main import main
+from tests.fixtures.factories import write_dataset
 
 
 @pytest.fixture(scope="module")
@@ -52,8 +52,18 @@ def test_compare_gives_a_row_per_method_and_skips_an_unknown_one_in_a_line(
 ) -> None:
     figure = tmp_path / "compare.png"
     code, out, err = _run(
-        capsys, "sim", "compare", str(ds), "--methods", "human,heavy-first,no-such-method", "--scenes",
-        "p1_s1,p2_s1", "--figure", str(figure), "--json", "--no-progress",
+        capsys,
+        "sim",
+        "compare",
+        str(ds),
+        "--methods",
+        "human,heavy-first,no-such-method",
+        "--scenes",
+        "p1_s1,p2_s1",
+        "--figure",
+        str(figure),
+        "--json",
+        "--no-progress",
     )
     assert code == 0, err
     doc = json.loads(out)

@@ -7,9 +7,9 @@ import pytest
 
 pytest.importorskip("mujoco")
 
-from packseq.data.boxframe import BOX_HEIGHT_M, BOX_WIDTH_M  # noqa: E402
-from packseq.data.faces import geometry  # noqa: E402
-from packseq.sim.episode import GivenPoses, make_simulator, run_episode  # noqa: E402
+from packseq.data.boxframe import BOX_HEIGHT_M, BOX_WIDTH_M
+from packseq.data.faces import geometry
+from packseq.sim.episode import GivenPoses, make_simulator, run_episode
 
 EYE = np.eye(3)
 

@@ -85,5 +85,5 @@ def test_a_broken_mesh_is_one_clear_error(tmp_path: Path, text: str, message: st
 
 
 def test_a_missing_mesh_names_the_file_it_expected(tmp_path: Path) -> None:
-    with pytest.raises(InputError, match="013.obj"):
+    with pytest.raises(InputError, match=r"013\.obj"):
         build_objects(["013 apple"], {}, tmp_path)

@@ -11,12 +11,13 @@ import pytest
 pytest.importorskip("mujoco")
 pytest.importorskip("httpx")
 
-from packseq.cli.main import main  # noqa: E402
-from packseq.data.boxframe import BOX_HEIGHT_M  # noqa: E402
-from packseq.placement import LowestSpotBaseline  # noqa: E402
-from packseq.sim.service import service_episode  # noqa: E402
-from tests.fixtures.factories import write_dataset  # noqa: E402
-from tests.fixtures.server_support import ServerProcess, free_port  # noqa: E402
+from packseq.cli.main import main
+from packseq.data.boxframe import BOX_HEIGHT_M
+from packseq.errors import SessionError
+from packseq.placement import LowestSpotBaseline
+from packseq.sim.service import service_episode
+from tests.fixtures.factories import write_dataset
+from tests.fixtures.server_support import ServerProcess, free_port
 
 OBJECTS = ["003 cracker box", "021 bleach cleanser", "011 banana", "013 apple", "025 mug", "012 strawberry"]
 TOKEN = "sim-test-token"
@@ -45,9 +46,8 @@ def test_an_episode_through_the_service_packs_what_it_names_and_reports_measured
     log = result.extra
     assert log["suggested"] + log["policy"] == len(OBJECTS)
     # the service kept the session until the end: its placements are the heights the simulation measured
-    with Client(server.url, token=TOKEN) as client:
-        with pytest.raises(Exception):  # the episode deleted its session when done
-            client.get_session(log["session"])
+    with Client(server.url, token=TOKEN) as client, pytest.raises(SessionError):  # deleted when done
+        client.get_session(log["session"])
 
 
 def test_the_service_sees_the_measured_heights(server) -> None:

@@ -21,27 +21,39 @@ from packseq.errors import InputError
 
 __all__ = ["compare_command", "register", "replay_command", "run_command"]
 
-sim_app = typer.Typer(name="sim", help="Pack boxes in a MuJoCo simulation: replays, plans, a service.", no_args_is_help=True)
+sim_app = typer.Typer(
+    name="sim", help="Pack boxes in a MuJoCo simulation: replays, plans, a service.", no_args_is_help=True
+)
 
 DEFAULT_METHODS = "human,beam-3,attributes,attributes-sample,position,random,heavy-first"
 
 _DATASET = typer.Argument(
     ..., help="A BoxED folder (one p<P>_s<S> sub-folder per scene).", callback=v.input_folder(what="a BoxED root")
 )
-_MODEL = typer.Option(None, "--model", "-m", help="Model file for the orders (default: packaged).", callback=v.input_file())
+_MODEL = typer.Option(
+    None, "--model", "-m", help="Model file for the orders (default: packaged).", callback=v.input_file()
+)
 _MESHES = typer.Option(
-    None, "--meshes", help="Folder of one <id>.obj per object (mesh frame, m) instead of primitives.",
+    None,
+    "--meshes",
+    help="Folder of one <id>.obj per object (mesh frame, m) instead of primitives.",
     callback=v.input_folder(what="a folder of .obj meshes"),
 )
-_JOBS = typer.Option(1, "--jobs", "-j", help="Worker processes (one episode each at a time).", callback=v.integer(1, 256))
+_JOBS = typer.Option(
+    1, "--jobs", "-j", help="Worker processes (one episode each at a time).", callback=v.integer(1, 256)
+)
 _PLACEMENTS = typer.Option(
-    "auto", "--placements",
+    "auto",
+    "--placements",
     help="Poses of planned orders: auto (the model's placement section, else lowest-spot), learned, lowest-spot, "
     "centre, type-mean (fitted on DATASET); for sim run also a JSON file of {object, position, quaternion}.",
 )
 _SNAP = typer.Option(
-    0.0, "--snap", help="Replays: let a recorded release point move up to this far (m) to rest near its recorded "
-    "height (0 = drop straight down where recorded).", callback=v.number(0.0, 0.1),
+    0.0,
+    "--snap",
+    help="Replays: let a recorded release point move up to this far (m) to rest near its recorded "
+    "height (0 = drop straight down where recorded).",
+    callback=v.number(0.0, 0.1),
 )
 _JSON = typer.Option(False, "--json", help="Print the results as JSON.")
 _PROGRESS = typer.Option(True, "--progress/--no-progress", help="Show a progress bar on a terminal.")
@@ -117,7 +129,9 @@ def _policy(name: str, ds: Any, model: Any) -> tuple[Any, str]:
     return fit_policy(key, [s for s in ds if s.placements], model)
 
 
-def _progress_run(jobs: list[Any], geometries: Any, policy: Any, workers: int, show: bool, label: str, **kw: Any) -> Any:
+def _progress_run(
+    jobs: list[Any], geometries: Any, policy: Any, workers: int, show: bool, label: str, **kw: Any
+) -> Any:
     from packseq.cli._output import progress
     from packseq.sim.runner import run_jobs
 
@@ -132,7 +146,9 @@ def _progress_run(jobs: list[Any], geometries: Any, policy: Any, workers: int, s
 def run_command(
     dataset: Path = _DATASET,
     scene: str = typer.Argument(..., help="Scene folder name, e.g. p10_s1: its objects are packed."),
-    method: str = typer.Option("human", "--method", help="Order: human (the person's), heavy-first, or a planning method."),
+    method: str = typer.Option(
+        "human", "--method", help="Order: human (the person's), heavy-first, or a planning method."
+    ),
     placements: str = _PLACEMENTS,
     model: Path | None = _MODEL,
     meshes: Path | None = _MESHES,
@@ -142,7 +158,9 @@ def run_command(
     image: Path | None = typer.Option(
         None, "--image", help="Write a top and a perspective PNG (PATH and PATH-top.png).", callback=v.output_file()
     ),
-    video: Path | None = typer.Option(None, "--video", help="Write a .gif or .mp4 of the episode.", callback=v.output_file()),
+    video: Path | None = typer.Option(
+        None, "--video", help="Write a .gif or .mp4 of the episode.", callback=v.output_file()
+    ),
     seed: int = typer.Option(0, "--seed", help="Seed of random orders.", callback=v.integer(0)),
     as_json: bool = _JSON,
 ) -> None:
@@ -198,12 +216,26 @@ def run_command(
         if policy is None:
             policy, policy_name = _policy("lowest-spot" if placements == "auto" else placements, ds, the_model)
         result = service_episode(
-            service, objects, policy, geometries, token=token, name=chosen.name, method=f"service:{method_key}",
-            meshes=meshes, keep=kept, watch=watch if video else None,
+            service,
+            objects,
+            policy,
+            geometries,
+            token=token,
+            name=chosen.name,
+            method=f"service:{method_key}",
+            meshes=meshes,
+            keep=kept,
+            watch=watch if video else None,
         )
     else:
         result = run_episode(
-            objects, poses, geometries, name=chosen.name, method=method_key, meshes=meshes, keep=kept,
+            objects,
+            poses,
+            geometries,
+            name=chosen.name,
+            method=method_key,
+            meshes=meshes,
+            keep=kept,
             watch=watch if video else None,
         )
     result.participant = str(chosen.participant)
@@ -255,8 +287,14 @@ def _episode_table(result: Any) -> Any:
     for o in j["objects"]:
         load = f"{o['max_load_kg']:.2f}" if o["fragility"] else "-"
         table.add_row(
-            str(o["step"] + 1), o["object"], "yes" if o["inside"] else "NO", "yes" if o["settled"] else "no",
-            f"{100 * o['displacement_m']:.1f}", f"{o['rotation_deg']:.0f}", load, "YES" if o["crushed"] else "",
+            str(o["step"] + 1),
+            o["object"],
+            "yes" if o["inside"] else "NO",
+            "yes" if o["settled"] else "no",
+            f"{100 * o['displacement_m']:.1f}",
+            f"{o['rotation_deg']:.0f}",
+            load,
+            "YES" if o["crushed"] else "",
             o["source"],
         )
     fill = j["fill_ratio"]
@@ -329,7 +367,9 @@ def compare_command(
     scenes: str | None = typer.Option(None, "--scenes", help="Comma-separated scene names (default: every scene)."),
     jobs: int = _JOBS,
     seed: int = typer.Option(0, "--seed", help="Seed of random orders and of the bootstrap.", callback=v.integer(0)),
-    figure: Path | None = typer.Option(None, "--figure", help="Write a figure of the table (PNG, SVG, PDF).", callback=v.output_file()),
+    figure: Path | None = typer.Option(
+        None, "--figure", help="Write a figure of the table (PNG, SVG, PDF).", callback=v.output_file()
+    ),
     meshes: Path | None = _MESHES,
     as_json: bool = _JSON,
     show_progress: bool = _PROGRESS,
@@ -427,8 +467,14 @@ def _compare_rich(table: dict[str, dict[str, Any]], title: str) -> Any:
         if not row:
             continue
         t.add_row(
-            name, _cell(row["success"], True), _cell(row["inside"], True), _cell(row["displacement_cm"], digits=1),
-            _cell(row["crushed"]), _cell(row["fill"]), _cell(row["compactness"]), str(row["episodes"]),
+            name,
+            _cell(row["success"], True),
+            _cell(row["inside"], True),
+            _cell(row["displacement_cm"], digits=1),
+            _cell(row["crushed"]),
+            _cell(row["fill"]),
+            _cell(row["compactness"]),
+            str(row["episodes"]),
             str(row["errors"]),
         )
     return t
@@ -444,14 +490,25 @@ def _figure(table: dict[str, dict[str, Any]], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    panels = [("success", "success rate"), ("displacement_cm", "mean displacement (cm)"), ("crushed", "crushed"),
-              ("fill", "fill height / box height"), ("compactness", "compactness")]
+    panels = [
+        ("success", "success rate"),
+        ("displacement_cm", "mean displacement (cm)"),
+        ("crushed", "crushed"),
+        ("fill", "fill height / box height"),
+        ("compactness", "compactness"),
+    ]
     fig, axes = plt.subplots(1, len(panels), figsize=(3.0 * len(panels), 3.2), constrained_layout=True)
     names = list(table)
     for ax, (key, label) in zip(axes, panels, strict=True):
         means = [table[n][key]["mean"] if table[n][key]["mean"] is not None else float("nan") for n in names]
-        lo = [m - (table[n][key]["ci95"][0] if table[n][key]["ci95"][0] is not None else m) for n, m in zip(names, means, strict=True)]
-        hi = [(table[n][key]["ci95"][1] if table[n][key]["ci95"][1] is not None else m) - m for n, m in zip(names, means, strict=True)]
+        lo = [
+            m - (table[n][key]["ci95"][0] if table[n][key]["ci95"][0] is not None else m)
+            for n, m in zip(names, means, strict=True)
+        ]
+        hi = [
+            (table[n][key]["ci95"][1] if table[n][key]["ci95"][1] is not None else m) - m
+            for n, m in zip(names, means, strict=True)
+        ]
         ax.bar(range(len(names)), means, yerr=[lo, hi], color="#4C72B0", capsize=3)
         ax.set_xticks(range(len(names)), names, rotation=45, ha="right", fontsize=8)
         ax.set_title(label, fontsize=9)

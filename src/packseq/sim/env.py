@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -61,7 +61,7 @@ INVALID_PENALTY = 1.0
 class PackingEnv(gym.Env[dict[str, np.ndarray], Any]):
     """See the module docstring. ``objects`` fixes the set; else ``n_objects`` are drawn per reset."""
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 4}
 
     def __init__(
         self,
@@ -188,7 +188,9 @@ class PackingEnv(gym.Env[dict[str, np.ndarray], Any]):
         g = self.policy.geometry_of(key)
         raw = g.canonical_raw(self.policy.faces_by_prior(key)[0])
         rotation = face_rotation(raw, float(np.clip(pose[2], 0.0, 1.0)) * math.pi)
-        centre = np.array([float(np.clip(pose[0], -1, 1)) * BOX_WIDTH_M / 2, 0.0, float(np.clip(pose[1], -1, 1)) * BOX_LENGTH_M / 2])
+        centre = np.array(
+            [float(np.clip(pose[0], -1, 1)) * BOX_WIDTH_M / 2, 0.0, float(np.clip(pose[1], -1, 1)) * BOX_LENGTH_M / 2]
+        )
         return origin_of(g, rotation, centre), rotation
 
     def _obs(self) -> dict[str, np.ndarray]:

@@ -187,4 +187,3 @@ def run_episode(
     if keep is not None:
         keep.append(sim)
     return result
-

@@ -181,9 +181,7 @@ def find_mesh(folder: Path, key: str) -> Path:
     raise InputError(f"--meshes: {folder} has no mesh for {key!r}; expected {key.split(' ', 1)[0]}.obj")
 
 
-def mesh_object(
-    geom: ObjectGeometry, path: Path, *, shape: str, mass_kg: float, fragility: int
-) -> SimObject:
+def mesh_object(geom: ObjectGeometry, path: Path, *, shape: str, mass_kg: float, fragility: int) -> SimObject:
     """An object drawn from a mesh file: its bounding box replaces the geometry's sizes and centre."""
     v, _ = load_obj(path)
     lo, hi = v.min(axis=0), v.max(axis=0)

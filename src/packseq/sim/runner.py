@@ -131,9 +131,7 @@ def recorded(scene: Any) -> tuple[tuple[tuple[float, ...], tuple[float, ...]], .
 def _run(job: Job, context: _Context) -> EpisodeResult:
     try:
         if job.poses is not None:
-            poses: Any = GivenPoses(
-                job.objects, [(np.array(p), np.array(r).reshape(3, 3)) for p, r in job.poses]
-            )
+            poses: Any = GivenPoses(job.objects, [(np.array(p), np.array(r).reshape(3, 3)) for p, r in job.poses])
             poses.name = "recorded"
             poses.snap_m = job.snap_m
         else:

@@ -63,6 +63,7 @@ class SimParams:
     """...made this often (simulated time)..."""
     min_settle_s: float = 0.06
     """...and not before this long after the release."""
+    sleep: bool = True
     sleep_tolerance: float = 0.002
     """MuJoCo puts an island of touching objects to sleep (no cost) when its velocities stay below this."""
     timeout_s: float = 1.0
@@ -101,9 +102,7 @@ def _geom_xml(obj: SimObject, part: Part, index: int, params: SimParams, mass: f
     if part.kind == "mesh":
         return f'<geom type="mesh" mesh="m{index}" {common}/>'
     if part.kind == "cylinder":
-        return (
-            f'<geom type="cylinder" size="{_vec(part.size)}" pos="{pos}" zaxis="{_AXIS_ZAXIS[part.axis]}" {common}/>'
-        )
+        return f'<geom type="cylinder" size="{_vec(part.size)}" pos="{pos}" zaxis="{_AXIS_ZAXIS[part.axis]}" {common}/>'
     return f'<geom type="{part.kind}" size="{_vec(part.size)}" pos="{pos}" {common}/>'
 
 
@@ -120,16 +119,16 @@ PALETTE = {
 
 def scene_xml(objects: Sequence[SimObject], params: SimParams, meshes: Mapping[int, Path] | None = None) -> str:
     """MJCF of the box, the table and one free body per entry of ``objects`` (copies are separate bodies)."""
-    w, l, h, t = BOX_WIDTH_M / 2, BOX_LENGTH_M / 2, BOX_HEIGHT_M, WALL_M
+    w, ln, h, t = BOX_WIDTH_M / 2, BOX_LENGTH_M / 2, BOX_HEIGHT_M, WALL_M
     assets = []
     for i, path in (meshes or {}).items():
-        assets.append(f"<mesh name=\"m{i}\" file={quoteattr(str(path))}/>")
+        assets.append(f'<mesh name="m{i}" file={quoteattr(str(path))}/>')
     walls = [
-        ("floor", (w + t, l + t, t / 2), (0, 0, -t / 2)),
-        ("wall_px", (t / 2, l + t, h / 2), (w + t / 2, 0, h / 2)),
-        ("wall_nx", (t / 2, l + t, h / 2), (-w - t / 2, 0, h / 2)),
-        ("wall_py", (w, t / 2, h / 2), (0, l + t / 2, h / 2)),
-        ("wall_ny", (w, t / 2, h / 2), (0, -l - t / 2, h / 2)),
+        ("floor", (w + t, ln + t, t / 2), (0, 0, -t / 2)),
+        ("wall_px", (t / 2, ln + t, h / 2), (w + t / 2, 0, h / 2)),
+        ("wall_nx", (t / 2, ln + t, h / 2), (-w - t / 2, 0, h / 2)),
+        ("wall_py", (w, t / 2, h / 2), (0, ln + t / 2, h / 2)),
+        ("wall_ny", (w, t / 2, h / 2), (0, -ln - t / 2, h / 2)),
     ]
     friction = f"{params.friction} {params.torsional} {params.rolling}"
     box = "\n".join(
@@ -146,10 +145,12 @@ def scene_xml(objects: Sequence[SimObject], params: SimParams, meshes: Mapping[i
         )
         pos = _vec((10.0 + 0.5 * i, 0.0, PARK_Z))
         bodies.append(f'<body name="obj{i}" pos="{pos}" gravcomp="1"><freejoint name="j{i}"/>\n{geoms}\n</body>')
+    sleep = "enable" if params.sleep else "disable"
     return f"""<mujoco model="packseq-box">
 <compiler angle="radian" autolimits="true"/>
 <option timestep="{params.timestep}" integrator="implicitfast" solver="Newton" iterations="{params.iterations}"
-        cone="{params.cone}" impratio="{params.impratio}" ls_iterations="8" tolerance="1e-6" sleep_tolerance="{params.sleep_tolerance}"><flag sleep="enable"/></option>
+        cone="{params.cone}" impratio="{params.impratio}" ls_iterations="8" tolerance="1e-6"
+        sleep_tolerance="{params.sleep_tolerance}"><flag sleep="{sleep}"/></option>
 <visual><global offwidth="800" offheight="600"/><quality shadowsize="1024"/></visual>
 <asset>
 <texture name="grid" type="2d" builtin="checker" rgb1="0.82 0.82 0.8" rgb2="0.74 0.74 0.72" width="64" height="64"/>

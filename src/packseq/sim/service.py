@@ -13,6 +13,7 @@ A service that is down, refuses the token or answers an error ends the episode a
 
 from __future__ import annotations
 
+import contextlib
 import inspect
 import time
 from collections.abc import Mapping, Sequence
@@ -151,10 +152,8 @@ def service_episode(
                 log["pose_reports"] = False
                 state, raw = session.placed(state.id, obj, height, None)
             log["replanned"] += bool(getattr(state, "replanned", False))
-        try:
+        with contextlib.suppress(PackseqError):
             client.delete_session(state.id)
-        except PackseqError:
-            pass
     except PackseqError as exc:
         result.error = f"service {url}: {exc}"
     finally:
