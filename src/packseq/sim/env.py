@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from typing import Any, ClassVar
+from typing import Any
 
 import numpy as np
 
@@ -61,7 +61,7 @@ INVALID_PENALTY = 1.0
 class PackingEnv(gym.Env[dict[str, np.ndarray], Any]):
     """See the module docstring. ``objects`` fixes the set; else ``n_objects`` are drawn per reset."""
 
-    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 4}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}  # noqa: RUF012  (Gymnasium's own attribute)
 
     def __init__(
         self,
@@ -94,7 +94,7 @@ class PackingEnv(gym.Env[dict[str, np.ndarray], Any]):
         self.geometries = dict(geometries or getattr(policy, "geometries_", {}))
         self.params = params or SimParams()
         n = len(KEYS)
-        self.observation_space = spaces.Dict(
+        self.observation_space = spaces.Dict(  # type: ignore[assignment]
             {
                 "heights": spaces.Box(0.0, 2.0, (NX, NZ), np.float32),
                 "remaining": spaces.Box(0.0, 40.0, (n,), np.float32),
@@ -167,7 +167,7 @@ class PackingEnv(gym.Env[dict[str, np.ndarray], Any]):
             info["episode"] = final.to_json()
         return self._obs(), float(reward), terminated, truncated and not terminated, info
 
-    def render(self) -> np.ndarray | None:  # type: ignore[override]
+    def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array" or self.sim is None:
             return None
         from packseq.sim.render import render

@@ -107,7 +107,7 @@ def _geom_xml(obj: SimObject, part: Part, index: int, params: SimParams, mass: f
 
 
 PALETTE = {
-    "box": "0.85 0.65 0.35 1",
+    "box": "0.92 0.78 0.45 1",
     "can": "0.7 0.72 0.78 1",
     "bottle": "0.95 0.85 0.2 1",
     "cup": "0.3 0.5 0.85 1",
@@ -132,7 +132,7 @@ def scene_xml(objects: Sequence[SimObject], params: SimParams, meshes: Mapping[i
     ]
     friction = f"{params.friction} {params.torsional} {params.rolling}"
     box = "\n".join(
-        f'<geom name="{n}" type="box" size="{_vec(s)}" pos="{_vec(p)}" friction="{friction}" rgba="0.72 0.55 0.38 1"/>'
+        f'<geom name="{n}" type="box" size="{_vec(s)}" pos="{_vec(p)}" friction="{friction}" rgba="0.55 0.38 0.22 1"/>'
         for n, s, p in walls
     )
     bodies = []
@@ -151,15 +151,15 @@ def scene_xml(objects: Sequence[SimObject], params: SimParams, meshes: Mapping[i
 <option timestep="{params.timestep}" integrator="implicitfast" solver="Newton" iterations="{params.iterations}"
         cone="{params.cone}" impratio="{params.impratio}" ls_iterations="8" tolerance="1e-6"
         sleep_tolerance="{params.sleep_tolerance}"><flag sleep="{sleep}"/></option>
-<visual><global offwidth="800" offheight="600"/><quality shadowsize="1024"/></visual>
+<visual><global offwidth="800" offheight="600"/><quality shadowsize="1024"/>
+<headlight ambient="0.25 0.25 0.25" diffuse="0.35 0.35 0.35" specular="0.05 0.05 0.05"/></visual>
 <asset>
 <texture name="grid" type="2d" builtin="checker" rgb1="0.82 0.82 0.8" rgb2="0.74 0.74 0.72" width="64" height="64"/>
 <material name="table" texture="grid" texrepeat="8 8"/>
 {chr(10).join(assets)}
 </asset>
 <worldbody>
-<light pos="0 -0.4 1.2" dir="0 0.3 -1" diffuse="0.8 0.8 0.8" castshadow="true"/>
-<light pos="0.5 0.5 1.0" dir="-0.4 -0.4 -1" diffuse="0.3 0.3 0.3" castshadow="false"/>
+<light pos="0.3 -0.5 1.2" dir="-0.25 0.4 -1" diffuse="0.5 0.5 0.5" specular="0.1 0.1 0.1" castshadow="true"/>
 <geom name="table" type="plane" size="3 3 0.05" pos="0 0 {-t:.6g}" material="table" friction="{friction}"/>
 {box}
 {chr(10).join(bodies)}
