@@ -24,7 +24,7 @@ from packseq.data.boxframe import BOX_HEIGHT_M, BOX_LENGTH_M, BOX_WIDTH_M
 from packseq.data.heightmap import BoxState, PlacedObject, footprint_mask, place
 from packseq.errors import InputError
 from packseq.sim.objects import SimObject
-from packseq.sim.scene import PARK_Z, TO_WORLD, WALL_M, SimParams, scene_xml
+from packseq.sim.scene import TO_WORLD, WALL_M, SimParams, scene_xml
 
 __all__ = ["CRUSH_LOAD_KG", "Simulator", "nearest_rotation"]
 
@@ -366,5 +366,3 @@ class Simulator:
     def parked(self) -> list[int]:
         return [i for i, b in enumerate(self.bodies) if not b.placed]
 
-
-PARKED_Z = PARK_Z

@@ -44,7 +44,7 @@ from packseq.data.faces import ObjectGeometry, face_rotation  # noqa: E402
 from packseq.data.heightmap import NX, NZ  # noqa: E402
 from packseq.errors import InputError  # noqa: E402
 from packseq.placement.candidates import origin_of  # noqa: E402
-from packseq.sim.engine import CRUSH_LOAD_KG, Simulator  # noqa: E402
+from packseq.sim.engine import Simulator  # noqa: E402
 from packseq.sim.episode import make_simulator  # noqa: E402
 from packseq.sim.measures import EpisodeResult, measure  # noqa: E402
 from packseq.sim.scene import SimParams  # noqa: E402
@@ -213,5 +213,3 @@ class PackingEnv(gym.Env[dict[str, np.ndarray], Any]):
         box = np.array([fill, compact, placed / len(sim.bodies), inside], np.float32)
         return {"heights": heights, "remaining": remaining, "box": box}
 
-
-_ = CRUSH_LOAD_KG  # the crush loads the reward's penalty counts (see packseq.sim.engine)

@@ -35,7 +35,7 @@ import numpy as np
 from packseq.data.faces import ObjectGeometry
 from packseq.errors import InputError
 
-__all__ = ["Part", "SimObject", "load_obj", "mesh_object", "primitive_object"]
+__all__ = ["Part", "SimObject", "build_objects", "find_mesh", "load_obj", "mesh_object", "primitive_object"]
 
 
 ELLIPSOID_OBJECTS = frozenset({"011 banana"})
