@@ -172,6 +172,9 @@ def run_command(
     _sim()
     if video is not None and video.suffix.lower() not in (".gif", ".mp4"):
         raise InputError(f"--video {video}: expected a .gif or .mp4 file name")
+    for option, path in (("--image", image), ("--video", video)):
+        if path is not None and path.exists() and not path.is_file():
+            raise InputError(f"{option} {path}: not a regular file; images are written to a file such as box.png")
     ds = _open(dataset)
     chosen = _scene(ds, scene)
     if not chosen.placements:
