@@ -38,6 +38,9 @@ class Model:
     """Families of kinds this packseq does not know, kept verbatim so re-saving loses nothing."""
     placement: Any = None
     """The learned placement model (``packseq.placement.LearnedPlacement``), or ``None`` (section ``placement``)."""
+    temperatures: dict[str, float] = field(default_factory=dict)
+    """Calibrated sampling temperature per family kind (and ``chain``), chosen by ``train`` with grouped CV;
+    ``--sample`` without ``--temperature`` uses it (section ``temperatures``; absent in older files)."""
 
     @property
     def methods(self) -> list[str]:

@@ -67,6 +67,7 @@ def model_to_dict(model: Model) -> dict[str, Any]:
         "chain": model.chain.to_dict(),
         "families": dict(sorted(families.items())),
         **_placement_section(model),
+        **({"temperatures": dict(sorted(model.temperatures.items()))} if model.temperatures else {}),
     }
 
 
@@ -188,7 +189,9 @@ def _model_from_dict(doc: Any, models: Any, strict_families: bool = True, origin
             if strict_families:
                 raise
             warnings.warn(f"{origin}: {exc}; the placement section is skipped", stacklevel=3)
+    temperatures = _temperatures(doc.get("temperatures"))
     return Model(
+        temperatures=temperatures,
         chain=chain,
         families=families,
         provenance=dict(doc.get("provenance") or {}),
@@ -198,6 +201,21 @@ def _model_from_dict(doc: Any, models: Any, strict_families: bool = True, origin
         unknown_families=unknown,
         placement=placement,
     )
+
+
+def _temperatures(section: Any) -> dict[str, float]:
+    """The optional ``temperatures`` section: method key -> positive number (files before it have none)."""
+    if section is None:
+        return {}
+    if not isinstance(section, Mapping):
+        raise ModelError(f"temperatures: expected an object (method -> positive number), got {type(section).__name__}")
+    out: dict[str, float] = {}
+    for key, value in section.items():
+        ok = not isinstance(value, bool) and isinstance(value, int | float) and 0 < value <= 100 and value == value
+        if not ok:
+            raise ModelError(f"temperatures[{key!r}]: expected a number in (0, 100], got {value!r}")
+        out[str(key)] = float(value)
+    return out
 
 
 def loads_model(data: bytes | str, *, origin: str = "model", strict_families: bool = True) -> Model:

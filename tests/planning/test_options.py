@@ -37,7 +37,8 @@ BAD = {
     "beam_width": [0, -1, 65, 2**70, True, 2.0, "5", math.nan, None],
     "max_length": [-1, 10_001, 2**70, False, 3.0, "3", math.inf],
     "seed": [-1, 2**63, 2**200, True, 1.5, "7"],
-    "temperature": [0, -1.0, math.nan, math.inf, -math.inf, 1e30, 100.5, True, "1", None],
+    "temperature": [0, -1.0, math.nan, math.inf, -math.inf, 1e30, 100.5, True, "1"],
+    "sample": [1, 0, "yes", None],
     "stack_height": [0, -0.1, math.nan, math.inf, 1e30, 5.01, False, "0.8", None],
     "method": ["", "   ", 3, True],
 }

@@ -69,7 +69,14 @@ def test_model_describes_what_is_served(client, model) -> None:
     assert body["provenance"]["source"] == "tests"
     assert body["methods"][:4] == ["beam", "greedy", "random", "sample"]
     assert set(model.families) <= set(body["methods"])
-    expected = {"method": model.default_method, "beam_width": 5, "max_length": 3, "seed": None, "temperature": 1.0}
+    expected = {
+        "method": model.default_method,
+        "beam_width": 5,
+        "max_length": 3,
+        "seed": None,
+        "sample": False,
+        "temperature": None,
+    }
     assert body["defaults"] == expected
     assert model.default_method == "attributes"  # the fixture's model has the attribute family
     assert body["limits"]["max_objects"] == 50

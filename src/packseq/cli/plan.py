@@ -18,7 +18,7 @@ __all__ = ["plan_command", "predict_command", "register"]
 
 from packseq.planning.options import PlanOptions, method_help
 
-_CLI_OPTIONS = ("method", "beam_width", "max_length", "seed", "temperature")
+_CLI_OPTIONS = ("method", "beam_width", "max_length", "seed", "sample", "temperature")
 """The PlanOptions fields predict and plan take as flags (stack detection needs a session: not here)."""
 
 
@@ -37,14 +37,19 @@ def _as_typed(message: str, names: tuple[str, ...], spell: Any = _flag) -> str:
 
 
 def _planner_options(
-    method: str | None, beam_width: int, max_length: int, seed: int | None, temperature: float
+    method: str | None, beam_width: int, max_length: int, seed: int | None, temperature: float | None, sample: bool
 ) -> PlanOptions:
     """PlanOptions from the command line; errors name the option as typed (--beam-width)."""
     from packseq.errors import InputError
 
     try:
         return PlanOptions(
-            method=method, beam_width=beam_width, max_length=max_length, seed=seed, temperature=temperature
+            method=method,
+            beam_width=beam_width,
+            max_length=max_length,
+            seed=seed,
+            temperature=temperature,
+            sample=sample,
         )
     except InputError as exc:
         raise InputError(_as_typed(str(exc), _CLI_OPTIONS)) from None
@@ -151,17 +156,18 @@ def _common(
     beam_width: int,
     max_length: int,
     seed: int | None,
-    temperature: float,
+    temperature: float | None,
     batch: str | None,
     as_json: bool,
     placements: bool = False,
+    sample: bool = False,
 ) -> None:
     from packseq.cli._output import console, err_console, print_json
     from packseq.errors import InputError
     from packseq.modelfile import load_model
     from packseq.planning.options import get_method
 
-    options = _planner_options(method, beam_width, max_length, seed, temperature)
+    options = _planner_options(method, beam_width, max_length, seed, temperature, sample)
     model = load_model(model_path)
     if options.method is not None:
         try:
@@ -286,7 +292,8 @@ MethodOption = Annotated[
 BeamWidthOption = Annotated[int, _option("beam_width")]
 MaxLengthOption = Annotated[int, _option("max_length")]
 SeedOption = Annotated[int | None, _option("seed")]
-TemperatureOption = Annotated[float, _option("temperature")]
+TemperatureOption = Annotated[float | None, _option("temperature")]
+SampleOption = Annotated[bool, _option("sample")]
 BatchOption = Annotated[str | None, typer.Option("--batch", metavar="FILE", help=_BATCH_HELP)]
 _MAX_LENGTH_DEFAULT: int = _default("max_length") or 0
 
@@ -299,11 +306,12 @@ def predict_command(
     max_length: MaxLengthOption = _MAX_LENGTH_DEFAULT,
     seed: SeedOption = _default("seed"),
     temperature: TemperatureOption = _default("temperature"),
+    sample: SampleOption = _default("sample"),
     batch: BatchOption = None,
     as_json: Annotated[bool, typer.Option("--json", help='Print JSON: {"sequence": [...]}.')] = False,
 ) -> None:
     """One prediction from <start>: the next chunk to pack (may hold fewer objects than given)."""
-    _common("predict", objects, model, method, beam_width, max_length, seed, temperature, batch, as_json)
+    _common("predict", objects, model, method, beam_width, max_length, seed, temperature, batch, as_json, False, sample)
 
 
 def plan_command(
@@ -314,6 +322,7 @@ def plan_command(
     max_length: MaxLengthOption = _MAX_LENGTH_DEFAULT,
     seed: SeedOption = _default("seed"),
     temperature: TemperatureOption = _default("temperature"),
+    sample: SampleOption = _default("sample"),
     batch: BatchOption = None,
     as_json: Annotated[bool, typer.Option("--json", help='Print JSON: {"plan", "chunks", "unreachable"}.')] = False,
     placements: Annotated[
@@ -321,7 +330,9 @@ def plan_command(
     ] = False,
 ) -> None:
     """The whole episode: chunk after chunk from <start> until every object is ordered."""
-    _common("plan", objects, model, method, beam_width, max_length, seed, temperature, batch, as_json, placements)
+    _common(
+        "plan", objects, model, method, beam_width, max_length, seed, temperature, batch, as_json, placements, sample
+    )
 
 
 def register(app: typer.Typer) -> None:

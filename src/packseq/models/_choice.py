@@ -24,7 +24,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from packseq.errors import ModelError
-from packseq.models.base import OrderModel
+from packseq.models.base import OrderModel, check_temperature, draw
 
 
 @dataclass(frozen=True)
@@ -585,6 +585,47 @@ class ChoiceModel(OrderModel):
             rest = counts[0]
             for i in np.flatnonzero(rest).tolist():
                 path.extend([i] * int(rest[i]))
+        return [types[i] for i in path]
+
+    def sample(
+        self,
+        objects: Sequence[str],
+        *,
+        history: Sequence[str] = (),
+        rng: np.random.Generator | None = None,
+        temperature: float = 1.0,
+    ) -> list[str]:
+        """An order drawn step by step from the model's distribution at ``temperature`` (see the base class).
+
+        The same scores as :meth:`next_distribution`, through the batched step scorer of one beam, so the
+        tables are built once per object set rather than once per step.
+        """
+        self._check_fitted()
+        inverse = 1.0 / check_temperature(temperature)
+        rng = rng if rng is not None else np.random.default_rng()
+        if not objects:
+            return []
+        types, tables, copies, back0 = self._prepare(objects, history)
+        total, done = len(objects), len(history)
+        most = max(copies)
+        distinct = most == 1
+        log_copies = self._log_copies(most)
+        score = tables.scorer(np.arange(done, done + total) / (done + total), distinct, 1)
+        counts = np.array([copies])
+        term = log_copies[counts]
+        back = [np.array([b]) for b in back0]
+        path: list[int] = []
+        for t in range(total):
+            alive = np.flatnonzero(counts[0])
+            if len(alive) == 1:
+                path.extend([int(alive[0])] * int(counts[0, alive[0]]))
+                break
+            s = score(t, term, back)[0]
+            pick = int(draw(s * inverse, rng))
+            path.append(pick)
+            counts[0, pick] -= 1
+            term = log_copies[counts]
+            back = [np.array([pick]), *back[:-1]]
         return [types[i] for i in path]
 
     def _beam_indices(self, width: int, n_types: int) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:

@@ -22,9 +22,9 @@ from typing import Any, ClassVar, Self
 
 import numpy as np
 
-from packseq.errors import ModelError, NotFittedError
+from packseq.errors import InputError, ModelError, NotFittedError
 
-__all__ = ["OrderModel", "Sequences", "available", "get", "register"]
+__all__ = ["OrderModel", "Sequences", "available", "check_temperature", "draw", "get", "register"]
 
 Sequences = Sequence[Sequence[str]]
 """What a family fits on: orders of object names."""
@@ -127,6 +127,42 @@ class OrderModel(ABC):
                 del left[best]
         return out
 
+    def sample(
+        self,
+        objects: Sequence[str],
+        *,
+        history: Sequence[str] = (),
+        rng: np.random.Generator | None = None,
+        temperature: float = 1.0,
+    ) -> list[str]:
+        """A random order of the multiset ``objects``, drawn object by object from :meth:`next_distribution`.
+
+        Each step draws the next object with probability ``p ** (1 / temperature)`` (renormalised): 1 is the
+        model's own distribution, lower is sharper (towards :meth:`order`'s greedy walk), higher flatter.
+        People do not pack one fixed order per object set; a sampler can look like them where the most
+        probable order cannot (docs/evaluation.md, "Turing test").
+        """
+        self._check_fitted()
+        inverse = 1.0 / check_temperature(temperature)
+        rng = rng if rng is not None else np.random.default_rng()
+        left = Counter(objects)
+        done = list(history)
+        out: list[str] = []
+        while left:
+            if len(left) == 1:
+                only = next(iter(left))
+                out.extend([only] * left[only])
+                break
+            dist = self.next_distribution(done, list(left.elements()))
+            keys = list(dist)
+            pick = keys[draw(np.log(np.maximum(np.array([dist[k] for k in keys]), 1e-300)) * inverse, rng)]
+            out.append(pick)
+            done.append(pick)
+            left[pick] -= 1
+            if not left[pick]:
+                del left[pick]
+        return out
+
     @abstractmethod
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready fitted state (numbers and strings only)."""
@@ -177,6 +213,20 @@ class OrderModel(ABC):
                     f"{cls.kind} model: field 'options' has unknown option {name!r}; expected {_listing(names)}"
                 )
         return cls(**options)
+
+
+def check_temperature(temperature: Any) -> float:
+    """``temperature`` as a positive finite float; anything else is an :class:`InputError` naming it."""
+    if isinstance(temperature, bool) or not isinstance(temperature, int | float) or not 0 < temperature < math.inf:
+        raise InputError(f"temperature must be a positive number, got {temperature!r}")
+    return float(temperature)
+
+
+def draw(scores: np.ndarray, rng: np.random.Generator) -> int:
+    """An index drawn with probability ``softmax(scores)`` (``-inf`` = impossible), by one uniform number."""
+    weights = np.exp(scores - scores.max())
+    cumulative = np.cumsum(weights)
+    return min(int(np.searchsorted(cumulative, rng.random() * cumulative[-1], side="right")), len(scores) - 1)
 
 
 def _same(a: Any, b: Any) -> bool:

@@ -80,7 +80,14 @@ class Method:
         return options.max_length if isinstance(self.max_length, _FromOptions) else self.max_length
 
     def is_deterministic(self, options: PlanOptions) -> bool:
-        return self.deterministic or options.seed is not None
+        """Whether these options always give the same answer (``sample`` draws unless a seed fixes them)."""
+        if options.seed is not None:
+            return True
+        return self.deterministic and not (options.sample and self.source != "random")
+
+    def samples(self, options: PlanOptions) -> bool:
+        """Whether this method draws its order (``sample`` and ``random`` always; any other with ``sample``)."""
+        return options.sample or self.decoder == "sample" or self.source == "random"
 
 
 _CHAIN_METHODS: Final = (
@@ -165,10 +172,24 @@ class PlanOptions:
             "Longest chunk (3 = Beam-3, as in the thesis); 0 or none = no limit (Beam-N).", ge=0, le=MAX_CHUNK
         ),
     )
-    seed: int | None = field(default=None, metadata=_meta("Seed for random draws (random, sample).", ge=0, le=MAX_SEED))
-    temperature: float = field(
-        default=DEFAULT_TEMPERATURE,
-        metadata=_meta("Temperature for sample: above 1 flatter, below 1 sharper.", gt=0.0, le=MAX_TEMPERATURE),
+    seed: int | None = field(
+        default=None, metadata=_meta("Seed for random draws (random, sample, --sample).", ge=0, le=MAX_SEED)
+    )
+    sample: bool = field(
+        default=False,
+        metadata=_meta(
+            "Draw the order step by step from the method's next-object distribution at --temperature instead of "
+            "taking the most probable (any chain or family method; an order a person might pack, not the typical one)."
+        ),
+    )
+    temperature: float | None = field(
+        default=None,
+        metadata=_meta(
+            f"Temperature for sampling: above 1 flatter, below 1 sharper; none = the temperature the model file "
+            f"calibrated for the method ({DEFAULT_TEMPERATURE:g} when it has none).",
+            gt=0.0,
+            le=MAX_TEMPERATURE,
+        ),
     )
     stack_height: float = field(
         default=DEFAULT_STACK_HEIGHT,
@@ -188,7 +209,10 @@ class PlanOptions:
             object.__setattr__(self, "max_length", _int(self.max_length, "max_length") or None)
         if self.seed is not None:
             object.__setattr__(self, "seed", _int(self.seed, "seed"))
-        object.__setattr__(self, "temperature", _number(self.temperature, "temperature"))
+        if not isinstance(self.sample, bool):
+            raise InputError(f"sample must be true or false, got {self.sample!r}")
+        if self.temperature is not None:
+            object.__setattr__(self, "temperature", _number(self.temperature, "temperature"))
         object.__setattr__(self, "stack_height", _number(self.stack_height, "stack_height"))
 
     @classmethod
@@ -216,6 +240,14 @@ class PlanOptions:
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
+
+    def temperature_for(self, model: Any, key: str) -> float:
+        """The sampling temperature: the given one, else the model's calibrated one for ``key`` (a family kind,
+        or ``chain`` for every chain decoder), else 1."""
+        if self.temperature is not None:
+            return self.temperature
+        stored = (getattr(model, "temperatures", None) or {}).get(key)
+        return float(stored) if stored is not None else DEFAULT_TEMPERATURE
 
     def method_for(self, model: Any) -> Method:
         """The method these options name for ``model`` (its default when none is named)."""

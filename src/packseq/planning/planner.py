@@ -55,7 +55,8 @@ class Planner:
     registry (:mod:`packseq.planning.options`): a chain decoder, ``random``, or a family kind stored in the
     model (``model.methods``); ``None`` takes ``model.default_method``.
     Randomness (``random``, ``sample``, families that use it) is seeded afresh from ``seed`` by every call,
-    so a given seed always gives the same answer.
+    so a given seed always gives the same answer. ``sample=True`` draws the order of any chain or family method
+    step by step from its next-object distribution at ``temperature`` (None = the model file's calibrated one).
     """
 
     def __init__(
@@ -80,7 +81,13 @@ class Planner:
 
     @property
     def temperature(self) -> float:
-        return self.options.temperature
+        """The sampling temperature: the option, else the model file's calibrated one for this method, else 1."""
+        return self.options.temperature_for(self.model, "chain" if self.uses_chain else self.method)
+
+    @property
+    def sample(self) -> bool:
+        """Whether orders are drawn (``sample=True``, or a method that always draws)."""
+        return self.spec.samples(self.options)
 
     @property
     def stack_height(self) -> float:
@@ -89,7 +96,8 @@ class Planner:
     def __repr__(self) -> str:
         return (
             f"Planner(method={self.method!r}, beam_width={self.beam_width}, max_length={self.max_length}, "
-            f"seed={self.seed}, temperature={self.temperature}, stack_height={self.stack_height})"
+            f"seed={self.seed}, sample={self.options.sample}, temperature={self.temperature}, "
+            f"stack_height={self.stack_height})"
         )
 
     @property
@@ -104,16 +112,17 @@ class Planner:
 
     def _rng(self) -> np.random.Generator | None:
         """A fresh generator from ``seed`` (None for the deterministic methods: seeding costs ~0.1 ms)."""
-        if self.spec.source == "chain" and self.spec.deterministic:
+        if self.spec.source == "chain" and self.spec.deterministic and not self.options.sample:
             return None
         return np.random.default_rng(self.seed)
 
     # --- one chunk ----------------------------------------------------------------------------------
 
     def _chain_chunk(self, query: Query, remaining: Sequence[int], rng: np.random.Generator | None) -> list[str]:
-        if self.spec.decoder == "beam":
+        drawn = self.options.sample  # every chain decoder samples the same chain, step by step
+        if self.spec.decoder == "beam" and not drawn:
             return beam_decode(query, remaining, beam_width=self.beam_width, max_length=self.max_length).sequence
-        if self.spec.decoder == "greedy":
+        if self.spec.decoder == "greedy" and not drawn:
             return greedy_decode(query, remaining, max_length=self.max_length).sequence
         return sample_decode(
             query, remaining, temperature=self.temperature, rng=rng, max_length=self.max_length
@@ -125,7 +134,10 @@ class Planner:
         if self.spec.source == "random":
             return [objects[i] for i in rng.permutation(len(objects)).tolist()]
         family = self.model.families[self.method]
-        order = family.order(objects, history=tuple(history), rng=rng)
+        if self.options.sample:
+            order = family.sample(objects, history=tuple(history), rng=rng, temperature=self.temperature)
+        else:
+            order = family.order(objects, history=tuple(history), rng=rng)
         if sorted(order) != sorted(objects):
             raise ModelError(f"model family {self.method!r} returned an order that is not a permutation of its input")
         return list(order)

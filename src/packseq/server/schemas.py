@@ -81,7 +81,8 @@ class RequestOptions(_Request):
     beam_width: int = _option("beam_width")
     max_length: int | None = _option("max_length")
     seed: int | None = _option("seed")
-    temperature: float = _option("temperature", allow_inf_nan=False)
+    sample: bool = _option("sample")
+    temperature: float | None = _option("temperature", allow_inf_nan=False)
 
     def plan_options(self) -> PlanOptions:
         """The request's options as the planner takes them (method names in any case; 0 = no limit)."""

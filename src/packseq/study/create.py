@@ -174,7 +174,13 @@ def _order_for(
         return order, {"seed": seed}
     from packseq.planning.planner import Planner
 
-    options = PlanOptions(method=condition.method, beam_width=beam_width, max_length=condition.max_length, seed=seed)
+    options = PlanOptions(
+        method=condition.method,
+        beam_width=beam_width,
+        max_length=condition.max_length,
+        seed=seed,
+        sample=condition.sample,
+    )
     planner = Planner(model, options)
     plan = planner.plan(objects)
     order = list(plan.plan)
@@ -198,6 +204,9 @@ def _order_for(
         "max_length": condition.max_length,
         "chunks": chunks,
     }
+    if condition.sample:
+        detail["sample"] = True
+        detail["temperature"] = planner.temperature
     if unreachable or missing:
         detail["unreachable"] = sorted(missing.elements()) if missing else unreachable
     return order, detail

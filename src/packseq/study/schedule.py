@@ -38,6 +38,9 @@ CHAIN_METHODS = tuple(
 """The registry's chain decoders whose chunk length a condition sets (``beam``, ``greedy``, ``sample``); a
 model's family kinds (``model.methods``) are methods too."""
 
+SAMPLE_SUFFIX = "-sample"
+"""A condition ``METHOD-sample`` draws the method's orders (``PlanOptions.sample``)."""
+
 # METHOD (which may itself contain hyphens, e.g. plackett-luce), then an optional -n or -K.
 _NAME = re.compile(r"^([a-z][a-z0-9_]*(?:-[a-z][a-z0-9_]*)*?)(?:-(n|\d+))?$")
 
@@ -54,14 +57,23 @@ class Condition:
     kind: str
     method: str | None = None
     max_length: int | None = None
+    sample: bool = False
+    """``METHOD-sample``: the method's order is drawn (``PlanOptions(sample=True)``), not its most probable."""
 
     def to_dict(self) -> dict[str, object]:
-        """JSON form stored in the study configuration."""
-        return {"name": self.name, "kind": self.kind, "method": self.method, "max_length": self.max_length}
+        """JSON form stored in the study configuration (``sample`` only when set, so older configs read alike)."""
+        out: dict[str, object] = {"name": self.name, "kind": self.kind, "method": self.method}
+        out["max_length"] = self.max_length
+        if self.sample:
+            out["sample"] = True
+        return out
 
 
 def parse_condition(text: str, methods: Sequence[str] | None = None) -> Condition:
     """``real``, ``random``, ``METHOD`` / ``METHOD-n`` (whole order) or ``METHOD-K`` (chunks of at most K).
+
+    ``METHOD-sample`` (``attributes-sample``, ``beam-sample-3``) is the method with ``sample=True``: its
+    orders are drawn from its next-object distribution at the model's calibrated temperature.
 
     ``beam-n`` is the thesis's Beam-N, ``beam-3`` its Beam-3. With ``methods`` (e.g. ``model.methods``) the
     method must be one of them; without, any well-formed name is accepted and checked later.
@@ -70,17 +82,21 @@ def parse_condition(text: str, methods: Sequence[str] | None = None) -> Conditio
     if name in ("real", "random"):
         return Condition(name, name)
     match = _NAME.match(name)
-    if match is None or (methods is not None and canonical_method(match.group(1)) not in methods):
+    base = match.group(1) if match is not None else ""
+    sample = base.endswith(SAMPLE_SUFFIX) and base != SAMPLE_SUFFIX[1:]
+    if sample:
+        base = base[: -len(SAMPLE_SUFFIX)]
+    if match is None or (methods is not None and canonical_method(base) not in methods):
         known = ", ".join(m for m in (methods or CHAIN_METHODS) if m != "random")
         raise StudyConfigError(
             f"unknown condition {text!r}: expected real, random, or a planner method with an optional length "
-            f"(METHOD, METHOD-n, METHOD-3) where METHOD is one of {known}"
+            f"(METHOD, METHOD-n, METHOD-3, METHOD-sample) where METHOD is one of {known}"
         )
-    method, suffix = canonical_method(match.group(1)), match.group(2)
+    method, suffix = canonical_method(base), match.group(2)
     max_length = None if suffix in (None, "n") else int(suffix)
     if max_length == 0:
         raise StudyConfigError(f"condition {text!r}: the maximum length must be at least 1")
-    return Condition(name, "planner", method, max_length)
+    return Condition(name, "planner", method, max_length, sample)
 
 
 def parse_conditions(text: str | Sequence[str], methods: Sequence[str] | None = None) -> list[Condition]:
