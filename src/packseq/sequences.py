@@ -49,6 +49,8 @@ class SequenceSource:
         self.kind = kind
         """``"boxed"``, ``"jsonl"``, ``"csv"``, ``"parquet"`` (or ``"sequences"`` for in-memory data)."""
         self.path = path
+        self.groups: list[int] | None = None
+        """Participant session of each sequence (BoxED folders), for participant-grouped calibration."""
 
     @property
     def sequences(self) -> list[tuple[str, ...]]:
@@ -116,7 +118,9 @@ def read_sequences(
             if not scenes:
                 raise InputError(f"{path}: no scene of the chosen participants")
         orders = [tuple(s.raw_order if events == "raw" else s.order) for s in scenes]
-        return SequenceSource(orders, path.name, "boxed", path)
+        found = SequenceSource(orders, path.name, "boxed", path)
+        found.groups = [int(s.participant) for s in scenes]
+        return found
     if events != "cleaned" or participants is not None:
         raise InputError(f"{path}: --events and --participants select BoxED scenes; a sequence file has none")
     suffix = path.suffix.lower()

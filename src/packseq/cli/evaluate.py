@@ -69,6 +69,17 @@ def evaluate_command(
     placements: bool = typer.Option(
         False, "--placements", help="Score placement methods (where each object goes) instead of orders."
     ),
+    turing: bool = typer.Option(
+        False,
+        "--turing",
+        help="Turing test: can a classifier tell each method's orders from people's? (METHOD-sample = sampled; "
+        "docs/evaluation.md)",
+    ),
+    temperature: float | None = typer.Option(
+        None,
+        "--temperature",
+        help="--turing: every sampled method's temperature (default: calibrated on each fold's training people).",
+    ),
 ) -> None:
     """Score each method's orders against the person's own order, with 95% bootstrap intervals."""
     from packseq import evaluation
@@ -98,6 +109,18 @@ def evaluate_command(
         evaluate_placements_command(dataset, folds, seed, as_json, report, skip_invalid, progress)
         return
     chain_options = {} if min_support is None else {"min_support": min_support}
+    if temperature is not None and not turing:
+        raise InputError("--temperature applies to --turing only")
+    if turing:
+        from packseq.cli.evaluate_turing import run_turing
+
+        if unseen or train is not None:
+            raise InputError(
+                "--turing cross-validates one DATASET; it does not combine with --unseen or --train/--test"
+            )
+        assert dataset is not None
+        run_turing(dataset, folds, methods, seed, temperature, chain_options, as_json, report, skip_invalid, progress)
+        return
     names = evaluation.resolve_methods(methods)
 
     if train is not None and test is not None:

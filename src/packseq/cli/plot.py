@@ -208,6 +208,40 @@ def sweep_command(
     _finish(display, output, dpi, "sweep", as_json, rows)
 
 
+@plot_app.command("turing")
+def turing_command(
+    source: Path = typer.Argument(
+        ...,
+        help="The JSON of `packseq evaluate --turing --json`, or a BoxED folder (the test is run first).",
+        callback=v.input_folder(file_ok=True),
+    ),
+    output: Path = OUTPUT,
+    methods: str | None = typer.Option(None, "--methods", help="With a BoxED folder: methods to judge."),
+    folds: int = typer.Option(
+        5, "--folds", help="With a BoxED folder: grouped folds.", callback=v.integer(2, MAX_FOLDS)
+    ),
+    dpi: int = DPI,
+    as_json: bool = JSON,
+) -> None:
+    """ROC curves of the Turing judge per method, and the τ profiles beside people's (docs/evaluation.md)."""
+    from packseq.plots.turing import TuringDisplay
+
+    _check_output(output)
+    if source.is_dir():
+        from packseq.evaluation import api
+        from packseq.evaluation.splits import grouped_folds
+        from packseq.evaluation.turing import evaluate_turing, resolve_turing_methods
+
+        names = resolve_turing_methods(methods)
+        result = evaluate_turing(grouped_folds(api.load_scenes(source), folds), names)
+        display = TuringDisplay.from_evaluation(result)
+    else:
+        display = TuringDisplay.from_file(source)
+    best = min(display.auc, key=display.auc.__getitem__)
+    rows = [("methods", str(len(display.auc))), ("lowest AUC", f"{best} ({display.auc[best]:.3f})")]
+    _finish(display, output, dpi, "turing", as_json, rows)
+
+
 def _sweep_rows(path: Path) -> list[dict[str, Any]]:
     import orjson
 

@@ -102,6 +102,12 @@ def train_command(
         help="Past N objects train only the families that scale (position); 0: no limit.",
         callback=v.integer(0),
     ),
+    calibrate: bool = typer.Option(
+        True,
+        "--calibrate/--no-calibrate",
+        help="Choose each family's sampling temperature (for --sample) by participant-grouped CV of the held-out "
+        "likelihood, and store it in the model (in-memory training only).",
+    ),
     as_json: bool = typer.Option(False, "--json", help="Print JSON."),
     placements: bool = typer.Option(
         False, "--placements", help="Also learn where objects go (needs a BoxED folder; docs/placements.md)."
@@ -169,6 +175,19 @@ def train_command(
                 family_max_objects=family_max_objects or None,
                 family_options=options,
             )
+        if calibrate and model.families and run.engine == "memory":
+            from packseq.calibration import calibrate_temperatures
+
+            with err_console.status("calibrating the sampling temperatures ..."):
+                groups = getattr(data, "groups", None)
+                pairs = [(o, g) for o, g in zip(data.sequences, groups or range(len(data)), strict=True) if o]
+                model.temperatures = calibrate_temperatures(
+                    [o for o, _ in pairs],
+                    [g for _, g in pairs],
+                    sorted(model.families),
+                    family_options={k: v for k, v in options.items() if k in model.families},
+                )
+            result["temperatures"] = model.temperatures
         if placements:
             from packseq.placement.section import train_placements
 

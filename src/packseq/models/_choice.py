@@ -628,6 +628,31 @@ class ChoiceModel(OrderModel):
             back = [np.array([pick]), *back[:-1]]
         return [types[i] for i in path]
 
+    def step_logits(self, order: Sequence[str], *, history: Sequence[str] = ()) -> list[tuple[np.ndarray, int]]:
+        """The base class's teacher-forced log-probabilities, through the batched step scorer (see :meth:`sample`)."""
+        self._check_fitted()
+        if not order:
+            return []
+        types, tables, copies, back0 = self._prepare(order, history)
+        index = {t: i for i, t in enumerate(types)}
+        total, done = len(order), len(history)
+        most = max(copies)
+        log_copies = self._log_copies(most)
+        score = tables.scorer(np.arange(done, done + total) / (done + total), most == 1, 1)
+        counts = np.array([copies])
+        back = [np.array([b]) for b in back0]
+        out: list[tuple[np.ndarray, int]] = []
+        for t, obj in enumerate(order):
+            pick = index[obj]
+            alive = np.flatnonzero(counts[0])
+            if len(alive) > 1:
+                s = score(t, log_copies[counts], back)[0][alive]
+                s = s - s.max()
+                out.append((s - np.log(np.exp(s).sum()), int(np.searchsorted(alive, pick))))
+            counts[0, pick] -= 1
+            back = [np.array([pick]), *back[:-1]]
+        return out
+
     def _beam_indices(self, width: int, n_types: int) -> tuple[np.ndarray, np.ndarray, list[np.ndarray]]:
         """Beam and type of each flattened (beam, type) cell, and the first cell of each row for ``n`` beams."""
         cache: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, list[np.ndarray]]]

@@ -163,6 +163,22 @@ class OrderModel(ABC):
                 del left[pick]
         return out
 
+    def step_logits(self, order: Sequence[str], *, history: Sequence[str] = ()) -> list[tuple[np.ndarray, int]]:
+        """Teacher-forced: for each step of ``order`` with two or more distinct objects left, the log-probabilities
+        of those objects and the index of the one packed (what a temperature is calibrated on)."""
+        self._check_fitted()
+        out: list[tuple[np.ndarray, int]] = []
+        done = list(history)
+        order = list(order)
+        for i, obj in enumerate(order):
+            remaining = order[i:]
+            if len(set(remaining)) > 1:
+                dist = self.next_distribution(done, remaining)
+                keys = list(dist)
+                out.append((np.log(np.maximum([dist[k] for k in keys], 1e-300)), keys.index(obj)))
+            done.append(obj)
+        return out
+
     @abstractmethod
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready fitted state (numbers and strings only)."""
