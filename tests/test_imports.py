@@ -126,7 +126,7 @@ def test_the_extras_table_matches_pyproject() -> None:
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
     optional = project["optional-dependencies"]
     core = " ".join(project["dependencies"]).lower()
-    dist = {"PIL": "pillow"}
+    dist = {"PIL": "pillow", "sklearn": "scikit-learn"}
     for extra, modules in EXTRAS.items():
         declared = " ".join(optional[extra]).lower()
         for module in modules:

@@ -23,6 +23,7 @@ EXTRAS: dict[str, tuple[str, ...]] = {
     "duckdb": ("duckdb",),
     "spark": ("pyspark",),
     "redis": ("redis",),
+    "turing": ("sklearn",),
 }
 """Extra -> the top-level modules it provides (kept in step with pyproject.toml by tests/test_imports.py)."""
 

@@ -33,7 +33,7 @@ from packseq.cli.main import app
 TIMEOUT_S = 10.0
 # Base command lines whose valid work alone takes seconds (placement cross-validation): a longer budget, so a
 # bad output found only when writing (/dev/full) is told apart from a hang on a loaded machine.
-TIMEOUTS_S = {"evaluate --placements": 40.0}
+TIMEOUTS_S = {"evaluate --placements": 40.0, "evaluate --turing": 40.0, "plot turing": 40.0}
 PARALLEL = max(1, min(2, os.cpu_count() or 1))
 
 NUMBERS = ("nan", "inf", "-inf", "-1", "0", "1e30", str(2**63), str(-(2**63) - 1))
@@ -61,6 +61,8 @@ BASE: dict[str, dict[str, object]] = {
     "serve": {"port": "BUSY_PORT"},
     "evaluate": {"dataset": "ds", "methods": "random", "folds": "2", "progress": False},
     "evaluate --placements": {"dataset": "ds", "folds": "2", "progress": False, "placements": True},
+    "evaluate --turing": {"dataset": "ds", "methods": "position", "folds": "2", "progress": False, "turing": True},
+    "plot turing": {"source": "ds", "output": "out.png", "methods": "position", "folds": "2"},
     "stats compare": {"first": "15/17", "second": "8/16"},
     "stats power": {"p1": "0.88", "p2": "0.5"},
     "study create": {"db": "new.db", "scenes": "ds", "trials": "4", "conditions": "real,random", "model": "model.json"},
@@ -115,6 +117,7 @@ ALLOWED: dict[tuple[str, str, str], str] = {
     ("train --preset", "family_sample", "0"): "0 skips the families (duckdb/spark)",
     ("train --preset", "family_max_objects", "0"): "0 = no object limit for the families",
     ("evaluate --placements", "seed", "0"): "seed 0 is a seed",
+    ("evaluate --turing", "seed", "0"): "seed 0 is a seed",
     ("model diff", "sets", "0"): "no random object sets: the transitions are still compared",
     ("train", "min_direction_ratio", "1e30"): "a huge ratio keeps only one-way transitions",
     ("train", "min_direction_ratio", str(2**63)): "a huge ratio keeps only one-way transitions",

@@ -23,6 +23,7 @@ def run_turing(
     progress: bool,
 ) -> None:
     """Load, split, judge, print (a table, or ``--json``), and write ``--report`` when asked."""
+    from packseq._extras import require
     from packseq.cli import _validate as v
     from packseq.cli._output import console, print_json
     from packseq.cli._output import progress as progress_bar
@@ -31,6 +32,7 @@ def run_turing(
     from packseq.evaluation.turing import evaluate_turing, resolve_turing_methods
     from packseq.report.turing import turing_header, turing_markdown, turing_rows
 
+    require("turing", "sklearn", feature="packseq evaluate --turing")
     if temperature is not None and not 0 < temperature <= 100:
         raise InputError(f"--temperature must be a number in (0, 100], got {temperature:g}")
     names = resolve_turing_methods(methods)

@@ -203,17 +203,23 @@ def order_features(order: Sequence[str], vocabulary: Sequence[str]) -> np.ndarra
     return np.concatenate([position, precedence, first, last])
 
 
-def _judge(kind: str, seed: int) -> Any:
-    try:
-        from sklearn.ensemble import HistGradientBoostingClassifier
-        from sklearn.linear_model import LogisticRegression
-        from sklearn.pipeline import make_pipeline
-        from sklearn.preprocessing import StandardScaler
-    except ImportError:
-        raise InputError("evaluate --turing needs scikit-learn: pip install 'packseq[turing]'") from None
+def _judge(kind: str, seed: int, rows: int = 400) -> Any:
+    from packseq._extras import require
+
+    require("turing", "sklearn", feature="packseq evaluate --turing")
+    from sklearn.ensemble import HistGradientBoostingClassifier
+    from sklearn.linear_model import LogisticRegression
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import StandardScaler
+
     if kind == "boosting":
         return HistGradientBoostingClassifier(
-            max_iter=BOOSTING_ROUNDS, max_leaf_nodes=8, max_bins=32, early_stopping=False, random_state=seed
+            max_iter=BOOSTING_ROUNDS,
+            max_leaf_nodes=8,
+            max_bins=32,
+            min_samples_leaf=max(2, min(20, rows // 20)),  # scikit-learn's 20, smaller for a small dataset
+            early_stopping=False,
+            random_state=seed,
         )
     return make_pipeline(StandardScaler(), LogisticRegression(C=0.1, max_iter=2000))
 
@@ -229,7 +235,7 @@ def _judged(kind: str, x: np.ndarray, y: np.ndarray, fold: np.ndarray, seed: int
         for f in np.unique(fold):
             test = fold == f
             keep = ~np.isnan(data[~test]).all(axis=0)  # a type no training order has says nothing
-            judge = _judge(kind, seed)
+            judge = _judge(kind, seed, int((~test).sum()))
             judge.fit(data[~test][:, keep], y[~test])
             out[test] = judge.predict_proba(data[test][:, keep])[:, 1]
     return out
@@ -399,6 +405,8 @@ def evaluate_turing(
     so the test people never choose it. ``temperature`` in a figure is the mean over the folds.
     """
     started = time.perf_counter()
+    if judges:
+        _judge(judges[0], seed)  # a missing scikit-learn fails here, before any fitting
     if temperature is not None and (not isinstance(temperature, int | float) or not 0 < temperature <= 100):
         raise InputError(f"--temperature must be a number in (0, 100], got {temperature!r}")
     scenes = [s for fold in folds for s in fold.test]

@@ -11,11 +11,11 @@ from packseq.report.evaluation import cell
 __all__ = ["TURING_COLUMNS", "turing_header", "turing_markdown", "turing_rows"]
 
 TURING_COLUMNS = {
-    "auc": "judge AUC (boosting)",
-    "p_value": "p (AUC > 0.5)",
-    "auc_logistic": "judge AUC (logistic)",
-    "kendall_tau": "τ to the person",
-    "profile": "τ profile mean",
+    "auc": "AUC (boosting)",
+    "p_value": "p",
+    "auc_logistic": "AUC (logistic)",
+    "kendall_tau": "τ to person",
+    "profile": "τ profile",
     "temperature": "T",
 }
 """Column of each figure; the people's own τ profile is the reference row."""
@@ -64,8 +64,9 @@ def turing_markdown(result: TuringEvaluation, *, dataset: str = "") -> str:
             "## Turing test: can a judge tell the method's orders from people's?",
             "",
             f"{len(result.scenes)} test scenes{where}, {result.folds} folds grouped by participant session, seed "
-            f"{result.seed}. For each scene the person's order and one order of the same objects by the method "
-            "(fitted on the other folds' people); a classifier on order-only features is cross-validated on the "
+            f"{result.seed}. AUC: the judge's ROC AUC; p: permutation p-value of AUC > 0.5; τ profile: mean τ "
+            "to other sessions' people. For each scene the person's order and one order of the same objects by the "
+            "method (fitted on the other folds' people); a classifier on order-only features is cross-validated on the "
             "same folds. AUC 0.5 = indistinguishable; the interval resamples sessions, the p-value swaps the two "
             "labels of each scene. τ profile: mean τ to *other* sessions' people on shared objects — a human-like "
             "method has the people's profile, a more typical-than-human one a higher one. Definitions: "
