@@ -118,6 +118,7 @@ ALLOWED: dict[tuple[str, str, str], str] = {
     ("train --preset", "family_max_objects", "0"): "0 = no object limit for the families",
     ("evaluate --placements", "seed", "0"): "seed 0 is a seed",
     ("evaluate --turing", "seed", "0"): "seed 0 is a seed",
+    ("evaluate --turing", "min_support", "0"): "0 keeps every transition",
     ("model diff", "sets", "0"): "no random object sets: the transitions are still compared",
     ("train", "min_direction_ratio", "1e30"): "a huge ratio keeps only one-way transitions",
     ("train", "min_direction_ratio", str(2**63)): "a huge ratio keeps only one-way transitions",

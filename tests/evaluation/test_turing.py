@@ -93,3 +93,20 @@ def test_on_boxed_sampling_fools_the_judge_more_than_the_most_probable_order(box
     people = doc["people"]["profile"]["mean"]
     assert fixed["profile"]["mean"] > people  # more typical than any person
     assert abs(drawn["profile"]["mean"] - people) < abs(fixed["profile"]["mean"] - people)
+
+
+def test_the_figure_and_the_report_show_every_method(small, tmp_path) -> None:
+    pytest.importorskip("matplotlib")
+    from packseq.plots.turing import TuringDisplay
+    from packseq.report.turing import turing_markdown
+
+    result = evaluate_turing(grouped_folds(small, 3), ["position", "vmm-sample"], judges=("logistic",))
+    display = TuringDisplay.from_evaluation(result).plot()
+    assert len(display.axes_) == 2
+    labels = [line.get_label() for line in display.ax_.get_lines()]
+    assert any(label.startswith("vmm-sample") for label in labels) and any("position" in x for x in labels)
+    assert display.save(tmp_path / "t.png").stat().st_size > 0
+    text = turing_markdown(result)
+    assert "| vmm-sample |" in text and "| people |" in text
+    with pytest.raises(InputError, match="evaluate --turing"):
+        TuringDisplay.from_json({"methods": {"x": {}}})

@@ -119,3 +119,15 @@ def test_the_cli_samples(model, tmp_path) -> None:
     base = ["plan", *TABLE, "--model", str(path), "--json", "--sample", "--seed", "7"]
     assert main(base) == 0
     assert main([*base, "--temperature", "0.5", "--method", "vmm"]) == 0
+
+
+def test_study_conditions_name_sampled_methods() -> None:
+    from packseq.study.schedule import parse_conditions
+
+    methods = ["beam", "sample", "attributes", "plackett-luce"]
+    found = {c.name: c for c in parse_conditions("attributes-sample,plackett-luce-sample-3,sample,beam-3", methods)}
+    assert found["attributes-sample"].method == "attributes" and found["attributes-sample"].sample
+    assert found["plackett-luce-sample-3"].max_length == 3 and found["plackett-luce-sample-3"].sample
+    assert not found["sample"].sample and found["sample"].method == "sample"  # the chain's own sampler stays
+    assert "sample" not in found["beam-3"].to_dict()  # configs written before issue 13 read alike
+    assert found["attributes-sample"].to_dict()["sample"] is True

@@ -44,8 +44,9 @@ class TuringDisplay(Display):
         """From the JSON of ``packseq evaluate --turing --json``."""
         try:
             methods = doc["methods"]
-            roc = {m: f["roc"] for m, f in methods.items()}
-            auc = {m: float(f["auc"]["mean"]) for m, f in methods.items()}
+            judge = "" if all("roc" in f for f in methods.values()) else "_logistic"  # the boosting judge if run
+            roc = {m: f["roc" + judge] for m, f in methods.items()}
+            auc = {m: float(f["auc" + judge]["mean"]) for m, f in methods.items()}
             profiles = {m: list(f["histogram"]) for m, f in methods.items()}
             people, bins = list(doc["people"]["histogram"]), list(doc["profile_bins"])
         except (KeyError, TypeError, ValueError, AttributeError):
