@@ -25,6 +25,7 @@ EXTRAS: dict[str, tuple[str, ...]] = {
     "spark": ("pyspark",),
     "redis": ("redis",),
     "sim": ("mujoco", "gymnasium", "imageio"),
+    "turing": ("sklearn",),
 }
 """Extra -> the top-level modules it provides (kept in step with pyproject.toml by tests/test_imports.py)."""
 
