@@ -10,12 +10,15 @@
     └── SessionError         an unknown or expired planning session
 
 Each subclass also derives from the built-in exception that existing ``except`` blocks would catch.
+Values from files and requests are quoted in messages with :func:`quote`, which caps their length and depth.
 """
 
 from __future__ import annotations
 
+import reprlib
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 __all__ = [
     "DataError",
@@ -26,7 +29,35 @@ __all__ = [
     "SessionError",
     "StudyError",
     "UnknownObjectError",
+    "quote",
 ]
+
+QUOTE_LIMIT = 80
+"""Most characters of a value that :func:`quote` puts in a message."""
+
+_REPR = reprlib.Repr()
+# Depth 3 and a few items per level: a structure sharing references (a pickle's memo, a JSON file's nesting)
+# costs at most 6**3 visits, however large it is when expanded.
+_REPR.maxlevel = 3
+_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = _REPR.maxfrozenset = _REPR.maxdeque = 6
+_REPR.maxstring = _REPR.maxother = QUOTE_LIMIT
+_REPR.maxlong = 40
+
+
+def quote(value: Any, limit: int = QUOTE_LIMIT) -> str:
+    """``repr(value)`` for an error message, bounded in length, depth and work whatever ``value`` is.
+
+    A hostile file can hold a megabyte-long name, a number of 2**20000 or lists nested through shared
+    references 8**30 items wide; an error message must stay one short line and take no time to build.
+    """
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 128:
+        return f"an integer of {value.bit_length()} bits"  # str() of a huge int is slow, or refused
+    try:
+        text = _REPR.repr(value)
+    except Exception:  # a __repr__ that fails (or recurses) must not turn a refusal into a crash
+        text = f"<{type(value).__name__}>"
+    text = text.replace("\n", "\\n").replace("\r", "\\r")
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 class PackseqError(Exception):
@@ -54,9 +85,9 @@ class UnknownObjectError(PackseqError, KeyError):
     def __init__(self, name: str, suggestions: Sequence[str] = (), *, where: str = "catalogue") -> None:
         self.name = name
         self.suggestions = tuple(suggestions)
-        message = f"unknown object {name!r} (not in the {where})"
+        message = f"unknown object {quote(name)} (not in the {where})"
         if self.suggestions:
-            message += "; did you mean " + ", ".join(repr(s) for s in self.suggestions) + "?"
+            message += "; did you mean " + ", ".join(quote(s) for s in self.suggestions) + "?"
         self.message = message
         super().__init__(message)
 

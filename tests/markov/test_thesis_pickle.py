@@ -178,3 +178,62 @@ def test_a_huge_probability_is_refused_without_overflow(tmp_path):
     tables[2] = [[(5, 2**2000)]]
     with pytest.raises(ModelError, match=r"probability must be a number in \[0, 1\]"):
         import_legacy(_write(tmp_path, tables))
+
+
+def _memo_bomb(depth: int = 30, width: int = 8) -> bytes:
+    """A few hundred bytes whose memo references expand to width**depth lists: one list referenced ``width`` times
+    per level (pickle writes each shared list once, then a memo GET per further reference)."""
+    inner: list = [1.0]
+    for _ in range(depth):
+        inner = [inner] * width
+    tables: list = [[] for _ in STATES]
+    tables[2] = [[(5, 0.5), inner]]  # a malformed entry: quoting it in full would never finish
+    return pickle.dumps(tables, protocol=4)
+
+
+def test_a_memo_bomb_is_refused_quickly_with_a_short_message(tmp_path):
+    data = _memo_bomb()
+    assert len(data) < 50_000
+    path = tmp_path / "bomb.pkl"
+    path.write_bytes(data)
+    with pytest.raises(ModelError, match="nests containers more than 6 deep") as info:
+        import_legacy(path)
+    message = str(info.value)
+    assert "\n" not in message and len(message) < 300
+
+
+def test_a_shallow_but_wide_expansion_is_refused_by_the_object_count(tmp_path):
+    row = [(5, 0.5)] * 2_000  # 2,000 references to one pair per level, 1,000 levels: 6 million objects
+    tables: list = [[] for _ in STATES]
+    tables[2] = [row] * 1_000
+    path = _write(tmp_path, tables)
+    assert path.stat().st_size < 100_000
+    with pytest.raises(ModelError, match="more than 1,000,000 objects"):
+        import_legacy(path)
+
+
+def test_a_malformed_deep_entry_is_quoted_briefly():
+    inner: list = [0.5]
+    for _ in range(25):
+        inner = [inner] * 8
+    tables: list = [[] for _ in STATES]
+    tables[2] = [[inner]]
+    from packseq.markov.thesis_pickle import parse_tables
+
+    with pytest.raises(ModelError, match=r"expected an \(index, probability\) pair") as info:
+        parse_tables(tables, n_states=len(STATES))
+    assert len(str(info.value)) < 200
+
+
+def test_an_oversized_or_special_file_is_refused(tmp_path):
+    from packseq.markov import thesis_pickle
+
+    big = tmp_path / "big.pkl"
+    with big.open("wb") as f:
+        f.truncate(thesis_pickle.MAX_PICKLE_BYTES + 1)
+    with pytest.raises(ModelError, match="more than the"):
+        import_legacy(big)
+    fifo = tmp_path / "fifo.pkl"
+    os.mkfifo(fifo)
+    with pytest.raises(ModelError, match="not a regular file"):
+        import_legacy(fifo)
