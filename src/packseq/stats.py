@@ -10,6 +10,12 @@ prints it without the factor 2, but its reported value (h ≈ 0.86 for 15/17 vs 
 We report the signed value (positive when p1 > p2) and its magnitude. Power uses statsmodels'
 ``NormalIndPower`` with that h, i.e. the normal approximation on the arcsine scale, which is how G*Power and
 Cohen's tables compute it.
+
+Boschloo's test is exact only for small tables: scipy's ``boschloo_exact`` scores every one of the
+(n1+1)·(n2+1) possible tables, which takes seconds at 150 per group and minutes at 1,000. Above
+:data:`BOSCHLOO_EXACT_TABLES` tables, ``boschloo_p`` is Fisher's mid-p instead (``boschloo_method`` says
+which), the approximation Lydersen, Fagerland & Laake (2009, Statistics in Medicine 28:1159–1175) recommend in
+place of the unconditional exact tests; ``bench/boschloo.py`` compares the two where both run.
 """
 
 from __future__ import annotations
@@ -30,15 +36,21 @@ ALTERNATIVES: tuple[str, ...] = ("two-sided", "greater", "less")
 _STATSMODELS_ALTERNATIVE = {"two-sided": "two-sided", "greater": "larger", "less": "smaller"}
 MAX_N_PER_GROUP = 10**12
 """Largest group size the power analysis works with; an effect needing more is refused, not searched for."""
-MAX_EXACT_TRIALS = 500
-"""Largest group ``compare`` accepts: Boschloo's exact test takes time growing with n1·n2 (seconds at 200)."""
+MAX_COMPARE_TRIALS = 1_000_000
+"""Largest group ``compare`` accepts (Fisher's test enumerates up to that many tables: well under a second)."""
+BOSCHLOO_EXACT_TABLES = 101 * 101
+"""Boschloo's test is exact while (n1+1)·(n2+1) is at most this (100 per group for equal groups: a fraction of a
+second, where 150 takes a second or more and 1,000 minutes); beyond it ``boschloo_p`` is Fisher's mid-p."""
 _PROPORTION = re.compile(r"^\s*(\d+)\s*/\s*(\d+)\s*$")
 
 __all__ = [
     "ALTERNATIVES",
+    "BOSCHLOO_EXACT_TABLES",
+    "MAX_COMPARE_TRIALS",
     "Comparison",
     "cohens_h",
     "compare",
+    "fisher_mid_p",
     "magnitude",
     "n_per_group",
     "parse_proportion",
@@ -165,6 +177,7 @@ class Comparison:
     z_p: float
     fisher_p: float
     boschloo_p: float
+    boschloo_method: str
     cohens_h: float
     abs_h: float
     magnitude: str
@@ -190,21 +203,52 @@ def _z_test(k1: int, n1: int, k2: int, n2: int, alternative: str) -> tuple[float
     return float(z), float(p)
 
 
+def fisher_mid_p(k1: int, n1: int, k2: int, n2: int, *, alternative: str = "two-sided") -> float:
+    """Fisher's mid-p: the conditional (hypergeometric) p-value counting the observed table's own probability
+    half. It stands in for Boschloo's test on large tables (see the module docstring), so its two-sided value is,
+    like scipy's Boschloo, twice the smaller one-sided one. A table whose margins allow only itself (no
+    successes or no failures at all) gives 1, as the exact tests do."""
+    import numpy as np
+    from scipy.special import gammaln
+
+    _check_counts(k1, n1, f"{k1}/{n1}")
+    _check_counts(k2, n2, f"{k2}/{n2}")
+    _check_alternative(alternative)
+    successes = k1 + k2
+    low, high = max(0, successes - n2), min(successes, n1)
+    if low == high:
+        return 1.0
+
+    def log_comb(n: int, k: Any) -> Any:
+        return gammaln(n + 1) - gammaln(k + 1) - gammaln(n - k + 1)
+
+    x = np.arange(low, high + 1, dtype=np.float64)
+    log_pmf = log_comb(n1, x) + log_comb(n2, successes - x) - log_comb(n1 + n2, successes)
+    pmf = np.exp(log_pmf - log_pmf.max())
+    pmf /= pmf.sum()  # the gammaln terms carry rounding of about 1e-12; renormalising keeps the sum exactly 1
+    i = k1 - low
+    greater = pmf[i + 1 :].sum() + 0.5 * pmf[i]
+    less = pmf[:i].sum() + 0.5 * pmf[i]
+    value = {"greater": greater, "less": less}.get(alternative, 2 * min(greater, less))
+    return float(min(1.0, max(0.0, value)))
+
+
 def compare(k1: int, n1: int, k2: int, n2: int, *, alternative: str = "two-sided", alpha: float = 0.05) -> Comparison:
     """Compare the proportions k1/n1 and k2/n2 with the z-test, Fisher, Boschloo, Cohen's h and power.
 
     ``alternative`` is about p1 relative to p2: ``"greater"`` tests H1: p1 > p2 (the thesis's Beam-3 versus
-    Beam-N), ``"less"`` H1: p1 < p2, ``"two-sided"`` H1: p1 ≠ p2.
+    Beam-N), ``"less"`` H1: p1 < p2, ``"two-sided"`` H1: p1 ≠ p2. Boschloo's p is exact up to
+    :data:`BOSCHLOO_EXACT_TABLES` tables and Fisher's mid-p beyond (``boschloo_method``).
     """
     from scipy.stats import boschloo_exact, fisher_exact
 
     _check_counts(k1, n1, f"{k1}/{n1}")
     _check_counts(k2, n2, f"{k2}/{n2}")
     for k, n in ((k1, n1), (k2, n2)):
-        if n > MAX_EXACT_TRIALS:
+        if n > MAX_COMPARE_TRIALS:
             raise InputError(
-                f"proportion '{k}/{n}': at most {MAX_EXACT_TRIALS} trials per group (Boschloo's exact test "
-                "takes minutes beyond that); use 'packseq stats power' for planning larger studies"
+                f"proportion '{k}/{n}': at most {MAX_COMPARE_TRIALS:,} trials per group; "
+                "use 'packseq stats power' for planning larger studies"
             )
     _check_alternative(alternative)
     _check_alpha(alpha)
@@ -213,9 +257,14 @@ def compare(k1: int, n1: int, k2: int, n2: int, *, alternative: str = "two-sided
     table = [[k1, k2], [n1 - k1, n2 - k2]]
     z, z_p = _z_test(k1, n1, k2, n2, alternative)
     fisher_p = float(fisher_exact(table, alternative=alternative).pvalue)
-    boschloo_p = float(boschloo_exact(table, alternative=alternative).pvalue)
-    if math.isnan(boschloo_p):  # scipy gives nan only for degenerate tables, where nothing can be rejected
-        boschloo_p = 1.0
+    if (n1 + 1) * (n2 + 1) <= BOSCHLOO_EXACT_TABLES:
+        boschloo_method = "exact"
+        boschloo_p = float(boschloo_exact(table, alternative=alternative).pvalue)
+        if math.isnan(boschloo_p):  # scipy gives nan only for degenerate tables, where nothing can be rejected
+            boschloo_p = 1.0
+    else:
+        boschloo_method = "mid-p"
+        boschloo_p = fisher_mid_p(k1, n1, k2, n2, alternative=alternative)
     h = cohens_h(p1, p2)
     pooled = (k1 + k2) / (n1 + n2)
     expected = (pooled * n1, (1 - pooled) * n1, pooled * n2, (1 - pooled) * n2)
@@ -232,6 +281,7 @@ def compare(k1: int, n1: int, k2: int, n2: int, *, alternative: str = "two-sided
         z_p=z_p,
         fisher_p=min(1.0, fisher_p),
         boschloo_p=min(1.0, boschloo_p),
+        boschloo_method=boschloo_method,
         cohens_h=h,
         abs_h=abs(h),
         magnitude=magnitude(h),

@@ -196,3 +196,69 @@ def test_cli_power_plans_a_study(capsys: pytest.CaptureFixture[str]) -> None:
     assert "22 trials per condition" in capsys.readouterr().out
     assert main(["stats", "power", "1.2", "0.5"]) == 1
     assert "between 0 and 1" in capsys.readouterr().err
+
+
+def hand_mid_p_greater(k1: int, n1: int, k2: int, n2: int) -> float:
+    """P(X > k1) + P(X = k1)/2 for the hypergeometric count of successes in group 1, from binomial coefficients."""
+    successes, total = k1 + k2, n1 + n2
+    denominator = math.comb(total, n1)
+
+    def pmf(x: int) -> float:
+        return math.comb(successes, x) * math.comb(total - successes, n1 - x) / denominator
+
+    return sum(pmf(x) for x in range(k1 + 1, min(n1, successes) + 1)) + pmf(k1) / 2
+
+
+@pytest.mark.parametrize("counts", [(15, 17, 8, 16), (3, 10, 9, 12), (130, 400, 101, 380)])
+def test_mid_p_by_hand(counts: tuple[int, int, int, int]) -> None:
+    k1, n1, k2, n2 = counts
+    greater = hand_mid_p_greater(k1, n1, k2, n2)
+    less = hand_mid_p_greater(k2, n2, k1, n1)  # swapping the groups turns "less" into "greater"
+    assert stats.fisher_mid_p(k1, n1, k2, n2, alternative="greater") == pytest.approx(greater, rel=1e-9)
+    assert stats.fisher_mid_p(k1, n1, k2, n2, alternative="less") == pytest.approx(less, rel=1e-9)
+    assert stats.fisher_mid_p(k1, n1, k2, n2) == pytest.approx(min(1.0, 2 * min(greater, less)), rel=1e-9)
+    assert stats.fisher_mid_p(0, n1, 0, n2) == 1.0  # only one table has these margins
+
+
+@pytest.mark.parametrize(("counts", "alternative"), [((40, 100, 27, 100), "two-sided"), ((36, 90, 24, 100), "greater")])
+def test_mid_p_is_close_to_boschloo_where_both_run(counts: tuple[int, int, int, int], alternative: str) -> None:
+    # Near the significance boundary at the exact limit, where the approximation takes over (bench/boschloo.py
+    # measures many more tables).
+    k1, n1, k2, n2 = counts
+    exact = boschloo_exact([[k1, k2], [n1 - k1, n2 - k2]], alternative=alternative).pvalue
+    assert 0.005 < exact < 0.2
+    assert stats.fisher_mid_p(k1, n1, k2, n2, alternative=alternative) == pytest.approx(exact, abs=0.015)
+
+
+def test_boschloo_is_exact_up_to_the_limit_then_mid_p() -> None:
+    side = math.isqrt(stats.BOSCHLOO_EXACT_TABLES) - 1
+    at_limit = stats.compare(side // 3, side, side // 2, side)
+    assert at_limit.boschloo_method == "exact"
+    table = [[side // 3, side // 2], [side - side // 3, side - side // 2]]
+    assert at_limit.boschloo_p == pytest.approx(boschloo_exact(table).pvalue)
+    beyond = stats.compare(side // 3, side + 1, side // 2, side)
+    assert beyond.boschloo_method == "mid-p"
+    assert beyond.boschloo_p == pytest.approx(stats.fisher_mid_p(side // 3, side + 1, side // 2, side))
+
+
+@pytest.mark.parametrize("n", [1_000, 5_000, stats.MAX_COMPARE_TRIALS])
+def test_large_groups_are_answered(n: int) -> None:
+    result = stats.compare(n // 2, n, n // 2 + n // 50, n)
+    assert result.boschloo_method == "mid-p"
+    # At this size every test of the same hypothesis agrees closely.
+    assert result.boschloo_p == pytest.approx(result.z_p, abs=0.01)
+    assert result.boschloo_p <= result.fisher_p
+
+
+def test_groups_beyond_the_limit_are_refused_in_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(InputError, match="at most 1,000,000 trials per group"):
+        stats.compare(1, stats.MAX_COMPARE_TRIALS + 1, 1, 10)
+    assert main(["stats", "compare", "1/1000000000000", "1/1000000000000"]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: ") and "\n" not in err and "1,000,000" in err
+
+
+def test_a_vanishing_effect_is_refused_in_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["stats", "power", "0.5", "0.5000001"]) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: ") and "\n" not in err and "too small" in err

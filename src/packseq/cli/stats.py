@@ -118,9 +118,12 @@ def render_comparison(result: object) -> object:
     z_note = f"z = {result.z:.3f}" + ("; small sample: use exact tests" if result.small_sample else "")
     table.add_row("two-proportion z-test p", _fmt_p(result.z_p), z_note)
     table.add_row("Fisher's exact p", _fmt_p(result.fisher_p), "")
-    table.add_row(
-        "Boschloo's exact p", _fmt_p(result.boschloo_p), "reject H0" if result.boschloo_p < result.alpha else ""
-    )
+    verdict = "reject H0" if result.boschloo_p < result.alpha else ""
+    if result.boschloo_method == "exact":
+        table.add_row("Boschloo's exact p", _fmt_p(result.boschloo_p), verdict)
+    else:  # too many tables for the exact test: Fisher's mid-p stands in (docs/study.md)
+        note = "Fisher's mid-p: the exact test stops at 100 per group"
+        table.add_row("Boschloo's p (approx.)", _fmt_p(result.boschloo_p), f"{verdict}; {note}" if verdict else note)
     table.add_row("Cohen's h", f"{result.cohens_h:+.3f}", f"|h| = {result.abs_h:.3f}, {result.magnitude}")
     table.add_row("power", f"{result.power:.1%}", f"at n = {result.n1} and {result.n2}")
     n80 = "—" if result.n_for_80_power is None else str(result.n_for_80_power)
