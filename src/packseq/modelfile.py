@@ -6,6 +6,10 @@ is :class:`packseq.model.Model`, trained by :func:`packseq.training.train_model`
 BoxED). Loading validates everything and names the field that is wrong, e.g.
 ``model.json: chain.transitions[12][4]: expected a number in [0.0, 1.0], got 1.5``.
 
+Every number in the families and the placement section must be finite and at most :data:`MAX_PARAMETER` in
+magnitude (an attribute weight of 1e308 would overflow the first matrix product), every integer at most
+2**63 − 1; the error names the field path (``families['attributes'].weights[3]``).
+
 A family kind this packseq does not know (a file written by a newer version, or by a plug-in that is not
 installed) is skipped with a warning and kept verbatim, so saving the model again does not lose it.
 """
@@ -13,6 +17,7 @@ installed) is skipped with a warning and kept verbatim, so saving the model agai
 from __future__ import annotations
 
 import functools
+import math
 import os
 import warnings
 from collections.abc import Mapping
@@ -24,13 +29,15 @@ import orjson
 
 from packseq import __version__
 from packseq.catalogue import START
-from packseq.errors import ModelError
+from packseq.errors import ModelError, quote
 from packseq.markov.chain import MarkovChain
 from packseq.model import Model
 from packseq.models.base import OrderModel
 
 __all__ = [
     "DEFAULT_MODEL_COMMAND",
+    "MAX_PARAMETER",
+    "check_numbers",
     "default_model",
     "default_model_bytes",
     "dumps_model",
@@ -47,6 +54,10 @@ SCHEMA_VERSION = 1
 """Bumped whenever the file layout changes incompatibly; this packseq reads versions up to this one."""
 
 DEFAULT_MODEL = "default_model.json"
+
+MAX_PARAMETER = 1e12
+"""Largest magnitude of a stored float (BoxED's largest, an object volume, is about 2e3; a count is an integer)."""
+_MAX_INT = 2**63 - 1
 
 
 # --- writing -----------------------------------------------------------------------------------------
@@ -103,6 +114,35 @@ def save_model(model: Model, path: str | Path) -> Path:
 # --- reading -----------------------------------------------------------------------------------------
 
 
+def check_numbers(value: Any, where: str) -> None:
+    """Refuse a non-finite or oversized number anywhere in ``value`` (a JSON tree), naming its field path.
+
+    Iterative, so a deeply nested file costs no recursion; the JSON parser has already bounded its depth.
+    """
+    stack: list[tuple[Any, str]] = [(value, where)]
+    while stack:
+        item, path = stack.pop()
+        if isinstance(item, bool) or item is None or isinstance(item, str):
+            continue
+        if isinstance(item, int):
+            if abs(item) > _MAX_INT:
+                raise ModelError(f"{path}: expected an integer of magnitude at most 2**63 - 1, got {quote(item)}")
+        elif isinstance(item, float):
+            if not math.isfinite(item) or abs(item) > MAX_PARAMETER:
+                raise ModelError(
+                    f"{path}: expected a finite number of magnitude at most {MAX_PARAMETER:g}, got {quote(item)}"
+                )
+        elif isinstance(item, Mapping):
+            fields = [(v, f"{path}.{k}" if _is_field(k) else f"{path}[{quote(k)}]") for k, v in item.items()]
+            stack.extend(reversed(fields))  # the first bad field is the one reported
+        elif isinstance(item, list | tuple):
+            stack.extend(reversed([(v, f"{path}[{i}]") for i, v in enumerate(item)]))
+
+
+def _is_field(key: Any) -> bool:
+    return isinstance(key, str) and key.isidentifier() and len(key) <= 64
+
+
 def model_from_dict(doc: Any, *, origin: str = "model", strict_families: bool = True) -> Model:
     """Validate and build a model from its JSON document; errors start with ``origin`` and the field path.
 
@@ -121,10 +161,11 @@ def _model_from_dict(doc: Any, models: Any, strict_families: bool = True, origin
     if not isinstance(doc, Mapping):
         raise ModelError(f"expected a JSON object, got {type(doc).__name__}")
     if doc.get("format") != FORMAT:
-        raise ModelError(f"format: expected {FORMAT!r}, got {doc.get('format')!r} (is this a packseq model file?)")
+        shown = quote(doc.get("format"))
+        raise ModelError(f"format: expected {quote(FORMAT)}, got {shown} (is this a packseq model file?)")
     version = doc.get("schema_version")
     if isinstance(version, bool) or not isinstance(version, int) or version < 1:
-        raise ModelError(f"schema_version: expected a positive integer, got {version!r}")
+        raise ModelError(f"schema_version: expected a positive integer, got {quote(version)}")
     if version > SCHEMA_VERSION:
         raise ModelError(
             f"schema_version: the file has schema {version}, written by packseq {doc.get('packseq_version', '?')}; "
@@ -138,10 +179,10 @@ def _model_from_dict(doc: Any, models: Any, strict_families: bool = True, origin
         raise ModelError("vocabulary: expected a list of object names")
     if len(set(vocabulary)) != len(vocabulary):
         dup = next(v for i, v in enumerate(vocabulary) if v in vocabulary[:i])
-        raise ModelError(f"vocabulary: {dup!r} is listed twice")
+        raise ModelError(f"vocabulary: {quote(dup)} is listed twice")
     names = doc.get("names", "vocabulary")
     if names not in ("catalogue", "vocabulary"):
-        raise ModelError(f"names: expected 'catalogue' or 'vocabulary', got {names!r}")
+        raise ModelError(f"names: expected 'catalogue' or 'vocabulary', got {quote(names)}")
     for key in ("options", "provenance", "families"):
         if not isinstance(doc.get(key, {}), Mapping):
             raise ModelError(f"{key}: expected an object, got {type(doc[key]).__name__}")
@@ -149,40 +190,42 @@ def _model_from_dict(doc: Any, models: Any, strict_families: bool = True, origin
     known = set(vocabulary)
     for i, state in enumerate(chain.states[1:], start=1):
         if state not in known:
-            raise ModelError(f"chain.states[{i}]: {state!r} is not in the vocabulary")
+            raise ModelError(f"chain.states[{i}]: {quote(state)} is not in the vocabulary")
     if START in known:
-        raise ModelError(f"vocabulary: {START!r} is a state, not an object")
+        raise ModelError(f"vocabulary: {quote(START)} is a state, not an object")
     families: dict[str, OrderModel] = {}
     unknown: dict[str, Any] = {}
     registered = set(models.available())
     for kind, data in (doc.get("families") or {}).items():
         if kind not in registered:
             warnings.warn(
-                f"model family {kind!r} is not known to packseq {__version__} (known: "
+                f"model family {quote(kind)} is not known to packseq {__version__} (known: "
                 f"{', '.join(sorted(registered)) or 'none'}); it is kept in the file but cannot be used",
                 stacklevel=3,
             )
             unknown[kind] = data
             continue
         if not isinstance(data, Mapping):
-            raise ModelError(f"families[{kind!r}]: expected an object, got {type(data).__name__}")
+            raise ModelError(f"families[{quote(kind)}]: expected an object, got {type(data).__name__}")
         try:
+            check_numbers(data, f"families[{quote(kind)}]")
             try:
                 families[kind] = models.get(kind).from_dict(dict(data))
             except ModelError as exc:
-                raise ModelError(f"families[{kind!r}]: {exc}") from None
+                raise ModelError(f"families[{quote(kind)}]: {exc}") from None
             except (KeyError, TypeError, ValueError, IndexError) as exc:
-                raise ModelError(f"families[{kind!r}]: invalid ({type(exc).__name__}: {exc})") from None
+                raise ModelError(f"families[{quote(kind)}]: invalid ({type(exc).__name__}: {exc})") from None
         except ModelError as exc:
             if strict_families:
                 raise
-            warnings.warn(f"{origin}: {exc}; family {kind!r} skipped", stacklevel=3)
+            warnings.warn(f"{origin}: {exc}; family {quote(kind)} skipped", stacklevel=3)
             unknown[kind] = data
     placement = None
     if doc.get("placement") is not None:
         from packseq.placement.section import section_from_dict
 
         try:
+            check_numbers(doc["placement"], "placement")
             placement = section_from_dict(doc["placement"])
         except ModelError as exc:
             if strict_families:

@@ -171,6 +171,9 @@ def serve(
         if sessions is not None:
             _check_sessions(settings)
         loaded = load_model(model)  # fail here, once, on a bad model file, not in every worker
+        from packseq.planning.probe import probe_model
+
+        probe_model(loaded, max_objects=max_objects, origin=str(model) if model else "the default model")
         check_can_listen(host, port)  # before the banner, so a busy port is one error line, not a banner and a log
         files = raise_open_file_limit()
         _announce(settings, loaded, files)
