@@ -273,11 +273,17 @@ def check_command(
     """
     from packseq.cli._output import console, print_json
     from packseq.data import Dataset
+    from packseq.data.payloads import unreadable_payloads
 
     if trajectories:
         ds = _open_with_trajectories(dataset, True, show_progress=not as_json, strict=True)
     else:
         ds = Dataset.open(dataset, skip_invalid=True)
+    # the headset trajectory and the top-down image are read lazily elsewhere: read them here, every one
+    unreadable = unreadable_payloads(ds, headset=trajectories)
+    if unreadable:
+        names = {u.scene for u in unreadable}
+        ds = Dataset(ds.root, [s for s in ds if s.name not in names], [*ds.skipped, *unreadable])
     result = {
         "scenes": len(ds),
         "skipped": [{"scene": s.scene, "reason": s.reason} for s in ds.skipped],

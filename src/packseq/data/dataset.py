@@ -77,7 +77,11 @@ class Dataset:
         for entry in sorted(os.scandir(root), key=_entry_order):
             key = layout.parse_scene_name(entry.name)
             if key is None:
-                what = "folder" if entry.is_dir() else "file"
+                try:
+                    what = "folder" if entry.is_dir() else "file"
+                except OSError as exc:  # a symlink loop: listed like any other stray entry
+                    skipped.append(SkippedScene(entry.name, f"cannot be followed ({exc.strerror}); not a scene"))
+                    continue
                 skipped.append(SkippedScene(entry.name, f"{what} name does not match p<P>_s<S>; not a scene"))
                 continue
             try:

@@ -281,11 +281,18 @@ def _read_image(path: Path) -> Any:
     from packseq._extras import require
 
     require("plots", "PIL", feature="reading the top-down images")
+    import io
+
     from PIL import Image, UnidentifiedImageError
 
+    data = read_bytes(path)  # a regular file of bounded size: a FIFO or /dev/zero must not hang or fill memory
     try:
-        with Image.open(path) as img:
+        with Image.open(io.BytesIO(data)) as img:
             img.load()
             return img.copy()
-    except (OSError, UnidentifiedImageError) as exc:
+    except UnidentifiedImageError:
+        raise DataError(
+            "cannot read image (not an image format Pillow knows, or its header is corrupt)", path=path
+        ) from None
+    except (OSError, SyntaxError, ValueError, Image.DecompressionBombError) as exc:
         raise DataError(f"cannot read image ({exc})", path=path) from None
