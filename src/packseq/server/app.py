@@ -74,6 +74,9 @@ def create_app(model: Any = None, *, settings: Settings | None = None) -> FastAP
     _mount(app, health.router, [])
     if settings.study_db is not None:
         _mount_study(app, settings, guarded)
+    from packseq.server import openapi
+
+    openapi.install(app, token=settings.token is not None)  # every error status with the real error body
     return app
 
 

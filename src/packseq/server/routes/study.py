@@ -21,35 +21,35 @@ from __future__ import annotations
 
 import json
 from importlib import resources
-from pathlib import Path
+from pathlib import Path as FilePath
 from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter, Depends, Query, Request
+from fastapi import APIRouter, Depends, Path, Query, Request
 from fastapi.responses import HTMLResponse
-from pydantic import AliasChoices, BaseModel, ConfigDict, Field
 
+from packseq.server.study_schemas import (
+    INT64_MAX,
+    AnswerRequest,
+    AnswerResponse,
+    HandOutPublic,
+    ReleaseResponse,
+    StudiesPublic,
+    StudyReport,
+    StudyStatus,
+    responses,
+)
 from packseq.server.work import WorkPool
 from packseq.stats import ALTERNATIVES
 from packseq.study.errors import NotJSONError
 from packseq.study.report import build_report
 from packseq.study.store import StudyStore
 
-__all__ = ["AnswerRequest", "create_page_router", "create_router"]
+__all__ = ["AnswerRequest", "create_page_router", "create_router"]  # AnswerRequest: from study_schemas
 
 Participant = Annotated[str | None, Query(max_length=128, description="Who is judging; resumes their trial.")]
+TrialId = Annotated[int, Path(ge=1, le=INT64_MAX, description="The `trial_id` handed out by `next`.")]
 
-
-class AnswerRequest(BaseModel):
-    """The body of ``POST /v1/trials/{id}/answer``."""
-
-    model_config = ConfigDict(extra="forbid")
-
-    judgement: Literal["human", "computer"] = Field(
-        validation_alias=AliasChoices("judgement", "answer"),
-        description="Was the order made by a human or by a computer?",
-    )
-    participant: str | None = Field(None, max_length=128)
-    amend: bool = Field(False, description="Replace an earlier answer (kept in the audit table).")
+_DB = (400, 409)  # every route reads the database: unreadable (400) or busy (409)
 
 
 def _require_json(request: Request) -> None:
@@ -73,7 +73,7 @@ def _work_pool(request: Request) -> WorkPool:
     return service.work if service is not None else _POOL
 
 
-def create_router(db_path: str | Path, *, include_page: bool = True) -> APIRouter:
+def create_router(db_path: str | FilePath, *, include_page: bool = True) -> APIRouter:
     """Routes for the study in ``db_path`` (opened now, so a bad path fails at start-up, not per request).
 
     ``include_page=False`` leaves out ``GET /study`` so a server with a token can mount
@@ -82,27 +82,27 @@ def create_router(db_path: str | Path, *, include_page: bool = True) -> APIRoute
     store = StudyStore(db_path)
     router = APIRouter(tags=["study"])
 
-    @router.get("/v1/studies")
+    @router.get("/v1/studies", response_model=StudiesPublic, responses=responses(*_DB))
     def list_studies() -> dict[str, Any]:
         """The study this server holds."""
         status = store.status()
         summary = {"id": store.info.id, "created_at": store.info.created_at, "trials": status["trials"]}
         return {"data": [summary], "count": 1}
 
-    @router.get("/v1/studies/{study_id}/next")
+    @router.get("/v1/studies/{study_id}/next", response_model=HandOutPublic, responses=responses(*_DB, 404, 422))
     def next_trial(study_id: str, participant: Participant = None) -> dict[str, Any]:
         """Hand out the participant's current trial, or the next free one."""
         store.check_study(study_id)
         return store.next_trial(_participant(participant)).to_dict()
 
-    @router.get("/v1/studies/{study_id}/status")
+    @router.get("/v1/studies/{study_id}/status", response_model=StudyStatus, responses=responses(*_DB, 404))
     def study_status(study_id: str) -> dict[str, Any]:
         """Overall progress, without per-condition numbers."""
         store.check_study(study_id)
         status = store.status()
         return {k: v for k, v in status.items() if k not in ("conditions", "path")}
 
-    @router.get("/v1/studies/{study_id}/report")
+    @router.get("/v1/studies/{study_id}/report", response_model=StudyReport, responses=responses(*_DB, 404, 422))
     async def study_report(
         request: Request,
         study_id: str,
@@ -120,14 +120,21 @@ def create_router(db_path: str | Path, *, include_page: bool = True) -> APIRoute
         # a long computation: in a thread, stopped when the client leaves (packseq.server.work)
         return await _work_pool(request).run(report, receive=request.receive, interruptible=True)
 
-    @router.post("/v1/trials/{trial_id}/answer", dependencies=[Depends(_require_json)])
-    def answer_trial(trial_id: int, body: AnswerRequest) -> dict[str, Any]:
+    @router.post(
+        "/v1/trials/{trial_id}/answer",
+        dependencies=[Depends(_require_json)],
+        response_model=AnswerResponse,
+        responses=responses(*_DB, 404, 413, 415, 422),
+    )
+    def answer_trial(trial_id: TrialId, body: AnswerRequest) -> dict[str, Any]:
         """Record a judgement; the response means it is committed."""
         answer = store.answer(trial_id, body.judgement, participant=_participant(body.participant), amend=body.amend)
         return answer.to_dict()
 
-    @router.post("/v1/trials/{trial_id}/release")
-    def release_trial(trial_id: int) -> dict[str, Any]:
+    @router.post(
+        "/v1/trials/{trial_id}/release", response_model=ReleaseResponse, responses=responses(*_DB, 404, 413, 422)
+    )
+    def release_trial(trial_id: TrialId) -> dict[str, Any]:
         """Give an unanswered trial back to the pool."""
         previous = store.release(trial_id)
         return {"trial_id": trial_id, "released": True, "previous": previous}
@@ -137,7 +144,7 @@ def create_router(db_path: str | Path, *, include_page: bool = True) -> APIRoute
     return router
 
 
-def create_page_router(db_path: str | Path, *, store: StudyStore | None = None) -> APIRouter:
+def create_page_router(db_path: str | FilePath, *, store: StudyStore | None = None) -> APIRouter:
     """Only ``GET /study``: the experimenter's page, with the study id filled in."""
     store = store or StudyStore(db_path)
     template = resources.files("packseq.study").joinpath("page.html").read_text(encoding="utf-8")
