@@ -3,18 +3,19 @@
 Positive and negative examples for every operation, a bounded number of each, against an app with and one
 without a token, both serving a study (``--study``), so the study routes are generated too. Every default
 check runs, among them ``status_code_conformance`` (each status answered is declared) and
-``response_schema_conformance`` (each body, errors included, validates against its declared schema). ``positive_data_acceptance`` is left out on purpose: object names are resolved against the
-catalogue at run time, so a random string that the schema allows is rightly refused with 422.
+``response_schema_conformance`` (each body, errors included, validates against its declared schema).
+``positive_data_acceptance`` is left out on purpose: object names are resolved against the catalogue at
+run time, so a random string that the schema allows is rightly refused with 422.
 """
 
 from __future__ import annotations
 
+import tempfile
+from pathlib import Path
+
 import schemathesis
 from hypothesis import HealthCheck, settings
 from schemathesis.checks import positive_data_acceptance
-
-import tempfile
-from pathlib import Path
 
 from packseq.server import Settings, create_app
 from tests.fixtures.study_support import make_dataset, make_model, make_study

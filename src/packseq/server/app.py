@@ -61,6 +61,9 @@ def create_app(model: Any = None, *, settings: Settings | None = None) -> FastAP
     app.state.service = service
     app.state.settings = settings
     middleware.install(app)
+    from packseq.server.encoding import Utf8BodyMiddleware
+
+    app.add_middleware(Utf8BodyMiddleware)  # inside the body guard: it reads at most four bytes ahead
     app.add_middleware(
         middleware.BodyGuardMiddleware,
         max_bytes=settings.max_body_bytes,

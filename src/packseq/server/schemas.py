@@ -107,9 +107,15 @@ class PredictResponse(BaseModel):
 class PlanResponse(BaseModel):
     """A full order: predict, pack the chunk, predict again, until nothing is left."""
 
-    plan: list[str] = Field(description="Every reachable object, in packing order.")
+    plan: list[str] = Field(
+        description="Every object asked for, in packing order: the ones the chain reaches first, then the "
+        "`unreachable` ones in the order given."
+    )
     chunks: list[list[str]] = Field(description="The predictions the plan is made of.")
-    unreachable: list[str] = Field(description="Objects the model cannot place (left for the caller).")
+    unreachable: list[str] = Field(
+        description="Objects no path of the chain reaches from `<start>` (chain methods only): they are in "
+        "`plan` too, after every reachable object, never dropped."
+    )
     elapsed_ms: float
 
 
