@@ -56,8 +56,8 @@ def test_loopback_or_token_does_not_warn(capsys, settings) -> None:
     err = capsys.readouterr().err
     assert "warning" not in err
     assert "packseq serving on http://" in err
-    # /docs loads Swagger UI from a CDN, so the banner points to the schema that works offline as well
-    assert "/openapi.json" in err and "internet" in err
+    # /docs serves Swagger UI's files itself (packseq.server.docs), so the banner can say it works offline
+    assert "/openapi.json" in err and "/docs (served locally" in err
 
 
 def test_busy_port_is_one_error_line_before_the_banner(capsys) -> None:

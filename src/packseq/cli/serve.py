@@ -297,7 +297,7 @@ def _announce(settings: object, model: object = None, files: int = -1) -> None:
         sessions = f"sessions in {shown_url(settings.sessions_url)}"
     err_console.print(
         f"packseq serving on http://{shown}:{settings.port} ({settings.workers} worker(s), {auth}, {sessions}); "
-        "schema at /openapi.json, docs at /docs (the docs page needs internet access for its scripts)",
+        "schema at /openapi.json, docs at /docs (served locally: no internet needed)",
         highlight=False,
         soft_wrap=True,
     )

@@ -57,6 +57,8 @@ def create_app(model: Any = None, *, settings: Settings | None = None) -> FastAP
         version=__version__,
         description=DESCRIPTION,
         lifespan=lifespan,
+        docs_url=None,  # served from local files by packseq.server.docs: /docs works without internet
+        redoc_url=None,
     )
     app.state.service = service
     app.state.settings = settings
@@ -80,6 +82,9 @@ def create_app(model: Any = None, *, settings: Settings | None = None) -> FastAP
     from packseq.server import openapi
 
     openapi.install(app, token=settings.token is not None)  # every error status with the real error body
+    from packseq.server import docs
+
+    docs.install(app)
     return app
 
 
