@@ -13,14 +13,17 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from packseq.errors import InputError
+from packseq.errors import InputError, quote
 from packseq.markov.decoding import DEFAULT_BEAM_WIDTH
 from packseq.planning.options import PlanOptions
 from packseq.study.errors import StudyConfigError, StudyExistsError
 from packseq.study.schedule import Condition, make_schedule, parse_conditions
 from packseq.study.store import DEFAULT_LEASE_MINUTES, NewTrial, StudyStore
 
-__all__ = ["MIN_OBJECTS", "create_study", "default_study_id", "trial_seed"]
+__all__ = ["MAX_TRIALS_PER_CONDITION", "MIN_OBJECTS", "create_study", "default_study_id", "trial_seed"]
+
+MAX_TRIALS_PER_CONDITION = 100_000
+"""Most trials per condition a study may schedule (every order is planned and stored at creation)."""
 
 MIN_OBJECTS = 2
 """A scene needs at least this many packed objects: with one there is no order to judge."""
@@ -69,8 +72,10 @@ def create_study(
     study_id = study_id or default_study_id(db)
     if not _STUDY_ID.match(study_id):
         raise StudyConfigError(f"study id {study_id!r} must be 1-64 letters, digits, '_', '.' or '-'")
-    if trials_per_condition < 1:
-        raise StudyConfigError(f"trials per condition must be at least 1, got {trials_per_condition}")
+    if not 1 <= trials_per_condition <= MAX_TRIALS_PER_CONDITION:
+        raise StudyConfigError(
+            f"trials per condition must be from 1 to {MAX_TRIALS_PER_CONDITION:,}, got {quote(trials_per_condition)}"
+        )
     try:
         PlanOptions(beam_width=beam_width)
     except InputError as exc:
