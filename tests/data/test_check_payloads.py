@@ -56,7 +56,7 @@ def test_a_corrupt_top_down_image_is_reported(root: Path, capsys: pytest.Capture
     else:
         data[1:4] = b"XXX"
     path.write_bytes(bytes(data))
-    with pytest.raises(DataError, match="top-down.png"):
+    with pytest.raises(DataError, match=r"top-down\.png"):
         check_png(path)  # what the check does without Pillow
     for extra in ([], ["--no-trajectories"]):
         code, report = _check(root, capsys, *extra)

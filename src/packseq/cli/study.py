@@ -288,7 +288,8 @@ def report_command(
 
 
 _COMPARISON_LEGEND = (
-    "Boschloo p: Boschloo's exact test (the thesis's; Fisher's mid-p beyond 100 trials per condition); Holm p: Boschloo p Holm-adjusted over the pairs shown; "
+    "Boschloo p: Boschloo's exact test (the thesis's; Fisher's mid-p beyond 100 trials per condition); "
+    "Holm p: Boschloo p Holm-adjusted over the pairs shown; "
     "h: Cohen's h; post-hoc power: at the observed h and sizes (observed power: it restates the p-value, it is "
     "no evidence of absence; plan trials with the a-priori `packseq stats power`); n for 80%: per condition, "
     "for 80% power at the observed h"
