@@ -57,10 +57,15 @@ def create_app(model: Any = None, *, settings: Settings | None = None) -> FastAP
         version=__version__,
         description=DESCRIPTION,
         lifespan=lifespan,
+        docs_url=None,  # served from local files by packseq.server.docs: /docs works without internet
+        redoc_url=None,
     )
     app.state.service = service
     app.state.settings = settings
     middleware.install(app)
+    from packseq.server.encoding import Utf8BodyMiddleware
+
+    app.add_middleware(Utf8BodyMiddleware)  # inside the body guard: it reads at most four bytes ahead
     app.add_middleware(
         middleware.BodyGuardMiddleware,
         max_bytes=settings.max_body_bytes,
@@ -74,6 +79,12 @@ def create_app(model: Any = None, *, settings: Settings | None = None) -> FastAP
     _mount(app, health.router, [])
     if settings.study_db is not None:
         _mount_study(app, settings, guarded)
+    from packseq.server import openapi
+
+    openapi.install(app, token=settings.token is not None)  # every error status with the real error body
+    from packseq.server import docs
+
+    docs.install(app)
     return app
 
 
