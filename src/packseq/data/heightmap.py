@@ -25,7 +25,11 @@ __all__ = [
     "footprint_mask",
     "max_penetration",
     "obb_penetration",
+    "penetrations",
     "place",
+    "footprint_axes",
+    "resting_bottom",
+    "resting_bottoms",
     "scene_steps",
 ]
 
@@ -38,6 +42,12 @@ CENTRES_X = -BOX_WIDTH_M / 2 + CELL_X * (np.arange(NX) + 0.5)
 CENTRES_Z = -BOX_LENGTH_M / 2 + CELL_Z * (np.arange(NZ) + 0.5)
 _GX, _GZ = np.meshgrid(CENTRES_X, CENTRES_Z, indexing="ij")
 GROW = 0.5 * float(np.hypot(CELL_X, CELL_Z))
+OVERLAP_M = 0.005
+"""Overlap allowed between a new object's bounding box and a placed one's (the feasibility rule of issue 14)."""
+SINK_M = 0.004
+"""How far :func:`resting_bottom` lets a new box sink into the top of one under it (under :data:`OVERLAP_M`)."""
+CORE_SHRINK = 0.5 * float(np.hypot(CELL_X, CELL_Z)) - OVERLAP_M
+"""Footprints shrink by this before they mark the core map: cells a box covers by more than the allowed overlap."""
 _SIGNS = np.array([[i, j, k] for i in (-0.5, 0.5) for j in (-0.5, 0.5) for k in (-0.5, 0.5)])
 
 
@@ -122,16 +132,32 @@ class BoxState:
 
     placed: list[PlacedObject] = field(default_factory=list)
     heights: np.ndarray = field(default_factory=lambda: np.zeros((NX, NZ)))
+    core: np.ndarray = field(default_factory=lambda: np.zeros((NX, NZ)))
+    """Like ``heights`` with footprints shrunk (:data:`CORE_SHRINK`) instead of grown: a close, optimistic
+    estimate of where a box would rest, which :func:`resting_bottom` then makes exact."""
 
     def add(self, obj: PlacedObject) -> None:
-        """Put an object in the box and raise the height map under it."""
+        """Put an object in the box and raise the height maps under it."""
         self.placed.append(obj)
         mask = footprint_mask(obj)
         if mask.any():
             self.heights[mask] = np.maximum(self.heights[mask], obj.top)
+        core = footprint_mask(obj, grow=-CORE_SHRINK)
+        if core.any():
+            self.core[core] = np.maximum(self.core[core], obj.top)
+
+        self.__dict__.pop("_axes", None)
 
     def copy(self) -> BoxState:
-        return BoxState(list(self.placed), self.heights.copy())
+        return BoxState(list(self.placed), self.heights.copy(), self.core.copy())
+
+    @property
+    def axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:func:`footprint_axes` of the placed boxes, kept until the next :meth:`add`."""
+        found = self.__dict__.get("_axes")
+        if found is None or len(found[3]) != len(self.placed):
+            found = self.__dict__["_axes"] = footprint_axes(self.placed)
+        return found
 
     @property
     def fill_height(self) -> float:
@@ -168,6 +194,11 @@ def max_penetration(a: PlacedObject, others: Sequence[PlacedObject]) -> float:
     """``max(obb_penetration(a, b) for b in others)`` in one vectorised pass (0 when ``others`` is empty)."""
     if not others:
         return 0.0
+    return float(penetrations(a, others).max())
+
+
+def penetrations(a: PlacedObject, others: Sequence[PlacedObject]) -> np.ndarray:
+    """``obb_penetration(a, b)`` for every ``b`` of ``others`` (non-empty), vectorised."""
     rb = np.stack([b.rotation for b in others])  # (n, 3, 3), columns are b's axes
     hb = np.stack([b.half for b in others])  # (n, 3)
     d = np.stack([b.centre for b in others]) - a.centre  # (n, 3)
@@ -182,8 +213,62 @@ def max_penetration(a: PlacedObject, others: Sequence[PlacedObject]) -> float:
     proj_b = (np.abs(np.einsum("nkj,nji->nki", u, rb)) * hb[:, None, :]).sum(axis=2)
     overlap = proj_a + proj_b - np.abs(np.einsum("nkj,nj->nk", u, d))
     overlap = np.where(valid, overlap, np.inf)
-    depth = overlap.min(axis=1)
-    return float(np.clip(depth, 0.0, None).max())
+    depth: np.ndarray = np.clip(overlap.min(axis=1), 0.0, None)
+    return depth
+
+
+def resting_bottom(placed: Sequence[PlacedObject], cx: float, cz: float, fx: float, fz: float) -> float:
+    """The lowest bottom (m) of an axis-aligned box with footprint ``fx x fz`` centred at ``(cx, cz)`` that
+    overlaps no placed box by more than :data:`OVERLAP_M` (one window of :func:`resting_bottoms`)."""
+    return float(resting_bottoms(footprint_axes(placed), np.array([[cx, cz]]), fx, fz)[0])
+
+
+def footprint_axes(placed: Sequence[PlacedObject]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """What :func:`resting_bottoms` needs of the placed boxes: per box, the five horizontal separating axes
+    (box x, box z and the horizontal normal of each of its three axes), its half extent along each, its centre
+    (x, z) and its top. ``BoxState.axes`` caches it per state."""
+    n = len(placed)
+    axes = np.zeros((n, 5, 2))
+    axes[:, 0] = [1.0, 0.0]
+    axes[:, 1] = [0.0, 1.0]
+    if n == 0:
+        return axes, np.zeros((n, 5)), np.zeros((n, 2)), np.zeros(n)
+    rot = np.stack([p.rotation for p in placed])  # (n, 3, 3); column k is axis k in the box frame
+    half = np.stack([p.half for p in placed])
+    flat = rot[:, [0, 2], :]  # (n, 2, 3): the horizontal part of each axis
+    normal = np.stack([-flat[:, 1, :], flat[:, 0, :]], axis=1)  # perpendicular in the floor plane
+    length = np.linalg.norm(normal, axis=1)  # (n, 3)
+    ok = length > 1e-9
+    axes[:, 2:] = np.where(ok[:, :, None], (normal / np.where(ok, length, 1.0)[:, None, :]).transpose(0, 2, 1), 0)
+    # half extent of each box along each axis: sum_k |u . a_k| h_k over the horizontal parts of its axes
+    radius = np.abs(np.einsum("nad,ndk->nak", axes, flat)) @ half[:, :, None]
+    radius = radius[..., 0]
+    radius[:, 2:][~ok] = np.inf  # no such axis: never separates
+    centres = np.stack([p.centre[[0, 2]] for p in placed])
+    tops = np.array([p.top for p in placed])
+    return axes, radius, centres, tops
+
+
+def resting_bottoms(
+    axes: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], centres: np.ndarray, fx: float, fz: float
+) -> np.ndarray:
+    """The lowest feasible bottom (m) for axis-aligned footprints ``fx x fz`` at each of ``centres`` ``(m, 2)``.
+
+    Exact on the bounding boxes: a placed box blocks a footprint when their footprints overlap by more than
+    :data:`OVERLAP_M` on every horizontal separating axis (the overlap of a box with an infinitely tall one);
+    the new box then rests on the floor or :data:`SINK_M` into the top of the highest blocking box. A box that
+    does not block cannot overlap the new one by more than the allowance at any height.
+    """
+    u, radius, c, tops = axes
+    if len(tops) == 0:
+        return np.zeros(len(centres))
+    own = np.abs(u[..., 0]) * (fx / 2) + np.abs(u[..., 1]) * (fz / 2)  # (n, 5)
+    d = c[None, :, :] - centres[:, None, :]  # (m, n, 2)
+    overlap = own + radius - np.abs(np.einsum("mnd,nad->mna", d, u))  # (m, n, 5)
+    blocking = overlap.min(axis=2) > OVERLAP_M  # (m, n)
+    bottom = np.where(blocking, tops[None, :] - SINK_M, 0.0).max(axis=1)
+    out: np.ndarray = np.maximum(bottom, 0.0)
+    return out
 
 
 @dataclass(frozen=True, slots=True)

@@ -10,16 +10,18 @@ from typing import Any, Self
 
 import numpy as np
 
-from packseq.data.faces import ObjectGeometry, fit_geometries, geometry, quaternion, raw_face, yaw_of
-from packseq.data.heightmap import BoxState, Step, dataset_steps, place
+from packseq.data.faces import ObjectGeometry, fit_geometries, footprint, geometry, quaternion, raw_face, yaw_of
+from packseq.data.heightmap import BoxState, Step, dataset_steps, place, resting_bottoms
 from packseq.errors import NotFittedError
-from packseq.placement.candidates import Candidates, candidates, origin_of
+from packseq.placement.candidates import TOP_LIMIT_M, Candidates, candidates, origin_of
 
 __all__ = ["PlacementMethod", "Suggestion", "yaw_bin"]
 
 
 YAWS = (0.0, math.pi / 2)
 """Yaws searched, relative to the box walls: people set most objects square to the walls."""
+PICK_TRIES = 24
+"""Preferred windows checked exactly before :meth:`PlacementMethod.search` takes over."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -59,6 +61,10 @@ class PlacementMethod:
     """Base class: ``fit(scenes) -> self`` learns the geometry and per-type face, yaw and position statistics."""
 
     name = "base"
+    surface = "heights"
+    """Which map of the box state the candidates rest on: ``heights`` (conservative: footprints grown, every
+    window feasible as it stands) or ``core`` (footprints shrunk: close to the exact resting height, which
+    :meth:`pick` then computes for the windows it considers)."""
 
     def __init__(self, *, face_alpha: float = 1.0) -> None:
         self.face_alpha = face_alpha
@@ -116,10 +122,13 @@ class PlacementMethod:
         p = self.yaw_prior_.get(f"{key}|{face}", [0.5, 0.5])
         return [YAWS[0], YAWS[1]] if p[0] >= p[1] else [YAWS[1], YAWS[0]]
 
-    def suggestion(self, key: str, state: BoxState, cands: Candidates, i: int, j: int, feasible: bool) -> Suggestion:
+    def suggestion(
+        self, key: str, state: BoxState, cands: Candidates, i: int, j: int, feasible: bool, bottom: float | None = None
+    ) -> Suggestion:
         g = self.geometry_of(key)
-        centre = np.array([cands.cx[i], cands.surface[i, j] + cands.height / 2, cands.cz[j]])
-        top = float(cands.surface[i, j] + cands.height)
+        bottom = float(cands.surface[i, j]) if bottom is None else bottom
+        centre = np.array([cands.cx[i], bottom + cands.height / 2, cands.cz[j]])
+        top = bottom + cands.height
         position = origin_of(g, cands.rotation, centre)
         return Suggestion(
             key,
@@ -137,7 +146,60 @@ class PlacementMethod:
         self, key: str, face: str, yaw: float, state: BoxState, memo: dict | None = None
     ) -> Candidates | None:
         g = self.geometry_of(key)
-        return candidates(g, g.canonical_raw(face), yaw, state.heights, memo)
+        return candidates(g, g.canonical_raw(face), yaw, getattr(state, self.surface), memo)
+
+    def rests(self, key: str, state: BoxState, c: Candidates, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+        """The exact lowest bottoms of windows ``(i, j)`` under the feasibility rule (``resting_bottoms``)."""
+        fx, fz, _ = footprint(self.geometry_of(key), c.raw, c.yaw)
+        return resting_bottoms(state.axes, np.column_stack([c.cx[i], c.cz[j]]), fx, fz)
+
+    def pick(
+        self,
+        key: str,
+        state: BoxState,
+        ranked: Sequence[tuple[Candidates, int, int]],
+        target: np.ndarray | None = None,
+    ) -> Suggestion | None:
+        """The first of ``ranked`` ``(candidates, i, j)`` whose exact resting pose stands within the limit, or,
+        given a ``target`` bounding-box centre, the one of those nearest to it."""
+        groups: dict[int, list[int]] = {}
+        for n, (c, _, _) in enumerate(ranked):
+            groups.setdefault(id(c), []).append(n)
+        bottoms = np.empty(len(ranked))
+        for members in groups.values():
+            c = ranked[members[0]][0]
+            ii = np.array([ranked[n][1] for n in members])
+            jj = np.array([ranked[n][2] for n in members])
+            bottoms[members] = self.rests(key, state, c, ii, jj)
+        ok = [n for n, (c, _, _) in enumerate(ranked) if bottoms[n] + c.height <= TOP_LIMIT_M]
+        if not ok:
+            return None
+        if target is not None:
+            centres = np.array([[c.cx[i], bottoms[n] + c.height / 2, c.cz[j]] for n, (c, i, j) in enumerate(ranked)])
+            ok = [min(ok, key=lambda n: float(np.sum((centres[n] - target) ** 2)))]
+        c, i, j = ranked[ok[0]]
+        return self.suggestion(key, state, c, i, j, True, float(bottoms[ok[0]]))
+
+    def search(self, key: str, state: BoxState) -> Suggestion:
+        """The last resort when the preferred poses are not feasible: every window of every face and yaw, made
+        exact; the lowest feasible one (the lowest-standing, flagged infeasible, when none passes)."""
+        g = self.geometry_of(key)
+        best: tuple[float, bool, Candidates, int, int, float] | None = None
+        for face in g.faces:
+            for yaw in YAWS:
+                c = candidates(g, g.canonical_raw(face), yaw, state.core)
+                if c is None:
+                    continue
+                ii, jj = np.meshgrid(np.arange(len(c.cx)), np.arange(len(c.cz)), indexing="ij")
+                bottom = self.rests(key, state, c, ii.ravel(), jj.ravel())
+                top = bottom + c.height
+                k = int(np.argmin(top))
+                cand = (float(top[k]), bool(top[k] <= TOP_LIMIT_M), c, int(ii.flat[k]), int(jj.flat[k]), float(bottom[k]))
+                if best is None or cand[0] < best[0]:
+                    best = cand
+        if best is None:
+            raise ValueError(f"{key}: no face of its bounding box fits inside the box")
+        return self.suggestion(key, state, best[2], best[3], best[4], best[1], best[5])
 
     def suggest(self, key: str, state: BoxState) -> Suggestion:
         """Where ``key`` goes in the box ``state``."""

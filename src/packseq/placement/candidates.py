@@ -16,7 +16,7 @@ from packseq.data.boxframe import BOX_HEIGHT_M, BOX_LENGTH_M, BOX_WIDTH_M
 from packseq.data.faces import ObjectGeometry, face_rotation, footprint
 from packseq.data.heightmap import CELL_X, CELL_Z, NX, NZ
 
-__all__ = ["Candidates", "Layout", "candidates", "layout", "origin_of", "window", "window_mean"]
+__all__ = ["TOP_LIMIT_M", "Candidates", "Layout", "candidates", "layout", "origin_of", "window", "window_mean"]
 
 
 HEIGHT_MARGIN_M = 0.085
@@ -24,6 +24,8 @@ HEIGHT_MARGIN_M = 0.085
 the bleach cleanser (24.6 cm after scaling), mustard bottle, cracker box and sugar box stand out of it when
 upright, as 95%, 95%, 67% and 74% of their placements are. The margin lets the tallest stand upright on the floor
 (8.2 cm above the rim) and no more; 7% of people's placements on the shared copy reach higher."""
+TOP_LIMIT_M = BOX_HEIGHT_M + HEIGHT_MARGIN_M
+"""Highest a suggestion's top may stand (m)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -55,7 +57,7 @@ class Candidates:
 
     @property
     def feasible(self) -> np.ndarray:
-        return self.top <= BOX_HEIGHT_M + HEIGHT_MARGIN_M
+        return self.top <= TOP_LIMIT_M
 
 
 def _running_max(a: np.ndarray, w: int) -> np.ndarray:

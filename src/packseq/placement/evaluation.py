@@ -18,7 +18,7 @@ import numpy as np
 
 from packseq.data.boxframe import BOX_HEIGHT_M, BOX_LENGTH_M, BOX_WIDTH_M
 from packseq.data.faces import fit_geometries, geometry, raw_face, yaw_difference, yaw_of
-from packseq.data.heightmap import PlacedObject, Step, dataset_steps, max_penetration, place
+from packseq.data.heightmap import OVERLAP_M, PlacedObject, Step, dataset_steps, max_penetration, place
 from packseq.evaluation.bootstrap import bootstrap_indices
 from packseq.evaluation.splits import EvalScene, grouped_folds
 from packseq.placement.candidates import HEIGHT_MARGIN_M
@@ -27,7 +27,6 @@ from packseq.placement.learned import fit_all
 __all__ = ["evaluate_placements", "feasible", "markdown", "score_step", "summarise"]
 
 
-OVERLAP_M = 0.005
 TOLERANCE_M = 0.001
 
 

@@ -13,7 +13,7 @@ the height map so it cannot overlap what is under it, top within the box height 
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -22,10 +22,10 @@ from packseq.data.boxframe import BOX_HEIGHT_M, BOX_LENGTH_M, BOX_WIDTH_M
 from packseq.data.faces import ObjectGeometry, raw_face
 from packseq.data.heightmap import BoxState, Step, place
 from packseq.errors import ModelError
-from packseq.placement.base import YAWS, PlacementMethod, Suggestion, yaw_bin
+from packseq.placement.base import PICK_TRIES, YAWS, PlacementMethod, Suggestion, yaw_bin
 from packseq.placement.candidates import HALF_X as GX
 from packseq.placement.candidates import HALF_Z as GZ
-from packseq.placement.candidates import Candidates
+from packseq.placement.candidates import Candidates, candidates
 
 __all__ = ["LearnedPlacement", "fit_all"]
 
@@ -67,6 +67,7 @@ class LearnedPlacement(PlacementMethod):
     """Conditional logit over candidate poses. Hyperparameters are keyword-only; fitted state ends in ``_``."""
 
     name = "learned"
+    surface = "core"
     provenance_: dict[str, Any]
     """Where a packaged model came from (set by :mod:`packseq.placement.section`; absent on a plain fit)."""
 
@@ -105,6 +106,7 @@ class LearnedPlacement(PlacementMethod):
             )
         self.points_ = {k: np.array(v) for k, v in points.items()}
         self._build_density()
+        self._fit_heights(steps)
         rng = np.random.default_rng(self.seed)
         order = rng.permutation(len(steps))[: self.max_steps]
         blocks = []
@@ -133,6 +135,43 @@ class LearnedPlacement(PlacementMethod):
         self.weights_ = fit.x
         self.train_nll_ = float(fit.fun)
         self.n_train_ = len(blocks)
+
+    def _fit_heights(self, steps: Sequence[Step]) -> None:
+        """Least squares of the bottom height people gave an object on a per-type intercept, the box's mean fill
+        height and the core-map surface under their footprint. People's recorded objects sink deep into each
+        other (at their own spot the exact resting height is a median 10 cm above their object on the shared
+        copy), so the expected human pose is below any feasible one; :meth:`_ranked` aims at it."""
+        keys = sorted({s.object for s in steps})
+        index = {k: n for n, k in enumerate(keys)}
+        rows, target = [], []
+        for s in steps:
+            g = self.geometries_[s.object]
+            obj = place(g, s.position, s.rotation)
+            c = candidates(g, raw_face(s.rotation), YAWS[yaw_bin(s.rotation)], s.state.core)
+            if c is None:
+                continue
+            i, j = int(np.argmin(np.abs(c.cx - obj.centre[0]))), int(np.argmin(np.abs(c.cz - obj.centre[2])))
+            row = np.zeros(len(keys) + 2)
+            row[index[s.object]] = 1.0
+            row[-2:] = [s.state.core.mean(), c.surface[i, j]]
+            rows.append(row)
+            target.append(max(obj.bottom, 0.0))
+        x, y = np.array(rows), np.array(target)
+        ridge = 1e-3 * np.eye(x.shape[1])
+        coef = np.linalg.solve(x.T @ x + ridge, x.T @ y)
+        self.height_model_ = {
+            "intercept": {k: round(float(coef[index[k]]), 6) for k in keys},
+            "default": round(float(np.mean(coef[: len(keys)])), 6),
+            "fill": round(float(coef[-2]), 6),
+            "surface": round(float(coef[-1]), 6),
+        }
+
+    def expected_bottom(self, key: str, state: BoxState, surface: np.ndarray) -> np.ndarray:
+        """Where a person's object would have its bottom, over windows whose core surface is ``surface``."""
+        h = self.height_model_
+        base = h["intercept"].get(key, h["default"]) + h["fill"] * float(state.core.mean())
+        out: np.ndarray = np.maximum(base + h["surface"] * surface, 0.0)
+        return out
 
     def _build_density(self) -> None:
         self.density_ = {}
@@ -262,9 +301,22 @@ class LearnedPlacement(PlacementMethod):
         return out
 
     def suggest(self, key: str, state: BoxState) -> Suggestion:
-        """The most probable feasible face (its probability summed over every feasible window and yaw), then
-        its most probable window; the lowest-standing candidate (flagged infeasible) when nothing is feasible."""
+        """The chosen face (:meth:`choose_face`), then its best windows by the decision rule, each made exact
+        (:meth:`~packseq.placement.base.PlacementMethod.pick`); then any face by score; then the last-resort
+        search over every face, flagged infeasible only when no pose passes the rule."""
         scored = self.scores(key, state)
+        face = self.choose_face(key, state, scored)
+        found = None
+        if face is not None:
+            mine = [(c, s) for c, s in scored if c.raw == face]
+            target = self.expected_centre(key, state, mine) if self.decision == "mean" else None
+            found = self.pick(key, state, list(self._ranked(mine, target)), target)
+        if found is None:
+            found = self.pick(key, state, list(self._ranked(scored)))
+        return found if found is not None else self.search(key, state)
+
+    def choose_face(self, key: str, state: BoxState, scored: list[tuple[Candidates, np.ndarray]]) -> str | None:
+        """The raw face with the most probability over its windows that stand within the height limit."""
         mass: dict[str, list[float]] = {}
         for c, score in scored:
             ok = c.feasible
@@ -272,30 +324,53 @@ class LearnedPlacement(PlacementMethod):
                 s = score[ok]
                 m = float(s.max())
                 mass.setdefault(c.raw, []).append(m + float(np.log(np.exp(s - m).sum())))
-        if mass:
-            face = max(mass, key=lambda f: float(np.logaddexp.reduce(mass[f])))
-            if self.decision == "mean":
-                return self._nearest_to_mean(key, state, [(c, s) for c, s in scored if c.raw == face])
-            best: tuple[float, Candidates, int, int] | None = None
-            for c, score in scored:
-                if c.raw != face or not c.feasible.any():
-                    continue
-                masked = np.where(c.feasible, score, -np.inf)
-                k = int(np.argmax(masked))
-                if best is None or masked.flat[k] > best[0]:
-                    i, j = np.unravel_index(k, score.shape)
-                    best = (float(masked.flat[k]), c, int(i), int(j))
-            assert best is not None
-            return self.suggestion(key, state, best[1], int(best[2]), int(best[3]), True)
-        fallback: tuple[float, Candidates, int, int] | None = None
-        for c, _ in scored:
-            k = int(np.argmin(c.top))
-            if fallback is None or c.top.flat[k] < fallback[0]:
-                i, j = np.unravel_index(k, c.top.shape)
-                fallback = (float(c.top.flat[k]), c, int(i), int(j))
-        if fallback is None:
-            raise ValueError(f"{key}: no face of its bounding box fits inside the box")
-        return self.suggestion(key, state, fallback[1], int(fallback[2]), int(fallback[3]), False)
+        if not mass:
+            return None
+        return max(mass, key=lambda f: float(np.logaddexp.reduce(mass[f])))
+
+    def expected_centre(self, key: str, state: BoxState, scored: list[tuple[Candidates, np.ndarray]]) -> np.ndarray:
+        """The bounding-box centre a person would give the object, in expectation under the model: windows
+        weighted by probability, each at the height :meth:`expected_bottom` gives (not where it could rest)."""
+        top = max(float(s.max()) for _, s in scored)
+        total, mean = 0.0, np.zeros(3)
+        for c, s in scored:
+            p = np.exp(s - top)
+            y = self.expected_bottom(key, state, c.surface) + c.height / 2
+            total += float(p.sum())
+            mean += [float(p.sum(axis=1) @ c.cx), float((p * y).sum()), float(p.sum(axis=0) @ c.cz)]
+        out: np.ndarray = mean / total
+        return out
+
+    def _ranked(
+        self, scored: list[tuple[Candidates, np.ndarray]], target: np.ndarray | None = None
+    ) -> Iterator[tuple[Candidates, int, int]]:
+        """Windows of ``scored`` standing within the limit, best first: by score (``mode``) or by distance to the
+        model's expected bounding-box centre (``mean``)."""
+        if not scored:
+            return
+        keys = []
+        if target is not None:
+            mean = target
+            for c, _ in scored:
+                d2 = (
+                    (c.cx[:, None] - mean[0]) ** 2
+                    + (c.surface + c.height / 2 - mean[1]) ** 2
+                    + (c.cz[None, :] - mean[2]) ** 2
+                )
+                keys.append(np.where(c.feasible, d2, np.inf).ravel())
+        else:
+            keys = [np.where(c.feasible, -s, np.inf).ravel() for c, s in scored]
+        flat = np.concatenate(keys)
+        sizes = np.cumsum([0] + [k.size for k in keys])
+        n = min(PICK_TRIES, int(np.isfinite(flat).sum()))
+        if n == 0:
+            return
+        best = np.argpartition(flat, n - 1)[:n] if n < flat.size else np.arange(flat.size)
+        for k in best[np.argsort(flat[best], kind="stable")]:
+            f = int(np.searchsorted(sizes, k, side="right")) - 1
+            c = scored[f][0]
+            i, j = np.unravel_index(int(k - sizes[f]), c.surface.shape)
+            yield c, int(i), int(j)
 
     def with_decision(self, decision: str) -> LearnedPlacement:
         """The same fitted model choosing poses by ``decision`` (no refit)."""
@@ -306,32 +381,6 @@ class LearnedPlacement(PlacementMethod):
         other.decision = decision
         other.name = f"learned-{decision}" if decision != "mode" else "learned"
         return other
-
-    def _nearest_to_mean(self, key: str, state: BoxState, scored: list[tuple[Candidates, np.ndarray]]) -> Suggestion:
-        top = max(float(s.max()) for _, s in scored)
-        total, mean = 0.0, np.zeros(3)
-        for c, s in scored:
-            p = np.exp(s - top)
-            y = c.surface + c.height / 2
-            total += float(p.sum())
-            mean += [float(p.sum(axis=1) @ c.cx), float((p * y).sum()), float(p.sum(axis=0) @ c.cz)]
-        mean /= total
-        best: tuple[float, Candidates, int, int] | None = None
-        for c, _ in scored:
-            if not c.feasible.any():
-                continue
-            d2 = (
-                (c.cx[:, None] - mean[0]) ** 2
-                + (c.surface + c.height / 2 - mean[1]) ** 2
-                + (c.cz[None, :] - mean[2]) ** 2
-            )
-            d2 = np.where(c.feasible, d2, np.inf)
-            k = int(np.argmin(d2))
-            if best is None or d2.flat[k] < best[0]:
-                i, j = np.unravel_index(k, d2.shape)
-                best = (float(d2.flat[k]), c, int(i), int(j))
-        assert best is not None
-        return self.suggestion(key, state, best[1], int(best[2]), int(best[3]), True)
 
     # --- serialisation --------------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -358,6 +407,7 @@ class LearnedPlacement(PlacementMethod):
             "mean_centre": {k: np.round(v, 5).tolist() for k, v in self.mean_centre_.items()},
             "box_m": [BOX_WIDTH_M, BOX_HEIGHT_M, BOX_LENGTH_M],
             "n_train": self.n_train_,
+            "height_model": self.height_model_,
         }
 
     @classmethod
@@ -383,6 +433,13 @@ class LearnedPlacement(PlacementMethod):
             self.points_ = {k: np.array(v, dtype=float).reshape(-1, 2) for k, v in doc["points"].items()}
             self.mean_centre_ = {k: np.array(v, dtype=float) for k, v in doc["mean_centre"].items()}
             self.n_train_ = int(doc["n_train"])
+            h = doc["height_model"]
+            self.height_model_ = {
+                "intercept": {k: float(v) for k, v in h["intercept"].items()},
+                "default": float(h["default"]),
+                "fill": float(h["fill"]),
+                "surface": float(h["surface"]),
+            }
         except ModelError:
             raise
         except (KeyError, TypeError, ValueError) as exc:
