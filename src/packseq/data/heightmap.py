@@ -8,7 +8,7 @@ footprint cannot sink into a box it was not seen to touch (the map is conservati
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -30,6 +30,7 @@ __all__ = [
     "footprint_axes",
     "resting_bottom",
     "resting_bottoms",
+    "resting_grid",
     "scene_steps",
 ]
 
@@ -146,7 +147,18 @@ class BoxState:
         if core.any():
             self.core[core] = np.maximum(self.core[core], obj.top)
 
-        self.__dict__.pop("_axes", None)
+        self.__dict__.pop("_cache", None)
+
+    def cached(self, name: str, build: Callable[[BoxState], Any]) -> Any:
+        """``build(self)``, computed once per state: what every suggestion on this box shares (cleared by
+        :meth:`add`)."""
+        cache = self.__dict__.setdefault("_cache", {})
+        if cache.get("n") != len(self.placed):
+            cache.clear()
+            cache["n"] = len(self.placed)
+        if name not in cache:
+            cache[name] = build(self)
+        return cache[name]
 
     def copy(self) -> BoxState:
         return BoxState(list(self.placed), self.heights.copy(), self.core.copy())
@@ -154,9 +166,9 @@ class BoxState:
     @property
     def axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """:func:`footprint_axes` of the placed boxes, kept until the next :meth:`add`."""
-        found = self.__dict__.get("_axes")
-        if found is None or len(found[3]) != len(self.placed):
-            found = self.__dict__["_axes"] = footprint_axes(self.placed)
+        found: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] = self.cached(
+            "axes", lambda s: footprint_axes(s.placed)
+        )
         return found
 
     @property
@@ -249,6 +261,28 @@ def footprint_axes(placed: Sequence[PlacedObject]) -> tuple[np.ndarray, np.ndarr
     return axes, radius, centres, tops
 
 
+def resting_grid(
+    axes: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], cx: np.ndarray, cz: np.ndarray, fx: float, fz: float
+) -> np.ndarray:
+    """:func:`resting_bottoms` for every centre of the grid ``cx`` x ``cz`` (both ascending), ``(len(cx), len(cz))``.
+
+    Each placed box can only block the windows its footprint reaches along box x and z (the first two
+    separating axes), a rectangle of the grid; the other axes are tested there alone.
+    """
+    u, radius, c, tops = axes
+    if len(tops) == 0:
+        return np.zeros((len(cx), len(cz)))
+    dx = c[None, None, :, 0] - cx[:, None, None]  # (mx, 1, n)
+    dz = c[None, None, :, 1] - cz[None, :, None]  # (1, mz, n)
+    block = (np.abs(dx) < fx / 2 + radius[:, 0] - OVERLAP_M) & (np.abs(dz) < fz / 2 + radius[:, 1] - OVERLAP_M)
+    for a in range(2, 5):
+        ux, uz = u[:, a, 0], u[:, a, 1]
+        slack = np.abs(ux) * (fx / 2) + np.abs(uz) * (fz / 2) + radius[:, a] - OVERLAP_M  # inf: no such axis
+        block &= np.abs(dx * ux + dz * uz) < slack
+    out: np.ndarray = np.maximum(np.where(block, tops - SINK_M, 0.0).max(axis=2), 0.0)
+    return out
+
+
 def resting_bottoms(
     axes: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], centres: np.ndarray, fx: float, fz: float
 ) -> np.ndarray:
@@ -264,7 +298,8 @@ def resting_bottoms(
         return np.zeros(len(centres))
     own = np.abs(u[..., 0]) * (fx / 2) + np.abs(u[..., 1]) * (fz / 2)  # (n, 5)
     d = c[None, :, :] - centres[:, None, :]  # (m, n, 2)
-    overlap = own + radius - np.abs(np.einsum("mnd,nad->mna", d, u))  # (m, n, 5)
+    along = d[:, :, None, 0] * u[None, :, :, 0] + d[:, :, None, 1] * u[None, :, :, 1]  # (m, n, 5)
+    overlap = own + radius - np.abs(along)
     blocking = overlap.min(axis=2) > OVERLAP_M  # (m, n)
     bottom = np.where(blocking, tops[None, :] - SINK_M, 0.0).max(axis=1)
     out: np.ndarray = np.maximum(bottom, 0.0)

@@ -11,17 +11,15 @@ from typing import Any, Self
 import numpy as np
 
 from packseq.data.faces import ObjectGeometry, fit_geometries, footprint, geometry, quaternion, raw_face, yaw_of
-from packseq.data.heightmap import BoxState, Step, dataset_steps, place, resting_bottoms
+from packseq.data.heightmap import BoxState, Step, dataset_steps, place, resting_grid
 from packseq.errors import NotFittedError
-from packseq.placement.candidates import TOP_LIMIT_M, Candidates, candidates, origin_of
+from packseq.placement.candidates import TOP_LIMIT_M, Candidates, Layout, candidates, layout, origin_of
 
 __all__ = ["PlacementMethod", "Suggestion", "yaw_bin"]
 
 
 YAWS = (0.0, math.pi / 2)
 """Yaws searched, relative to the box walls: people set most objects square to the walls."""
-PICK_TRIES = 24
-"""Preferred windows checked exactly before :meth:`PlacementMethod.search` takes over."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -148,58 +146,85 @@ class PlacementMethod:
         g = self.geometry_of(key)
         return candidates(g, g.canonical_raw(face), yaw, getattr(state, self.surface), memo)
 
-    def rests(self, key: str, state: BoxState, c: Candidates, i: np.ndarray, j: np.ndarray) -> np.ndarray:
-        """The exact lowest bottoms of windows ``(i, j)`` under the feasibility rule (``resting_bottoms``)."""
-        fx, fz, _ = footprint(self.geometry_of(key), c.raw, c.yaw)
-        return resting_bottoms(state.axes, np.column_stack([c.cx[i], c.cz[j]]), fx, fz)
+    def rest_grid(self, key: str, state: BoxState, raw: str, yaw: float) -> tuple[Layout, np.ndarray] | None:
+        """The exact lowest bottom of every window of one face and yaw under the feasibility rule
+        (``resting_grid``; computed once per box state and footprint), or ``None`` when it does not fit."""
+        g = self.geometry_of(key)
+        lay = layout(g, raw, yaw)
+        if lay is None:
+            return None
+        fx, fz, _ = footprint(g, raw, yaw)
+        grid: np.ndarray = state.cached(
+            f"rest:{fx:.6f}:{fz:.6f}:{lay.wx}:{lay.wz}", lambda s: resting_grid(s.axes, lay.cx, lay.cz, fx, fz)
+        )
+        return lay, grid
+
+    def fits(self, key: str, state: BoxState, face: str) -> bool:
+        """Whether some window of the named ``face`` (either yaw) passes the feasibility rule exactly."""
+        raw = self.geometry_of(key).canonical_raw(face)
+        for yaw in YAWS:
+            found = self.rest_grid(key, state, raw, yaw)
+            if found is not None and float(found[1].min()) + found[0].height <= TOP_LIMIT_M:
+                return True
+        return False
 
     def pick(
         self,
         key: str,
         state: BoxState,
-        ranked: Sequence[tuple[Candidates, int, int]],
+        found: Sequence[Candidates],
+        keys: Sequence[np.ndarray],
         target: np.ndarray | None = None,
     ) -> Suggestion | None:
-        """The first of ``ranked`` ``(candidates, i, j)`` whose exact resting pose stands within the limit, or,
-        given a ``target`` bounding-box centre, the one of those nearest to it."""
-        groups: dict[int, list[int]] = {}
-        for n, (c, _, _) in enumerate(ranked):
-            groups.setdefault(id(c), []).append(n)
-        bottoms = np.empty(len(ranked))
-        for members in groups.values():
-            c = ranked[members[0]][0]
-            ii = np.array([ranked[n][1] for n in members])
-            jj = np.array([ranked[n][2] for n in members])
-            bottoms[members] = self.rests(key, state, c, ii, jj)
-        ok = [n for n, (c, _, _) in enumerate(ranked) if bottoms[n] + c.height <= TOP_LIMIT_M]
-        if not ok:
+        """Among the windows of ``found`` whose exact resting pose passes the rule, the one with the lowest
+        ``keys`` (one array per candidate set), or, given a ``target`` bounding-box centre, the one nearest it."""
+        best: tuple[float, Candidates, int, int, float] | None = None
+        for c, k in zip(found, keys, strict=True):
+            rest = self.rest_grid(key, state, c.raw, c.yaw)
+            if rest is None:
+                continue
+            bottom = rest[1]
+            ok = bottom + c.height <= TOP_LIMIT_M
+            if not ok.any():
+                continue
+            if target is not None:
+                k = (
+                    ((c.cx - target[0]) ** 2)[:, None]
+                    + (bottom + c.height / 2 - target[1]) ** 2
+                    + ((c.cz - target[2]) ** 2)[None, :]
+                )
+            masked = np.where(ok, k, np.inf)
+            n = int(np.argmin(masked))
+            if best is None or masked.flat[n] < best[0]:
+                i, j = np.unravel_index(n, masked.shape)
+                best = (float(masked.flat[n]), c, int(i), int(j), float(bottom[i, j]))
+        if best is None:
             return None
-        if target is not None:
-            centres = np.array([[c.cx[i], bottoms[n] + c.height / 2, c.cz[j]] for n, (c, i, j) in enumerate(ranked)])
-            ok = [min(ok, key=lambda n: float(np.sum((centres[n] - target) ** 2)))]
-        c, i, j = ranked[ok[0]]
-        return self.suggestion(key, state, c, i, j, True, float(bottoms[ok[0]]))
+        return self.suggestion(key, state, best[1], best[2], best[3], True, best[4])
 
     def search(self, key: str, state: BoxState) -> Suggestion:
-        """The last resort when the preferred poses are not feasible: every window of every face and yaw, made
-        exact; the lowest feasible one (the lowest-standing, flagged infeasible, when none passes)."""
+        """The last resort when the preferred faces have no feasible pose: the lowest-standing window of every
+        face and yaw, made exact (flagged infeasible when even that stands above the limit)."""
         g = self.geometry_of(key)
-        best: tuple[float, bool, Candidates, int, int, float] | None = None
+        lowest: tuple[float, str, float, int, int] | None = None
         for face in g.faces:
+            raw = g.canonical_raw(face)
             for yaw in YAWS:
-                c = candidates(g, g.canonical_raw(face), yaw, state.core)
-                if c is None:
+                found = self.rest_grid(key, state, raw, yaw)
+                if found is None:
                     continue
-                ii, jj = np.meshgrid(np.arange(len(c.cx)), np.arange(len(c.cz)), indexing="ij")
-                bottom = self.rests(key, state, c, ii.ravel(), jj.ravel())
-                top = bottom + c.height
-                k = int(np.argmin(top))
-                cand = (float(top[k]), bool(top[k] <= TOP_LIMIT_M), c, int(ii.flat[k]), int(jj.flat[k]), float(bottom[k]))
-                if best is None or cand[0] < best[0]:
-                    best = cand
-        if best is None:
+                lay, bottom = found
+                n = int(np.argmin(bottom))
+                top = float(bottom.flat[n]) + lay.height
+                if lowest is None or top < lowest[0]:
+                    i, j = np.unravel_index(n, bottom.shape)
+                    lowest = (top, raw, yaw, int(i), int(j))
+        if lowest is None:
             raise ValueError(f"{key}: no face of its bounding box fits inside the box")
-        return self.suggestion(key, state, best[2], best[3], best[4], best[1], best[5])
+        top, raw, yaw, i, j = lowest
+        c = candidates(g, raw, yaw, state.core)
+        assert c is not None
+        return self.suggestion(key, state, c, i, j, top <= TOP_LIMIT_M, top - c.height)
 
     def suggest(self, key: str, state: BoxState) -> Suggestion:
         """Where ``key`` goes in the box ``state``."""

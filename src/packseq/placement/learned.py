@@ -13,7 +13,7 @@ the height map so it cannot overlap what is under it, top within the box height 
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -22,7 +22,7 @@ from packseq.data.boxframe import BOX_HEIGHT_M, BOX_LENGTH_M, BOX_WIDTH_M
 from packseq.data.faces import ObjectGeometry, raw_face
 from packseq.data.heightmap import BoxState, Step, place
 from packseq.errors import ModelError
-from packseq.placement.base import PICK_TRIES, YAWS, PlacementMethod, Suggestion, yaw_bin
+from packseq.placement.base import YAWS, PlacementMethod, Suggestion, yaw_bin
 from packseq.placement.candidates import HALF_X as GX
 from packseq.placement.candidates import HALF_Z as GZ
 from packseq.placement.candidates import Candidates, candidates
@@ -81,7 +81,7 @@ class LearnedPlacement(PlacementMethod):
         max_steps: int = 2000,
         stride: int = 2,
         seed: int = 0,
-        decision: str = "mode",
+        decision: str = "mean",
     ) -> None:
         super().__init__(face_alpha=face_alpha)
         if decision not in DECISIONS:
@@ -107,6 +107,7 @@ class LearnedPlacement(PlacementMethod):
         self.points_ = {k: np.array(v) for k, v in points.items()}
         self._build_density()
         self._fit_heights(steps)
+        self._fit_faces(steps)
         rng = np.random.default_rng(self.seed)
         order = rng.permutation(len(steps))[: self.max_steps]
         blocks = []
@@ -165,6 +166,61 @@ class LearnedPlacement(PlacementMethod):
             "fill": round(float(coef[-2]), 6),
             "surface": round(float(coef[-1]), 6),
         }
+
+    def _face_context(self, state: BoxState) -> np.ndarray:
+        found: np.ndarray = state.cached(f"face_context:{id(self)}", self._compute_face_context)
+        return found
+
+    def _compute_face_context(self, state: BoxState) -> np.ndarray:
+        """Context of the face decision: the share of the objects already in the box that the person put on a
+        face other than their type's most common one (people who lay things down keep doing so), less the
+        training mean, and the core map's mean fill height (dm)."""
+        off = [
+            self.geometry_of(p.object).raw_face_name(raw_face(p.rotation)) != self.faces_by_prior(p.object)[0]
+            for p in state.placed
+        ]
+        share = float(np.mean(off)) if off else self.face_model_["mean_share"]
+        return np.array([share - self.face_model_["mean_share"], 10 * float(state.core.mean())])
+
+    def _fit_faces(self, steps: Sequence[Step]) -> None:
+        """The face model: log prior of the face plus, for faces other than the type's mode, a linear term in
+        :meth:`_face_context`; the weights maximise the likelihood of people's faces (zero weights give the
+        per-type mode, so the context has to earn its place)."""
+        from scipy.optimize import minimize
+
+        off = [self.geometries_[s.object].raw_face_name(raw_face(s.rotation)) != self.faces_by_prior(s.object)[0]
+               for s in steps]
+        self.face_model_ = {"mean_share": float(np.mean(off)) if off else 0.0, "weights": [0.0, 0.0]}
+        blocks = []
+        for s in steps:
+            g = self.geometries_[s.object]
+            faces = self.faces_by_prior(s.object)
+            truth = g.raw_face_name(raw_face(s.rotation))
+            prior = self.face_prior_.get(s.object, {})
+            base = np.array([np.log(prior.get(f, 1.0 / len(faces))) for f in faces])
+            other = np.array([f != faces[0] for f in faces], dtype=float)
+            blocks.append((base, other, self._face_context(s.state), faces.index(truth)))
+
+        def nll(w: np.ndarray) -> tuple[float, np.ndarray]:
+            total, grad = self.l2 * float(w @ w) * len(blocks), 2 * self.l2 * w * len(blocks)
+            for base, other, ctx, chosen in blocks:
+                z = base + other * float(ctx @ w)
+                m = z.max()
+                p = np.exp(z - m)
+                p /= p.sum()
+                total += float(m + np.log(np.exp(z - m).sum()) - z[chosen])
+                grad += (p @ other - other[chosen]) * ctx
+            return total / len(blocks), grad / len(blocks)
+
+        fit = minimize(nll, np.zeros(2), jac=True, method="L-BFGS-B")
+        self.face_model_["weights"] = [round(float(v), 6) for v in fit.x]
+
+    def face_scores(self, key: str, state: BoxState) -> dict[str, float]:
+        """Log-probability (unnormalised) of each named face of ``key`` in this box state."""
+        faces = self.faces_by_prior(key)
+        prior = self.face_prior_.get(key, {})
+        lift = float(self._face_context(state) @ np.array(self.face_model_["weights"]))
+        return {f: float(np.log(prior.get(f, 1.0 / len(faces)))) + (lift if n else 0.0) for n, f in enumerate(faces)}
 
     def expected_bottom(self, key: str, state: BoxState, surface: np.ndarray) -> np.ndarray:
         """Where a person's object would have its bottom, over windows whose core surface is ``surface``."""
@@ -258,20 +314,24 @@ class LearnedPlacement(PlacementMethod):
         return np.concatenate(rows), chosen
 
     # --- suggesting -----------------------------------------------------------------------------------
-    def scores(self, key: str, state: BoxState) -> list[tuple[Candidates, np.ndarray]]:
-        """Every candidate's score (``features @ weights_`` less a term shared by all candidates of the call).
+    def scores(
+        self, key: str, state: BoxState, only: Sequence[str] | None = None
+    ) -> list[tuple[Candidates, np.ndarray]]:
+        """Every candidate's score (``features @ weights_`` less a term shared by all candidates of the call),
+        for the faces ``only`` (named faces; default: every face with a prior of at least ``min_face_prior``).
 
-        The state-free part (face and yaw priors, density, wall distance) is cached per object, face and yaw.
+        The state-free part (face and yaw priors, density, wall distance) is cached per object, face and yaw;
+        the distance grids once per box state.
         """
         self._check()
         w = dict(zip(FEATURES, self.weights_, strict=True))
         cache = self.__dict__.setdefault("_static", {})
         faces = self._faces(key)
         prior = self.face_prior_.get(key, {})
-        grids = _distance_grids(state) if state.placed else None
+        grids = state.cached("distance_grids", _distance_grids) if state.placed else None
         memo: dict = {}
         out = []
-        for face in faces:
+        for face in faces if only is None else only:
             for b, yaw in enumerate(YAWS):
                 c = self.candidates_for(key, face, yaw, state, memo)
                 if c is None:
@@ -301,32 +361,22 @@ class LearnedPlacement(PlacementMethod):
         return out
 
     def suggest(self, key: str, state: BoxState) -> Suggestion:
-        """The chosen face (:meth:`choose_face`), then its best windows by the decision rule, each made exact
+        """The most probable face (:meth:`face_scores`) with a window under the height limit, then its best
+        windows by the decision rule, each made exact
         (:meth:`~packseq.placement.base.PlacementMethod.pick`); then any face by score; then the last-resort
         search over every face, flagged infeasible only when no pose passes the rule."""
-        scored = self.scores(key, state)
-        face = self.choose_face(key, state, scored)
-        found = None
-        if face is not None:
-            mine = [(c, s) for c, s in scored if c.raw == face]
-            target = self.expected_centre(key, state, mine) if self.decision == "mean" else None
-            found = self.pick(key, state, list(self._ranked(mine, target)), target)
-        if found is None:
-            found = self.pick(key, state, list(self._ranked(scored)))
-        return found if found is not None else self.search(key, state)
-
-    def choose_face(self, key: str, state: BoxState, scored: list[tuple[Candidates, np.ndarray]]) -> str | None:
-        """The raw face with the most probability over its windows that stand within the height limit."""
-        mass: dict[str, list[float]] = {}
-        for c, score in scored:
-            ok = c.feasible
-            if ok.any():
-                s = score[ok]
-                m = float(s.max())
-                mass.setdefault(c.raw, []).append(m + float(np.log(np.exp(s - m).sum())))
-        if not mass:
-            return None
-        return max(mass, key=lambda f: float(np.logaddexp.reduce(mass[f])))
+        allowed = set(self._faces(key))
+        for face, _ in sorted(self.face_scores(key, state).items(), key=lambda kv: -kv[1]):
+            if face in allowed and self.fits(key, state, face):
+                mine = self.scores(key, state, [face])
+                if self.decision == "mean":
+                    target = self.expected_centre(key, state, mine)
+                    found = self.pick(key, state, [c for c, _ in mine], [np.zeros(0)] * len(mine), target)
+                else:
+                    found = self.pick(key, state, [c for c, _ in mine], [-s for _, s in mine])
+                if found is not None:
+                    return found
+        return self.search(key, state)
 
     def expected_centre(self, key: str, state: BoxState, scored: list[tuple[Candidates, np.ndarray]]) -> np.ndarray:
         """The bounding-box centre a person would give the object, in expectation under the model: windows
@@ -341,45 +391,14 @@ class LearnedPlacement(PlacementMethod):
         out: np.ndarray = mean / total
         return out
 
-    def _ranked(
-        self, scored: list[tuple[Candidates, np.ndarray]], target: np.ndarray | None = None
-    ) -> Iterator[tuple[Candidates, int, int]]:
-        """Windows of ``scored`` standing within the limit, best first: by score (``mode``) or by distance to the
-        model's expected bounding-box centre (``mean``)."""
-        if not scored:
-            return
-        keys = []
-        if target is not None:
-            mean = target
-            for c, _ in scored:
-                d2 = (
-                    (c.cx[:, None] - mean[0]) ** 2
-                    + (c.surface + c.height / 2 - mean[1]) ** 2
-                    + (c.cz[None, :] - mean[2]) ** 2
-                )
-                keys.append(np.where(c.feasible, d2, np.inf).ravel())
-        else:
-            keys = [np.where(c.feasible, -s, np.inf).ravel() for c, s in scored]
-        flat = np.concatenate(keys)
-        sizes = np.cumsum([0] + [k.size for k in keys])
-        n = min(PICK_TRIES, int(np.isfinite(flat).sum()))
-        if n == 0:
-            return
-        best = np.argpartition(flat, n - 1)[:n] if n < flat.size else np.arange(flat.size)
-        for k in best[np.argsort(flat[best], kind="stable")]:
-            f = int(np.searchsorted(sizes, k, side="right")) - 1
-            c = scored[f][0]
-            i, j = np.unravel_index(int(k - sizes[f]), c.surface.shape)
-            yield c, int(i), int(j)
-
     def with_decision(self, decision: str) -> LearnedPlacement:
         """The same fitted model choosing poses by ``decision`` (no refit)."""
         self._check()
-        other = LearnedPlacement.from_dict(self.to_dict())
+        other = type(self).from_dict(self.to_dict())
         if decision not in DECISIONS:
             raise ValueError(f"decision must be one of {', '.join(DECISIONS)}, got {decision!r}")
         other.decision = decision
-        other.name = f"learned-{decision}" if decision != "mode" else "learned"
+        other.name = f"learned-{decision}" if decision != "mean" else "learned"
         return other
 
     # --- serialisation --------------------------------------------------------------------------------
@@ -408,6 +427,7 @@ class LearnedPlacement(PlacementMethod):
             "box_m": [BOX_WIDTH_M, BOX_HEIGHT_M, BOX_LENGTH_M],
             "n_train": self.n_train_,
             "height_model": self.height_model_,
+            "face_model": self.face_model_,
         }
 
     @classmethod
@@ -433,6 +453,8 @@ class LearnedPlacement(PlacementMethod):
             self.points_ = {k: np.array(v, dtype=float).reshape(-1, 2) for k, v in doc["points"].items()}
             self.mean_centre_ = {k: np.array(v, dtype=float) for k, v in doc["mean_centre"].items()}
             self.n_train_ = int(doc["n_train"])
+            f = doc["face_model"]
+            self.face_model_ = {"mean_share": float(f["mean_share"]), "weights": [float(v) for v in f["weights"]]}
             h = doc["height_model"]
             self.height_model_ = {
                 "intercept": {k: float(v) for k, v in h["intercept"].items()},
@@ -459,5 +481,5 @@ def fit_all(scenes: Sequence[Any], geometries: Mapping[str, ObjectGeometry] | No
     fitted = {m.name: m.fit(scenes, geometries=geoms) for m in methods}
     learned = fitted["learned"]
     assert isinstance(learned, LearnedPlacement)
-    fitted["learned-mean"] = learned.with_decision("mean")
+    fitted["learned-mode"] = learned.with_decision("mode")
     return fitted
