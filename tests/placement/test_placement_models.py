@@ -13,7 +13,7 @@ from packseq.cli.main import main
 from packseq.data import Dataset
 from packseq.data.boxframe import BOX_HEIGHT_M, BOX_LENGTH_M, BOX_ROTATION_WORLD, BOX_WIDTH_M
 from packseq.data.faces import face_rotation, geometry
-from packseq.data.heightmap import BoxState, dataset_steps, place
+from packseq.data.heightmap import BoxState, PlacedObject, dataset_steps, place
 from packseq.errors import ModelError, NotFittedError, UnknownObjectError
 from packseq.placement import CentreBaseline, LearnedPlacement, LowestSpotBaseline, TypeMeanBaseline, fit_all
 from packseq.placement.candidates import HEIGHT_MARGIN_M
@@ -110,7 +110,7 @@ def test_learned_model_learns_the_corner(fitted: dict) -> None:
     assert np.linalg.norm(centre.centre[[0, 2]] - target[[0, 2]]) > 0.08  # the test could fail
 
 
-@pytest.mark.parametrize("name", ["learned", "learned-mean"])
+@pytest.mark.parametrize("name", ["learned", "learned-mode"])
 def test_learned_suggestions_are_feasible_whenever_any_pose_is(fitted: dict, scenes: list, name: str) -> None:
     m = fitted[name]
     steps = dataset_steps(scenes, m.geometries_)
@@ -129,7 +129,7 @@ def test_mean_decision_sits_between_two_modes(tmp_path: Path) -> None:
     for p in range(1, 9):
         x = -0.7 if p % 2 else 0.7
         write_scene(tmp_path, p, 1, order=["013 apple"], places=[([x, 0.0, -0.6], UP)])
-    mode = LearnedPlacement().fit(list(Dataset.open(tmp_path)))
+    mode = LearnedPlacement(decision="mode").fit(list(Dataset.open(tmp_path)))
     a = mode.suggest("013 apple", BoxState())
     b = mode.with_decision("mean").suggest("013 apple", BoxState())
     assert abs(a.centre[0]) > 0.08 and abs(b.centre[0]) < 0.03
@@ -139,9 +139,12 @@ def test_mean_decision_sits_between_two_modes(tmp_path: Path) -> None:
 def test_full_box_is_reported_not_hidden(fitted: dict) -> None:
     m = fitted["learned"]
     state = BoxState()
-    state.heights[:] = BOX_HEIGHT_M + HEIGHT_MARGIN_M - 0.01  # no room for anything
+    top = BOX_HEIGHT_M + HEIGHT_MARGIN_M - 0.01  # a slab over the whole floor: no room for anything
+    half = np.array([BOX_WIDTH_M / 2, top / 2, BOX_LENGTH_M / 2])
+    state.add(PlacedObject("slab", np.zeros(3), np.eye(3), np.array([0.0, top / 2, 0.0]), half))
     s = m.suggest("003 cracker box", state)
     assert not s.feasible
+    assert not feasible(place(m.geometry_of("003 cracker box"), s.position, s.rotation), state.placed)
 
 
 def test_scores_equal_features_times_weights(fitted: dict, scenes: list) -> None:
@@ -192,7 +195,7 @@ def test_evaluate_placements_cli(corner_root: Path, capsys: pytest.CaptureFixtur
     code = main(["evaluate", str(corner_root), "--placements", "--folds", "3", "--json", "--report", str(report)])
     assert code == 0
     result = json.loads(capsys.readouterr().out)
-    assert set(result["methods"]) == {"centre", "type-mean", "lowest-spot", "learned", "learned-mean"}
+    assert set(result["methods"]) == {"centre", "type-mean", "lowest-spot", "learned", "learned-mode"}
     assert result["targets"]["learned"]["best_baseline"] in {"centre", "type-mean", "lowest-spot"}
     learned = result["methods"]["learned"]
     assert learned["n"] == 36 and learned["feasible"]["value"] == 1.0

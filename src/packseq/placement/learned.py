@@ -176,8 +176,9 @@ class LearnedPlacement(PlacementMethod):
         face other than their type's most common one (people who lay things down keep doing so), less the
         training mean, and the core map's mean fill height (dm)."""
         off = [
-            self.geometry_of(p.object).raw_face_name(raw_face(p.rotation)) != self.faces_by_prior(p.object)[0]
+            self.geometries_[p.object].raw_face_name(raw_face(p.rotation)) != self.faces_by_prior(p.object)[0]
             for p in state.placed
+            if p.object in self.geometries_
         ]
         share = float(np.mean(off)) if off else self.face_model_["mean_share"]
         return np.array([share - self.face_model_["mean_share"], 10 * float(state.core.mean())])
@@ -365,6 +366,7 @@ class LearnedPlacement(PlacementMethod):
         windows by the decision rule, each made exact
         (:meth:`~packseq.placement.base.PlacementMethod.pick`); then any face by score; then the last-resort
         search over every face, flagged infeasible only when no pose passes the rule."""
+        self._check()
         allowed = set(self._faces(key))
         for face, _ in sorted(self.face_scores(key, state).items(), key=lambda kv: -kv[1]):
             if face in allowed and self.fits(key, state, face):
