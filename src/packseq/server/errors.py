@@ -27,6 +27,7 @@ from packseq.study import errors as study
 
 __all__ = [
     "ERROR_CODES",
+    "InvalidPose",
     "REQUEST_CODES",
     "BodyTooLarge",
     "ErrorCode",
@@ -63,6 +64,14 @@ class NotInSession(InputError):
     """A placement of an object that the session does not have left."""
 
     def __init__(self, message: str, field: str = "object") -> None:
+        self.field = field
+        super().__init__(message)
+
+
+class InvalidPose(InputError):
+    """A reported pose the box cannot hold (outside the walls, under the floor, far above the rim)."""
+
+    def __init__(self, message: str, field: str = "position") -> None:
         self.field = field
         super().__init__(message)
 
@@ -110,6 +119,7 @@ ERROR_CODES: tuple[ErrorCode, ...] = (
     ErrorCode(UnsupportedMediaType, 415, "unsupported_media_type"),
     ErrorCode(BodyTooLarge, 413, "body_too_large"),
     ErrorCode(NotInSession, 422, "not_in_session"),
+    ErrorCode(InvalidPose, 422, "invalid_pose"),
     ErrorCode(SessionNotFound, 404, "session_not_found"),
     ErrorCode(SessionLimitError, 429, "too_many_sessions"),
     ErrorCode(SessionStoreUnavailable, 503, "sessions_unavailable"),

@@ -32,7 +32,7 @@ import orjson
 
 from packseq.errors import InputError
 from packseq.server.errors import SessionConflict, SessionLimitError, SessionNotFound, SessionStoreUnavailable
-from packseq.server.sessions import SessionRecord, _height, _Update
+from packseq.server.sessions import SessionRecord, _entry, _Update
 
 __all__ = ["RedisSessionStore", "open_store", "shown_url"]
 
@@ -210,7 +210,7 @@ class RedisSessionStore:
             session_id,
             tuple(orjson.loads(objects)),
             orjson.loads(options),
-            tuple((o, _height(h)) for o, h in orjson.loads(placed)),
+            tuple(_entry(e) for e in orjson.loads(placed)),
             float(created),
             float(last_used),
         )
@@ -249,7 +249,7 @@ class RedisSessionStore:
                 session_id,
                 pending.record.objects,
                 pending.record.options,
-                tuple((o, _height(h)) for o, h in placed),
+                tuple(_entry(e) for e in placed),
                 pending.record.created,
                 float(result[1]),
             )

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field, StringConstraints
+from pydantic import BaseModel, ConfigDict, Field, StringConstraints, field_validator
 
 from packseq.planning.options import PlanOptions
 
@@ -29,6 +29,7 @@ __all__ = [
     "RequestOptions",
     "SessionCreate",
     "SessionPublic",
+    "SuggestedPose",
 ]
 
 
@@ -51,6 +52,10 @@ Height = Annotated[
         "(BoxED's frame; values a little outside [0, 1] occur for objects resting on the rim).",
     ),
 ]
+
+
+QUATERNION_TOLERANCE = 1e-3
+"""How far from 1 a reported quaternion's norm may be (float32 round trips from Unity stay far inside it)."""
 
 
 class _Request(BaseModel):
@@ -125,6 +130,21 @@ class Placement(BaseModel):
 
     object: str
     height: float | None
+    position: list[float] | None = Field(
+        None, description="Where its mesh origin went (box frame, m): as reported, else as suggested; null if neither."
+    )
+    quaternion: list[float] | None = Field(None, description="Its object-to-box rotation `[x, y, z, w]`.")
+
+
+class SuggestedPose(BaseModel):
+    """Where the placement model would put an object (docs/placements.md)."""
+
+    object: str
+    position: list[float] = Field(description="Mesh origin in the box frame (m): x across, y up, z along the box.")
+    quaternion: list[float] = Field(description="Object-to-box rotation `[x, y, z, w]` (scipy's order).")
+    face: str = Field(description="Resting face: `upright`, `upside down`, `on its side`, `on its edge`.")
+    height: float = Field(description="Highest point of the box's contents after it (m).")
+    feasible: bool = Field(description="Whether the pose passes the feasibility rule (false: nothing fits).")
 
 
 class SessionPublic(BaseModel):
@@ -138,6 +158,9 @@ class SessionPublic(BaseModel):
     chunks: list[list[str]] = Field(description="Every chunk predicted so far; the last one is being packed.")
     options: dict[str, Any] = Field(description="The planning options the session uses.")
     idle_timeout_s: float = Field(description="The session expires after this long without a request.")
+    suggestion: SuggestedPose | None = Field(
+        None, description="A pose for `next[0]` on the box as placed so far; null without a placement model."
+    )
 
 
 class PlacedRequest(_Request):
@@ -147,6 +170,22 @@ class PlacedRequest(_Request):
     height: Height | None = Field(
         None, description="Box-normalised height (0 = floor, 1 = rim); null if unknown (then no stack detection)."
     )
+    position: list[Annotated[float, Field(allow_inf_nan=False)]] | None = Field(
+        None,
+        min_length=3,
+        max_length=3,
+        description="Where the object's mesh origin went, box frame (m); null: where the service suggested.",
+    )
+    quaternion: list[Annotated[float, Field(allow_inf_nan=False)]] | None = Field(
+        None, min_length=4, max_length=4, description="Its object-to-box rotation `[x, y, z, w]`, a unit quaternion."
+    )
+
+    @field_validator("quaternion")
+    @classmethod
+    def _unit(cls, q: list[float] | None) -> list[float] | None:
+        if q is not None and abs(sum(v * v for v in q) ** 0.5 - 1.0) > QUATERNION_TOLERANCE:
+            raise ValueError(f"must be a unit quaternion [x, y, z, w]; its norm is {sum(v * v for v in q) ** 0.5:.6g}")
+        return q
 
 
 class PlacedResponse(BaseModel):
@@ -156,6 +195,7 @@ class PlacedResponse(BaseModel):
     remaining: list[str]
     done: bool
     replanned: bool = Field(description="Whether a new prediction was made (chunk used up, or stack detected).")
+    suggestion: SuggestedPose | None = Field(None, description="A pose for `next[0]`, as in the session.")
 
 
 class Health(BaseModel):

@@ -25,7 +25,7 @@ from starlette.concurrency import run_in_threadpool
 from packseq.catalogue import CATALOGUE, resolve_in_vocabulary
 from packseq.errors import UnknownObjectError
 from packseq.planning.options import PlanOptions, methods_for
-from packseq.server.errors import NotInSession, TooManyObjects
+from packseq.server.errors import InvalidPose, NotInSession, TooManyObjects
 from packseq.server.redis_sessions import open_store
 from packseq.server.sessions import SessionRecord
 from packseq.server.settings import Settings
@@ -38,6 +38,10 @@ T = TypeVar("T")
 _PLANNER_CACHE = 64
 _RESULT_CACHE = 4096
 """Answers kept for repeated deterministic requests (a lab asks for the same object sets again and again)."""
+POSE_SLACK_M = 0.02
+"""How far a reported object's bounding-box centre may lie beyond a wall or under the floor (m)."""
+POSE_ABOVE_M = 0.25
+"""How far above the rim a reported centre may be (m): the box has no lid, and piles stand out of it."""
 _INLINE_OBJECTS = 48
 """Requests with at most this many objects (and a beam of at most 16) run on the event loop."""
 
@@ -66,6 +70,9 @@ class Service:
         # this process's rebuilt planning sessions: id -> (version, PlanningSession); the store is the truth
         self._live: OrderedDict[str, tuple[int, Any]] = OrderedDict()
         self._sessions_lock = threading.RLock()
+        # the placement model (a model file's `placement` section) and each session's box: id -> (version, state)
+        self.placement: Any = getattr(model, "placement", None)
+        self._boxes: OrderedDict[str, tuple[int, Any]] = OrderedDict()
 
     def warm_up(self) -> None:
         """Plan once with the default options, so the chain's lazy tables are built before the first request."""
@@ -213,8 +220,19 @@ class Service:
             record = self.store.get(session_id)
             return self._public(record, self._rebuild(record))
 
-    def place(self, session_id: str, name: str, height: float | None) -> dict[str, Any]:
-        """``POST /v1/sessions/{id}/placed``: apply one placement atomically."""
+    def place(
+        self,
+        session_id: str,
+        name: str,
+        height: float | None,
+        position: Sequence[float] | None = None,
+        quaternion: Sequence[float] | None = None,
+    ) -> dict[str, Any]:
+        """``POST /v1/sessions/{id}/placed``: apply one placement atomically.
+
+        The pose (where the object went, box frame) is the reported one, else the one the session suggested for
+        that object, else none; it is stored with the placement and raises the session's height map.
+        """
         mutated = False
         with self._sessions_lock:
             try:
@@ -224,13 +242,23 @@ class Service:
                     if obj not in session.remaining:
                         left = ", ".join(sorted(set(session.remaining))) or "nothing (the session is done)"
                         raise NotInSession(f"object {obj!r} is not left in session {session_id!r}; left: {left}")
+                    pose = self._pose(obj, position, quaternion)
+                    if pose is None and session.next and session.next[0] == obj:
+                        suggested = self._suggestion(pending.record, session)
+                        if suggested is not None:
+                            pose = {
+                                "position": suggested["position"],
+                                "quaternion": suggested["quaternion"],
+                                "source": "suggested",
+                            }
                     chunks_before = len(session.chunks)
                     mutated = True
                     session.placed(obj, height)
-                    pending.place(obj, height)
+                    pending.place(obj, height, pose)
             except BaseException:
                 if mutated:  # the cached state may be ahead of the database: rebuild it next time
                     self._live.pop(session_id, None)
+                    self._boxes.pop(session_id, None)
                 raise
             self._remember(session_id, pending.record.version, session)
             return {
@@ -238,12 +266,83 @@ class Service:
                 "remaining": session.remaining,
                 "done": session.done,
                 "replanned": len(session.chunks) > chunks_before,
+                "suggestion": self._suggestion(pending.record, session),
             }
+
+    # --- poses --------------------------------------------------------------------------------------
+
+    def _pose(
+        self, obj: str, position: Sequence[float] | None, quaternion: Sequence[float] | None
+    ) -> dict[str, Any] | None:
+        """A reported pose, checked: both fields or neither, and the object's bounding box in the box."""
+        if position is None and quaternion is None:
+            return None
+        if position is None or quaternion is None:
+            missing = "position" if position is None else "quaternion"
+            raise InvalidPose(f"{missing}: give both position and quaternion, or neither", field=missing)
+        import numpy as np
+
+        from packseq.data.boxframe import BOX_HEIGHT_M, BOX_LENGTH_M, BOX_WIDTH_M
+        from packseq.data.faces import geometry
+
+        from scipy.spatial.transform import Rotation
+
+        rotation = Rotation.from_quat(np.asarray(quaternion, dtype=float)).as_matrix()
+        centre = np.asarray(position, dtype=float)
+        try:
+            g = self.placement.geometry_of(obj) if self.placement is not None else geometry(obj)
+            centre = centre + rotation @ np.asarray(g.centre_local_m)
+        except UnknownObjectError:
+            pass  # an object with no known size: its origin stands for it
+        limits = (BOX_WIDTH_M / 2 + POSE_SLACK_M, BOX_LENGTH_M / 2 + POSE_SLACK_M)
+        if abs(centre[0]) > limits[0] or abs(centre[2]) > limits[1] or not (
+            -POSE_SLACK_M <= centre[1] <= BOX_HEIGHT_M + POSE_ABOVE_M
+        ):
+            raise InvalidPose(
+                f"position: {obj} at {[round(float(v), 4) for v in position]} m puts its centre at "
+                f"{[round(float(v), 4) for v in centre]} m, outside the box (|x| <= {limits[0]:.3f}, "
+                f"|z| <= {limits[1]:.3f}, {-POSE_SLACK_M:g} <= y <= {BOX_HEIGHT_M + POSE_ABOVE_M:.3f}; box frame, m)"
+            )
+        return {"position": [float(v) for v in position], "quaternion": [float(v) for v in quaternion],
+                "source": "reported"}
+
+    def _box(self, record: SessionRecord) -> Any:
+        """The session's box state (placed bounding boxes and height maps), caught up with the record."""
+        from packseq.data.heightmap import BoxState, place
+
+        cached = self._boxes.get(record.id)
+        version, box = cached if cached is not None and cached[0] <= record.version else (0, BoxState())
+        for obj, _, pose in record.placed[version:]:
+            if pose is None:
+                continue
+            try:
+                g = self.placement.geometry_of(obj)
+            except UnknownObjectError:
+                continue
+            from scipy.spatial.transform import Rotation
+
+            box.add(place(g, pose["position"], Rotation.from_quat(pose["quaternion"]).as_matrix()))
+        self._boxes[record.id] = (record.version, box)
+        self._boxes.move_to_end(record.id)
+        while len(self._boxes) > self.settings.max_sessions:
+            self._boxes.popitem(last=False)
+        return box
+
+    def _suggestion(self, record: SessionRecord, session: Any) -> dict[str, Any] | None:
+        """``Suggestion.to_json()`` for ``next[0]``, or None (no placement model, nothing left, no size known)."""
+        if self.placement is None or not session.next:
+            return None
+        try:
+            found: dict[str, Any] = self.placement.suggest(session.next[0], self._box(record)).to_json()
+        except UnknownObjectError:
+            return None
+        return found
 
     def delete_session(self, session_id: str) -> None:
         """Forget a session."""
         with self._sessions_lock:
             self._live.pop(session_id, None)
+            self._boxes.pop(session_id, None)
             self.store.delete(session_id)
 
     def session_is_heavy(self, session_id: str) -> bool:
@@ -261,10 +360,19 @@ class Service:
             "next": list(session.next),
             "remaining": list(session.remaining),
             "done": bool(session.done),
-            "placed": [{"object": o, "height": h} for o, h in record.placed],
+            "placed": [
+                {
+                    "object": o,
+                    "height": h,
+                    "position": None if pose is None else pose["position"],
+                    "quaternion": None if pose is None else pose["quaternion"],
+                }
+                for o, h, pose in record.placed
+            ],
             "chunks": [list(c) for c in session.chunks],
             "options": record.options,
             "idle_timeout_s": self.settings.session_idle_s,
+            "suggestion": self._suggestion(record, session),
         }
 
     def _rebuild(self, record: SessionRecord) -> Any:
@@ -275,7 +383,7 @@ class Service:
         else:
             options = PlanOptions.from_mapping(record.options, where=f"session {record.id}")
             version, session = 0, self.planner(options).start(list(record.objects))
-        for obj, height in record.placed[version:]:
+        for obj, height, _ in record.placed[version:]:
             session.placed(obj, height)
         self._remember(record.id, record.version, session)
         return session

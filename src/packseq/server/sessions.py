@@ -50,7 +50,9 @@ class SessionRecord:
     id: str
     objects: tuple[str, ...]
     options: dict[str, Any]
-    placed: tuple[tuple[str, float | None], ...]
+    placed: tuple[tuple[str, float | None, dict[str, Any] | None], ...]
+    """``(object, height, pose)`` per placement; ``pose`` is ``{"position", "quaternion", "source"}`` (where the
+    object went, as reported or as suggested) or None (no pose known: left out of the height map)."""
     created: float
     last_used: float
 
@@ -160,7 +162,7 @@ class SessionStore:
             session_id,
             tuple(orjson.loads(objects)),
             orjson.loads(options),
-            tuple((o, _height(h)) for o, h in orjson.loads(placed)),
+            tuple(_entry(e) for e in orjson.loads(placed)),
             created,
             last_used,
         )
@@ -192,7 +194,7 @@ class SessionStore:
                 session_id,
                 pending.record.objects,
                 pending.record.options,
-                tuple((o, _height(h)) for o, h in placed),
+                tuple(_entry(e) for e in placed),
                 pending.record.created,
                 now,
             )
@@ -225,6 +227,12 @@ def _height(value: Any) -> float | None:
     return None if value is None else float(value)
 
 
+def _entry(item: Any) -> tuple[str, float | None, dict[str, Any] | None]:
+    """One stored placement: ``[object, height]`` (records written before poses) or ``[object, height, pose]``."""
+    pose = item[2] if len(item) > 2 else None
+    return str(item[0]), _height(item[1]), (dict(pose) if pose is not None else None)
+
+
 def _touched(record: SessionRecord, now: float) -> SessionRecord:
     return SessionRecord(record.id, record.objects, record.options, record.placed, record.created, now)
 
@@ -236,8 +244,9 @@ class _Update:
 
     def __init__(self, record: SessionRecord) -> None:
         self.record = record
-        self.added: list[tuple[str, float | None]] = []
+        self.added: list[tuple[str, float | None, dict[str, Any] | None]] = []
 
-    def place(self, obj: str, height: float | None) -> None:
-        """Append one placement to what will be written (``height`` None = not measured)."""
-        self.added.append((obj, _height(height)))
+    def place(self, obj: str, height: float | None, pose: dict[str, Any] | None = None) -> None:
+        """Append one placement to what will be written (``height`` None = not measured; ``pose`` None =
+        not known)."""
+        self.added.append((obj, _height(height), pose))

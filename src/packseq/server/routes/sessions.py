@@ -58,7 +58,11 @@ async def placed(request: Request, body: PlacedRequest, session_id: str = Sessio
     """Tell the planner an object is in the box (and how high); get what to pack next."""
     service = service_of(request)
     heavy = service.session_is_heavy(session_id)
-    return json_response(await service.run(heavy, service.place, session_id, body.object, body.height))
+    return json_response(
+        await service.run(
+            heavy, service.place, session_id, body.object, body.height, body.position, body.quaternion
+        )
+    )
 
 
 @router.get("/{session_id}", response_model=SessionPublic, responses={**_AUTH, **_GONE}, summary="Read an episode")
