@@ -108,7 +108,7 @@ def test_get_and_delete(client) -> None:
     assert state.status_code == 200
     body = state.json()
     assert body["id"] == sid
-    assert body["placed"] == [{"object": "003 cracker box", "height": 0.3}]
+    assert body["placed"] == [{"object": "003 cracker box", "height": 0.3, "position": None, "quaternion": None}]
     assert body["options"]["method"] == "greedy"
     assert isinstance(body["options"]["seed"], int)
     assert len(body["remaining"]) == len(OBJECTS) - 1

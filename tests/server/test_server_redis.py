@@ -47,7 +47,7 @@ def test_store_keeps_records_like_the_sqlite_store(store) -> None:
     with store.update(record.id) as pending:
         pending.place("b", None)
     got = store.get(record.id)
-    assert got.placed == (("a", 0.25), ("b", None)) and got.version == 2 and got.last_used >= got.created
+    assert got.placed == (("a", 0.25, None), ("b", None, None)) and got.version == 2 and got.last_used >= got.created
     with pytest.raises(RuntimeError), store.update(record.id) as pending:
         pending.place("c", 0.1)
         raise RuntimeError("the caller refused")
@@ -107,7 +107,7 @@ def test_racing_updates_lose_nothing(redis_server, store) -> None:
         t.join()
     assert not errors
     placed = store.get(record.id).placed
-    assert sorted(o for o, _ in placed) == sorted(f"o{i}" for i in range(40))
+    assert sorted(o for o, _, _ in placed) == sorted(f"o{i}" for i in range(40))
 
 
 def test_a_redis_that_is_down_is_a_503_error(store, redis_server) -> None:

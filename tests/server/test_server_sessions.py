@@ -58,10 +58,11 @@ def test_update_appends_placements(store_factory) -> None:
     record = store.create(["a", "b"], {})
     with store.update(record.id) as pending:
         pending.place("a", 0.25)
-    assert pending.record.placed == (("a", 0.25),)
+    assert pending.record.placed == (("a", 0.25, None),)
+    pose = {"position": [0.01, 0.0, -0.02], "quaternion": [0.0, 0.0, 0.0, 1.0], "source": "reported"}
     with store.update(record.id) as pending:
-        pending.place("b", 0.9)
-    assert store.get(record.id).placed == (("a", 0.25), ("b", 0.9))
+        pending.place("b", 0.9, pose)
+    assert store.get(record.id).placed == (("a", 0.25, None), ("b", 0.9, pose))
 
 
 def test_failed_update_writes_nothing(store_factory) -> None:
@@ -168,5 +169,19 @@ def test_processes_share_one_file(tmp_path: Path) -> None:
     assert len(placed) == 80
     # each process's own placements kept their order: no lost or reordered read-modify-write
     for tag in ("p0", "p1"):
-        assert [h for o, h in placed if o == tag] == [float(i) for i in range(40)]
+        assert [h for o, h, _ in placed if o == tag] == [float(i) for i in range(40)]
     store.close()
+
+
+def test_records_written_before_poses_still_read(tmp_path: Path) -> None:
+    """A session file from a server without poses (placements stored as [object, height]) replays unchanged."""
+    import sqlite3
+
+    store = SessionStore(tmp_path / "old.sqlite")
+    record = store.create(["a", "b"], {})
+    store.close()
+    db = sqlite3.connect(tmp_path / "old.sqlite")
+    db.execute("UPDATE sessions SET placed = ? WHERE id = ?", ('[["a", 0.5]]', record.id))
+    db.commit()
+    db.close()
+    assert SessionStore(tmp_path / "old.sqlite").get(record.id).placed == (("a", 0.5, None),)
