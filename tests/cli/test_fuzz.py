@@ -75,6 +75,8 @@ BASE: dict[str, dict[str, object]] = {
     "plot orientations": {"dataset": "ds", "output": "out.png", "objects": "banana"},
     "plot sweep": {"source": "ds", "output": "out.png", "thresholds": "0.05:0.1:0.05"},
     "plot chain": {"model": "model.json", "output": "out.dot"},
+    "plot placement": {"dataset": "ds", "scene": "p1_s1", "output": "out.png"},
+    "plot placement-errors": {"source": "ds", "output": "out.png", "folds": "2"},
     "plot study": {"db": "study.db", "output": "out.png"},
     "report": {"dataset": "ds", "output": "out.html"},
     "view": {"dataset": "ds", "scene": "p1_s1", "save": "out.rrd", "no_plan": True},

@@ -21,7 +21,9 @@ from packseq.plots import (
     ChainDisplay,
     DurationsDisplay,
     OrientationsDisplay,
+    PlacementErrorsDisplay,
     PlacementsDisplay,
+    PlacementStepsDisplay,
     StudyDisplay,
     SweepDisplay,
 )
@@ -55,6 +57,10 @@ def _builders(ds: Dataset) -> dict[str, Callable[[], Display]]:
         "sweep.from_rows": lambda: SweepDisplay.from_rows(rows[::-1], chosen=0.2),
         "study.from_report": lambda: StudyDisplay.from_report(report),
         "chain.from_chain": lambda: ChainDisplay.from_chain(chain, title="toy"),
+        "placement.from_scene": lambda: PlacementStepsDisplay.from_scene(list(ds), next(iter(ds)).name),
+        "placement-errors.from_evaluation": lambda: PlacementErrorsDisplay.from_evaluation(
+            {"per_object": {"learned": {"013 apple": {"error_cm_median": 8.0}, "011 banana": {"error_cm_median": 9.5}}}}
+        ),
     }
 
 

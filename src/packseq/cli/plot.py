@@ -409,5 +409,8 @@ def _evaluate(dataset: Path, folds: int, methods: str | None, skip_invalid: bool
 
 def register(app: typer.Typer) -> None:
     """Add ``plot`` (a group) and ``report`` to the root app."""
+    from packseq.cli import plot_placement
+
+    plot_placement.register(plot_app)
     app.add_typer(plot_app, name="plot")
     app.command("report")(report_command)

@@ -24,7 +24,7 @@ from packseq.evaluation.splits import EvalScene, grouped_folds
 from packseq.placement.candidates import HEIGHT_MARGIN_M
 from packseq.placement.learned import fit_all
 
-__all__ = ["evaluate_placements", "feasible", "markdown", "score_step", "summarise"]
+__all__ = ["evaluate_placements", "feasible", "markdown", "per_object", "score_step", "summarise"]
 
 
 TOLERANCE_M = 0.001
@@ -76,6 +76,7 @@ def evaluate_placements(
     splits = grouped_folds([EvalScene(s.name, int(s.participant), tuple(s.order)) for s in scenes], folds, seed=seed)
     rows: dict[str, list[dict[str, float]]] = {}
     sessions: list[int] = []
+    objects: list[str] = []
     for fold in splits:
         train = [by_name[s.name] for s in fold.train]
         test = [by_name[s.name] for s in fold.test]
@@ -88,9 +89,32 @@ def evaluate_placements(
         for name, m in methods.items():
             rows.setdefault(name, []).extend(score_step(m, st) for st in steps)
         sessions.extend(st.participant for st in steps)
+        objects.extend(st.object for st in steps)
         if progress is not None:
             progress(1)
-    return summarise(rows, np.array(sessions), seed=seed, resamples=resamples, folds=folds)
+    result = summarise(rows, np.array(sessions), seed=seed, resamples=resamples, folds=folds)
+    result["per_object"] = per_object(rows, objects)
+    return result
+
+
+def per_object(rows: dict[str, list[dict[str, float]]], objects: Sequence[str]) -> dict[str, Any]:
+    """Per method and object type: steps, median position error (cm), face accuracy, feasibility rate."""
+    keys = np.array(objects)
+    out: dict[str, Any] = {}
+    for name, items in rows.items():
+        error = np.array([r["error_cm"] for r in items])
+        face = np.array([r["face"] for r in items])
+        ok = np.array([r["feasible"] for r in items])
+        out[name] = {
+            key: {
+                "n": int((keys == key).sum()),
+                "error_cm_median": round(float(np.median(error[keys == key])), 3),
+                "face": round(float(face[keys == key].mean()), 4),
+                "feasible": round(float(ok[keys == key].mean()), 4),
+            }
+            for key in sorted(set(objects))
+        }
+    return out
 
 
 def _weighted_median(values: np.ndarray, weights: np.ndarray) -> np.ndarray:

@@ -20,6 +20,8 @@ _EXPORTS = {
     "SweepDisplay": "packseq.plots.sweep",
     "ChainDisplay": "packseq.plots.chain",
     "StudyDisplay": "packseq.plots.study",
+    "PlacementStepsDisplay": "packseq.plots.placement",
+    "PlacementErrorsDisplay": "packseq.plots.placement",
 }
 
 __all__ = sorted(_EXPORTS)
