@@ -112,7 +112,8 @@ def main() -> int:
         print(f"{name:>12}  " + "  ".join(f"{v:>22.3f}" for v in row.values()))
     print(f"building a 24-object state from poses: {result['ms_build_state_24']:.3f} ms")
     print(
-        f"learned / lowest-spot (recorded, cold, CPU): {result['ratio_learned_over_lowest_spot_recorded_cold_cpu']:.2f}x;"
+        "learned / lowest-spot (recorded, cold, CPU): "
+        f"{result['ratio_learned_over_lowest_spot_recorded_cold_cpu']:.2f}x;"
         f" target < 2 ms (worst cold CPU {worst:.2f} ms): {'met' if result['meets_target_cpu_cold'] else 'NOT met'}"
     )
     return 0

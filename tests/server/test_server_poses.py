@@ -49,7 +49,7 @@ def _start(url: str) -> dict:
 
 def _check_suggestion(s: dict, obj: str) -> None:
     assert s["object"] == obj and s["feasible"] is True
-    x, y, z = s["position"]
+    x, _, z = s["position"]
     assert abs(x) <= BOX_WIDTH_M / 2 + 0.2 and abs(z) <= BOX_LENGTH_M / 2 + 0.2  # mesh origin, near the box
     assert math.isclose(math.fsum(v * v for v in s["quaternion"]), 1.0, abs_tol=1e-4)
     assert 0 < s["height"] <= BOX_HEIGHT_M + 0.1
@@ -109,7 +109,7 @@ def _episode(url: str) -> None:
     ):
         resp = httpx.post(
             f"{url}/v1/sessions/{sid}/placed",
-            content=('{"object": "%s", %s}' % (obj, bad)).encode(),
+            content=("{" + f'"object": "{obj}", {bad}' + "}").encode(),
             headers={"content-type": "application/json"},
         )
         assert resp.status_code in (400, 422), (bad, resp.text)

@@ -221,10 +221,9 @@ class PlacementMethod:
                     lowest = (top, raw, yaw, int(i), int(j))
         if lowest is None:
             raise ValueError(f"{key}: no face of its bounding box fits inside the box")
-        top, raw, yaw, i, j = lowest
-        c = candidates(g, raw, yaw, state.core)
+        c = candidates(g, lowest[1], lowest[2], state.core)
         assert c is not None
-        return self.suggestion(key, state, c, i, j, top <= TOP_LIMIT_M, top - c.height)
+        return self.suggestion(key, state, c, lowest[3], lowest[4], lowest[0] <= TOP_LIMIT_M, lowest[0] - c.height)
 
     def suggest(self, key: str, state: BoxState) -> Suggestion:
         """Where ``key`` goes in the box ``state``."""

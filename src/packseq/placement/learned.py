@@ -66,6 +66,11 @@ def _distance_grids(state: BoxState) -> tuple[np.ndarray, np.ndarray]:
 class LearnedPlacement(PlacementMethod):
     """Conditional logit over candidate poses. Hyperparameters are keyword-only; fitted state ends in ``_``."""
 
+    face_model_: dict[str, Any]
+    """``mean_share`` and ``weights`` of the face model (:meth:`_fit_faces`)."""
+    height_model_: dict[str, Any]
+    """``intercept`` per type, ``default``, ``fill`` and ``surface`` slopes of the human height model."""
+
     name = "learned"
     surface = "core"
     provenance_: dict[str, Any]
@@ -189,8 +194,10 @@ class LearnedPlacement(PlacementMethod):
         per-type mode, so the context has to earn its place)."""
         from scipy.optimize import minimize
 
-        off = [self.geometries_[s.object].raw_face_name(raw_face(s.rotation)) != self.faces_by_prior(s.object)[0]
-               for s in steps]
+        off = [
+            self.geometries_[s.object].raw_face_name(raw_face(s.rotation)) != self.faces_by_prior(s.object)[0]
+            for s in steps
+        ]
         self.face_model_ = {"mean_share": float(np.mean(off)) if off else 0.0, "weights": [0.0, 0.0]}
         blocks = []
         for s in steps:

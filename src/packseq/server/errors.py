@@ -27,10 +27,10 @@ from packseq.study import errors as study
 
 __all__ = [
     "ERROR_CODES",
-    "InvalidPose",
     "REQUEST_CODES",
     "BodyTooLarge",
     "ErrorCode",
+    "InvalidPose",
     "NotInSession",
     "SessionConflict",
     "SessionLimitError",

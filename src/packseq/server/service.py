@@ -281,11 +281,10 @@ class Service:
             missing = "position" if position is None else "quaternion"
             raise InvalidPose(f"{missing}: give both position and quaternion, or neither", field=missing)
         import numpy as np
+        from scipy.spatial.transform import Rotation
 
         from packseq.data.boxframe import BOX_HEIGHT_M, BOX_LENGTH_M, BOX_WIDTH_M
         from packseq.data.faces import geometry
-
-        from scipy.spatial.transform import Rotation
 
         rotation = Rotation.from_quat(np.asarray(quaternion, dtype=float)).as_matrix()
         centre = np.asarray(position, dtype=float)
@@ -295,16 +294,21 @@ class Service:
         except UnknownObjectError:
             pass  # an object with no known size: its origin stands for it
         limits = (BOX_WIDTH_M / 2 + POSE_SLACK_M, BOX_LENGTH_M / 2 + POSE_SLACK_M)
-        if abs(centre[0]) > limits[0] or abs(centre[2]) > limits[1] or not (
-            -POSE_SLACK_M <= centre[1] <= BOX_HEIGHT_M + POSE_ABOVE_M
+        if (
+            abs(centre[0]) > limits[0]
+            or abs(centre[2]) > limits[1]
+            or not (-POSE_SLACK_M <= centre[1] <= BOX_HEIGHT_M + POSE_ABOVE_M)
         ):
             raise InvalidPose(
                 f"position: {obj} at {[round(float(v), 4) for v in position]} m puts its centre at "
                 f"{[round(float(v), 4) for v in centre]} m, outside the box (|x| <= {limits[0]:.3f}, "
                 f"|z| <= {limits[1]:.3f}, {-POSE_SLACK_M:g} <= y <= {BOX_HEIGHT_M + POSE_ABOVE_M:.3f}; box frame, m)"
             )
-        return {"position": [float(v) for v in position], "quaternion": [float(v) for v in quaternion],
-                "source": "reported"}
+        return {
+            "position": [float(v) for v in position],
+            "quaternion": [float(v) for v in quaternion],
+            "source": "reported",
+        }
 
     def _box(self, record: SessionRecord) -> Any:
         """The session's box state (placed bounding boxes and height maps), caught up with the record."""

@@ -59,9 +59,7 @@ async def placed(request: Request, body: PlacedRequest, session_id: str = Sessio
     service = service_of(request)
     heavy = service.session_is_heavy(session_id)
     return json_response(
-        await service.run(
-            heavy, service.place, session_id, body.object, body.height, body.position, body.quaternion
-        )
+        await service.run(heavy, service.place, session_id, body.object, body.height, body.position, body.quaternion)
     )
 
 
