@@ -1,9 +1,11 @@
 """Latency and throughput of ``packseq serve`` on loopback.
 
     .venv/bin/python bench/serve.py [--workers 2] [--requests 4000] [--concurrency 8] [--time-cap 60] [--json]
+    .venv/bin/python bench/serve.py --heavy [--workers 2] [--concurrency 8]
 
 Targets (issue 4): p99 under 5 ms for ``POST /v1/plan`` with the 24 BoxED objects, and at least 1,000
-requests/s with 2 workers.
+requests/s with 2 workers. ``--heavy`` (issue 19): ``GET /healthz`` p99 under 5 ms while ``--concurrency``
+connections keep the workers busy with 48-object, beam-16 plans (which run in the work pool, off the loop).
 
 The machine has two cores, shared by the server, this client and whatever else runs: ``req/s`` and p99 are
 what this run got, the load average is printed with them, and ``cpu ms/req`` (user + system time of the
@@ -210,6 +212,98 @@ def start_server(workers: int, port: int) -> tuple[subprocess.Popen[bytes], set[
     raise SystemExit(f"server did not start {workers} worker(s) within 60 s (saw {len(pids)})")
 
 
+def heavy_load(port: int, raws: list[bytes], seconds: float, concurrency: int) -> None:
+    """``concurrency`` connections busy with ``raws`` (new plans) for ``seconds`` (run in a child process)."""
+    asyncio.run(drive(port, raws, 10**9, concurrency, seconds))
+
+
+def probe_healthz(port: int, seconds: float) -> list[float]:
+    """Milliseconds of ``GET /healthz``, each on a new connection (so the kernel spreads them over the
+    workers, as a load balancer's probes are), one after another for ``seconds``."""
+    raw = request_bytes("GET", "/healthz", None, port)
+    times = []
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        t0 = time.perf_counter()
+        with socket.create_connection(("127.0.0.1", port), timeout=10) as sock:
+            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            sock.sendall(raw)
+            data = b""
+            while b"}" not in data:
+                chunk = sock.recv(4096)
+                if not chunk:
+                    raise RuntimeError("/healthz: connection closed without an answer")
+                data += chunk
+        if not data.startswith(b"HTTP/1.1 200"):
+            raise RuntimeError(f"/healthz: {data[:100]!r}")
+        times.append((time.perf_counter() - t0) * 1000)
+    return times
+
+
+def run_heavy(args: argparse.Namespace) -> int:
+    """``--heavy``: /healthz latency, idle and while heavy plans keep the workers busy."""
+    import multiprocessing as mp
+
+    port = free_port()
+    rng = random.Random(1)
+    # more bodies than the load sends: the server's answer cache never hits
+    raws = [
+        request_bytes("POST", "/v1/plan", json.dumps({"objects": rng.sample(OBJECTS_24 * 2, 48), "beam_width": 16})
+                      .encode(), port)
+        for _ in range(20_000)
+    ]  # fmt: skip
+    proc, pids = start_server(args.workers, port)
+    seconds = min(args.time_cap, 8.0)
+    try:
+        probe_healthz(port, 1.0)  # warm-up
+        idle = probe_healthz(port, seconds)
+        load = mp.get_context("fork").Process(target=heavy_load, args=(port, raws, seconds + 4, args.concurrency))
+        load.start()
+        time.sleep(1.5)  # the load is running
+        cpu0 = cpu_seconds(pids)
+        busy = probe_healthz(port, seconds)
+        cpu = cpu_seconds(pids) - cpu0
+        load.terminate()
+        load.join()
+    finally:
+        proc.terminate()
+        proc.wait(30)
+
+    def figures(ms: list[float]) -> dict:
+        return {"probes": len(ms), "p50_ms": round(statistics.median(ms), 3), "p99_ms": round(percentile(ms, 0.99), 3)}
+
+    summary = {
+        "workers": args.workers,
+        "load_average_1min": round(os.getloadavg()[0], 2),
+        "niceness": os.nice(0),
+        "heavy_connections": args.concurrency,
+        "idle": figures(idle),
+        "heavy": figures(busy),
+        # how busy the workers were: a run where they were not is no test
+        "server_cores_busy": round(cpu / seconds, 2),
+    }
+    summary["ratio_p99_to_idle"] = round(summary["heavy"]["p99_ms"] / summary["idle"]["p99_ms"], 2)
+    summary["target_p99_under_5ms"] = summary["heavy"]["p99_ms"] < 5.0
+    if args.json:
+        print(json.dumps(summary, indent=2))
+        return 0
+    print(
+        f"packseq serve, {args.workers} worker(s): GET /healthz on a new connection each, idle and while "
+        f"{args.concurrency} connections send new 48-object beam-16 plans"
+    )
+    print(
+        f"  load average {summary['load_average_1min']}, niceness {summary['niceness']}; the workers used "
+        f"{summary['server_cores_busy']} cores during the heavy phase"
+    )
+    print(f"{'phase':<12} {'probes':>7} {'p50 ms':>8} {'p99 ms':>8}")
+    for name, row in (("idle", summary["idle"]), ("heavy plans", summary["heavy"])):
+        print(f"{name:<12} {row['probes']:>7} {row['p50_ms']:>8.3f} {row['p99_ms']:>8.3f}")
+    verdict = "PASS" if summary["target_p99_under_5ms"] else "FAIL"
+    p99 = summary["heavy"]["p99_ms"]
+    print(f"/healthz p99 under heavy plans: {p99:.3f} ms ({verdict} < 5 ms), x{summary['ratio_p99_to_idle']} of idle")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--method", default=None, help="planning method in every request (default: the model's)")
@@ -225,9 +319,16 @@ def main(argv: list[str] | None = None) -> int:
         help="niceness increment for this client and the server (negative needs root): on a shared machine, "
         "-10 approximates a dedicated one",
     )
+    parser.add_argument(
+        "--heavy",
+        action="store_true",
+        help="measure /healthz while --concurrency connections send 48-object beam-16 plans (issue 19)",
+    )
     args = parser.parse_args(argv)
     if args.nice:
         os.nice(args.nice)  # the server subprocess inherits it
+    if args.heavy:
+        return run_heavy(args)
 
     port = free_port()
     rng = random.Random(0)
