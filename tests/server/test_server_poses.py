@@ -18,6 +18,8 @@ from tests.fixtures.server_support import ServerProcess
 
 ORDER = ["003 cracker box", "004 sugar box", "025 mug", "013 apple", "011 banana"]
 UP = BOX_ROTATION_WORLD @ face_rotation("+y", 0.0)
+HTTP = httpx.Client(timeout=60.0)
+"""Generous timeouts: the first suggestion of a fresh server imports scipy, and CI machines may be busy."""
 
 
 @pytest.fixture(scope="module")
@@ -42,7 +44,7 @@ def sqlite_server(model_file: Path, tmp_path_factory: pytest.TempPathFactory):
 
 
 def _start(url: str) -> dict:
-    r = httpx.post(f"{url}/v1/sessions", json={"objects": ORDER, "method": "greedy"})
+    r = HTTP.post(f"{url}/v1/sessions", json={"objects": ORDER, "method": "greedy"})
     assert r.status_code == 201, r.text
     return r.json()
 
@@ -59,14 +61,14 @@ def _episode(url: str) -> None:
     body = _start(url)
     sid = body["id"]
     _check_suggestion(body["suggestion"], body["next"][0])
-    assert httpx.get(f"{url}/v1/sessions/{sid}").json()["suggestion"] == body["suggestion"]
+    assert HTTP.get(f"{url}/v1/sessions/{sid}").json()["suggestion"] == body["suggestion"]
 
     # 1. no pose: the service assumes its suggestion, and says so in the session's record
     first = body["suggestion"]
-    r = httpx.post(f"{url}/v1/sessions/{sid}/placed", json={"object": first["object"]})
+    r = HTTP.post(f"{url}/v1/sessions/{sid}/placed", json={"object": first["object"]})
     assert r.status_code == 200, r.text
     after_first = r.json()
-    state = httpx.get(f"{url}/v1/sessions/{sid}").json()
+    state = HTTP.get(f"{url}/v1/sessions/{sid}").json()
     assert state["placed"][0]["position"] == first["position"]
     assert state["placed"][0]["quaternion"] == first["quaternion"]
     _check_suggestion(after_first["suggestion"], after_first["next"][0])
@@ -74,12 +76,12 @@ def _episode(url: str) -> None:
     # 2. a reported pose: where the suggestion says the next object should go, it now goes on top of it
     nxt = after_first["suggestion"]
     reported = [nxt["position"][0], nxt["position"][1], nxt["position"][2]]
-    r = httpx.post(
+    r = HTTP.post(
         f"{url}/v1/sessions/{sid}/placed",
         json={"object": nxt["object"], "height": 0.2, "position": reported, "quaternion": nxt["quaternion"]},
     )
     assert r.status_code == 200, r.text
-    state = httpx.get(f"{url}/v1/sessions/{sid}").json()
+    state = HTTP.get(f"{url}/v1/sessions/{sid}").json()
     assert state["placed"][1]["position"] == reported
     third = r.json()["suggestion"]
     # the height map holds both objects: the fill height after the third is at least the second's top
@@ -87,9 +89,9 @@ def _episode(url: str) -> None:
 
     # the box state really follows the reported pose: the same object reported elsewhere changes the next pose
     other = _start(url)
-    httpx.post(f"{url}/v1/sessions/{other['id']}/placed", json={"object": first["object"]}).raise_for_status()
+    HTTP.post(f"{url}/v1/sessions/{other['id']}/placed", json={"object": first["object"]}).raise_for_status()
     moved = [-p for p in nxt["position"][:1]] + nxt["position"][1:]
-    r2 = httpx.post(
+    r2 = HTTP.post(
         f"{url}/v1/sessions/{other['id']}/placed",
         json={"object": nxt["object"], "position": moved, "quaternion": nxt["quaternion"]},
     )
@@ -107,17 +109,17 @@ def _episode(url: str) -> None:
         ('"position": [0.9, 0.0, 0.0], "quaternion": [0.0, 0.0, 0.0, 1.0]', "position"),
         ('"position": [0.0, 0.05, 0.0]', "quaternion"),
     ):
-        resp = httpx.post(
+        resp = HTTP.post(
             f"{url}/v1/sessions/{sid}/placed",
             content=("{" + f'"object": "{obj}", {bad}' + "}").encode(),
             headers={"content-type": "application/json"},
         )
         assert resp.status_code in (400, 422), (bad, resp.text)
         assert field in resp.text, (bad, resp.text)
-    assert len(httpx.get(f"{url}/v1/sessions/{sid}").json()["placed"]) == 2
+    assert len(HTTP.get(f"{url}/v1/sessions/{sid}").json()["placed"]) == 2
 
     # 4. an unknown object is refused by name
-    resp = httpx.post(f"{url}/v1/sessions/{sid}/placed", json={"object": "spaceship", "position": [0, 0, 0]})
+    resp = HTTP.post(f"{url}/v1/sessions/{sid}/placed", json={"object": "spaceship", "position": [0, 0, 0]})
     assert resp.status_code == 422 and "spaceship" in resp.text
 
 
@@ -131,11 +133,11 @@ def test_poses_survive_a_restart(model_file: Path, tmp_path: Path) -> None:
     with ServerProcess("--model", str(model_file), "--session-db", str(db)) as a:
         body = _start(a.url)
         pose = {"position": [0.05, 0.0, 0.02], "quaternion": body["suggestion"]["quaternion"]}
-        r = httpx.post(f"{a.url}/v1/sessions/{body['id']}/placed", json={"object": body["next"][0], **pose})
+        r = HTTP.post(f"{a.url}/v1/sessions/{body['id']}/placed", json={"object": body["next"][0], **pose})
         assert r.status_code == 200, r.text
         before = r.json()["suggestion"]
     with ServerProcess("--model", str(model_file), "--session-db", str(db)) as b:
-        state = httpx.get(f"{b.url}/v1/sessions/{body['id']}").json()
+        state = HTTP.get(f"{b.url}/v1/sessions/{body['id']}").json()
         assert state["placed"][0]["position"] == pose["position"]
         assert state["suggestion"] == before
 
@@ -146,14 +148,14 @@ def test_model_without_placements_suggests_nothing(tmp_path: Path) -> None:
 
     path = save_model(make_model(), tmp_path / "plain.json")
     with ServerProcess("--model", str(path)) as server:
-        body = httpx.post(f"{server.url}/v1/sessions", json={"objects": ["cracker box", "banana"]}).json()
+        body = HTTP.post(f"{server.url}/v1/sessions", json={"objects": ["cracker box", "banana"]}).json()
         assert body["suggestion"] is None
-        r = httpx.post(
+        r = HTTP.post(
             f"{server.url}/v1/sessions/{body['id']}/placed",
             json={"object": body["next"][0], "position": [0.0, 0.02, 0.0], "quaternion": [0.0, 0.0, 0.0, 1.0]},
         )
         assert r.status_code == 200 and r.json()["suggestion"] is None
-        assert httpx.get(f"{server.url}/v1/sessions/{body['id']}").json()["placed"][0]["position"] == [0.0, 0.02, 0.0]
+        assert HTTP.get(f"{server.url}/v1/sessions/{body['id']}").json()["placed"][0]["position"] == [0.0, 0.02, 0.0]
 
 
 def test_sessions_carry_poses_redis(model_file: Path) -> None:
@@ -168,9 +170,9 @@ def test_sessions_carry_poses_redis(model_file: Path) -> None:
             # a pose reported to one server is in the box state the other one suggests on
             body = _start(a.url)
             pose = {"position": [0.04, 0.0, -0.03], "quaternion": body["suggestion"]["quaternion"]}
-            r = httpx.post(f"{a.url}/v1/sessions/{body['id']}/placed", json={"object": body["next"][0], **pose})
+            r = HTTP.post(f"{a.url}/v1/sessions/{body['id']}/placed", json={"object": body["next"][0], **pose})
             assert r.status_code == 200, r.text
-            state = httpx.get(f"{b.url}/v1/sessions/{body['id']}").json()
+            state = HTTP.get(f"{b.url}/v1/sessions/{body['id']}").json()
             assert state["placed"][0]["position"] == pose["position"]
             assert state["suggestion"] == r.json()["suggestion"]
     finally:
