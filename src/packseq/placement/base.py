@@ -10,10 +10,10 @@ from typing import Any, Self
 
 import numpy as np
 
-from packseq.data.faces import ObjectGeometry, fit_geometries, geometry, quaternion, raw_face, yaw_of
-from packseq.data.heightmap import BoxState, Step, dataset_steps, place
+from packseq.data.faces import ObjectGeometry, fit_geometries, footprint, geometry, quaternion, raw_face, yaw_of
+from packseq.data.heightmap import BoxState, Step, dataset_steps, place, resting_grid
 from packseq.errors import NotFittedError
-from packseq.placement.candidates import Candidates, candidates, origin_of
+from packseq.placement.candidates import TOP_LIMIT_M, Candidates, Layout, candidates, layout, origin_of
 
 __all__ = ["PlacementMethod", "Suggestion", "yaw_bin"]
 
@@ -59,6 +59,10 @@ class PlacementMethod:
     """Base class: ``fit(scenes) -> self`` learns the geometry and per-type face, yaw and position statistics."""
 
     name = "base"
+    surface = "heights"
+    """Which map of the box state the candidates rest on: ``heights`` (conservative: footprints grown, every
+    window feasible as it stands) or ``core`` (footprints shrunk: close to the exact resting height, which
+    :meth:`pick` then computes for the windows it considers)."""
 
     def __init__(self, *, face_alpha: float = 1.0) -> None:
         self.face_alpha = face_alpha
@@ -116,10 +120,13 @@ class PlacementMethod:
         p = self.yaw_prior_.get(f"{key}|{face}", [0.5, 0.5])
         return [YAWS[0], YAWS[1]] if p[0] >= p[1] else [YAWS[1], YAWS[0]]
 
-    def suggestion(self, key: str, state: BoxState, cands: Candidates, i: int, j: int, feasible: bool) -> Suggestion:
+    def suggestion(
+        self, key: str, state: BoxState, cands: Candidates, i: int, j: int, feasible: bool, bottom: float | None = None
+    ) -> Suggestion:
         g = self.geometry_of(key)
-        centre = np.array([cands.cx[i], cands.surface[i, j] + cands.height / 2, cands.cz[j]])
-        top = float(cands.surface[i, j] + cands.height)
+        bottom = float(cands.surface[i, j]) if bottom is None else bottom
+        centre = np.array([cands.cx[i], bottom + cands.height / 2, cands.cz[j]])
+        top = bottom + cands.height
         position = origin_of(g, cands.rotation, centre)
         return Suggestion(
             key,
@@ -137,7 +144,86 @@ class PlacementMethod:
         self, key: str, face: str, yaw: float, state: BoxState, memo: dict | None = None
     ) -> Candidates | None:
         g = self.geometry_of(key)
-        return candidates(g, g.canonical_raw(face), yaw, state.heights, memo)
+        return candidates(g, g.canonical_raw(face), yaw, getattr(state, self.surface), memo)
+
+    def rest_grid(self, key: str, state: BoxState, raw: str, yaw: float) -> tuple[Layout, np.ndarray] | None:
+        """The exact lowest bottom of every window of one face and yaw under the feasibility rule
+        (``resting_grid``; computed once per box state and footprint), or ``None`` when it does not fit."""
+        g = self.geometry_of(key)
+        lay = layout(g, raw, yaw)
+        if lay is None:
+            return None
+        fx, fz, _ = footprint(g, raw, yaw)
+        grid: np.ndarray = state.cached(
+            f"rest:{fx:.6f}:{fz:.6f}:{lay.wx}:{lay.wz}", lambda s: resting_grid(s.axes, lay.cx, lay.cz, fx, fz)
+        )
+        return lay, grid
+
+    def fits(self, key: str, state: BoxState, face: str) -> bool:
+        """Whether some window of the named ``face`` (either yaw) passes the feasibility rule exactly."""
+        raw = self.geometry_of(key).canonical_raw(face)
+        for yaw in YAWS:
+            found = self.rest_grid(key, state, raw, yaw)
+            if found is not None and float(found[1].min()) + found[0].height <= TOP_LIMIT_M:
+                return True
+        return False
+
+    def pick(
+        self,
+        key: str,
+        state: BoxState,
+        found: Sequence[Candidates],
+        keys: Sequence[np.ndarray],
+        target: np.ndarray | None = None,
+    ) -> Suggestion | None:
+        """Among the windows of ``found`` whose exact resting pose passes the rule, the one with the lowest
+        ``keys`` (one array per candidate set), or, given a ``target`` bounding-box centre, the one nearest it."""
+        best: tuple[float, Candidates, int, int, float] | None = None
+        for c, k in zip(found, keys, strict=True):
+            rest = self.rest_grid(key, state, c.raw, c.yaw)
+            if rest is None:
+                continue
+            bottom = rest[1]
+            ok = bottom + c.height <= TOP_LIMIT_M
+            if not ok.any():
+                continue
+            if target is not None:
+                k = (
+                    ((c.cx - target[0]) ** 2)[:, None]
+                    + (bottom + c.height / 2 - target[1]) ** 2
+                    + ((c.cz - target[2]) ** 2)[None, :]
+                )
+            masked = np.where(ok, k, np.inf)
+            n = int(np.argmin(masked))
+            if best is None or masked.flat[n] < best[0]:
+                i, j = np.unravel_index(n, masked.shape)
+                best = (float(masked.flat[n]), c, int(i), int(j), float(bottom[i, j]))
+        if best is None:
+            return None
+        return self.suggestion(key, state, best[1], best[2], best[3], True, best[4])
+
+    def search(self, key: str, state: BoxState) -> Suggestion:
+        """The last resort when the preferred faces have no feasible pose: the lowest-standing window of every
+        face and yaw, made exact (flagged infeasible when even that stands above the limit)."""
+        g = self.geometry_of(key)
+        lowest: tuple[float, str, float, int, int] | None = None
+        for face in g.faces:
+            raw = g.canonical_raw(face)
+            for yaw in YAWS:
+                found = self.rest_grid(key, state, raw, yaw)
+                if found is None:
+                    continue
+                lay, bottom = found
+                n = int(np.argmin(bottom))
+                top = float(bottom.flat[n]) + lay.height
+                if lowest is None or top < lowest[0]:
+                    i, j = np.unravel_index(n, bottom.shape)
+                    lowest = (top, raw, yaw, int(i), int(j))
+        if lowest is None:
+            raise ValueError(f"{key}: no face of its bounding box fits inside the box")
+        c = candidates(g, lowest[1], lowest[2], state.core)
+        assert c is not None
+        return self.suggestion(key, state, c, lowest[3], lowest[4], lowest[0] <= TOP_LIMIT_M, lowest[0] - c.height)
 
     def suggest(self, key: str, state: BoxState) -> Suggestion:
         """Where ``key`` goes in the box ``state``."""

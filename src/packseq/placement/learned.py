@@ -25,7 +25,7 @@ from packseq.errors import ModelError
 from packseq.placement.base import YAWS, PlacementMethod, Suggestion, yaw_bin
 from packseq.placement.candidates import HALF_X as GX
 from packseq.placement.candidates import HALF_Z as GZ
-from packseq.placement.candidates import Candidates
+from packseq.placement.candidates import Candidates, candidates
 
 __all__ = ["LearnedPlacement", "fit_all"]
 
@@ -66,7 +66,13 @@ def _distance_grids(state: BoxState) -> tuple[np.ndarray, np.ndarray]:
 class LearnedPlacement(PlacementMethod):
     """Conditional logit over candidate poses. Hyperparameters are keyword-only; fitted state ends in ``_``."""
 
+    face_model_: dict[str, Any]
+    """``mean_share`` and ``weights`` of the face model (:meth:`_fit_faces`)."""
+    height_model_: dict[str, Any]
+    """``intercept`` per type, ``default``, ``fill`` and ``surface`` slopes of the human height model."""
+
     name = "learned"
+    surface = "core"
     provenance_: dict[str, Any]
     """Where a packaged model came from (set by :mod:`packseq.placement.section`; absent on a plain fit)."""
 
@@ -80,7 +86,7 @@ class LearnedPlacement(PlacementMethod):
         max_steps: int = 2000,
         stride: int = 2,
         seed: int = 0,
-        decision: str = "mode",
+        decision: str = "mean",
     ) -> None:
         super().__init__(face_alpha=face_alpha)
         if decision not in DECISIONS:
@@ -105,6 +111,8 @@ class LearnedPlacement(PlacementMethod):
             )
         self.points_ = {k: np.array(v) for k, v in points.items()}
         self._build_density()
+        self._fit_heights(steps)
+        self._fit_faces(steps)
         rng = np.random.default_rng(self.seed)
         order = rng.permutation(len(steps))[: self.max_steps]
         blocks = []
@@ -133,6 +141,101 @@ class LearnedPlacement(PlacementMethod):
         self.weights_ = fit.x
         self.train_nll_ = float(fit.fun)
         self.n_train_ = len(blocks)
+
+    def _fit_heights(self, steps: Sequence[Step]) -> None:
+        """Least squares of the bottom height people gave an object on a per-type intercept, the box's mean fill
+        height and the core-map surface under their footprint. People's recorded objects sink deep into each
+        other (at their own spot the exact resting height is a median 10 cm above their object on the shared
+        copy), so the expected human pose is below any feasible one; :meth:`_ranked` aims at it."""
+        keys = sorted({s.object for s in steps})
+        index = {k: n for n, k in enumerate(keys)}
+        rows, target = [], []
+        for s in steps:
+            g = self.geometries_[s.object]
+            obj = place(g, s.position, s.rotation)
+            c = candidates(g, raw_face(s.rotation), YAWS[yaw_bin(s.rotation)], s.state.core)
+            if c is None:
+                continue
+            i, j = int(np.argmin(np.abs(c.cx - obj.centre[0]))), int(np.argmin(np.abs(c.cz - obj.centre[2])))
+            row = np.zeros(len(keys) + 2)
+            row[index[s.object]] = 1.0
+            row[-2:] = [s.state.core.mean(), c.surface[i, j]]
+            rows.append(row)
+            target.append(max(obj.bottom, 0.0))
+        x, y = np.array(rows), np.array(target)
+        ridge = 1e-3 * np.eye(x.shape[1])
+        coef = np.linalg.solve(x.T @ x + ridge, x.T @ y)
+        self.height_model_ = {
+            "intercept": {k: round(float(coef[index[k]]), 6) for k in keys},
+            "default": round(float(np.mean(coef[: len(keys)])), 6),
+            "fill": round(float(coef[-2]), 6),
+            "surface": round(float(coef[-1]), 6),
+        }
+
+    def _face_context(self, state: BoxState) -> np.ndarray:
+        found: np.ndarray = state.cached(f"face_context:{id(self)}", self._compute_face_context)
+        return found
+
+    def _compute_face_context(self, state: BoxState) -> np.ndarray:
+        """Context of the face decision: the share of the objects already in the box that the person put on a
+        face other than their type's most common one (people who lay things down keep doing so), less the
+        training mean, and the core map's mean fill height (dm)."""
+        off = [
+            self.geometries_[p.object].raw_face_name(raw_face(p.rotation)) != self.faces_by_prior(p.object)[0]
+            for p in state.placed
+            if p.object in self.geometries_
+        ]
+        share = float(np.mean(off)) if off else self.face_model_["mean_share"]
+        return np.array([share - self.face_model_["mean_share"], 10 * float(state.core.mean())])
+
+    def _fit_faces(self, steps: Sequence[Step]) -> None:
+        """The face model: log prior of the face plus, for faces other than the type's mode, a linear term in
+        :meth:`_face_context`; the weights maximise the likelihood of people's faces (zero weights give the
+        per-type mode, so the context has to earn its place)."""
+        from scipy.optimize import minimize
+
+        off = [
+            self.geometries_[s.object].raw_face_name(raw_face(s.rotation)) != self.faces_by_prior(s.object)[0]
+            for s in steps
+        ]
+        self.face_model_ = {"mean_share": float(np.mean(off)) if off else 0.0, "weights": [0.0, 0.0]}
+        blocks = []
+        for s in steps:
+            g = self.geometries_[s.object]
+            faces = self.faces_by_prior(s.object)
+            truth = g.raw_face_name(raw_face(s.rotation))
+            prior = self.face_prior_.get(s.object, {})
+            base = np.array([np.log(prior.get(f, 1.0 / len(faces))) for f in faces])
+            other = np.array([f != faces[0] for f in faces], dtype=float)
+            blocks.append((base, other, self._face_context(s.state), faces.index(truth)))
+
+        def nll(w: np.ndarray) -> tuple[float, np.ndarray]:
+            total, grad = self.l2 * float(w @ w) * len(blocks), 2 * self.l2 * w * len(blocks)
+            for base, other, ctx, chosen in blocks:
+                z = base + other * float(ctx @ w)
+                m = z.max()
+                p = np.exp(z - m)
+                p /= p.sum()
+                total += float(m + np.log(np.exp(z - m).sum()) - z[chosen])
+                grad += (p @ other - other[chosen]) * ctx
+            return total / len(blocks), grad / len(blocks)
+
+        fit = minimize(nll, np.zeros(2), jac=True, method="L-BFGS-B")
+        self.face_model_["weights"] = [round(float(v), 6) for v in fit.x]
+
+    def face_scores(self, key: str, state: BoxState) -> dict[str, float]:
+        """Log-probability (unnormalised) of each named face of ``key`` in this box state."""
+        faces = self.faces_by_prior(key)
+        prior = self.face_prior_.get(key, {})
+        lift = float(self._face_context(state) @ np.array(self.face_model_["weights"]))
+        return {f: float(np.log(prior.get(f, 1.0 / len(faces)))) + (lift if n else 0.0) for n, f in enumerate(faces)}
+
+    def expected_bottom(self, key: str, state: BoxState, surface: np.ndarray) -> np.ndarray:
+        """Where a person's object would have its bottom, over windows whose core surface is ``surface``."""
+        h = self.height_model_
+        base = h["intercept"].get(key, h["default"]) + h["fill"] * float(state.core.mean())
+        out: np.ndarray = np.maximum(base + h["surface"] * surface, 0.0)
+        return out
 
     def _build_density(self) -> None:
         self.density_ = {}
@@ -219,20 +322,24 @@ class LearnedPlacement(PlacementMethod):
         return np.concatenate(rows), chosen
 
     # --- suggesting -----------------------------------------------------------------------------------
-    def scores(self, key: str, state: BoxState) -> list[tuple[Candidates, np.ndarray]]:
-        """Every candidate's score (``features @ weights_`` less a term shared by all candidates of the call).
+    def scores(
+        self, key: str, state: BoxState, only: Sequence[str] | None = None
+    ) -> list[tuple[Candidates, np.ndarray]]:
+        """Every candidate's score (``features @ weights_`` less a term shared by all candidates of the call),
+        for the faces ``only`` (named faces; default: every face with a prior of at least ``min_face_prior``).
 
-        The state-free part (face and yaw priors, density, wall distance) is cached per object, face and yaw.
+        The state-free part (face and yaw priors, density, wall distance) is cached per object, face and yaw;
+        the distance grids once per box state.
         """
         self._check()
         w = dict(zip(FEATURES, self.weights_, strict=True))
         cache = self.__dict__.setdefault("_static", {})
         faces = self._faces(key)
         prior = self.face_prior_.get(key, {})
-        grids = _distance_grids(state) if state.placed else None
+        grids = state.cached("distance_grids", _distance_grids) if state.placed else None
         memo: dict = {}
         out = []
-        for face in faces:
+        for face in faces if only is None else only:
             for b, yaw in enumerate(YAWS):
                 c = self.candidates_for(key, face, yaw, state, memo)
                 if c is None:
@@ -262,76 +369,46 @@ class LearnedPlacement(PlacementMethod):
         return out
 
     def suggest(self, key: str, state: BoxState) -> Suggestion:
-        """The most probable feasible face (its probability summed over every feasible window and yaw), then
-        its most probable window; the lowest-standing candidate (flagged infeasible) when nothing is feasible."""
-        scored = self.scores(key, state)
-        mass: dict[str, list[float]] = {}
-        for c, score in scored:
-            ok = c.feasible
-            if ok.any():
-                s = score[ok]
-                m = float(s.max())
-                mass.setdefault(c.raw, []).append(m + float(np.log(np.exp(s - m).sum())))
-        if mass:
-            face = max(mass, key=lambda f: float(np.logaddexp.reduce(mass[f])))
-            if self.decision == "mean":
-                return self._nearest_to_mean(key, state, [(c, s) for c, s in scored if c.raw == face])
-            best: tuple[float, Candidates, int, int] | None = None
-            for c, score in scored:
-                if c.raw != face or not c.feasible.any():
-                    continue
-                masked = np.where(c.feasible, score, -np.inf)
-                k = int(np.argmax(masked))
-                if best is None or masked.flat[k] > best[0]:
-                    i, j = np.unravel_index(k, score.shape)
-                    best = (float(masked.flat[k]), c, int(i), int(j))
-            assert best is not None
-            return self.suggestion(key, state, best[1], int(best[2]), int(best[3]), True)
-        fallback: tuple[float, Candidates, int, int] | None = None
-        for c, _ in scored:
-            k = int(np.argmin(c.top))
-            if fallback is None or c.top.flat[k] < fallback[0]:
-                i, j = np.unravel_index(k, c.top.shape)
-                fallback = (float(c.top.flat[k]), c, int(i), int(j))
-        if fallback is None:
-            raise ValueError(f"{key}: no face of its bounding box fits inside the box")
-        return self.suggestion(key, state, fallback[1], int(fallback[2]), int(fallback[3]), False)
-
-    def with_decision(self, decision: str) -> LearnedPlacement:
-        """The same fitted model choosing poses by ``decision`` (no refit)."""
+        """The most probable face (:meth:`face_scores`) with a window under the height limit, then its best
+        windows by the decision rule, each made exact
+        (:meth:`~packseq.placement.base.PlacementMethod.pick`); then any face by score; then the last-resort
+        search over every face, flagged infeasible only when no pose passes the rule."""
         self._check()
-        other = LearnedPlacement.from_dict(self.to_dict())
-        if decision not in DECISIONS:
-            raise ValueError(f"decision must be one of {', '.join(DECISIONS)}, got {decision!r}")
-        other.decision = decision
-        other.name = f"learned-{decision}" if decision != "mode" else "learned"
-        return other
+        allowed = set(self._faces(key))
+        for face, _ in sorted(self.face_scores(key, state).items(), key=lambda kv: -kv[1]):
+            if face in allowed and self.fits(key, state, face):
+                mine = self.scores(key, state, [face])
+                if self.decision == "mean":
+                    target = self.expected_centre(key, state, mine)
+                    found = self.pick(key, state, [c for c, _ in mine], [np.zeros(0)] * len(mine), target)
+                else:
+                    found = self.pick(key, state, [c for c, _ in mine], [-s for _, s in mine])
+                if found is not None:
+                    return found
+        return self.search(key, state)
 
-    def _nearest_to_mean(self, key: str, state: BoxState, scored: list[tuple[Candidates, np.ndarray]]) -> Suggestion:
+    def expected_centre(self, key: str, state: BoxState, scored: list[tuple[Candidates, np.ndarray]]) -> np.ndarray:
+        """The bounding-box centre a person would give the object, in expectation under the model: windows
+        weighted by probability, each at the height :meth:`expected_bottom` gives (not where it could rest)."""
         top = max(float(s.max()) for _, s in scored)
         total, mean = 0.0, np.zeros(3)
         for c, s in scored:
             p = np.exp(s - top)
-            y = c.surface + c.height / 2
+            y = self.expected_bottom(key, state, c.surface) + c.height / 2
             total += float(p.sum())
             mean += [float(p.sum(axis=1) @ c.cx), float((p * y).sum()), float(p.sum(axis=0) @ c.cz)]
-        mean /= total
-        best: tuple[float, Candidates, int, int] | None = None
-        for c, _ in scored:
-            if not c.feasible.any():
-                continue
-            d2 = (
-                (c.cx[:, None] - mean[0]) ** 2
-                + (c.surface + c.height / 2 - mean[1]) ** 2
-                + (c.cz[None, :] - mean[2]) ** 2
-            )
-            d2 = np.where(c.feasible, d2, np.inf)
-            k = int(np.argmin(d2))
-            if best is None or d2.flat[k] < best[0]:
-                i, j = np.unravel_index(k, d2.shape)
-                best = (float(d2.flat[k]), c, int(i), int(j))
-        assert best is not None
-        return self.suggestion(key, state, best[1], int(best[2]), int(best[3]), True)
+        out: np.ndarray = mean / total
+        return out
+
+    def with_decision(self, decision: str) -> LearnedPlacement:
+        """The same fitted model choosing poses by ``decision`` (no refit)."""
+        self._check()
+        other = type(self).from_dict(self.to_dict())
+        if decision not in DECISIONS:
+            raise ValueError(f"decision must be one of {', '.join(DECISIONS)}, got {decision!r}")
+        other.decision = decision
+        other.name = f"learned-{decision}" if decision != "mean" else "learned"
+        return other
 
     # --- serialisation --------------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -358,6 +435,8 @@ class LearnedPlacement(PlacementMethod):
             "mean_centre": {k: np.round(v, 5).tolist() for k, v in self.mean_centre_.items()},
             "box_m": [BOX_WIDTH_M, BOX_HEIGHT_M, BOX_LENGTH_M],
             "n_train": self.n_train_,
+            "height_model": self.height_model_,
+            "face_model": self.face_model_,
         }
 
     @classmethod
@@ -383,6 +462,15 @@ class LearnedPlacement(PlacementMethod):
             self.points_ = {k: np.array(v, dtype=float).reshape(-1, 2) for k, v in doc["points"].items()}
             self.mean_centre_ = {k: np.array(v, dtype=float) for k, v in doc["mean_centre"].items()}
             self.n_train_ = int(doc["n_train"])
+            f = doc["face_model"]
+            self.face_model_ = {"mean_share": float(f["mean_share"]), "weights": [float(v) for v in f["weights"]]}
+            h = doc["height_model"]
+            self.height_model_ = {
+                "intercept": {k: float(v) for k, v in h["intercept"].items()},
+                "default": float(h["default"]),
+                "fill": float(h["fill"]),
+                "surface": float(h["surface"]),
+            }
         except ModelError:
             raise
         except (KeyError, TypeError, ValueError) as exc:
@@ -402,5 +490,5 @@ def fit_all(scenes: Sequence[Any], geometries: Mapping[str, ObjectGeometry] | No
     fitted = {m.name: m.fit(scenes, geometries=geoms) for m in methods}
     learned = fitted["learned"]
     assert isinstance(learned, LearnedPlacement)
-    fitted["learned-mean"] = learned.with_decision("mean")
+    fitted["learned-mode"] = learned.with_decision("mode")
     return fitted

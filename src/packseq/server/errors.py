@@ -33,6 +33,7 @@ __all__ = [
     "ErrorCode",
     "HeaderTimeout",
     "HeadersTooLarge",
+    "InvalidPose",
     "NotInSession",
     "ServerBusy",
     "SessionConflict",
@@ -88,6 +89,14 @@ class NotInSession(InputError):
         super().__init__(message)
 
 
+class InvalidPose(InputError):
+    """A reported pose the box cannot hold (outside the walls, under the floor, far above the rim)."""
+
+    def __init__(self, message: str, field: str = "position") -> None:
+        self.field = field
+        super().__init__(message)
+
+
 class SessionNotFound(SessionError):
     """No session with this id: never created, deleted, or expired."""
 
@@ -135,6 +144,7 @@ ERROR_CODES: tuple[ErrorCode, ...] = (
     ErrorCode(ServerBusy, 503, "server_busy"),
     ErrorCode(ClientDisconnected, 499, "client_disconnected"),
     ErrorCode(NotInSession, 422, "not_in_session"),
+    ErrorCode(InvalidPose, 422, "invalid_pose"),
     ErrorCode(SessionNotFound, 404, "session_not_found"),
     ErrorCode(SessionLimitError, 429, "too_many_sessions"),
     ErrorCode(SessionStoreUnavailable, 503, "sessions_unavailable"),
