@@ -49,6 +49,7 @@ OUTPUTS = ("DIR", "UNDER_FILE", "PROC", "DEVFULL")  # resolved per case by _reso
 INPUT_FILES = ("MISSING", "DIR", "FIFO", "/dev/zero", "LOOP")
 INPUT_DIRS = ("MISSING", "FILE", "FIFO", "/dev/zero", "LOOP", "EMPTY_DIR")
 PROPORTIONS = ("nan/5", "5/inf", "-1/5", "6/5", "1/0", "5/1e30", f"1/{10**30}", f"{2**63}/{2**63}", "3/1000000000000")
+VOLUMES = ("0.9:0.7", "0:0.5", "0.5:2", "nan:0.9", "0.7", "a:b")
 RANGES = ("0:1:0", "nan:0.1:0.01", "0:inf:0.1", "0:1:1e-30", "0.1:0.05:0.01", "a:b:c")
 
 # A valid command line per command, as {parameter name: value}; the parameter under test is replaced.
@@ -73,6 +74,14 @@ BASE: dict[str, dict[str, object]] = {
     "stats compare": {"first": "15/17", "second": "8/16"},
     "stats power": {"p1": "0.88", "p2": "0.5"},
     "study create": {"db": "new.db", "scenes": "ds", "trials": "4", "conditions": "real,random", "model": "model.json"},
+    "study create --object-sets": {
+        "db": "new.db",
+        "scenes": "ds",
+        "trials": "4",
+        "conditions": "real,random",
+        "object_sets": "random",
+        "volume": "0.7:0.9",
+    },
     "study next": {"db": "study.db"},
     "study answer": {"db": "study.db", "trial": "2", "judgement": "human"},
     "study release": {"db": "study.db", "trial": "1"},
@@ -100,7 +109,7 @@ INPUT_FILE_PARAMS = {"model", "pickle_file", "attributes", "study", "db", "batch
 INPUT_DIR_PARAMS = {"dataset", "scenes", "source", "train", "test", "meshes"}
 # Parameters that are probabilities, alphas or support thresholds: also get PROBABILITIES.
 PROBABILITY_PARAMS = {"alpha", "min_probability", "min_support", "chosen", "target", "p1", "p2"}
-SPECIAL = {"first": PROPORTIONS, "second": PROPORTIONS, "thresholds": RANGES, "sweep": RANGES}
+SPECIAL = {"first": PROPORTIONS, "second": PROPORTIONS, "thresholds": RANGES, "sweep": RANGES, "volume": VOLUMES}
 INPUT_OVERRIDES = {  # study create makes its database: an output; model diff's A and B are model files
     ("study create", "db"): "output",
     ("model diff", "a"): "input_file",
@@ -114,6 +123,7 @@ ALLOWED: dict[tuple[str, str, str], str] = {
     ("plan", "seed", "0"): "seed 0 is a seed",
     ("predict", "seed", "0"): "seed 0 is a seed",
     ("study create", "seed", "0"): "seed 0 is a seed",
+    ("study create --object-sets", "seed", "0"): "seed 0 is a seed",
     ("evaluate", "seed", "0"): "seed 0 is a seed",
     ("plot chain", "min_probability", "0"): "0 keeps every edge (the default)",
     ("plot chain", "min_support", "0"): "0 keeps every transition",

@@ -26,6 +26,7 @@ __all__ = [
     "AlternativeChoice",
     "ExportFormat",
     "Judgement",
+    "ObjectSetsChoice",
     "answer_command",
     "create_command",
     "export_command",
@@ -65,6 +66,13 @@ class AlternativeChoice(StrEnum):
     two_sided = "two-sided"
     greater = "greater"
     less = "less"
+
+
+class ObjectSetsChoice(StrEnum):
+    """``study create --object-sets``: a BoxED scene's objects, or random sets filling a band of the box."""
+
+    boxed = "boxed"
+    random = "random"
 
 
 class ExportFormat(StrEnum):
@@ -108,6 +116,16 @@ def create_command(
     lease: float = typer.Option(
         30.0, "--lease-minutes", help="After this long unanswered, a trial can go to another.", callback=LEASE
     ),
+    object_sets: ObjectSetsChoice = typer.Option(
+        ObjectSetsChoice.boxed,
+        "--object-sets",
+        help="boxed: each trial shows a BoxED scene's objects; random: sets filling --volume of the box.",
+    ),
+    volume: str | None = typer.Option(
+        None,
+        "--volume",
+        help="LOW:HIGH fraction of the box volume a random set fills (default 0.7:0.9, the thesis's band).",
+    ),
     as_json: bool = JSON,
 ) -> None:
     """Create a study database: a balanced, blocked schedule with every trial's order."""
@@ -115,7 +133,12 @@ def create_command(
 
     from packseq.cli._output import console, err_console, print_json
     from packseq.study.create import create_study
+    from packseq.study.errors import StudyConfigError
+    from packseq.study.objectsets import DEFAULT_VOLUME, parse_volume_range
 
+    if volume is not None and object_sets is not ObjectSetsChoice.random:
+        raise StudyConfigError("--volume applies only to --object-sets random")
+    band = DEFAULT_VOLUME if volume is None else parse_volume_range(volume)
     # only on a terminal: a transient bar on a file or pipe leaves a stray empty line in it
     with Progress(console=err_console, transient=True, disable=as_json or not err_console.is_terminal) as bar:
         task = bar.add_task("making trial orders", total=None)
@@ -134,6 +157,8 @@ def create_command(
             beam_width=beam_width,
             lease_minutes=lease,
             progress=progress,
+            object_sets=object_sets.value,
+            volume=band,
         )
     info, status = store.info, store.status()
     skipped = info.config.get("scenes_skipped", [])
@@ -148,6 +173,12 @@ def create_command(
         f"created study [bold]{info.id}[/] in {store.path}: {status['trials']} trials, "
         f"{info.trials_per_condition} per condition ({', '.join(info.condition_names)}), seed {info.seed}"
     )
+    if info.config.get("object_sets") == "random":
+        low, high = info.config["volume"]
+        console.print(
+            f"object sets: random, filling {low:g}-{high:g} of the box volume (real trials show BoxED scenes)",
+            highlight=False,
+        )
     if info.model is not None:
         source = "default model" if info.model.get("default") else info.model.get("file")
         console.print(f"generated orders from {source}")
@@ -379,6 +410,7 @@ def export_command(
     from packseq.study.store import StudyStore
 
     data = StudyStore(db).export()
+    _add_volume_fractions(data)
     if as_json or fmt is ExportFormat.json:
         payload = dumps(data, indent=True) + b"\n"
         if output is None:
@@ -393,6 +425,7 @@ def export_command(
         "block",
         "condition",
         "scene",
+        "volume_fraction",
         "judgement",
         "participant",
         "answered_at",
@@ -406,6 +439,18 @@ def export_command(
         return
     with v.atomic_output(output) as tmp, open(tmp, "w", newline="", encoding="utf-8") as handle:
         _write_csv(handle, data, columns)
+
+
+def _add_volume_fractions(data: dict[str, Any]) -> None:
+    """Each trial's ``volume_fraction``: as recorded at creation, else from the shipped attribute file."""
+    from packseq.study.objectsets import volume_fraction
+
+    for trial in data["trials"]:
+        recorded = (trial.get("detail") or {}).get("volume_fraction")
+        if recorded is None:
+            fraction = volume_fraction(trial.get("objects") or ())
+            recorded = None if fraction is None else round(fraction, 4)
+        trial["volume_fraction"] = recorded
 
 
 _FORMULA_LEAD = ("=", "+", "-", "@", "\t", "\r")

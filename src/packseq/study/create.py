@@ -9,24 +9,31 @@ import random
 import re
 import secrets
 from collections import Counter
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
+from packseq.catalogue.attributes import load_attributes
 from packseq.errors import InputError, quote
 from packseq.markov.decoding import DEFAULT_BEAM_WIDTH
 from packseq.planning.options import PlanOptions
 from packseq.study.errors import StudyConfigError, StudyExistsError
+from packseq.study.objectsets import DEFAULT_VOLUME, ObjectSet, copy_limits, random_object_sets, volume_fraction
 from packseq.study.schedule import Condition, make_schedule, parse_conditions
 from packseq.study.store import DEFAULT_LEASE_MINUTES, NewTrial, StudyStore
 
-__all__ = ["MAX_TRIALS_PER_CONDITION", "MIN_OBJECTS", "create_study", "default_study_id", "trial_seed"]
+__all__ = ["MAX_TRIALS_PER_CONDITION", "MIN_OBJECTS", "OBJECT_SETS", "create_study", "default_study_id", "trial_seed"]
 
 MAX_TRIALS_PER_CONDITION = 100_000
 """Most trials per condition a study may schedule (every order is planned and stored at creation)."""
 
 MIN_OBJECTS = 2
 """A scene needs at least this many packed objects: with one there is no order to judge."""
+OBJECT_SETS = ("boxed", "random")
+"""Where a trial's objects come from: a BoxED scene's table, or a random set filling a band of the box."""
+VOLUME_SOURCE = (
+    "shipped attribute file: volume_cm3, else the dimensions_mm bounding box; box 0.345987 x 0.227554 x 0.1637639 m"
+)
 _STUDY_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")
 
 Progress = Callable[[int, int], None]
@@ -55,12 +62,17 @@ def create_study(
     beam_width: int = DEFAULT_BEAM_WIDTH,
     lease_minutes: float = DEFAULT_LEASE_MINUTES,
     progress: Progress | None = None,
+    object_sets: str = "boxed",
+    volume: tuple[float, float] = DEFAULT_VOLUME,
 ) -> StudyStore:
     """Create the study database ``db`` and return its store.
 
     ``conditions`` as for :func:`packseq.study.schedule.parse_conditions`; ``model`` is a model file
     (``None`` = the default model) and is loaded only if some condition needs the planner. ``seed`` fixes
     the schedule, the random orders and any sampling; without one a seed is drawn and recorded.
+    ``object_sets`` is ``"boxed"`` (each trial shows a BoxED scene's objects) or ``"random"`` (sets drawn to
+    fill ``volume`` of the box, :mod:`packseq.study.objectsets`; a ``real`` trial still shows a BoxED scene,
+    the only sets with a human order, as in the thesis's Turing test).
     """
     from packseq import __version__
     from packseq.data import Dataset
@@ -80,6 +92,8 @@ def create_study(
         PlanOptions(beam_width=beam_width)
     except InputError as exc:
         raise StudyConfigError(str(exc)) from None
+    if object_sets not in OBJECT_SETS:
+        raise StudyConfigError(f"object sets {object_sets!r}: expected one of {', '.join(OBJECT_SETS)}")
     if seed is None:
         seed = secrets.randbelow(2**31)
 
@@ -104,18 +118,39 @@ def create_study(
             f"{scenes}: no scene has at least {MIN_OBJECTS} packed objects" + (f" (skipped {listed})" if listed else "")
         )
     rng = random.Random(seed)
-    schedule = make_schedule(list(eligible), [c.name for c in parsed], trials_per_condition, rng)
+    attributes = load_attributes()
+    drawn: dict[str, ObjectSet] = {}
+    if object_sets == "random":
+        squares = -(-trials_per_condition // len(parsed))
+        limits = copy_limits([o.object for o in s.initial] for s in dataset)
+        drawn = {
+            s.name: s
+            for s in random_object_sets(
+                squares * len(parsed), limits=limits, volume=volume, attributes=attributes, rng=rng
+            )
+        }
+        schedule = make_schedule(list(drawn), [c.name for c in parsed], trials_per_condition, rng)
+    else:
+        schedule = make_schedule(list(eligible), [c.name for c in parsed], trials_per_condition, rng)
 
+    real_scenes = _cycle(list(eligible), rng)  # random sets: the real condition's trials show BoxED scenes
     by_name = {c.name: c for c in parsed}
     trials: list[NewTrial] = []
     total = len(schedule.trials)
     for done, slot in enumerate(schedule.trials, start=1):
-        scene = eligible[slot.scene]
-        objects = sorted(scene.order)
-        order, detail = _order_for(
-            by_name[slot.condition], scene.order, objects, loaded, trial_seed(seed, slot.position), beam_width
-        )
-        trials.append(NewTrial(slot.position, slot.block, slot.condition, slot.scene, objects, order, detail))
+        condition = by_name[slot.condition]
+        if drawn and condition.kind != "real":
+            name, objects, human = slot.scene, list(drawn[slot.scene].objects), list(drawn[slot.scene].objects)
+        else:
+            name = next(real_scenes) if drawn else slot.scene
+            human = list(eligible[name].order)
+            objects = sorted(human)
+        order, detail = _order_for(condition, human, objects, loaded, trial_seed(seed, slot.position), beam_width)
+        detail["object_set"] = "random" if drawn and condition.kind != "real" else "boxed"
+        fraction = volume_fraction(objects, attributes)
+        if fraction is not None:
+            detail["volume_fraction"] = round(fraction, 4)
+        trials.append(NewTrial(slot.position, slot.block, slot.condition, name, objects, order, detail))
         if progress is not None:
             progress(done, total)
 
@@ -129,6 +164,8 @@ def create_study(
         "schedule": "blocks of every condition, scenes in spread Latin squares (docs/study.md)",
         "scene_balanced": schedule.scene_balanced,
         "scenes_reused": schedule.scenes_reused,
+        "object_sets": object_sets,
+        **({"volume": list(volume), "volume_source": VOLUME_SOURCE} if drawn else {}),
         "packseq_version": __version__,
     }
     return StudyStore.create(
@@ -142,6 +179,14 @@ def create_study(
         model=None if loaded is None else _provenance(loaded, model),
         lease_minutes=lease_minutes,
     )
+
+
+def _cycle(names: list[str], rng: random.Random) -> Iterator[str]:
+    """BoxED scenes for ``real`` trials: every scene once (shuffled) before any repeats."""
+    while True:
+        batch = names[:]
+        rng.shuffle(batch)
+        yield from batch
 
 
 def _load_model(path: str | os.PathLike[str] | None) -> Any:
