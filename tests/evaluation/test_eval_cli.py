@@ -63,7 +63,7 @@ def test_report_has_the_json_numbers(root: Path, tmp_path: Path, capsys: pytest.
 def test_train_on_one_dataset_test_on_another(root: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     other = write_dataset(tmp_path / "other", participants=2, scenes_per_participant=2, seed=9)
     code, out, _ = run(
-        capsys, "evaluate", "--train", str(root), "--test", str(other), "-m", "position,greedy", "--json"
+        capsys, "evaluate", "--train", str(root), "--test", str(other), "-M", "position,greedy", "--json"
     )
     assert code == 0
     doc = json.loads(out)
@@ -73,7 +73,7 @@ def test_train_on_one_dataset_test_on_another(root: Path, tmp_path: Path, capsys
 def test_unseen_json_and_report(root: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     report = tmp_path / "unseen.md"
     code, out, _ = run(
-        capsys, "evaluate", str(root), "--unseen", "--folds", "3", "-m", "random,position,beam-3",
+        capsys, "evaluate", str(root), "--unseen", "--folds", "3", "-M", "random,position,beam-3",
         "--json", "--report", str(report), "--no-progress",
     )  # fmt: skip
     assert code == 0

@@ -4,6 +4,7 @@ packseq evaluate Dataset --folds 5 --report evaluation.md
 packseq evaluate Dataset --methods beam-3,position --json
 packseq evaluate --train Dataset --test OtherDataset
 packseq evaluate Dataset --unseen
+packseq evaluate Dataset --model model.json     # one fixed model scores every scene (no training)
 """
 
 from __future__ import annotations
@@ -49,7 +50,19 @@ def evaluate_command(
     ),
     folds: int = typer.Option(5, "--folds", "-k", help="Participant-grouped folds.", callback=v.integer(2, 1000)),
     methods: str | None = typer.Option(
-        None, "--methods", "-m", help="Comma-separated methods (default: all baselines and all registered families)."
+        None,
+        "--methods",
+        "-M",
+        help="Comma-separated methods (default: all baselines and all registered families; "
+        "with --model, the chain decoders and the model's families).",
+    ),
+    model: Path | None = typer.Option(
+        None,
+        "--model",
+        "-m",
+        help="Score this saved model file on every scene of DATASET instead of training per fold "
+        "(optimistic if the model was trained on these people).",
+        callback=v.input_file(),
     ),
     seed: int = typer.Option(
         0, "--seed", help="Seed for folds, random draws and bootstrap.", callback=v.integer(0, 2**32 - 1)
@@ -98,6 +111,16 @@ def evaluate_command(
         raise InputError(
             "--unseen runs inside cross-validation of one DATASET; it does not combine with --train/--test"
         )
+    if model is not None:
+        if train is not None:
+            raise InputError("--model scores a fixed model on DATASET; it does not combine with --train/--test")
+        for flag, value in (("--unseen", unseen or None), ("--placements", placements or None)):
+            if value is not None:
+                raise InputError(f"{flag} trains per fold; it does not combine with --model (a fixed model)")
+        if min_support is not None:
+            raise InputError("--min-support prunes a chain trained per fold; with --model the model's chain is used")
+        _evaluate_model(model, dataset, methods, seed, as_json, report, skip_invalid, progress)
+        return
     if placements:
         from packseq.cli.placements_view import evaluate_placements_command
 
@@ -169,6 +192,53 @@ def evaluate_command(
     )
     console.print(_rich_table(title, ["method", *md.COLUMNS.values()], md.evaluation_rows(result)))
     console.print(f"mean [95% bootstrap interval over participant sessions]; {result.seconds:.1f} s")
+
+
+FIXED_MODEL_NOTE = (
+    "one fixed model scored every scene (nothing trained per fold); if that model was trained on these "
+    "people (the default model was trained on BoxED), the figures are optimistic: use cross-validation "
+    "(no --model) for figures on people the model never saw"
+)
+
+
+def _evaluate_model(
+    path: Path,
+    dataset: Path | None,
+    methods: str | None,
+    seed: int,
+    as_json: bool,
+    report: Path | None,
+    skip_invalid: bool,
+    progress: bool,
+) -> None:
+    """``evaluate DATASET --model FILE``: every scene of DATASET scored by the model in FILE, as it is."""
+    from packseq import evaluation
+    from packseq.cli._output import console, err_console, print_json
+    from packseq.evaluation import api
+    from packseq.evaluation.splits import Fold
+    from packseq.modelfile import load_model
+    from packseq.report import evaluation as md
+
+    if dataset is None:
+        raise InputError("--model needs a DATASET to score the model on")
+    loaded = load_model(path)
+    names = evaluation.resolve_methods(methods, model=loaded)
+    scenes = api.load_scenes(dataset, skip_invalid=skip_invalid)
+    if not scenes:
+        raise InputError(f"{dataset}: no scene with a packed object to score")
+    fold = Fold(0, (), tuple(scenes))
+    with progress_bar("evaluating", len(names), progress) as bar:
+        result = evaluation.evaluate([fold], names, seed=seed, progress=_relabel(bar), model=loaded)
+    design = f"scored by the fixed model `{path}` (not trained per fold; optimistic if it saw these people)"
+    if report is not None:
+        _write_report(report, md.evaluation_markdown(result, dataset=str(dataset), design=design))
+    if as_json:
+        print_json({**result.to_json(), "model": str(path), "trained_per_fold": False, "note": FIXED_MODEL_NOTE})
+        return
+    title = f"{len(result.scenes)} scenes of {dataset}, fixed model {path}"
+    console.print(_rich_table(title, ["method", *md.COLUMNS.values()], md.evaluation_rows(result)))
+    console.print(f"mean [95% bootstrap interval over participant sessions]; {result.seconds:.1f} s")
+    err_console.print(f"note: {FIXED_MODEL_NOTE}", highlight=False, markup=False, soft_wrap=True)
 
 
 def register(app: typer.Typer) -> None:

@@ -353,6 +353,7 @@ def report_command(
     model: str | None = typer.Option(
         None,
         "--model",
+        "-m",
         help="Model file whose chain to show (default: a chain trained on DATASET).",
         callback=v.input_file(),
     ),

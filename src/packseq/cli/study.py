@@ -98,7 +98,7 @@ def create_command(
         callback=v.integer(1, MAX_TRIALS),
     ),
     model: Path | None = typer.Option(
-        None, "--model", help="Model file for generated orders (default model if unset).", callback=v.input_file()
+        None, "--model", "-m", help="Model file for generated orders (default model if unset).", callback=v.input_file()
     ),
     seed: int | None = typer.Option(
         None,

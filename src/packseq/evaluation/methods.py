@@ -39,6 +39,7 @@ __all__ = [
     "default_methods",
     "fit_method",
     "known_methods",
+    "methods_of_model",
     "resolve_methods",
 ]
 
@@ -63,6 +64,9 @@ class FitContext:
     seed: int = 0
     chain_options: dict[str, Any] = field(default_factory=dict)
     cache: dict[str, Any] = field(default_factory=dict)
+    model: Any = None
+    """A fixed :class:`packseq.model.Model` (``evaluate --model``): its chain and families are used as they are,
+    nothing is fitted on ``sequences``."""
 
     def cached(self, key: str, build: Callable[[], Any]) -> Any:
         """``build()`` once per context."""
@@ -372,6 +376,8 @@ def plan_from(
 def _chain_model(ctx: FitContext) -> Any:
     from packseq.training import train_model
 
+    if ctx.model is not None:
+        return ctx.model
     return ctx.cached("chain-model", lambda: train_model(ctx.sequences, families=[], **ctx.chain_options))
 
 
@@ -394,6 +400,11 @@ def _families() -> list[str]:
     return models.available()
 
 
+def methods_of_model(model: Any) -> list[str]:
+    """What a fixed model can be evaluated with: ``random``, the chain decoders, then the families it holds."""
+    return list(dict.fromkeys(["random", *CHAIN_BASELINES, *sorted(getattr(model, "families", {}) or {})]))
+
+
 def known_methods() -> list[str]:
     """Every method name ``--methods`` accepts: the baselines, then the other registered families."""
     return list(dict.fromkeys([*BASELINES, *_families()]))
@@ -413,12 +424,15 @@ def _evaluated_name(raw: str) -> str:
     return name
 
 
-def resolve_methods(spec: str | Sequence[str] | None) -> list[str]:
-    """Method names from a ``--methods`` value (comma-separated, case-insensitive); ``None`` = the default."""
+def resolve_methods(spec: str | Sequence[str] | None, model: Any = None) -> list[str]:
+    """Method names from a ``--methods`` value (comma-separated, case-insensitive); ``None`` = the default.
+
+    With a fixed ``model`` the methods are those it can answer (:func:`methods_of_model`).
+    """
+    known = known_methods() if model is None else methods_of_model(model)
     if spec is None:
-        return default_methods()
+        return default_methods() if model is None else known
     items = spec.split(",") if isinstance(spec, str) else list(spec)
-    known = known_methods()
     out: list[str] = []
     for raw in items:
         if not raw.strip():
@@ -428,7 +442,8 @@ def resolve_methods(spec: str | Sequence[str] | None) -> list[str]:
             out.extend(known)
             continue
         if name not in known:
-            raise InputError(f"--methods: unknown method {raw.strip()!r}; expected some of {', '.join(known)}")
+            what = "unknown method" if model is None else "the model has no method"
+            raise InputError(f"--methods: {what} {raw.strip()!r}; expected some of {', '.join(known)}")
         out.append(name)
     if not out:
         raise InputError(f"--methods is empty; expected some of {', '.join(known)}")
@@ -442,6 +457,11 @@ def fit_method(name: str, ctx: FitContext) -> FittedMethod:
     try:
         if name in CHAIN_BASELINES:
             return _fit_chain(name, ctx)
+        if ctx.model is not None:
+            families = getattr(ctx.model, "families", {}) or {}
+            if name not in families:
+                raise ModelError(f"method {name!r}: the model has no such family (it has {sorted(families)})")
+            return FamilyMethod(name, families[name])
         from packseq import models
 
         family = models.get(name)

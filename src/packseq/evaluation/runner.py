@@ -81,8 +81,13 @@ def evaluate(
     seed: int = 0,
     chain_options: dict[str, Any] | None = None,
     progress: Progress | None = None,
+    model: Any = None,
 ) -> Evaluation:
-    """Fit each of ``methods`` on each fold's training orders and score the fold's test scenes."""
+    """Fit each of ``methods`` on each fold's training orders and score the fold's test scenes.
+
+    With a fixed ``model`` nothing is fitted: every fold's test scenes are scored by that model (a fold's
+    training orders are then unused; a model trained on the test people gives optimistic figures).
+    """
     started = time.perf_counter()
     scenes = [s for fold in folds for s in fold.test]
     values = {m: {k: np.full(len(scenes), np.nan) for k in METRICS} for m in methods}
@@ -90,7 +95,7 @@ def evaluate(
     spent: dict[str, float] = {}
     offset = 0
     for fold in folds:
-        ctx = FitContext(fold.train_orders, seed=seed, chain_options=dict(chain_options or {}))
+        ctx = FitContext(fold.train_orders, seed=seed, chain_options=dict(chain_options or {}), model=model)
         for name in methods:
             tick = time.perf_counter()
             fitted = fit_method(name, ctx)
