@@ -40,9 +40,7 @@ def test_a_fixed_model_scores_like_training_on_its_data(
     assert fixed["trained_per_fold"] is False and "optimistic" in fixed["note"]
     # the model's methods: random, the chain decoders and the one family it holds
     assert list(fixed["methods"]) == ["random", "greedy", "beam-n", "beam-3", "position"]
-    code, out, _ = run(
-        capsys, "evaluate", "--train", str(train), "--test", str(test), "-M", "greedy,beam-3", "--json"
-    )
+    code, out, _ = run(capsys, "evaluate", "--train", str(train), "--test", str(test), "-M", "greedy,beam-3", "--json")
     trained = json.loads(out)
     for method in ("greedy", "beam-3"):  # the same chain, whether fitted here or loaded from the file
         assert fixed["methods"][method] == trained["methods"][method]
