@@ -24,6 +24,11 @@ from packseq.cli._output import progress
 from packseq.errors import InputError
 from packseq.markov.mining import DEFAULT_MIN_SUPPORT
 
+CHAIN_TOP_K = 3
+"""``plot chain --top-k`` default (packseq.plots.chain.DEFAULT_TOP_K; matplotlib-free here for a fast --help)."""
+CHAIN_MIN_PROBABILITY = 0.05
+"""``plot chain --min-probability`` default (packseq.plots.chain.DEFAULT_MIN_PROBABILITY)."""
+
 __all__ = [
     "chain_command",
     "durations_command",
@@ -58,11 +63,19 @@ def _open(root: Path, skip_invalid: bool) -> Any:
         return Dataset.open(root, skip_invalid=skip_invalid)
 
 
-def _finish(display: Any, output: Path, dpi: int, figure: str, as_json: bool, rows: list[tuple[str, str]]) -> None:
-    """Save, then print JSON (summary + path) or a short table."""
+def _finish(
+    display: Any,
+    output: Path,
+    dpi: int,
+    figure: str,
+    as_json: bool,
+    rows: list[tuple[str, str]],
+    saved: Path | None = None,
+) -> None:
+    """Save (unless ``saved`` says where it already was), then print JSON (summary + path) or a short table."""
     from packseq.cli._output import console, print_json
 
-    path = display.save(output, dpi=dpi) if dpi else display.save(output)
+    path = saved or (display.save(output, dpi=dpi) if dpi else display.save(output))
     if as_json:
         print_json({"figure": figure, "output": str(path), **display.summary()})
         return
@@ -160,7 +173,17 @@ def orientations_command(
     from packseq.plots.orientations import OrientationsDisplay
 
     _check_output(output)
-    display = OrientationsDisplay.from_dataset(_open(dataset, skip_invalid), objects=objects, reference=reference)
+    ds = _open(dataset, skip_invalid)
+    with progress("orientations: computing angles", 3, not as_json) as bar:
+        display = OrientationsDisplay.from_dataset(ds, objects=objects, reference=reference)
+        if bar is not None:
+            bar(1, f"orientations: drawing {len(display.objects)} objects")
+        display.plot()
+        if bar is not None:
+            bar(1, f"orientations: writing {output.name}")
+        saved = display.save(output, dpi=dpi)
+        if bar is not None:
+            bar(1)
     rows = [
         (
             f"{label(k)} (n={display.counts[k]})",
@@ -168,7 +191,7 @@ def orientations_command(
         )
         for k in display.objects
     ]
-    _finish(display, output, dpi, "orientations", as_json, rows)
+    _finish(display, output, dpi, "orientations", as_json, rows, saved)
 
 
 # --- model figures -----------------------------------------------------------------------------------
@@ -257,7 +280,7 @@ def _sweep_rows(path: Path) -> list[dict[str, Any]]:
     return rows
 
 
-def _load_chain_display(model: str | None, min_support: float, min_probability: float) -> Any:
+def _load_chain_display(model: str | None, min_support: float, min_probability: float, top_k: int = 0) -> Any:
     from packseq.plots.chain import ChainDisplay
 
     if model is not None and model != "-":
@@ -269,14 +292,14 @@ def _load_chain_display(model: str | None, min_support: float, min_probability: 
             data = read_sequences(path)
             chain = MarkovChain.fit(data.sequences, min_support=min_support)
             title = f"Markov chain trained on {data.name} ({len(data)} sequences, support threshold {min_support:g})"
-            return ChainDisplay.from_chain(chain, title=title, min_probability=min_probability)
+            return ChainDisplay.from_chain(chain, title=title, min_probability=min_probability, top_k=top_k)
     from packseq import modelfile
 
     if model == "-":
         loaded = modelfile.loads_model(sys.stdin.buffer.read(), origin="stdin")
     else:
         loaded = modelfile.load_model(model)
-    return ChainDisplay.from_model(loaded, min_probability=min_probability)
+    return ChainDisplay.from_model(loaded, min_probability=min_probability, top_k=top_k)
 
 
 @plot_app.command("chain")
@@ -294,10 +317,16 @@ def chain_command(
         DEFAULT_MIN_SUPPORT, "--min-support", help="Threshold when MODEL is training data.", callback=v.fraction()
     ),
     min_probability: float = typer.Option(
-        0.0,
+        CHAIN_MIN_PROBABILITY,
         "--min-probability",
-        help="Leave out edges at or below this probability (drawing only).",
+        help="Leave out edges at or below this probability (drawing only; 0 keeps all).",
         callback=v.number(0.0, 1.0, high_open=True),
+    ),
+    top_k: int = typer.Option(
+        CHAIN_TOP_K,
+        "--top-k",
+        help="Draw only each state's K most likely transitions (0: all; drawing only).",
+        callback=v.integer(0, 10_000),
     ),
     as_json: bool = JSON,
 ) -> None:
@@ -308,7 +337,7 @@ def chain_command(
     fmt = _check_output(output, chain_plot.FORMATS)
     if fmt != "dot" and not chain_plot.dot_available():
         raise InputError(f"{output}: {chain_plot.INSTALL_HINT}")
-    display = _load_chain_display(model, min_support, min_probability)
+    display = _load_chain_display(model, min_support, min_probability, top_k)
     path = display.save(output)
     summary = display.summary()
     if as_json:
@@ -319,6 +348,8 @@ def chain_command(
         f"{len(summary['layers'])} layers, {len(summary['unreachable'])} unreachable, "
         f"{len(summary['back_edges'])} edges back up)"
     )
+    if display.pruning:
+        console.print(display.pruning, highlight=False, markup=False)
 
 
 # --- study -------------------------------------------------------------------------------------------
@@ -393,9 +424,15 @@ def report_command(
     evaluation = None
     if evaluate:
         evaluation = _evaluate(dataset, folds, methods, skip_invalid, not as_json)
-    from packseq.cli._output import err_console
+    import shlex
 
-    with err_console.status("drawing the figures ..."):
+    quoted = shlex.quote(str(dataset))
+    chain_source = shlex.quote(model) if model is not None else f"{quoted} --min-support {min_support:g}"
+    evaluation_command = f"packseq evaluate {quoted} --folds {folds}" + (
+        f" --methods {shlex.quote(methods)}" if methods else ""
+    )
+    steps = 5 + (chain_model is not None) + (scene is not None)
+    with progress("drawing the figures", steps, not as_json) as bar:
         html, summary = build_report(
             ds,
             model=chain_model,
@@ -405,6 +442,9 @@ def report_command(
             dpi=dpi,
             title=f"packseq report: {dataset.name}",
             scene=scene,
+            chain_command=f"packseq plot chain {chain_source} -o chain.svg",
+            evaluation_command=evaluation_command,
+            progress=None if bar is None else (lambda name: bar(1, f"drawing the figures: {name}")),
         )
     data = html.encode("utf-8")
     style.write_bytes(output, data)

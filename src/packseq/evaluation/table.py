@@ -32,10 +32,16 @@ UNSEEN_METRICS: tuple[str, ...] = ("position_mae", "kendall_tau")
 """Per-record figures of ``evaluate --unseen``."""
 
 
+def _fixed(value: float) -> str:
+    """Three decimals, and never ``-0.000``: a value that rounds to zero is written ``0.000``."""
+    text = f"{value:.3f}"
+    return "0.000" if text == "-0.000" else text
+
+
 def format_cell(mean: float | None, lo: float | None = None, hi: float | None = None) -> str:
     """``0.512 [0.471, 0.553]``; the mean alone without an interval; ``n/a`` for a figure a method lacks."""
     if mean is None:
         return "n/a"
     if lo is None or hi is None:
-        return f"{mean:.3f}"
-    return f"{mean:.3f} [{lo:.3f}, {hi:.3f}]"
+        return _fixed(mean)
+    return f"{_fixed(mean)} [{_fixed(lo)}, {_fixed(hi)}]"

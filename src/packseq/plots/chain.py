@@ -13,6 +13,7 @@ from __future__ import annotations
 import io
 import shutil
 import subprocess
+import textwrap
 from collections import deque
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
@@ -23,7 +24,7 @@ from packseq.errors import InputError
 from packseq.plots import style
 from packseq.plots._display import Display, Frame
 
-__all__ = ["ChainDisplay", "bfs_depths", "dot_available"]
+__all__ = ["DEFAULT_MIN_PROBABILITY", "DEFAULT_TOP_K", "ChainDisplay", "bfs_depths", "dot_available"]
 
 
 FORMATS = (".svg", ".png", ".dot")
@@ -36,6 +37,12 @@ GRAPHVIZ_DPI = 110
 """Resolution of Graphviz's PNG output unless one is asked for."""
 PLOT_DPI = 100
 """Resolution of the PNG :meth:`ChainDisplay.plot` shows (figure size = the picture at this many pixels per inch)."""
+DEFAULT_TOP_K = 3
+"""Edges drawn per state by default: its strongest transitions (the full chain at 0.032 has about 176 edges)."""
+DEFAULT_MIN_PROBABILITY = 0.05
+"""Edges at or below this probability are left out of the drawing by default."""
+TITLE_CHARS = 90
+"""A title line longer than this is wrapped, so the title stays whole when the SVG is scaled to a page."""
 INSTALL_HINT = "Graphviz's `dot` program is not installed: apt-get install graphviz (or write a .dot file instead)"
 
 
@@ -92,13 +99,34 @@ class ChainDisplay(Display):
         *,
         title: str | None = None,
         probability_format: str = "{:.2f}",
+        total_transitions: int | None = None,
+        top_k: int | None = None,
+        min_probability: float = 0.0,
     ) -> None:
         self.states = list(states)
         self.edges = [(a, b, float(p)) for a, b, p in edges]
         self.depths = dict(depths)
         self.title = title
         self.probability_format = probability_format
+        self.total_transitions = total_transitions
+        self.top_k = top_k
+        self.min_probability = min_probability
 
+    @property
+    def pruning(self) -> str | None:
+        """What the drawing leaves out, in words (``None`` when it shows every transition)."""
+        total = self.total_transitions
+        if total is None or total == len(self.edges):
+            return None
+        rules = []
+        if self.top_k:
+            rules.append(f"the {self.top_k} most likely transitions out of each state")
+        if self.min_probability > 0:
+            rules.append(f"those above p = {self.min_probability:g}")
+        return (
+            f"showing {len(self.edges)} of {total} transitions: " + (", ".join(rules) or "a selection")
+            + " (all: --top-k 0 --min-probability 0)"
+        )
     @property
     def layers(self) -> list[list[str]]:
         """States per breadth-first depth from ``<start>``, in the chain's state order."""
@@ -122,23 +150,53 @@ class ChainDisplay(Display):
         return self._dot()
 
     @classmethod
-    def from_chain(cls, chain: Any, *, title: str | None = None, min_probability: float = 0.0) -> ChainDisplay:
-        """Lay out a :class:`packseq.markov.chain.MarkovChain` (anything with ``states`` and ``successors(state)``)."""
+    def from_chain(
+        cls,
+        chain: Any,
+        *,
+        title: str | None = None,
+        min_probability: float = DEFAULT_MIN_PROBABILITY,
+        top_k: int | None = DEFAULT_TOP_K,
+    ) -> ChainDisplay:
+        """Lay out a :class:`packseq.markov.chain.MarkovChain` (anything with ``states`` and ``successors(state)``).
+
+        Only the ``top_k`` most likely transitions out of each state (``None`` or 0: all) with probability above
+        ``min_probability`` are drawn (ties by the chain's state order); the title says what was left out.
+        """
         states = list(chain.states)
         if START not in states:
             raise InputError(f"the chain has no {START!r} state; states start with {states[:3]!r}")
+        order = {s: i for i, s in enumerate(states)}
         edges: list[tuple[str, str, float]] = []
+        total = 0
         for a in states:
-            for b, p in chain.successors(a).items():
-                if float(p) > min_probability:
-                    edges.append((a, b, float(p)))
+            row = [(b, float(p)) for b, p in chain.successors(a).items()]
+            total += len(row)
+            row = sorted((e for e in row if e[1] > min_probability), key=lambda e: (-e[1], order.get(e[0], 0)))
+            kept = {b for b, _ in (row[:top_k] if top_k else row)}
+            edges += [(a, b, float(p)) for b, p in chain.successors(a).items() if b in kept]
         succ: dict[str, list[str]] = {}
         for a, b, _ in edges:
             succ.setdefault(a, []).append(b)
-        return cls(states, edges, bfs_depths(states, lambda s: succ.get(s, [])), title=title)
+        return cls(
+            states,
+            edges,
+            bfs_depths(states, lambda s: succ.get(s, [])),
+            title=title,
+            total_transitions=total,
+            top_k=top_k or None,
+            min_probability=min_probability,
+        )
 
     @classmethod
-    def from_model(cls, model: Any, *, title: str | None = None, min_probability: float = 0.0) -> ChainDisplay:
+    def from_model(
+        cls,
+        model: Any,
+        *,
+        title: str | None = None,
+        min_probability: float = DEFAULT_MIN_PROBABILITY,
+        top_k: int | None = DEFAULT_TOP_K,
+    ) -> ChainDisplay:
         """Lay out a :class:`packseq.model.Model`'s chain; the title names its threshold when known."""
         if title is None:
             provenance = getattr(model, "provenance", {}) or {}
@@ -151,15 +209,16 @@ class ChainDisplay(Display):
             title = "Markov chain of the packing order"
             if threshold is not None:
                 title += f" (support threshold {float(threshold):g})"
-        return cls.from_chain(model.chain, title=title, min_probability=min_probability)
+        return cls.from_chain(model.chain, title=title, min_probability=min_probability, top_k=top_k)
 
     def _dot(self) -> str:
         fmt = self.probability_format
+        heading = [t for t in (self.title, self.pruning, LEGEND) if t]
+        label = "\n".join(textwrap.fill(t, TITLE_CHARS) for t in heading)
         lines = [
             "digraph packseq_chain {",
-            "  graph [rankdir=TB, newrank=true, nodesep=0.3, ranksep=0.9, fontname=Helvetica, fontsize=18, labelloc=t"
-            + (f", label={_quote(self.title + chr(10) + LEGEND)}" if self.title else f", label={_quote(LEGEND)}")
-            + "];",
+            "  graph [rankdir=TB, newrank=true, nodesep=0.35, ranksep=0.9, fontname=Helvetica, fontsize=16, labelloc=t"
+            f", forcelabels=true, label={_quote(label)}];",
             f'  node [shape=box, style="rounded,filled", fillcolor="#ffffff", color="{style.OKABE_ITO["blue"]}", '
             'fontname=Helvetica, fontsize=13, penwidth=1.4, margin="0.12,0.05"];',
             f'  edge [color="{style.OKABE_ITO["blue"]}", fontname=Helvetica, fontsize=10, fontcolor="#222222", '
@@ -258,4 +317,6 @@ class ChainDisplay(Display):
             "layers": self.layers,
             "unreachable": self.unreachable,
             "back_edges": [[a, b, p] for a, b, p in self.back_edges],
+            "all_transitions": self.total_transitions,
+            "pruning": self.pruning,
         }

@@ -13,7 +13,7 @@ import base64
 import html
 import re
 from collections import Counter
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from datetime import UTC, datetime
 from typing import Any
 
@@ -43,17 +43,45 @@ code {{ background: #f3f3f3; padding: 0 0.25em; border-radius: 3px; }}
 nav a {{ margin-right: 1em; }}
 details pre {{ max-height: 30em; overflow: auto; background: #f7f7f7; padding: 0.6em; }}
 .scroll {{ overflow-x: auto; }}
-.chain svg {{ max-width: none; }}
+.chain svg {{ width: 100%; height: auto; }}
+td.best {{ font-weight: 600; background: #eef5fb; }}
 """
+
+
 
 def _esc(value: Any) -> str:
     return html.escape(str(value), quote=True)
 
 
-def _table(header: Sequence[str], rows: Sequence[Sequence[Any]], *, raw: bool = False) -> str:
+def _doc_link(path: str) -> str:
+    """A link to a page of packseq's docs, by its path in the source tree (``docs/figures.md``)."""
+    return f'<a href="{_esc(path)}">{_esc(path)}</a>'
+
+
+def _signed(value: float, digits: int = 3) -> str:
+    """``+0.123`` / ``-0.123``, and ``0.000`` (never ``-0.000`` or ``+0.000``) for what rounds to zero."""
+    text = f"{value:+.{digits}f}"
+    return text[1:] if float(text) == 0 else text
+
+
+def _table(
+    header: Sequence[str],
+    rows: Sequence[Sequence[Any]],
+    *,
+    raw: bool = False,
+    best: set[tuple[int, int]] | None = None,
+) -> str:
+    """A table; ``best`` holds (row, column) cells to mark as the best of their column."""
+    marked = best or set()
     head = "".join(f"<th>{_esc(h)}</th>" for h in header)
     body = "".join(
-        "<tr>" + "".join(f"<td>{cell if raw else _esc(cell)}</td>" for cell in row) + "</tr>" for row in rows
+        "<tr>"
+        + "".join(
+            ("<td class=best>" if (i, j) in marked else "<td>") + f"{cell if raw else _esc(cell)}</td>"
+            for j, cell in enumerate(row)
+        )
+        + "</tr>"
+        for i, row in enumerate(rows)
     )
     return f'<div class="scroll"><table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table></div>'
 
@@ -124,14 +152,36 @@ def object_rows(dataset: Any, placements: Any) -> list[list[str]]:
                 str(placements.counts[key]),
                 f"{100 * present[key] / max(len(scenes), 1):.0f}%",
                 f"{np.mean(rank.get(key, [np.nan])):.2f}",
-                f"{mx:+.3f}",
-                f"{mz:+.3f}",
+                _signed(mx),
+                _signed(mz),
             ]
         )
     return rows
 
 
-def _evaluation_html(evaluation: Mapping[str, Any]) -> str:
+LOWER_IS_BETTER = frozenset({"nll"})
+"""Columns whose best value is the smallest."""
+
+
+def _best_cells(methods: Mapping[str, Any], metrics: Sequence[str]) -> set[tuple[int, int]]:
+    """(row, column) of each column's best mean (every method tied at it is marked; column 0 is the name)."""
+    cells: set[tuple[int, int]] = set()
+    names = list(methods)
+    for j, metric in enumerate(metrics, start=1):
+        means = {}
+        for i, name in enumerate(names):
+            value = methods[name].get(metric)
+            mean = value.get("mean") if isinstance(value, Mapping) else None
+            if isinstance(mean, int | float) and np.isfinite(mean):
+                means[i] = round(float(mean), 3)  # as shown: a tie in the table is a tie here
+        if not means:
+            continue
+        target = min(means.values()) if metric in LOWER_IS_BETTER else max(means.values())
+        cells |= {(i, j) for i, v in means.items() if v == target}
+    return cells
+
+
+def _evaluation_html(evaluation: Mapping[str, Any], command: str = "packseq evaluate DATASET") -> str:
     methods = evaluation.get("methods", {})
     given = list(dict.fromkeys(m for figures in methods.values() for m in figures))
     metrics: list[str] = [m for m in METRICS if m in given] + [m for m in given if m not in METRICS]
@@ -144,12 +194,15 @@ def _evaluation_html(evaluation: Mapping[str, Any]) -> str:
         return format_cell(v.get("mean"), lo, hi)
 
     rows = [[name, *(cell(figures.get(m)) for m in metrics)] for name, figures in methods.items()]
-    table = _table(["method", *(METRIC_LABELS.get(m, m) for m in metrics)], rows)
+    best = _best_cells(methods, metrics)
+    table = _table(["method", *(METRIC_LABELS.get(m, m) for m in metrics)], rows, best=best)
     note = (
         f"<p>{_esc(evaluation.get('scenes', '?'))} test scenes, {_esc(evaluation.get('folds', '?'))}-fold "
         "cross-validation grouped by participant session; each cell is the mean over scenes with its 95% "
-        "bootstrap interval. Higher is better except NLL. Each fold trains its own models, so this table does "
-        "not use the chain shown above. Definitions: docs/evaluation.md.</p>"
+        "bootstrap interval over participant sessions. Higher is better except NLL; the best mean of each "
+        "column is shaded (every method tied at it). Each fold trains its own models, so this table does "
+        f"not use the chain shown above. Definitions: {_doc_link('docs/evaluation.md')}. "
+        f"Command: <code>{_esc(command)}</code></p>"
     )
     return f'<section id="evaluation"><h2>Evaluation</h2>{note}{table}</section>'
 
@@ -193,12 +246,17 @@ def build_report(
     title: str = "packseq report",
     dpi: float = 110,
     scene: str | None = None,
+    chain_command: str = "packseq plot chain MODEL -o chain.svg",
+    evaluation_command: str = "packseq evaluate DATASET",
+    progress: Callable[[str], None] | None = None,
 ) -> tuple[str, dict[str, Any]]:
     """The HTML page and a compact summary of what went in it.
 
     ``model`` (a :class:`packseq.model.Model`) supplies the chain and the threshold the sweep marks; without it
     the page has no chain section. ``model_source`` says in the chain's caption where it comes from.
-    ``evaluation`` is the JSON of :meth:`packseq.evaluation.Evaluation.to_json`.
+    ``evaluation`` is the JSON of :meth:`packseq.evaluation.Evaluation.to_json`. ``chain_command`` and
+    ``evaluation_command`` are the commands the chain's caption and the evaluation's note name;
+    ``progress(figure)`` is called before each figure is drawn (the slow part).
     The summary: ``figures`` (section names), ``dataset`` (:func:`dataset_statistics`), ``chain`` (counts of
     states, transitions, layers, unreachable states and edges back up; ``None`` without orders) and
     ``evaluation`` (the numbers given, or ``None``). The chain's edges are in the page, not in the summary.
@@ -216,8 +274,13 @@ def build_report(
     figures: list[str] = []
     scenes = [s for s in dataset if s.placements]
 
+    def step(name: str) -> None:
+        if progress is not None:
+            progress(name)
+
     durations = None
     if len(scenes) >= 2:
+        step("durations")
         durations = DurationsDisplay.from_dataset(dataset)
         figures.append("durations")
         sections.append(
@@ -232,6 +295,7 @@ def build_report(
             )
         )
 
+    step("placements")
     all_placements = PlacementsDisplay.from_dataset(dataset)
     present = set(all_placements.objects)
     chosen = [k for k in THESIS_OBJECTS if k in present]
@@ -252,6 +316,7 @@ def build_report(
         )
     )
     object_table = object_rows(dataset, all_placements)
+    step("placements-all")
     figures.append("placements-all")
     sections.append(
         _figure(
@@ -262,22 +327,26 @@ def build_report(
             f"packseq plot placements {root} -o placements-all.png",
         )
     )
+    step("orientations")
     orientations = OrientationsDisplay.from_dataset(dataset, objects=chosen)
     figures.append("orientations")
     sections.append(
         _figure(
             "orientations",
             "Placement orientations (thesis Figure 4.12)",
-            _embed(orientations, figure_format, "polar plots of placement rotations", dpi, "orientations"),
+            _embed(orientations, figure_format, "dials of placement rotations", dpi, "orientations"),
             "One segment per placement: the rotation about X, Y (up) and Z as Unity's Euler angles (intrinsic "
             "Y-X-Z, left-handed, degrees, clockwise positive seen from the axis's positive end), relative to the "
-            "object's pose on the table at the start of its scene. Tight fans are preferred orientations.",
+            "object's pose on the table at the start of its scene; X lies in [−90°, +90°], drawn on a half "
+            "circle. The black line is the circular mean, its length the concentration. Tight fans are "
+            "preferred orientations.",
             f'packseq plot orientations {root} --objects "{names}" -o orientations.png',
         )
     )
 
     orders = [o for o in dataset.orders() if o]
     if orders:
+        step("sweep")
         marked = DEFAULT_THRESHOLD if model is None else _threshold(model)
         sweep = SweepDisplay.from_sequences(orders, chosen=marked)
         figures.append("sweep")
@@ -296,10 +365,11 @@ def build_report(
     chain_summary: dict[str, Any] | None = None
     chain_display = ChainDisplay.from_model(model) if model is not None else None
     if chain_display is not None:
+        step("chain")
         chain_summary = chain_display.summary()
         if dot_available():
             try:
-                body = _strip_svg(chain_display.render("svg"), "chain")
+                body = _fit_width(_strip_svg(chain_display.render("svg"), "chain"))
             except PackseqError as exc:
                 body = f"<p>Graphviz failed: {_esc(exc)}</p>"
         else:
@@ -314,22 +384,28 @@ def build_report(
                 "chain",
                 "The Markov chain (thesis Figure 4.14)",
                 f'<div class="scroll chain">{body}</div>',
-                f"From {_esc(model_source)}: {chain_summary['states']} states, {chain_summary['transitions']} "
-                "transitions, drawn at full size (scroll sideways). Rows are hops from the start (breadth-first); "
-                "numbers are transition probabilities; ↻ is the probability of the same object again; dashed "
-                "edges go back to the same or an earlier row.",
-                "packseq plot chain MODEL -o chain.svg",
+                f"From {_esc(model_source)}: {chain_summary['states']} states; "
+                + (
+                    f"{_esc(chain_summary['pruning'])}. "
+                    if chain_summary.get("pruning")
+                    else f"all {chain_summary['transitions']} transitions. "
+                )
+                + "Scaled to the page width. Rows are hops from the start (breadth-first); numbers are transition "
+                "probabilities; ↻ is the probability of the same object again; dashed edges go back to the same or "
+                "an earlier row.",
+                chain_command,
             )
         )
 
     if scene is not None:  # one demonstration end to end (packseq.view.page)
         from packseq.view.page import scene_section
 
+        step("scene")
         figures.append("scene")
         sections.append(scene_section(dataset[scene]))
 
     if evaluation is not None:
-        sections.append(_evaluation_html(evaluation))
+        sections.append(_evaluation_html(evaluation, evaluation_command))
 
     stats_html = (
         '<section id="statistics"><h2>Dataset statistics</h2>'
@@ -353,7 +429,7 @@ def build_report(
         f"packseq {__version__} · {when}</p><nav>{nav}</nav>"
         + stats_html
         + "".join(sections)
-        + '<p class="meta">Conventions of every figure: docs/figures.md.</p></body></html>\n'
+        + f'<p class="meta">Conventions of every figure: {_doc_link("docs/figures.md")}.</p></body></html>\n'
     )
     summary = {
         "figures": figures,
@@ -370,6 +446,12 @@ def build_report(
         "evaluation": dict(evaluation) if evaluation is not None else None,
     }
     return page, summary
+
+
+def _fit_width(svg: str) -> str:
+    """Graphviz's ``<svg width="..pt" height="..pt" viewBox=...>`` scaled to the page: the viewBox keeps the
+    aspect and the whole drawing (title included) in view at any width."""
+    return re.sub(r'<svg width="[^"]*" height="[^"]*"', '<svg width="100%"', svg, count=1)
 
 
 def _threshold(model: Any) -> float | None:
