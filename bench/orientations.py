@@ -48,9 +48,9 @@ def main() -> None:
     if not root:
         sys.exit("usage: python bench/orientations.py DATASET (or set PACKSEQ_BOXED)")
     dataset = Dataset.open(root)
-    import matplotlib.backends.backend_agg  # noqa: F401  (imports are not part of either figure's time)
+    import matplotlib.backends.backend_agg  # imports are not part of either figure's time
     import matplotlib.figure  # noqa: F401
-    build_wall, build_cpu = _timed(lambda: OrientationsDisplay.from_dataset(dataset))
+    build_wall, _ = _timed(lambda: OrientationsDisplay.from_dataset(dataset))
     display = OrientationsDisplay.from_dataset(dataset)
     print(f"{len(display.objects)} objects, {sum(display.counts.values())} placements; angles in {build_wall:.2f} s")
     new_wall, new_cpu = _timed(lambda: OrientationsDisplay.from_dataset(dataset).to_bytes("png", dpi=150))

@@ -39,7 +39,7 @@ REFERENCES = ("initial", "world")
 TICKS = (0, 45, 90, 135, 180, -135, -90, -45)
 HALF_TICKS = (-90, -45, 0, 45, 90)
 """X of the Y-X-Z decomposition lies in [-90, 90]: drawn on the right half circle."""
-COLOURS = ("#0072B2", "#D55E00", "#009E73")
+COLOURS = (style.OKABE_ITO["blue"], style.OKABE_ITO["vermillion"], style.OKABE_ITO["bluish green"])
 """Okabe & Ito blue, vermillion, bluish green: dark enough to stay visible at a low opacity."""
 MIN_ALPHA = 0.25
 """Each segment's opacity is ``12 / n`` clipped to [MIN_ALPHA, 0.8]: a dense fan still shows every colour."""
@@ -47,7 +47,7 @@ MIN_ALPHA = 0.25
 
 def degree_label(angle: float) -> str:
     """Signed degrees, one style for every tick: ``+45°``, ``−90°`` (a true minus), ``0°`` and ``180°``."""
-    value = int(round(angle))
+    value = round(angle)
     if value in (0, 180, -180):
         return f"{abs(value)}°"
     return f"+{value}°" if value > 0 else f"\u2212{-value}°"

@@ -25,13 +25,59 @@ from packseq.plots._objects import (
     placements_by_object,
 )
 
-__all__ = ["PlacementsDisplay", "to_metres"]
+__all__ = ["PlacementsDisplay", "density_levels", "kde_grid", "to_metres"]
 
 
-MARGIN = 0.12
+MARGIN = 0.2
 """Fraction of the box shown beyond each wall, at least."""
 MAX_VIEW = 1.5
 """The view grows to show placements up to this many half-sizes from the centre; further ones are counted."""
+
+
+DENSITY_GRID = (90, 60)
+"""Points of the density grid across the view (x, z)."""
+TABLE_SIDE = "table side (\u2212z)"
+PARTICIPANT = "participant (+x, \u2212z)"
+"""Where the table and the participant were: the table on the box's -z side, the headset on median above the
+(+x, -z) corner at the moment of a placement (20 scenes with a headset trajectory; docs/figures.md)."""
+
+
+def kde_grid(positions: np.ndarray, lim_x: float, lim_z: float) -> tuple[Any, Any, Any] | None:
+    """A Gaussian kernel density (Scott's bandwidth) of ``positions`` on a grid over the view; ``None`` when
+    there are fewer than 3 distinct points or they lie on a line (no 2-D density)."""
+    from scipy.stats import gaussian_kde
+
+    points = np.asarray(positions, dtype=float).reshape(-1, 2)
+    points = points[np.isfinite(points).all(axis=1)]
+    if len(np.unique(points, axis=0)) < 3:
+        return None
+    try:
+        kde = gaussian_kde(points.T)
+    except (np.linalg.LinAlgError, ValueError):
+        return None
+    xs = np.linspace(-lim_x, lim_x, DENSITY_GRID[0])
+    zs = np.linspace(-lim_z, lim_z, DENSITY_GRID[1])
+    gx, gz = np.meshgrid(xs, zs)
+    values = kde(np.vstack([gx.ravel(), gz.ravel()])).reshape(gx.shape)
+    return xs, zs, values
+
+
+def density_levels(values: np.ndarray, count: int = 6) -> np.ndarray:
+    """Contour levels from 10% to 90% of the peak: the faintest tenth stays white, so the box reads clearly."""
+    peak = float(np.max(values))
+    return np.linspace(0.1, 0.9, count) * peak
+
+
+def _density_cmap() -> Any:
+    from matplotlib.colors import LinearSegmentedColormap
+
+    return LinearSegmentedColormap.from_list("packseq-density", ["#e6f1f8", style.PRIMARY])
+
+
+def _mark_sides(ax: Any) -> None:
+    """Name the table side and the participant's corner at the view's edge (outside the box walls)."""
+    for x, ha, text in ((0.5, "center", TABLE_SIDE), (0.99, "right", PARTICIPANT)):
+        ax.text(x, 0.015, text, transform=ax.transAxes, ha=ha, va="bottom", fontsize=7, color="#444444", zorder=4)
 
 
 def to_metres(translations: np.ndarray) -> np.ndarray:
@@ -113,31 +159,25 @@ class PlacementsDisplay(Display):
         lim_x, lim_z = self._limits()
         flat = list(axes.flat)
         titles: list[str] = []
+        cmap = _density_cmap()
         for ax, key in zip(flat, self.objects, strict=False):
-            pos, mean, sd = self.positions_m[key], self.means_m[key], self.stds_m[key]
-            ax.add_patch(Rectangle((-hx, -hz), 2 * hx, 2 * hz, fill=False, edgecolor=style.MUTED, lw=2, zorder=1))
-            ax.scatter(pos[:, 0], pos[:, 1], s=12, color=style.PRIMARY, alpha=0.55, edgecolor="none", zorder=2)
-            bars = ax.errorbar(
-                mean[0],
-                mean[1],
-                xerr=None if np.isnan(sd[0]) else sd[0],
-                yerr=None if np.isnan(sd[1]) else sd[1],
-                fmt="o",
-                ms=9,
-                color=style.ACCENT,
-                mec="white",
-                capsize=4,
-                elinewidth=1.6,
-                zorder=3,
-            )
-            for line in bars.lines[2]:
-                line.set_linestyle("--")
+            pos = self.positions_m[key]
+            ax.add_patch(Rectangle((-hx, -hz), 2 * hx, 2 * hz, fill=False, edgecolor=style.MUTED, lw=2, zorder=3))
+            density = kde_grid(pos, lim_x, lim_z)
+            if density is not None:
+                xs, zs, values = density
+                levels = density_levels(values)
+                ax.contourf(xs, zs, values, levels=levels, cmap=cmap, zorder=1, extend="max")
+            ax.scatter(pos[:, 0], pos[:, 1], s=5, color="#222222", alpha=0.45, edgecolor="none", zorder=2)
+            _mark_sides(ax)
             off = int(np.sum((np.abs(pos[:, 0]) > lim_x) | (np.abs(pos[:, 1]) > lim_z)))
             ax.set_xlim(-lim_x, lim_x)
             ax.set_ylim(-lim_z, lim_z)
             ax.set_aspect("equal")
             ax.grid(False)
-            titles.append(f"{label(key)} (n = {self.counts[key]}" + (f", {off} off view)" if off else ")"))
+            titles.append(
+                f"{label(key)} (n = {self.counts[key]}" + (f", {off} outside the view)" if off else ")")
+            )
             ax.set_xlabel("x, along box width (m)")
             ax.set_ylabel("z, along length (m)")
         for ax in flat[len(self.objects) :]:
@@ -146,9 +186,10 @@ class PlacementsDisplay(Display):
             for ax in flat[: len(self.objects)]:
                 ax.label_outer()
         handles = [
-            Line2D([], [], ls="", marker="o", ms=4, color=style.PRIMARY, alpha=0.7, label="one placement"),
-            Line2D([], [], ls="--", marker="o", ms=8, color=style.ACCENT, mec="white", label="mean ± 1 SD per axis"),
+            Line2D([], [], ls="", marker="o", ms=3, color="#222222", alpha=0.6, label="one placement"),
+            Rectangle((0, 0), 1, 1, color=cmap(0.75), label="density (Gaussian KDE; darker = more placements)"),
             Rectangle((0, 0), 1, 1, fill=False, edgecolor=style.MUTED, lw=2, label="box inner walls (to scale)"),
+            Line2D([], [], ls="", label="bottom edge: the table's side; bottom right: where the participant stood"),
         ]
         frame.legend(handles, fallback=flat[0])
         frame.settle()
