@@ -27,9 +27,13 @@ def fit_gamma(durations_s: ArrayLike) -> tuple[float, float]:
     return (float(fit["shape"]), float(fit["scale"])) if fit else (float("nan"), float("nan"))
 
 
+MEAN_COLOUR = "#222222"
+"""The mean's line: near-black over the blue bars and dots, so it stays visible where they are dense."""
+
+
 class DurationsDisplay(Display):
     """Figure 4.9. Data: ``durations_s`` and ``n_objects`` (one per scene), ``scenes`` (names), the gamma fit
-    ``gamma_shape`` and ``gamma_scale`` (s), ``mean_s``, ``std_s`` (sample SD), and the least-squares line
+    ``gamma_shape`` and ``gamma_scale`` (s), ``mean_s``, ``std_s`` (sample SD), ``median_s``, and the least-squares line
     ``slope`` (s per object), ``intercept`` (s) and ``r`` (Pearson correlation). A fit left NaN is not drawn."""
 
     panels = (1, 2)
@@ -45,6 +49,7 @@ class DurationsDisplay(Display):
         gamma_scale: float = float("nan"),
         mean_s: float = float("nan"),
         std_s: float = float("nan"),
+        median_s: float = float("nan"),
         slope: float = float("nan"),
         intercept: float = float("nan"),
         r: float = float("nan"),
@@ -56,6 +61,7 @@ class DurationsDisplay(Display):
         self.gamma_scale = gamma_scale
         self.mean_s = mean_s
         self.std_s = std_s
+        self.median_s = median_s
         self.slope = slope
         self.intercept = intercept
         self.r = r
@@ -93,6 +99,7 @@ class DurationsDisplay(Display):
             gamma_scale=scale,
             mean_s=float(d.mean()),
             std_s=float(d.std(ddof=1)),
+            median_s=float(np.median(d)),
             slope=slope,
             intercept=intercept,
             r=r,
@@ -126,13 +133,16 @@ class DurationsDisplay(Display):
                 label=f"gamma fit (MLE, loc 0): k = {self.gamma_shape:.2f}, θ = {self.gamma_scale:.1f} s",
             )
         if np.isfinite(self.mean_s):
-            ax_hist.axvline(self.mean_s, color=style.MUTED, ls="--", lw=1, label=f"mean {_mmss(self.mean_s)}")
+            median = f", median {self.median_s:.1f} s" if np.isfinite(self.median_s) else ""
+            ax_hist.axvline(
+                self.mean_s, color=MEAN_COLOUR, ls="--", lw=2.0, zorder=3, label=f"mean {self.mean_s:.1f} s{median}"
+            )
         ax_hist.set_xlim(0, grid[-1])
         ax_hist.set_xlabel("scene duration (s)")
         ax_hist.set_ylabel("scenes")
         frame.settle()
         sd = f" (SD {self.std_s:.0f} s)" if np.isfinite(self.std_s) else ""
-        style.panel_legend(ax_hist, f"(a) Scene durations, {len(d)} scenes{sd}")
+        style.panel_legend(ax_hist, f"(a) Scene durations, {len(d)} scenes{sd}", ncols=1)
 
         ax_line.scatter(n, d, s=18, color=style.PRIMARY, alpha=0.55, edgecolor="none", label="scene")
         if np.isfinite(self.slope):
@@ -143,11 +153,13 @@ class DurationsDisplay(Display):
                 color=style.ACCENT,
                 label=f"least squares: {self.slope:+.1f} s per object (r = {self.r:.2f})",
             )
+        if np.isfinite(self.mean_s):
+            ax_line.axhline(self.mean_s, color=MEAN_COLOUR, ls="--", lw=2.0, zorder=3, label=f"mean {self.mean_s:.1f} s")
         ax_line.set_xlabel("objects packed (count)")
         ax_line.set_ylabel("scene duration (s)")
         ax_line.xaxis.get_major_locator().set_params(integer=True)
         ax_line.set_ylim(bottom=0)
-        style.panel_legend(ax_line, "(b) Duration against objects packed")
+        style.panel_legend(ax_line, "(b) Duration against objects packed", ncols=1)  # as many rows as (a)
         frame.title("How long packing a box took")
 
     def summary(self) -> dict[str, Any]:
@@ -156,12 +168,11 @@ class DurationsDisplay(Display):
             "scenes": len(self.durations_s),
             "mean_s": self.mean_s,
             "std_s": self.std_s,
+            "median_s": self.median_s,
             "gamma": {"shape": self.gamma_shape, "scale_s": self.gamma_scale, "loc": 0.0},
             "regression": {"slope_s_per_object": self.slope, "intercept_s": self.intercept, "r": self.r},
             "durations_s": dict(zip(self.scenes, self.durations_s.tolist(), strict=True)),
         }
 
 
-def _mmss(seconds: float) -> str:
-    m, s = divmod(round(seconds), 60)
-    return f"{m}:{s:02d} min"
+

@@ -229,8 +229,18 @@ def legend_columns(labels: list[str], width_in: float, *, size: float) -> int:
     return 1
 
 
-def panel_legend(ax: Any, title: str, handles: list[Any] | None = None, labels: list[str] | None = None) -> Any:
+def panel_legend(
+    ax: Any,
+    title: str,
+    handles: list[Any] | None = None,
+    labels: list[str] | None = None,
+    *,
+    ncols: int | None = None,
+) -> Any:
     """The panel's title with its legend right under it, both above the plotting area.
+
+    ``ncols`` fixes the columns (e.g. one, so that panels side by side with as many entries get their titles
+    at one height); by default as many as fit the panel's width.
 
     A legend inside the axes hides data (and the marked threshold line runs through it); above the axes,
     constrained layout makes room for it and nothing overlaps. The legend's title is the panel's title.
@@ -251,7 +261,7 @@ def panel_legend(ax: Any, title: str, handles: list[Any] | None = None, labels: 
         loc="lower left",
         bbox_to_anchor=(0.0, 1.01),
         borderaxespad=0.0,
-        ncols=legend_columns(labels, width, size=size),
+        ncols=ncols or legend_columns(labels, width, size=size),
         frameon=False,
     )
 
