@@ -120,8 +120,16 @@ def test_plot_chain_dot_and_model(synthetic: Path, tmp_path: Path, capsys: pytes
     code, out, _ = run(capsys, "plot", "chain", str(model), "-o", str(tmp_path / "c.dot"), "--json")
     assert code == 0
     doc = json.loads(out)
-    assert doc["transitions"] == load_model(model).chain.n_transitions
+    chain = load_model(model).chain
+    assert doc["all_transitions"] == chain.n_transitions
+    assert doc["transitions"] <= chain.n_transitions  # pruned to each state's strongest by default
     assert (tmp_path / "c.dot").read_text().startswith("digraph")
+    code, out, _ = run(
+        capsys, "plot", "chain", str(model), "-o", str(tmp_path / "all.dot"), "--json", "--top-k", "0",
+        "--min-probability", "0",
+    )  # fmt: skip
+    full = json.loads(out)
+    assert full["transitions"] == chain.n_transitions and full["pruning"] is None
     code, out, _ = run(
         capsys, "plot", "chain", str(synthetic), "--min-support", "0.2", "-o", str(tmp_path / "t.dot"), "--json"
     )

@@ -20,6 +20,7 @@ from packseq.markov.chain import MarkovChain
 from packseq.plots import (
     ChainDisplay,
     DurationsDisplay,
+    LevelsDisplay,
     OrientationsDisplay,
     PlacementsDisplay,
     StudyDisplay,
@@ -55,6 +56,7 @@ def _builders(ds: Dataset) -> dict[str, Callable[[], Display]]:
         "sweep.from_rows": lambda: SweepDisplay.from_rows(rows[::-1], chosen=0.2),
         "study.from_report": lambda: StudyDisplay.from_report(report),
         "chain.from_chain": lambda: ChainDisplay.from_chain(chain, title="toy"),
+        "levels.from_chain": lambda: LevelsDisplay.from_chain(chain, "<start>"),
     }
 
 
@@ -156,7 +158,7 @@ def test_placements_legend_moves_into_the_callers_axes() -> None:
     assert not fig.legends
     assert [t.get_text() for t in ax.get_legend().get_texts()] == [
         "one placement",
-        "mean ± 1 SD per axis",
+        "density (KDE; darker: more)",
         "box inner walls (to scale)",
     ]
 

@@ -230,8 +230,8 @@ def test_orientations_synthetic(synthetic: Path, tmp_path: Path) -> None:
     world = OrientationsDisplay.from_dataset(ds, objects=keys[:1], reference="world")
     assert not np.allclose(world.angles_deg[keys[0]], display.angles_deg[keys[0]])
     display.plot()
-    assert len(display.axes_) == 9 and display.ax_.get_subplotspec().get_geometry()[:2] == (3, 3)
-    assert all(ax.name == "polar" for ax in display.axes_)
+    assert len(display.axes_) == 3 and display.ax_.get_subplotspec().get_geometry()[:2] == (3, 1)
+    assert all(ax.name == "rectilinear" and not ax.axison for ax in display.axes_)  # dials, not polar axes
     assert_png_not_blank(display.save(tmp_path / "o.png", dpi=DPI))
     with pytest.raises(InputError, match="reference"):
         OrientationsDisplay.from_dataset(ds, reference="body")

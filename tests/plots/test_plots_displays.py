@@ -24,7 +24,7 @@ def _displays(ds: Dataset) -> dict[str, tuple[object, int]]:
         "durations": (DurationsDisplay.from_dataset(ds), 2),  # histogram, duration against objects
         "placements, one object": (PlacementsDisplay.from_dataset(ds, objects=objects[:1]), 1),
         "placements, five objects": (PlacementsDisplay.from_dataset(ds, objects=objects[:5]), 5),  # 4 + 1 of 8
-        "orientations": (OrientationsDisplay.from_dataset(ds, objects=objects[:2]), 2 * 3),  # X, Y, Z per object
+        "orientations": (OrientationsDisplay.from_dataset(ds, objects=objects[:2]), 2),  # X, Y, Z dials per panel
         "sweep": (SweepDisplay.from_sequences(ds.orders(), "0.1:0.5:0.1"), 3),  # (a), (b), (c); the twin is no panel
         "study": (StudyDisplay.from_report(report), 1),
     }

@@ -121,3 +121,46 @@ def test_default_model_chain(tmp_path: Path) -> None:
     for a, b, p in display.edges:
         assert p == pytest.approx(model.chain.probability(a, b))
     assert display.save(tmp_path / "c.dot").read_text().count("->") == sum(a != b for a, b, _ in display.edges)
+
+
+def test_chain_is_pruned_to_each_states_strongest_transitions() -> None:
+    chain = _toy()
+    display = ChainDisplay.from_chain(chain, top_k=1, min_probability=0.0)
+    for state in chain.states:
+        row = chain.successors(state)
+        drawn = [(b, p) for a, b, p in display.edges if a == state]
+        assert len(drawn) == min(1, len(row))
+        if row:
+            assert drawn[0][1] == max(row.values())
+    assert display.total_transitions == 8
+    assert "showing 4 of 8 transitions" in display.pruning and "--top-k 0" in display.pruning
+    assert display.pruning in display.dot_source.replace("\n", " ")  # stated in the figure's title
+    assert ChainDisplay.from_chain(chain, top_k=None, min_probability=0.0).pruning is None
+
+
+@needs_dot
+def test_default_chain_has_no_colliding_labels() -> None:
+    from tests.fixtures.plots import overlapping_texts, svg_text_boxes
+
+    svg = ChainDisplay.from_model(load_model(None)).render("svg").decode()
+    assert len(svg_text_boxes(svg)) > 50  # node names, edge probabilities and the title are all read
+    assert overlapping_texts(svg) == []
+
+
+@needs_dot
+def test_label_check_sees_a_collision() -> None:
+    from tests.fixtures.plots import overlapping_texts
+
+    svg = '<svg><text x="10" y="10" font-size="10">0.25</text><text x="12" y="12" font-size="10">0.30</text></svg>'
+    assert overlapping_texts(svg) == [("0.25", "0.30")]
+
+
+@needs_dot
+@pytest.mark.realdata
+def test_chain_at_the_thesis_threshold_is_readable(boxed_root: Path) -> None:
+    from tests.fixtures.plots import overlapping_texts
+
+    chain = MarkovChain.fit(Dataset.open(boxed_root).orders(), min_support=0.032)
+    display = ChainDisplay.from_chain(chain)
+    assert len(display.edges) <= 3 * len(chain.states) < chain.n_transitions
+    assert overlapping_texts(display.render("svg").decode()) == []

@@ -5,6 +5,7 @@ packseq plot placements ../shared/boxed/Dataset --objects "strawberry,pudding bo
 packseq plot orientations ../shared/boxed/Dataset --objects strawberry -o rot.png
 packseq plot sweep ../shared/boxed/Dataset -o sweep.png
 packseq plot chain -o chain.svg                      # the default model; or MODEL.json, or a BoxED folder
+packseq plot levels model.json bleach -o levels.png   # one object's level table (thesis Figure 4.15)
 packseq plot study study.db -o study.png
 packseq report ../shared/boxed/Dataset -o report.html --evaluate
 
@@ -26,12 +27,15 @@ from packseq.markov.mining import DEFAULT_MIN_SUPPORT
 
 CHAIN_TOP_K = 3
 """``plot chain --top-k`` default (packseq.plots.chain.DEFAULT_TOP_K; matplotlib-free here for a fast --help)."""
+LEVELS_PER_ROW = 6
+"""``plot levels --per-level`` default (packseq.plots.levels.DEFAULT_PER_LEVEL)."""
 CHAIN_MIN_PROBABILITY = 0.05
 """``plot chain --min-probability`` default (packseq.plots.chain.DEFAULT_MIN_PROBABILITY)."""
 
 __all__ = [
     "chain_command",
     "durations_command",
+    "levels_command",
     "orientations_command",
     "placements_command",
     "register",
@@ -350,6 +354,38 @@ def chain_command(
     )
     if display.pruning:
         console.print(display.pruning, highlight=False, markup=False)
+
+
+@plot_app.command("levels")
+def levels_command(
+    model: str = typer.Argument(
+        ..., help="Model file ('-' reads one from stdin).", callback=v.input_file(stdin_ok=True)
+    ),
+    obj: str = typer.Argument(..., metavar="OBJECT", help="The object whose level table to draw, e.g. bleach."),
+    output: Path = OUTPUT,
+    per_level: int = typer.Option(
+        LEVELS_PER_ROW, "--per-level", help="States drawn per level, most likely first (0: all).",
+        callback=v.integer(0, 10_000),
+    ),  # fmt: skip
+    dpi: int = DPI,
+    as_json: bool = JSON,
+) -> None:
+    """One object's level table as a small layered graph: states by the steps needed (thesis Figure 4.15)."""
+    from packseq import modelfile
+    from packseq.plots.chain import _label
+    from packseq.plots.levels import LevelsDisplay
+
+    _check_output(output)
+    if model == "-":
+        loaded = modelfile.loads_model(sys.stdin.buffer.read(), origin="stdin")
+    else:
+        loaded = modelfile.load_model(model)
+    display = LevelsDisplay.from_model(loaded, obj, per_level=per_level or None)
+    rows = [
+        (f"level {k}", ", ".join(f"{_label(s)} {p:.3f}" for s, p in level) + (f" (+{hidden} more)" if hidden else ""))
+        for k, (level, hidden) in enumerate(zip(display.levels, display.hidden, strict=True), start=1)
+    ]
+    _finish(display, output, dpi, "levels", as_json, rows)
 
 
 # --- study -------------------------------------------------------------------------------------------

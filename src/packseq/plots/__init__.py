@@ -19,6 +19,7 @@ _EXPORTS = {
     "OrientationsDisplay": "packseq.plots.orientations",
     "SweepDisplay": "packseq.plots.sweep",
     "ChainDisplay": "packseq.plots.chain",
+    "LevelsDisplay": "packseq.plots.levels",
     "StudyDisplay": "packseq.plots.study",
 }
 

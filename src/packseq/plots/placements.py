@@ -187,9 +187,8 @@ class PlacementsDisplay(Display):
                 ax.label_outer()
         handles = [
             Line2D([], [], ls="", marker="o", ms=3, color="#222222", alpha=0.6, label="one placement"),
-            Rectangle((0, 0), 1, 1, color=cmap(0.75), label="density (Gaussian KDE; darker = more placements)"),
+            Rectangle((0, 0), 1, 1, color=cmap(0.75), label="density (KDE; darker: more)"),
             Rectangle((0, 0), 1, 1, fill=False, edgecolor=style.MUTED, lw=2, label="box inner walls (to scale)"),
-            Line2D([], [], ls="", label="bottom edge: the table's side; bottom right: where the participant stood"),
         ]
         frame.legend(handles, fallback=flat[0])
         frame.settle()
