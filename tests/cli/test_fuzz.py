@@ -94,6 +94,7 @@ BASE: dict[str, dict[str, object]] = {
     "plot orientations": {"dataset": "ds", "output": "out.png", "objects": "banana"},
     "plot sweep": {"source": "ds", "output": "out.png", "thresholds": "0.05:0.1:0.05"},
     "plot chain": {"model": "model.json", "output": "out.dot"},
+    "plot levels": {"model": "model.json", "obj": "<start>", "output": "out.png"},
     "plot study": {"db": "study.db", "output": "out.png"},
     "report": {"dataset": "ds", "output": "out.html"},
     "view": {"dataset": "ds", "scene": "p1_s1", "save": "out.rrd", "no_plan": True},
@@ -127,8 +128,9 @@ ALLOWED: dict[tuple[str, str, str], str] = {
     ("study create --object-sets", "seed", "0"): "seed 0 is a seed",
     ("evaluate", "seed", "0"): "seed 0 is a seed",
     ("evaluate --model", "seed", "0"): "seed 0 is a seed",
-    ("plot chain", "min_probability", "0"): "0 keeps every edge (the default)",
+    ("plot chain", "min_probability", "0"): "0 keeps every edge",
     ("plot chain", "min_support", "0"): "0 keeps every transition",
+    ("plot chain", "top_k", "0"): "0 draws every transition",
     ("train", "min_support", "0"): "0 keeps every transition",
     ("evaluate", "min_support", "0"): "0 keeps every transition",
     ("stats power", "p1", "0"): "a proportion of 0 is a proportion",
@@ -156,6 +158,7 @@ ALLOWED: dict[tuple[str, str, str], str] = {
 VALID_BUT_SLOW = {
     ("plot sweep", "chosen", "0"): "threshold 0 is on the axis; drawing the sweep takes seconds",
     ("report", "min_support", "0"): "0 keeps every transition; the report draws every figure",
+    ("plot levels", "per_level", "0"): "0 draws every state of each level (tests/plots/test_plots_levels.py)",
 }
 
 

@@ -161,3 +161,47 @@ def test_report_real(boxed_root: Path) -> None:
     assert summary["chain"]["states"] == 25 and summary["chain"]["layers"] >= 2  # <start> and BoxED's 24 objects
     assert summary["evaluation"] is None  # not asked for
     assert ">Strawberry<" in page  # the per-object table
+
+
+def test_report_polish(cli_report: tuple[int, dict, str], synthetic: Path) -> None:
+    """No -0.000; every caption names its command; docs are links; the chain fits the page width."""
+    _, _, page = cli_report
+    assert "-0.000" not in page and "+0.000" not in page
+    captions = re.findall(r"<figcaption>(.*?)</figcaption>", page, flags=re.S)
+    assert len(captions) == 6 and all("Command: <code>packseq plot " in c for c in captions)
+    assert f"packseq plot chain {synthetic} --min-support 0.032 -o chain.svg" in page
+    assert f"Command: <code>packseq evaluate {synthetic} --folds 3 --methods position,random</code>" in page
+    assert '<a href="docs/figures.md">' in page and '<a href="docs/evaluation.md">' in page
+    if shutil.which("dot"):
+        (chain_svg,) = re.findall(r"<svg[^>]*>", page)
+        assert 'width="100%"' in chain_svg and "viewBox" in chain_svg and "pt" not in chain_svg.split("viewBox")[0]
+
+
+def test_signed_numbers_never_show_a_negative_zero() -> None:
+    from packseq.evaluation.table import format_cell
+    from packseq.report.html import _signed
+
+    assert [_signed(v) for v in (-0.0001, 0.0, 0.0004, -0.1234, 0.1236)] == [
+        "0.000", "0.000", "0.000", "-0.123", "+0.124",
+    ]  # fmt: skip
+    assert format_cell(-0.0002, -0.0004, 0.1) == "0.000 [0.000, 0.100]"
+
+
+def test_best_value_per_column_is_marked() -> None:
+    figures = {
+        "a": {"kendall_tau": {"mean": 0.6, "ci95": [0.5, 0.7]}, "nll": {"mean": 1.2, "ci95": [1.1, 1.3]}},
+        "b": {"kendall_tau": {"mean": 0.4, "ci95": [0.3, 0.5]}, "nll": {"mean": 0.9, "ci95": [0.8, 1.0]}},
+        "c": {"kendall_tau": {"mean": 0.6, "ci95": [0.5, 0.7]}, "nll": None},
+    }
+    html = _evaluation_html({"methods": figures, "folds": 3, "scenes": 9})
+    rows = re.findall(r"<tr>(.*?)</tr>", html)[1:]
+    marked = [re.findall(r"<td class=best>([^<]*)</td>", row) for row in rows]
+    assert marked == [["0.600 [0.500, 0.700]"], ["0.900 [0.800, 1.000]"], ["0.600 [0.500, 0.700]"]]  # NLL: lowest
+
+
+def test_build_report_reports_progress(synthetic: Path) -> None:
+    steps: list[str] = []
+    ds = Dataset.open(synthetic)
+    model = train_model(ds.orders(), families=())
+    build_report(ds, model=model, dpi=20, progress=steps.append)
+    assert steps == FIGURES[:1] + ["placements", "placements-all", "orientations", "sweep", "chain"]

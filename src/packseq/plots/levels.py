@@ -102,18 +102,18 @@ class LevelsDisplay(Display):
         for k, level in enumerate(self.levels, start=1):
             for s, _ in level:
                 row_of.setdefault(s, k)
+        segments, widths = [], []
         for a, b, p in self.links:
             ka = 0 if a == self.source else row_of.get(a)
             kb = row_of.get(b)
             if ka is None or kb is None or (ka, a) not in pos or (kb, b) not in pos:
                 continue
             (x0, y0), (x1, y1) = pos[(ka, a)], pos[(kb, b)]
-            ax.annotate(
-                "",
-                xy=(x1, y1 + 0.2),
-                xytext=(x0, y0 - 0.2),
-                arrowprops={"arrowstyle": "-|>", "color": style.PRIMARY, "lw": 0.6 + 2.5 * p, "alpha": 0.55},
-            )
+            segments.append([(x0, y0 - 0.2), (x1, y1 + 0.2)])  # downwards: from a row to the next
+            widths.append(0.6 + 2.5 * p)
+        from matplotlib.collections import LineCollection
+
+        ax.add_collection(LineCollection(segments, linewidths=widths, colors=style.PRIMARY, alpha=0.5, zorder=1))
         box = {"boxstyle": "round,pad=0.35", "fc": "white", "ec": style.PRIMARY, "lw": 1.2}
         ax.text(*pos[(0, self.source)], _label(self.source), ha="center", va="center", fontsize=10, weight="bold",
                 bbox={**box, "fc": style.OKABE_ITO["sky blue"]})  # fmt: skip
@@ -139,8 +139,8 @@ class LevelsDisplay(Display):
         ax.set_title("every state it reaches, by the number of steps (level k: first reached in k steps)", fontsize=10)
         frame.title(self.title or f"Level table of {_label(self.source)} (thesis Figure 4.15)")
         frame.footnote(
-            "numbers: level-table probabilities (most likely first); arrows: the chain's transitions between "
-            "consecutive levels"
+            "numbers: level-table probabilities (most likely first); lines: the chain's transitions from a state "
+            "to one of the next level, thicker when more likely"
         )
 
     def summary(self) -> dict[str, Any]:
