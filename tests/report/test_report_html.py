@@ -204,4 +204,4 @@ def test_build_report_reports_progress(synthetic: Path) -> None:
     ds = Dataset.open(synthetic)
     model = train_model(ds.orders(), families=())
     build_report(ds, model=model, dpi=20, progress=steps.append)
-    assert steps == FIGURES[:1] + ["placements", "placements-all", "orientations", "sweep", "chain"]
+    assert steps == [*FIGURES[:1], "placements", "placements-all", "orientations", "sweep", "chain"]

@@ -114,9 +114,9 @@ def evaluate_command(
     if model is not None:
         if train is not None:
             raise InputError("--model scores a fixed model on DATASET; it does not combine with --train/--test")
-        for flag, value in (("--unseen", unseen or None), ("--placements", placements or None)):
-            if value is not None:
-                raise InputError(f"{flag} trains per fold; it does not combine with --model (a fixed model)")
+        for option, given in (("--unseen", unseen), ("--placements", placements)):
+            if given:
+                raise InputError(f"{option} trains per fold; it does not combine with --model (a fixed model)")
         if min_support is not None:
             raise InputError("--min-support prunes a chain trained per fold; with --model the model's chain is used")
         _evaluate_model(model, dataset, methods, seed, as_json, report, skip_invalid, progress)

@@ -364,9 +364,11 @@ def levels_command(
     obj: str = typer.Argument(..., metavar="OBJECT", help="The object whose level table to draw, e.g. bleach."),
     output: Path = OUTPUT,
     per_level: int = typer.Option(
-        LEVELS_PER_ROW, "--per-level", help="States drawn per level, most likely first (0: all).",
+        LEVELS_PER_ROW,
+        "--per-level",
+        help="States drawn per level, most likely first (0: all).",
         callback=v.integer(0, 10_000),
-    ),  # fmt: skip
+    ),
     dpi: int = DPI,
     as_json: bool = JSON,
 ) -> None:

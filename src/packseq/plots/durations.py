@@ -154,7 +154,8 @@ class DurationsDisplay(Display):
                 label=f"least squares: {self.slope:+.1f} s per object (r = {self.r:.2f})",
             )
         if np.isfinite(self.mean_s):
-            ax_line.axhline(self.mean_s, color=MEAN_COLOUR, ls="--", lw=2.0, zorder=3, label=f"mean {self.mean_s:.1f} s")
+            mean = f"mean {self.mean_s:.1f} s"
+            ax_line.axhline(self.mean_s, color=MEAN_COLOUR, ls="--", lw=2.0, zorder=3, label=mean)
         ax_line.set_xlabel("objects packed (count)")
         ax_line.set_ylabel("scene duration (s)")
         ax_line.xaxis.get_major_locator().set_params(integer=True)

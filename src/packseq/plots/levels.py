@@ -10,6 +10,7 @@ state of level k+1 is seen to be reached through some state of level k.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from typing import Any
 
@@ -68,7 +69,7 @@ class LevelsDisplay(Display):
         rows = [[state], *([s for s, _ in level] for level in drawn)]
         links = [
             (a, b, float(chain.probability(a, b)))
-            for upper, lower in zip(rows, rows[1:], strict=False)
+            for upper, lower in itertools.pairwise(rows)
             for a in upper
             for b in lower
             if a != b and float(chain.probability(a, b)) > 0
@@ -124,7 +125,7 @@ class LevelsDisplay(Display):
                 ax.text(x, y, f"{_label(s)}{again}\n{p:.3f}", ha="center", va="center", fontsize=8.5, bbox=box)
             more = f" (+{self.hidden[k - 1]} more)" if self.hidden[k - 1] else ""
             ax.text(
-                -0.5 - max(len(r) for r in [[self.source], *self.levels]) / 2,
+                -0.5 - max([1, *(len(level) for level in self.levels)]) / 2,
                 -float(k),
                 f"level {k}{more}",
                 ha="right",

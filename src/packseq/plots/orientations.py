@@ -111,7 +111,7 @@ def _dials(ax: Any, angles: np.ndarray, means: np.ndarray, lengths: np.ndarray) 
         alpha = float(np.clip(12.0 / max(len(values), 1), MIN_ALPHA, 0.8))
         xs, ys = point(values, cx=cx)
         segments = np.stack([np.column_stack([np.full(len(xs), cx), np.zeros(len(xs))]), np.column_stack([xs, ys])], 1)
-        ax.add_collection(LineCollection(segments, colors=COLOURS[j], alpha=alpha, linewidths=1.3, zorder=2))
+        ax.add_collection(LineCollection(list(segments), colors=COLOURS[j], alpha=alpha, linewidths=1.3, zorder=2))
         if np.isfinite(means[j]) and np.isfinite(lengths[j]):
             mx, my = point(means[j], lengths[j], cx)
             ax.add_collection(LineCollection([[(cx, 0.0), (mx, my)]], colors="#222222", linewidths=2.2, zorder=3))
