@@ -114,11 +114,13 @@ def evaluate_command(
     if model is not None:
         if train is not None:
             raise InputError("--model scores a fixed model on DATASET; it does not combine with --train/--test")
-        for option, given in (("--unseen", unseen), ("--placements", placements)):
+        for option, given in (("--unseen", unseen), ("--placements", placements), ("--turing", turing)):
             if given:
                 raise InputError(f"{option} trains per fold; it does not combine with --model (a fixed model)")
         if min_support is not None:
             raise InputError("--min-support prunes a chain trained per fold; with --model the model's chain is used")
+        if temperature is not None:
+            raise InputError("--temperature applies to --turing only")
         _evaluate_model(model, dataset, methods, seed, as_json, report, skip_invalid, progress)
         return
     if placements:
@@ -126,7 +128,12 @@ def evaluate_command(
 
         if dataset is None:
             raise InputError("--placements cross-validates one DATASET; --train/--test are not supported with it")
-        for flag, value in (("--methods", methods), ("--unseen", unseen or None), ("--min-support", min_support)):
+        for flag, value in (
+            ("--methods", methods),
+            ("--unseen", unseen or None),
+            ("--min-support", min_support),
+            ("--temperature", temperature),
+        ):
             if value is not None:
                 raise InputError(f"{flag} does not apply to --placements (it scores every placement method)")
         evaluate_placements_command(dataset, folds, seed, as_json, report, skip_invalid, progress)
