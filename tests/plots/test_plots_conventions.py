@@ -20,6 +20,7 @@ from packseq.markov.chain import MarkovChain
 from packseq.plots import (
     ChainDisplay,
     DurationsDisplay,
+    LevelsDisplay,
     OrientationsDisplay,
     PlacementErrorsDisplay,
     PlacementsDisplay,
@@ -61,6 +62,7 @@ def _builders(ds: Dataset) -> dict[str, Callable[[], Display]]:
         "placement-errors.from_evaluation": lambda: PlacementErrorsDisplay.from_evaluation(
             {"per_object": {"learned": {"013 apple": {"error_cm_median": 8.0}, "011 banana": {"error_cm_median": 9.5}}}}
         ),
+        "levels.from_chain": lambda: LevelsDisplay.from_chain(chain, "<start>"),
     }
 
 
@@ -162,7 +164,7 @@ def test_placements_legend_moves_into_the_callers_axes() -> None:
     assert not fig.legends
     assert [t.get_text() for t in ax.get_legend().get_texts()] == [
         "one placement",
-        "mean ± 1 SD per axis",
+        "density (KDE; darker: more)",
         "box inner walls (to scale)",
     ]
 
