@@ -88,7 +88,11 @@ def test_heights_are_null_without_a_box(episode) -> None:
     lines = run("nullheight")
     session = [line[1] for line in lines if line[0] == "session"][-1]
     state = httpx.get(f"{server.url}/v1/sessions/{session}").json()
-    assert state["placed"] == [{"object": "003 cracker box", "height": None}, {"object": "025 mug", "height": 0.3}]
+    no_pose = {"position": None, "quaternion": None}  # sendPose is off by default
+    assert state["placed"] == [
+        {"object": "003 cracker box", "height": None, **no_pose},
+        {"object": "025 mug", "height": 0.3, **no_pose},
+    ]
     assert state["options"]["method"] == "beam" and state["options"]["stack_height"] == 0.8
 
 

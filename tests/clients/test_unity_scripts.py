@@ -117,8 +117,8 @@ def test_a_real_server_accepts_the_bodies(bodies: dict[str, str], tmp_path: Path
             assert answer.status_code == 200, answer.text
         state = http.get(f"/v1/sessions/{session['id']}").json()
         assert state["placed"] == [
-            {"object": "003 cracker box", "height": None},
-            {"object": "011 banana", "height": 0.25},
+            {"object": "003 cracker box", "height": None, "position": None, "quaternion": None},
+            {"object": "011 banana", "height": 0.25, "position": None, "quaternion": None},
         ]
 
         again = http.post("/v1/sessions", content=bodies["session_options"])
