@@ -17,7 +17,6 @@ installed) is skipped with a warning and kept verbatim, so saving the model agai
 from __future__ import annotations
 
 import functools
-import math
 import os
 import warnings
 from collections.abc import Mapping
@@ -118,26 +117,40 @@ def save_model(model: Model, path: str | Path) -> Path:
 def check_numbers(value: Any, where: str) -> None:
     """Refuse a non-finite or oversized number anywhere in ``value`` (a JSON tree), naming its field path.
 
-    Iterative, so a deeply nested file costs no recursion; the JSON parser has already bounded its depth.
+    Iterative, so a deeply nested file costs no recursion; the JSON parser has already bounded its depth. Paths
+    are built only for the value reported, and a flat list of floats is checked in one pass (a placement
+    section holds thousands of coordinates), so checking costs a few milliseconds, not a tenth of a second.
     """
-    stack: list[tuple[Any, str]] = [(value, where)]
+    stack: list[tuple[Any, Any]] = [(value, where)]
     while stack:
         item, path = stack.pop()
         if isinstance(item, bool) or item is None or isinstance(item, str):
             continue
         if isinstance(item, int):
             if abs(item) > _MAX_INT:
-                raise ModelError(f"{path}: expected an integer of magnitude at most 2**63 - 1, got {quote(item)}")
-        elif isinstance(item, float):
-            if not math.isfinite(item) or abs(item) > MAX_PARAMETER:
                 raise ModelError(
-                    f"{path}: expected a finite number of magnitude at most {MAX_PARAMETER:g}, got {quote(item)}"
+                    f"{_path(path)}: expected an integer of magnitude at most 2**63 - 1, got {quote(item)}"
+                )
+        elif isinstance(item, float):
+            if not -MAX_PARAMETER <= item <= MAX_PARAMETER:  # NaN compares false
+                raise ModelError(
+                    f"{_path(path)}: expected a finite number of magnitude at most {MAX_PARAMETER:g}, got {quote(item)}"
                 )
         elif isinstance(item, Mapping):
-            fields = [(v, f"{path}.{k}" if _is_field(k) else f"{path}[{quote(k)}]") for k, v in item.items()]
-            stack.extend(reversed(fields))  # the first bad field is the one reported
+            stack.extend(reversed([(v, (path, k, True)) for k, v in item.items()]))  # the first bad field is reported
         elif isinstance(item, list | tuple):
-            stack.extend(reversed([(v, f"{path}[{i}]") for i, v in enumerate(item)]))
+            if all(type(v) is float and -MAX_PARAMETER <= v <= MAX_PARAMETER for v in item):
+                continue
+            stack.extend(reversed([(v, (path, i, False)) for i, v in enumerate(item)]))
+
+
+def _path(path: Any) -> str:
+    """The dotted / indexed field path of a lazily built ``(parent, key, is_mapping)`` chain."""
+    parts = []
+    while isinstance(path, tuple):
+        path, key, mapping = path
+        parts.append(f".{key}" if mapping and _is_field(key) else f"[{quote(key)}]" if mapping else f"[{key}]")
+    return path + "".join(reversed(parts))
 
 
 def _is_field(key: Any) -> bool:
