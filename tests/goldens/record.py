@@ -91,13 +91,22 @@ def stats() -> dict[str, Any]:
 
 
 def trained(root: Path, tmp: Path) -> dict[str, Any]:
+    """The trained model file: an exact digest of what counting decides (chain, names, vocabulary, options,
+    provenance), and under ``fitted`` what optimisation fits (families, temperatures). Those move in the sixth
+    digit with the numpy/scipy release, so they are compared within a tolerance against the shipped default
+    model, which ``packseq train`` made from the same data, instead of by digest."""
     out = tmp / "golden-model.json"
     _cli(["train", str(root), "-o", str(out), "--json"])
     doc = json.loads(out.read_text())
     doc["provenance"].pop("created", None)
     doc["provenance"].pop("packseq_version", None)
     doc.pop("packseq_version", None)
-    return {"content_hash": doc["provenance"]["content_hash"], "digest": _digest(json.dumps(doc, sort_keys=True))}
+    fitted = {"families": doc.pop("families", {}), "temperatures": doc.pop("temperatures", {})}
+    return {
+        "content_hash": doc["provenance"]["content_hash"],
+        "digest": _digest(json.dumps(doc, sort_keys=True)),
+        "fitted": fitted,
+    }
 
 
 def record_all(root: Path, tmp: Path) -> dict[str, Any]:
@@ -106,7 +115,7 @@ def record_all(root: Path, tmp: Path) -> dict[str, Any]:
         "predict": plans(root, "predict"),
         "evaluate": evaluation(root),
         "stats": stats(),
-        "train": trained(root, tmp),
+        "train": {k: v for k, v in trained(root, tmp).items() if k != "fitted"},
     }
 
 
