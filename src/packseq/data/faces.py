@@ -250,7 +250,8 @@ def face_rotation(raw: str, yaw_rad: float) -> np.ndarray:
     r0[:, c] = np.cross(r0[:, a], r0[:, b])
     cy, sy = math.cos(yaw_rad), math.sin(yaw_rad)
     ry = np.array([[cy, 0.0, sy], [0.0, 1.0, 0.0], [-sy, 0.0, cy]])
-    return ry @ r0
+    rotation: np.ndarray = ry @ r0
+    return rotation
 
 
 def yaw_of(rotation_box: Any) -> float:

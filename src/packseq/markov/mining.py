@@ -111,11 +111,13 @@ class SupportTable:
 
     @property
     def item_support(self) -> np.ndarray:
-        return self.item_sequences / max(self.n_sequences, 1)
+        support: np.ndarray = self.item_sequences / max(self.n_sequences, 1)
+        return support
 
     @property
     def pair_support(self) -> np.ndarray:
-        return self.pair_sequences / max(self.n_sequences, 1)
+        support: np.ndarray = self.pair_sequences / max(self.n_sequences, 1)
+        return support
 
     def kept_items(self, min_support: float) -> np.ndarray:
         """Boolean mask over ``items``."""

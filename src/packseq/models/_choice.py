@@ -426,7 +426,8 @@ class ProgressTables(Tables):
         if last < len(self.static):
             s += self.same_rows[last]
         s += copies
-        return s
+        out: np.ndarray = s
+        return out
 
 
 class ChoiceModel(OrderModel):
@@ -661,11 +662,15 @@ class ChoiceModel(OrderModel):
         found = cache.get(key)
         if found is None:
             cells = np.arange(width * n_types)
-            found = cells // n_types, cells % n_types, [np.arange(n) * n_types for n in range(width + 1)]
+            beam: np.ndarray = cells // n_types
+            kind: np.ndarray = cells % n_types
+            starts: list[np.ndarray] = [np.arange(n) * n_types for n in range(width + 1)]
+            found = beam, kind, starts
             if len(cache) >= 64:
                 cache.clear()
             cache[key] = found
-        return found
+        indices: tuple[np.ndarray, np.ndarray, list[np.ndarray]] = found
+        return indices
 
 
 def field_strings(kind: str, data: Mapping[str, Any], field: str) -> list[str]:
