@@ -19,6 +19,7 @@ from packseq.data.faces import ObjectGeometry
 
 __all__ = [
     "BoxState",
+    "RestingAxes",
     "PlacedObject",
     "Step",
     "dataset_steps",
@@ -109,21 +110,24 @@ def _hull(points: np.ndarray) -> np.ndarray:
 
 
 def footprint_mask(obj: PlacedObject, grow: float = GROW) -> np.ndarray:
-    """Cells whose centre lies within ``grow`` of the object's footprint (its corners seen from above)."""
-    hull = _hull(obj.corners()[:, [0, 2]])
-    mask = np.ones((NX, NZ), dtype=bool)
-    n = len(hull)
-    if n < 3:
+    """Cells whose centre lies within ``grow`` of the object's footprint (its corners seen from above).
+
+    The footprint of a box seen from above is the zonotope spanned by the horizontal parts of its three axes,
+    so its edges are normal to the valid separating axes of :func:`footprint_axes` (2-4) and the offset polygon
+    is ``|u . (q - c)| <= radius_u + grow`` on each of them: one vectorised test per axis instead of a hull."""
+    return _mask(footprint_axes([obj]), grow)
+
+
+def _mask(axes: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], grow: float) -> np.ndarray:
+    """:func:`footprint_mask` of the one box whose :func:`footprint_axes` are ``axes``."""
+    u, radius, c, _ = axes
+    valid = np.isfinite(radius[0, 2:])
+    if int(valid.sum()) < 2:  # a footprint with no area (no real object): like a hull of fewer than 3 points
         return np.zeros((NX, NZ), dtype=bool)
-    for i in range(n):
-        p, q = hull[i], hull[(i + 1) % n]
-        edge = q - p
-        length = float(np.hypot(*edge))
-        if length == 0:
-            continue
-        # outward normal of a counter-clockwise edge is (dy, -dx)
-        nx, nz = edge[1] / length, -edge[0] / length
-        mask &= (_GX - p[0]) * nx + (_GZ - p[1]) * nz <= grow
+    dx, dz = _GX - c[0, 0], _GZ - c[0, 1]
+    mask = np.ones((NX, NZ), dtype=bool)
+    for a in np.flatnonzero(valid) + 2:
+        mask &= np.abs(dx * u[0, a, 0] + dz * u[0, a, 1]) <= radius[0, a] + grow
     return mask
 
 
@@ -138,16 +142,19 @@ class BoxState:
     estimate of where a box would rest, which :func:`resting_bottom` then makes exact."""
 
     def add(self, obj: PlacedObject) -> None:
-        """Put an object in the box and raise the height maps under it."""
+        """Put an object in the box and raise the height maps under it (its separating axes are appended to
+        :attr:`axes`: a state is built one object at a time)."""
+        row = footprint_axes([obj])
+        axes = self.axes
         self.placed.append(obj)
-        mask = footprint_mask(obj)
+        mask = _mask(row, GROW)
         if mask.any():
-            self.heights[mask] = np.maximum(self.heights[mask], obj.top)
-        core = footprint_mask(obj, grow=-CORE_SHRINK)
+            self.heights[mask] = np.maximum(self.heights[mask], row[3][0])
+        core = _mask(row, -CORE_SHRINK)
         if core.any():
-            self.core[core] = np.maximum(self.core[core], obj.top)
-
+            self.core[core] = np.maximum(self.core[core], row[3][0])
         self.__dict__.pop("_cache", None)
+        self.__dict__["_axes"] = tuple(np.concatenate([a, b]) for a, b in zip(axes, row, strict=True))
 
     def cached(self, name: str, build: Callable[[BoxState], Any]) -> Any:
         """``build(self)``, computed once per state: what every suggestion on this box shares (cleared by
@@ -161,14 +168,27 @@ class BoxState:
         return cache[name]
 
     def copy(self) -> BoxState:
-        return BoxState(list(self.placed), self.heights.copy(), self.core.copy())
+        """An independent state with the same objects (what :meth:`cached` built is not carried over)."""
+        out = BoxState(list(self.placed), self.heights.copy(), self.core.copy())
+        axes = self.__dict__.get("_axes")
+        if axes is not None and len(axes[3]) == len(self.placed):
+            out.__dict__["_axes"] = axes  # arrays never written in place: :meth:`add` concatenates
+        return out
 
     @property
     def axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """:func:`footprint_axes` of the placed boxes, kept until the next :meth:`add`."""
-        found: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] = self.cached(
-            "axes", lambda s: footprint_axes(s.placed)
-        )
+        """:func:`footprint_axes` of the placed boxes: grown by :meth:`add`, rebuilt if ``placed`` was changed
+        another way."""
+        found: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = self.__dict__.get("_axes")
+        if found is None or len(found[3]) != len(self.placed):
+            found = footprint_axes(self.placed)
+            self.__dict__["_axes"] = found
+        return found
+
+    @property
+    def resting(self) -> RestingAxes:
+        """:class:`RestingAxes` of the placed boxes, built once per state."""
+        found: RestingAxes = self.cached("resting", lambda s: RestingAxes(s.axes))
         return found
 
     @property
@@ -261,26 +281,76 @@ def footprint_axes(placed: Sequence[PlacedObject]) -> tuple[np.ndarray, np.ndarr
     return axes, radius, centres, tops
 
 
+class RestingAxes:
+    """What :func:`resting_grid` needs of a box state, prepared once per state (``BoxState.resting``).
+
+    Box x and z are tested exactly as :func:`resting_bottoms` does. Of the three other horizontal separating
+    axes of each placed box, those along box x or z (level boxes, set square to the walls) give exactly the test
+    of box x or z again and those of a vertical axis never separate, so only the slanted ones remain: a band
+    ``|d . u| < slack`` which, along a row of windows, holds on an open interval of columns found in closed form.
+    """
+
+    def __init__(self, axes: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]) -> None:
+        u, radius, c, tops = axes
+        self.n = len(tops)
+        self.bx, self.bz = c[:, 0].copy(), c[:, 1].copy()
+        self.rx, self.rz = radius[:, 0].copy(), radius[:, 1].copy()
+        ux, uz = u[:, 2:, 0].T, u[:, 2:, 1].T  # (3, n)
+        slanted = (ux != 0) & (uz != 0) & np.isfinite(radius[:, 2:].T)
+        self.slanted = bool(slanted.any())
+        if self.slanted:
+            # column j of a row at x holds when |P - x ux - cz_j uz| < slack, cz_j = z0 + j CELL_Z; per unit of j:
+            inv = np.where(slanted, 1.0 / np.where(slanted, CELL_Z * np.abs(uz), 1.0), 0.0)
+            sign = np.sign(uz)
+            self.q = sign * (self.bx * ux + self.bz * uz) * inv  # centre of the band at x = 0, z = 0
+            self.qx = sign * ux * inv  # its shift per metre of x
+            self.sx = np.abs(ux) * inv / 2  # half width per metre of fx, fz, and the fixed part
+            self.sz = np.abs(uz) * inv / 2
+            self.s0 = np.where(slanted, (np.where(slanted, radius[:, 2:].T, 0.0) - OVERLAP_M) * inv, np.inf)
+        order = np.argsort(-tops, kind="stable")
+        self.order = order
+        self.level = np.append(np.maximum(tops[order] - SINK_M, 0.0), 0.0)  # highest first, then the floor
+
+    def grid(self, cx: np.ndarray, cz: np.ndarray, fx: float, fz: float) -> np.ndarray:
+        """:func:`resting_grid` of this state."""
+        mx, mz = len(cx), len(cz)
+        if self.n == 0:
+            return np.zeros((mx, mz))
+        rows = np.abs(self.bx - cx[:, None]) < fx / 2 + self.rx - OVERLAP_M  # (mx, n)
+        cols = np.abs(self.bz - cz[:, None]) < fz / 2 + self.rz - OVERLAP_M  # (mz, n): one run per box
+        first = cols.argmax(axis=0)
+        lo = first.astype(float)
+        hi = (first + cols.sum(axis=0)).astype(float)
+        if self.slanted:
+            half = (fx * self.sx + fz * self.sz + self.s0)[:, None, :]  # (3, 1, n), inf where no band
+            centre = (self.q - cz[0] / CELL_Z)[:, None, :] - cx[:, None] * self.qx[:, None, :]  # (3, mx, n)
+            low, high = centre - half, centre + half
+            lo = np.maximum(lo, np.floor(np.maximum(np.maximum(low[0], low[1]), low[2])) + 1)  # open bands
+            hi = np.minimum(hi, np.ceil(np.minimum(np.minimum(high[0], high[1]), high[2])))
+        else:
+            lo = np.broadcast_to(lo, (mx, self.n))
+        lo = np.minimum(np.maximum(lo, 0.0), mz)
+        width = np.where(rows, np.maximum(np.minimum(hi, mz) - lo, 0.0), 0.0)
+        start_i = np.empty((mx, self.n + 1), dtype=np.int64)
+        start_i[:, :-1] = lo[:, self.order]
+        start_i[:, -1] = 0
+        width_i = np.empty((mx, self.n + 1), dtype=np.int64)
+        width_i[:, :-1] = width[:, self.order]
+        width_i[:, -1] = mz
+        cover = (np.arange(mz)[None, :, None] - start_i[:, None, :]).view(np.uint64) < width_i.view(np.uint64)[
+            :, None, :
+        ]
+        out: np.ndarray = self.level[cover.argmax(axis=2)]
+        return out
+
+
 def resting_grid(
     axes: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], cx: np.ndarray, cz: np.ndarray, fx: float, fz: float
 ) -> np.ndarray:
-    """:func:`resting_bottoms` for every centre of the grid ``cx`` x ``cz`` (both ascending), ``(len(cx), len(cz))``.
-
-    Each placed box can only block the windows its footprint reaches along box x and z (the first two
-    separating axes), a rectangle of the grid; the other axes are tested there alone.
-    """
-    u, radius, c, tops = axes
-    if len(tops) == 0:
-        return np.zeros((len(cx), len(cz)))
-    dx = c[None, None, :, 0] - cx[:, None, None]  # (mx, 1, n)
-    dz = c[None, None, :, 1] - cz[None, :, None]  # (1, mz, n)
-    block = (np.abs(dx) < fx / 2 + radius[:, 0] - OVERLAP_M) & (np.abs(dz) < fz / 2 + radius[:, 1] - OVERLAP_M)
-    for a in range(2, 5):
-        ux, uz = u[:, a, 0], u[:, a, 1]
-        slack = np.abs(ux) * (fx / 2) + np.abs(uz) * (fz / 2) + radius[:, a] - OVERLAP_M  # inf: no such axis
-        block &= np.abs(dx * ux + dz * uz) < slack
-    out: np.ndarray = np.maximum(np.where(block, tops - SINK_M, 0.0).max(axis=2), 0.0)
-    return out
+    """:func:`resting_bottoms` for every centre of the grid ``cx`` x ``cz``, ``(len(cx), len(cz))``: ``cx``
+    ascending, ``cz`` ascending by :data:`CELL_Z` (as window centres are). See :class:`RestingAxes`, which
+    ``BoxState.resting`` keeps per state."""
+    return RestingAxes(axes).grid(cx, cz, fx, fz)
 
 
 def resting_bottoms(

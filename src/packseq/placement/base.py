@@ -11,7 +11,7 @@ from typing import Any, Self
 import numpy as np
 
 from packseq.data.faces import ObjectGeometry, fit_geometries, footprint, geometry, quaternion, raw_face, yaw_of
-from packseq.data.heightmap import BoxState, Step, dataset_steps, place, resting_grid
+from packseq.data.heightmap import BoxState, Step, dataset_steps, place
 from packseq.errors import NotFittedError
 from packseq.placement.candidates import TOP_LIMIT_M, Candidates, Layout, candidates, layout, origin_of
 
@@ -112,9 +112,18 @@ class PlacementMethod:
         return self.geometries_[key]
 
     def faces_by_prior(self, key: str) -> list[str]:
-        g = self.geometry_of(key)
-        prior = self.face_prior_.get(key) or {f: 1.0 / len(g.faces) for f in g.faces}
-        return sorted(prior, key=lambda f: (-prior[f], g.faces.index(f)))
+        """The type's named faces, most common first (kept per type until ``face_prior_`` is replaced)."""
+        memo = self.__dict__.get("_by_prior")
+        if memo is None or memo[0] is not self.face_prior_:
+            memo = (self.face_prior_, {})
+            self.__dict__["_by_prior"] = memo
+        found = memo[1].get(key)
+        if found is None:
+            g = self.geometry_of(key)
+            prior = self.face_prior_.get(key) or {f: 1.0 / len(g.faces) for f in g.faces}
+            found = tuple(sorted(prior, key=lambda f: (-prior[f], g.faces.index(f))))
+            memo[1][key] = found
+        return list(found)
 
     def yaw_order(self, key: str, face: str) -> list[float]:
         p = self.yaw_prior_.get(f"{key}|{face}", [0.5, 0.5])
@@ -149,14 +158,20 @@ class PlacementMethod:
     def rest_grid(self, key: str, state: BoxState, raw: str, yaw: float) -> tuple[Layout, np.ndarray] | None:
         """The exact lowest bottom of every window of one face and yaw under the feasibility rule
         (``resting_grid``; computed once per box state and footprint), or ``None`` when it does not fit."""
-        g = self.geometry_of(key)
-        lay = layout(g, raw, yaw)
-        if lay is None:
-            return None
-        fx, fz, _ = footprint(g, raw, yaw)
-        grid: np.ndarray = state.cached(
-            f"rest:{fx:.6f}:{fz:.6f}:{lay.wx}:{lay.wz}", lambda s: resting_grid(s.axes, lay.cx, lay.cz, fx, fz)
-        )
+        keys = self.__dict__.get("_rest_keys")
+        if keys is None or keys[0] is not self.geometries_:
+            keys = self.__dict__["_rest_keys"] = (self.geometries_, {})
+        memo = keys[1]
+        found = memo.get((key, raw, yaw))
+        if found is None:
+            g = self.geometry_of(key)
+            lay = layout(g, raw, yaw)
+            if lay is None:
+                return None
+            fx, fz, _ = footprint(g, raw, yaw)
+            found = memo[(key, raw, yaw)] = (lay, fx, fz, f"rest:{fx:.6f}:{fz:.6f}:{lay.wx}:{lay.wz}")
+        lay, fx, fz, name = found
+        grid: np.ndarray = state.cached(name, lambda s: s.resting.grid(lay.cx, lay.cz, fx, fz))
         return lay, grid
 
     def fits(self, key: str, state: BoxState, face: str) -> bool:
