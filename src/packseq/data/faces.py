@@ -148,8 +148,9 @@ def _attribute_sizes() -> dict[str, tuple[list[float], str]]:
 
 def raw_face(rotation_box: Any) -> str:
     """The mesh axis (with sign) closest to the box's up direction, for an object->box rotation."""
-    up = np.asarray(rotation_box, dtype=float)[1]
-    axis = int(np.argmax(np.abs(up)))
+    up = np.asarray(rotation_box, dtype=float)[1].tolist()  # three floats: plain Python beats numpy calls
+    size = [abs(v) for v in up]
+    axis = size.index(max(size))  # the first of equal ones, as argmax
     return ("+" if up[axis] >= 0 else "-") + AXES[axis]
 
 

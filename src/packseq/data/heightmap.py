@@ -43,6 +43,8 @@ CELL_Z = BOX_LENGTH_M / NZ
 CENTRES_X = -BOX_WIDTH_M / 2 + CELL_X * (np.arange(NX) + 0.5)
 CENTRES_Z = -BOX_LENGTH_M / 2 + CELL_Z * (np.arange(NZ) + 0.5)
 _GX, _GZ = np.meshgrid(CENTRES_X, CENTRES_Z, indexing="ij")
+_HALF_X = -BOX_WIDTH_M / 2 + np.arange(2 * NX + 1) * CELL_X / 2
+_HALF_Z = -BOX_LENGTH_M / 2 + np.arange(2 * NZ + 1) * CELL_Z / 2
 GROW = 0.5 * float(np.hypot(CELL_X, CELL_Z))
 OVERLAP_M = 0.005
 """Overlap allowed between a new object's bounding box and a placed one's (the feasibility rule of issue 14)."""
@@ -145,7 +147,8 @@ class BoxState:
         """Put an object in the box and raise the height maps under it (its separating axes are appended to
         :attr:`axes`: a state is built one object at a time)."""
         row = footprint_axes([obj])
-        axes = self.axes
+        axes, rest = self.axes, self.resting
+        nearest = self.nearest_sq if self.placed else None
         self.placed.append(obj)
         mask = _mask(row, GROW)
         if mask.any():
@@ -155,6 +158,9 @@ class BoxState:
             self.core[core] = np.maximum(self.core[core], row[3][0])
         self.__dict__.pop("_cache", None)
         self.__dict__["_axes"] = tuple(np.concatenate([a, b]) for a, b in zip(axes, row, strict=True))
+        self.__dict__["_resting"] = rest.joined(RestingAxes(row))
+        own = _centre_sq(obj)
+        self.__dict__["_nearest"] = (len(self.placed), own if nearest is None else np.minimum(nearest, own))
 
     def cached(self, name: str, build: Callable[[BoxState], Any]) -> Any:
         """``build(self)``, computed once per state: what every suggestion on this box shares (cleared by
@@ -173,6 +179,12 @@ class BoxState:
         axes = self.__dict__.get("_axes")
         if axes is not None and len(axes[3]) == len(self.placed):
             out.__dict__["_axes"] = axes  # arrays never written in place: :meth:`add` concatenates
+        rest = self.__dict__.get("_resting")
+        if rest is not None and rest.n == len(self.placed):
+            out.__dict__["_resting"] = rest
+        nearest = self.__dict__.get("_nearest")
+        if nearest is not None and nearest[0] == len(self.placed):
+            out.__dict__["_nearest"] = nearest  # never written in place either
         return out
 
     @property
@@ -187,9 +199,25 @@ class BoxState:
 
     @property
     def resting(self) -> RestingAxes:
-        """:class:`RestingAxes` of the placed boxes, built once per state."""
-        found: RestingAxes = self.cached("resting", lambda s: RestingAxes(s.axes))
+        """:class:`RestingAxes` of the placed boxes: grown by :meth:`add` like :attr:`axes`."""
+        found: RestingAxes | None = self.__dict__.get("_resting")
+        if found is None or found.n != len(self.placed):
+            found = RestingAxes(self.axes)
+            self.__dict__["_resting"] = found
         return found
+
+    @property
+    def nearest_sq(self) -> np.ndarray:
+        """Squared distance (m^2) from every point of the half-cell grid (the footprint centres of
+        ``packseq.placement.candidates``, ``(2 NX + 1, 2 NZ + 1)``) to the nearest placed box's centre (x, z):
+        lowered by :meth:`add` like :attr:`axes`; needs an object in the box."""
+        found: tuple[int, np.ndarray] | None = self.__dict__.get("_nearest")
+        if found is None or found[0] != len(self.placed):
+            grid = _centre_sq(self.placed[0])
+            for p in self.placed[1:]:
+                np.minimum(grid, _centre_sq(p), out=grid)
+            found = self.__dict__["_nearest"] = (len(self.placed), grid)
+        return found[1]
 
     @property
     def fill_height(self) -> float:
@@ -200,6 +228,12 @@ class BoxState:
         """Highest placed top under an object's (ungrown) footprint; 0 on the bare floor."""
         mask = footprint_mask(obj, grow=0.0)
         return float(self.heights[mask].max()) if mask.any() else 0.0
+
+
+def _centre_sq(obj: PlacedObject) -> np.ndarray:
+    """Squared distance from every point of the half-cell grid to the object's centre (x, z)."""
+    out: np.ndarray = (_HALF_X[:, None] - obj.centre[0]) ** 2 + (_HALF_Z - obj.centre[2]) ** 2
+    return out
 
 
 def obb_penetration(a: PlacedObject, b: PlacedObject) -> float:
@@ -290,26 +324,40 @@ class RestingAxes:
     ``|d . u| < slack`` which, along a row of windows, holds on an open interval of columns found in closed form.
     """
 
+    _PER_BOX = ("bx", "bz", "rx", "rz", "q", "qx", "sx", "sz", "s0", "tops")
+
     def __init__(self, axes: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]) -> None:
         u, radius, c, tops = axes
-        self.n = len(tops)
         self.bx, self.bz = c[:, 0].copy(), c[:, 1].copy()
         self.rx, self.rz = radius[:, 0].copy(), radius[:, 1].copy()
         ux, uz = u[:, 2:, 0].T, u[:, 2:, 1].T  # (3, n)
         slanted = (ux != 0) & (uz != 0) & np.isfinite(radius[:, 2:].T)
-        self.slanted = bool(slanted.any())
-        if self.slanted:
-            # column j of a row at x holds when |P - x ux - cz_j uz| < slack, cz_j = z0 + j CELL_Z; per unit of j:
-            inv = np.where(slanted, 1.0 / np.where(slanted, CELL_Z * np.abs(uz), 1.0), 0.0)
-            sign = np.sign(uz)
-            self.q = sign * (self.bx * ux + self.bz * uz) * inv  # centre of the band at x = 0, z = 0
-            self.qx = sign * ux * inv  # its shift per metre of x
-            self.sx = np.abs(ux) * inv / 2  # half width per metre of fx, fz, and the fixed part
-            self.sz = np.abs(uz) * inv / 2
-            self.s0 = np.where(slanted, (np.where(slanted, radius[:, 2:].T, 0.0) - OVERLAP_M) * inv, np.inf)
-        order = np.argsort(-tops, kind="stable")
-        self.order = order
-        self.level = np.append(np.maximum(tops[order] - SINK_M, 0.0), 0.0)  # highest first, then the floor
+        # column j of a row at x is in the band when |P - x ux - cz_j uz| < slack, cz_j = z0 + j CELL_Z; per
+        # unit of j (zero for an axis that is not slanted, whose half width is infinite):
+        inv = np.where(slanted, 1.0 / np.where(slanted, CELL_Z * np.abs(uz), 1.0), 0.0)
+        sign = np.sign(uz)
+        self.q = sign * (self.bx * ux + self.bz * uz) * inv  # centre of the band at x = 0, z = 0
+        self.qx = sign * ux * inv  # its shift per metre of x
+        self.sx = np.abs(ux) * inv / 2  # its half width per metre of fx and fz, and the fixed part
+        self.sz = np.abs(uz) * inv / 2
+        self.s0 = np.where(slanted, (np.where(slanted, radius[:, 2:].T, 0.0) - OVERLAP_M) * inv, np.inf)
+        self.tops = np.asarray(tops, dtype=float)
+        self._finish()
+
+    def _finish(self) -> None:
+        self.n = len(self.tops)
+        self.slanted = bool(np.isfinite(self.s0).any())
+        self.order = np.argsort(-self.tops, kind="stable")
+        self.level = np.append(np.maximum(self.tops[self.order] - SINK_M, 0.0), 0.0)  # highest first, then floor
+
+    def joined(self, other: RestingAxes) -> RestingAxes:
+        """The boxes of both (``other``'s after this one's): a state grows one object at a time."""
+        out = RestingAxes.__new__(RestingAxes)
+        for name in self._PER_BOX:
+            a, b = getattr(self, name), getattr(other, name)
+            setattr(out, name, np.concatenate([a, b], axis=a.ndim - 1))
+        out._finish()
+        return out
 
     def grid(self, cx: np.ndarray, cz: np.ndarray, fx: float, fz: float) -> np.ndarray:
         """:func:`resting_grid` of this state."""

@@ -153,7 +153,13 @@ class PlacementMethod:
         self, key: str, face: str, yaw: float, state: BoxState, memo: dict | None = None
     ) -> Candidates | None:
         g = self.geometry_of(key)
-        return candidates(g, g.canonical_raw(face), yaw, getattr(state, self.surface), memo)
+        return candidates(g, g.canonical_raw(face), yaw, getattr(state, self.surface), self._windows(state))
+
+    def _windows(self, state: BoxState) -> dict:
+        """The window maxima of this method's map of ``state`` by footprint size, shared by every call on it
+        (the ``memo`` of :func:`~packseq.placement.candidates.candidates`)."""
+        found: dict = state.cached(f"windows:{self.surface}", lambda s: {})
+        return found
 
     def rest_grid(self, key: str, state: BoxState, raw: str, yaw: float) -> tuple[Layout, np.ndarray] | None:
         """The exact lowest bottom of every window of one face and yaw under the feasibility rule
@@ -236,7 +242,7 @@ class PlacementMethod:
                     lowest = (top, raw, yaw, int(i), int(j))
         if lowest is None:
             raise ValueError(f"{key}: no face of its bounding box fits inside the box")
-        c = candidates(g, lowest[1], lowest[2], state.core)
+        c = candidates(g, lowest[1], lowest[2], state.core, state.cached("windows:core", lambda s: {}))
         assert c is not None
         return self.suggestion(key, state, c, lowest[3], lowest[4], lowest[0] <= TOP_LIMIT_M, lowest[0] - c.height)
 

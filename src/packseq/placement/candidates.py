@@ -14,7 +14,7 @@ import numpy as np
 
 from packseq.data.boxframe import BOX_HEIGHT_M, BOX_LENGTH_M, BOX_WIDTH_M
 from packseq.data.faces import ObjectGeometry, face_rotation, footprint
-from packseq.data.heightmap import CELL_X, CELL_Z, NX, NZ
+from packseq.data.heightmap import _HALF_X, _HALF_Z, CELL_X, CELL_Z, NX, NZ
 
 __all__ = ["TOP_LIMIT_M", "Candidates", "Layout", "candidates", "layout", "origin_of", "window", "window_mean"]
 
@@ -101,9 +101,9 @@ class Layout:
     kz: np.ndarray
 
 
-HALF_X = -BOX_WIDTH_M / 2 + np.arange(2 * NX + 1) * CELL_X / 2
+HALF_X = _HALF_X
 """Every x a footprint centre can have: the half-cell grid."""
-HALF_Z = -BOX_LENGTH_M / 2 + np.arange(2 * NZ + 1) * CELL_Z / 2
+HALF_Z = _HALF_Z
 
 
 @lru_cache(maxsize=4096)
@@ -124,6 +124,16 @@ def layout(geom: ObjectGeometry, raw: str, yaw: float) -> Layout | None:
     return Layout(wx, wz, h, cx, cz, wall, face_rotation(raw, yaw), kx, kz)
 
 
+def _map(heights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """What every footprint size shares of one height map: its summed-area table (:func:`window_mean`) and the
+    map inside walls as high as the box."""
+    sat = np.zeros((heights.shape[0] + 1, heights.shape[1] + 1))
+    sat[1:, 1:] = heights.cumsum(0).cumsum(1)
+    padded = np.full((NX + 2, NZ + 2), BOX_HEIGHT_M)
+    padded[1:-1, 1:-1] = heights
+    return sat, padded
+
+
 def candidates(
     geom: ObjectGeometry, raw: str, yaw: float, heights: np.ndarray, memo: dict | None = None
 ) -> Candidates | None:
@@ -137,11 +147,15 @@ def candidates(
     wx, wz = lay.wx, lay.wz
     found = memo.get((wx, wz)) if memo is not None else None
     if found is None:
+        shared = memo.get("map") if memo is not None else None
+        if shared is None:
+            shared = _map(heights)
+            if memo is not None:
+                memo["map"] = shared
+        sat, padded = shared
         surface = window(heights, wx, wz)
-        gap = surface - window_mean(heights, wx, wz)
-        padded = np.full((NX + 2, NZ + 2), BOX_HEIGHT_M)
-        padded[1:-1, 1:-1] = heights
-        snug = np.clip(window(padded, wx + 2, wz + 2) - surface, 0.0, 0.05)
+        gap = surface - (sat[wx:, wz:] - sat[:-wx, wz:] - sat[wx:, :-wz] + sat[:-wx, :-wz]) / (wx * wz)
+        snug = np.minimum(np.maximum(window(padded, wx + 2, wz + 2) - surface, 0.0), 0.05)
         found = (surface, gap, snug)
         if memo is not None:
             memo[(wx, wz)] = found

@@ -53,14 +53,11 @@ SCHEMA = "packseq-placement/1"
 
 
 def _distance_grids(state: BoxState) -> tuple[np.ndarray, np.ndarray]:
-    """Distance (dm) from every half-cell to the last placed object's centre and to the nearest one's."""
-    dx = (GX[:, None] - np.array([p.centre[0] for p in state.placed])) ** 2
-    dz = (GZ[:, None] - np.array([p.centre[2] for p in state.placed])) ** 2
-    nearest = dx[:, :1] + dz[:, 0]
-    for n in range(1, dx.shape[1]):  # one small array per object: cheaper than a (x, z, n) block
-        np.minimum(nearest, dx[:, n : n + 1] + dz[:, n], out=nearest)
-    last = dx[:, -1:] + dz[:, -1]
-    return 10 * np.sqrt(last), 10 * np.sqrt(nearest)
+    """Distance (dm) from every half-cell to the last placed object's centre and to the nearest one's (the
+    state keeps the squared distance to the nearest, lowered one object at a time)."""
+    c = state.placed[-1].centre
+    last = (GX[:, None] - c[0]) ** 2 + (GZ - c[2]) ** 2
+    return 10 * np.sqrt(last), 10 * np.sqrt(state.nearest_sq)
 
 
 class LearnedPlacement(PlacementMethod):
