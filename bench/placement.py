@@ -10,10 +10,13 @@ States: (1) ``synthetic``: 24 objects drawn from the catalogue (seeded) packed o
 baseline, usually overfull, so most suggestions end in the exhaustive last-resort search; (2) ``recorded``: the
 people's own boxes just before the last placement of the scenes with the most placements (22-23 objects in).
 Each is timed for an object of every type in turn. Times are per suggestion: ``cold`` on a fresh copy of the
-state (nothing cached: the per-state exact resting grids and distance fields are built inside the timing),
-``warm`` repeated on the same state (what several suggestions on one box cost). CPU time of this process is
-reported next to wall time, since the machine may be shared. ``build`` times turning 24 poses into a state
-(bounding boxes + height maps), which a service does once per placement.
+state (``BoxState.copy`` carries only what ``BoxState.add`` keeps up to date as objects go in: the height maps,
+the placed boxes' separating axes and the squared distance to the nearest centre; everything a suggestion
+derives from the state, the exact resting grid of each footprint, window maxima, distance fields and the face
+context, is built inside the timing), ``warm`` repeated on the same state (what several suggestions on one box
+cost). CPU time of this process is reported next to wall time (mean, p50, p95), since the machine may be
+shared. ``build`` times turning 24 poses into a state, ``add`` putting the 24th object into a 23-object state
+(what a service does once per placement, before the next cold suggestion).
 """
 
 from __future__ import annotations
@@ -48,7 +51,7 @@ def main() -> int:
     lowest = methods["lowest-spot"]
     keys = sorted(lowest.geometries_)
     rng = np.random.default_rng(0)
-    states, builds = [], []
+    states, builds, adds = [], [], []
     for _ in range(args.states):
         state = BoxState()
         for key in rng.choice(keys, size=24):
@@ -62,6 +65,15 @@ def main() -> int:
             for key, pos, rot in poses:
                 rebuilt.add(place(lowest.geometry_of(key), pos, rot))
         builds.append((time.perf_counter() - t) / 20)
+        before = BoxState()
+        for key, pos, rot in poses[:-1]:
+            before.add(place(lowest.geometry_of(key), pos, rot))
+        last = place(lowest.geometry_of(poses[-1][0]), poses[-1][1], poses[-1][2])
+        for _ in range(50):
+            box = before.copy()
+            c = time.process_time()
+            box.add(last)
+            adds.append(time.process_time() - c)
     recorded = sorted(
         (st for sc in scenes for st in scene_steps(sc, lowest.geometries_)), key=lambda st: -len(st.state.placed)
     )[: args.states]
@@ -75,18 +87,20 @@ def main() -> int:
                     for state in group:  # build the per-state caches once
                         for key in keys:
                             m.suggest(key, state)
-                wall, cpu, n = 0.0, 0.0, 0
+                wall, cpu = [], []
                 for _ in range(max(1, args.repeats // (len(keys) * len(group)))):
                     for state in group:
                         for key in keys:
                             box = state.copy() if mode == "cold" else state
                             t, c = time.perf_counter(), time.process_time()
                             m.suggest(key, box)
-                            wall += time.perf_counter() - t
-                            cpu += time.process_time() - c
-                            n += 1
-                per[name][f"{label}_{mode}_ms"] = round(wall / n * 1000, 4)
-                per[name][f"{label}_{mode}_cpu_ms"] = round(cpu / n * 1000, 4)
+                            wall.append(time.perf_counter() - t)
+                            cpu.append(time.process_time() - c)
+                for unit, times in (("ms", wall), ("cpu_ms", cpu)):
+                    ms = np.array(times) * 1000
+                    per[name][f"{label}_{mode}_{unit}"] = round(float(ms.mean()), 4)
+                    per[name][f"{label}_{mode}_p50_{unit}"] = round(float(np.percentile(ms, 50)), 4)
+                    per[name][f"{label}_{mode}_p95_{unit}"] = round(float(np.percentile(ms, 95)), 4)
     worst = max(per["learned"][f"{label}_cold_cpu_ms"] for label in sets)
     result = {
         "fit_s": round(fit_s, 2),
@@ -94,6 +108,7 @@ def main() -> int:
         "recorded_objects_in_box": [len(st.state.placed) for st in recorded],
         "per_suggestion": per,
         "ms_build_state_24": round(float(np.mean(builds)) * 1000, 4),
+        "cpu_ms_add_24th_p50": round(float(np.median(adds)) * 1000, 4),
         "ratio_learned_over_lowest_spot_recorded_cold_cpu": round(
             per["learned"]["recorded_cold_cpu_ms"] / per["lowest-spot"]["recorded_cold_cpu_ms"], 3
         ),
@@ -107,10 +122,20 @@ def main() -> int:
         f"fitted {len(methods)} methods on {len(scenes)} scenes in {fit_s:.1f} s "
         f"(load average {result['load_average']:.1f}); recorded states hold {result['recorded_objects_in_box']} objects"
     )
-    print(f"{'method':>12}  " + "  ".join(f"{k[:-3]:>22}" for k in per["learned"]))
+    print("ms per suggestion, CPU (mean p50 p95) | wall (mean p50 p95)")
+    cols = [f"{label}_{mode}" for label in sets for mode in ("cold", "warm")]
+    print(f"{'method':>12}  " + "  ".join(f"{c:>36}" for c in cols))
     for name, row in per.items():
-        print(f"{name:>12}  " + "  ".join(f"{v:>22.3f}" for v in row.values()))
-    print(f"building a 24-object state from poses: {result['ms_build_state_24']:.3f} ms")
+        cells = []
+        for c in cols:
+            cpu = " ".join(f"{row[f'{c}{q}_cpu_ms']:.2f}" for q in ("", "_p50", "_p95"))
+            wall = " ".join(f"{row[f'{c}{q}_ms']:.2f}" for q in ("", "_p50", "_p95"))
+            cells.append(f"{cpu} | {wall}")
+        print(f"{name:>12}  " + "  ".join(f"{cell:>36}" for cell in cells))
+    print(
+        f"building a 24-object state from poses: {result['ms_build_state_24']:.3f} ms wall; adding the 24th object "
+        f"to a 23-object state: {result['cpu_ms_add_24th_p50']:.3f} ms CPU (p50)"
+    )
     print(
         "learned / lowest-spot (recorded, cold, CPU): "
         f"{result['ratio_learned_over_lowest_spot_recorded_cold_cpu']:.2f}x;"

@@ -325,6 +325,7 @@ class RestingAxes:
     """
 
     _PER_BOX = ("bx", "bz", "rx", "rz", "q", "qx", "sx", "sz", "s0", "tops")
+    centre: np.ndarray
 
     def __init__(self, axes: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]) -> None:
         u, radius, c, tops = axes
@@ -345,10 +346,16 @@ class RestingAxes:
         self._finish()
 
     def _finish(self) -> None:
+        """Boxes in order of falling top (a window rests on the first that blocks it), then the floor."""
         self.n = len(self.tops)
+        order = np.argsort(-self.tops, kind="stable")
+        for name in self._PER_BOX:
+            a = getattr(self, name)
+            setattr(self, name, a[..., order])
         self.slanted = bool(np.isfinite(self.s0).any())
-        self.order = np.argsort(-self.tops, kind="stable")
-        self.level = np.append(np.maximum(self.tops[self.order] - SINK_M, 0.0), 0.0)  # highest first, then floor
+        self.level = np.append(np.maximum(self.tops - SINK_M, 0.0), 0.0)
+        if self.slanted:  # the band's centre (in columns, at z0 = 0) for a window centred at every half cell
+            self.centre = self.q[:, None, :] - _HALF_X[:, None] * self.qx[:, None, :]  # (3, 2 NX + 1, n)
 
     def joined(self, other: RestingAxes) -> RestingAxes:
         """The boxes of both (``other``'s after this one's): a state grows one object at a time."""
@@ -371,20 +378,20 @@ class RestingAxes:
         hi = (first + cols.sum(axis=0)).astype(float)
         if self.slanted:
             half = (fx * self.sx + fz * self.sz + self.s0)[:, None, :]  # (3, 1, n), inf where no band
-            centre = (self.q - cz[0] / CELL_Z)[:, None, :] - cx[:, None] * self.qx[:, None, :]  # (3, mx, n)
-            low, high = centre - half, centre + half
-            lo = np.maximum(lo, np.floor(np.maximum(np.maximum(low[0], low[1]), low[2])) + 1)  # open bands
+            k = int(round((cx[0] + BOX_WIDTH_M / 2) / (CELL_X / 2)))  # cx on the half cells k, k + 2, ...
+            centre = self.centre[:, k : k + 2 * mx - 1 : 2]  # (3, mx, n)
+            shift = cz[0] / CELL_Z
+            low = centre - (half + (shift - 1.0))  # open bands: the first column strictly inside, less one
+            high = centre + (half - shift)
+            lo = np.maximum(lo, np.floor(np.maximum(np.maximum(low[0], low[1]), low[2])))
             hi = np.minimum(hi, np.ceil(np.minimum(np.minimum(high[0], high[1]), high[2])))
         else:
             lo = np.broadcast_to(lo, (mx, self.n))
-        lo = np.minimum(np.maximum(lo, 0.0), mz)
-        width = np.where(rows, np.maximum(np.minimum(hi, mz) - lo, 0.0), 0.0)
-        start_i = np.empty((mx, self.n + 1), dtype=np.int64)
-        start_i[:, :-1] = lo[:, self.order]
-        start_i[:, -1] = 0
-        width_i = np.empty((mx, self.n + 1), dtype=np.int64)
-        width_i[:, :-1] = width[:, self.order]
-        width_i[:, -1] = mz
+        lo = np.minimum(lo, mz)  # never below the first column: ``cols`` starts it
+        start_i = np.zeros((mx, self.n + 1), dtype=np.int64)  # and a last column for the floor
+        start_i[:, :-1] = lo
+        width_i = np.full((mx, self.n + 1), mz, dtype=np.int64)
+        width_i[:, :-1] = np.where(rows, np.maximum(np.minimum(hi, mz) - lo, 0.0), 0.0)
         cover = (np.arange(mz)[None, :, None] - start_i[:, None, :]).view(np.uint64) < width_i.view(np.uint64)[
             :, None, :
         ]

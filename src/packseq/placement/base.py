@@ -114,6 +114,9 @@ class PlacementMethod:
     def faces_by_prior(self, key: str) -> list[str]:
         """The type's named faces, most common first (kept per type until ``face_prior_`` is replaced)."""
         memo = self.__dict__.get("_by_prior")
+        if memo is not None and memo[0] is self.__dict__.get("face_prior_") and key in memo[1]:
+            return list(memo[1][key])
+        self._check()
         if memo is None or memo[0] is not self.face_prior_:
             memo = (self.face_prior_, {})
             self.__dict__["_by_prior"] = memo
