@@ -19,8 +19,8 @@ from packseq.data.faces import ObjectGeometry
 
 __all__ = [
     "BoxState",
-    "RestingAxes",
     "PlacedObject",
+    "RestingAxes",
     "Step",
     "dataset_steps",
     "footprint_axes",
@@ -378,7 +378,7 @@ class RestingAxes:
         hi = (first + cols.sum(axis=0)).astype(float)
         if self.slanted:
             half = (fx * self.sx + fz * self.sz + self.s0)[:, None, :]  # (3, 1, n), inf where no band
-            k = int(round((cx[0] + BOX_WIDTH_M / 2) / (CELL_X / 2)))  # cx on the half cells k, k + 2, ...
+            k = round(float(cx[0] + BOX_WIDTH_M / 2) / (CELL_X / 2))  # cx on the half cells k, k + 2, ...
             centre = self.centre[:, k : k + 2 * mx - 1 : 2]  # (3, mx, n)
             shift = cz[0] / CELL_Z
             low = centre - (half + (shift - 1.0))  # open bands: the first column strictly inside, less one

@@ -120,12 +120,13 @@ class PlacementMethod:
         if memo is None or memo[0] is not self.face_prior_:
             memo = (self.face_prior_, {})
             self.__dict__["_by_prior"] = memo
-        found = memo[1].get(key)
+        known: dict[str, tuple[str, ...]] = memo[1]
+        found = known.get(key)
         if found is None:
             g = self.geometry_of(key)
             prior = self.face_prior_.get(key) or {f: 1.0 / len(g.faces) for f in g.faces}
             found = tuple(sorted(prior, key=lambda f: (-prior[f], g.faces.index(f))))
-            memo[1][key] = found
+            known[key] = found
         return list(found)
 
     def yaw_order(self, key: str, face: str) -> list[float]:
@@ -170,7 +171,7 @@ class PlacementMethod:
         keys = self.__dict__.get("_rest_keys")
         if keys is None or keys[0] is not self.geometries_:
             keys = self.__dict__["_rest_keys"] = (self.geometries_, {})
-        memo = keys[1]
+        memo: dict[tuple[str, str, float], tuple[Layout, float, float, str]] = keys[1]
         found = memo.get((key, raw, yaw))
         if found is None:
             g = self.geometry_of(key)

@@ -1,0 +1,195 @@
+"""The fast placement geometry (issue 14's 2 ms target) gives exactly what the plain versions it replaced give, on
+the people's own box states: footprint masks, exact resting grids, the incremental state and the distance grid.
+
+The reference functions below are the implementations before the speed-up (a convex hull per footprint, one
+``(rows, columns, boxes)`` block per resting grid), kept here verbatim so that every later change is compared
+against them; equality is exact (bit for bit), so the suggestions built on them cannot change.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from packseq.data import Dataset
+from packseq.data.faces import face_rotation, fit_geometries, footprint
+from packseq.data.heightmap import (
+    _GX,
+    _GZ,
+    CORE_SHRINK,
+    GROW,
+    NX,
+    NZ,
+    OVERLAP_M,
+    SINK_M,
+    BoxState,
+    PlacedObject,
+    RestingAxes,
+    dataset_steps,
+    footprint_axes,
+    footprint_mask,
+    place,
+    resting_grid,
+)
+from packseq.placement import fit_all
+from packseq.placement.base import YAWS
+from packseq.placement.candidates import HALF_X, HALF_Z, layout
+
+pytestmark = pytest.mark.realdata
+
+
+def _hull(points: np.ndarray) -> np.ndarray:
+    pts = sorted(map(tuple, points))
+    if len(pts) <= 2:
+        return np.array(pts)
+
+    def cross(o: tuple, a: tuple, b: tuple) -> float:
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower: list = []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    upper: list = []
+    for p in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def reference_mask(obj: PlacedObject, grow: float) -> np.ndarray:
+    hull = _hull(obj.corners()[:, [0, 2]])
+    mask = np.ones((NX, NZ), dtype=bool)
+    n = len(hull)
+    if n < 3:
+        return np.zeros((NX, NZ), dtype=bool)
+    for i in range(n):
+        p, q = hull[i], hull[(i + 1) % n]
+        edge = q - p
+        length = float(np.hypot(*edge))
+        if length == 0:
+            continue
+        nx, nz = edge[1] / length, -edge[0] / length
+        mask &= (_GX - p[0]) * nx + (_GZ - p[1]) * nz <= grow
+    return mask
+
+
+def reference_grid(placed: Sequence[PlacedObject], cx: np.ndarray, cz: np.ndarray, fx: float, fz: float) -> np.ndarray:
+    u, radius, c, tops = footprint_axes(placed)
+    if len(tops) == 0:
+        return np.zeros((len(cx), len(cz)))
+    dx = c[None, None, :, 0] - cx[:, None, None]
+    dz = c[None, None, :, 1] - cz[None, :, None]
+    block = (np.abs(dx) < fx / 2 + radius[:, 0] - OVERLAP_M) & (np.abs(dz) < fz / 2 + radius[:, 1] - OVERLAP_M)
+    for a in range(2, 5):
+        ux, uz = u[:, a, 0], u[:, a, 1]
+        slack = np.abs(ux) * (fx / 2) + np.abs(uz) * (fz / 2) + radius[:, a] - OVERLAP_M
+        block &= np.abs(dx * ux + dz * uz) < slack
+    out: np.ndarray = np.maximum(np.where(block, tops - SINK_M, 0.0).max(axis=2), 0.0)
+    return out
+
+
+def reference_maps(placed: Sequence[PlacedObject]) -> tuple[np.ndarray, np.ndarray]:
+    heights, core = np.zeros((NX, NZ)), np.zeros((NX, NZ))
+    for obj in placed:
+        for grid, grow in ((heights, GROW), (core, -CORE_SHRINK)):
+            mask = reference_mask(obj, grow)
+            if mask.any():
+                grid[mask] = np.maximum(grid[mask], obj.top)
+    return heights, core
+
+
+@pytest.fixture(scope="module")
+def scenes(boxed_root: Path) -> list:
+    return [s for i, s in enumerate(Dataset.open(boxed_root)) if i % 6 == 0]
+
+
+@pytest.fixture(scope="module")
+def geoms(scenes: list) -> dict:
+    return fit_geometries(scenes)
+
+
+@pytest.fixture(scope="module")
+def states(scenes: list, geoms: dict) -> list[BoxState]:
+    """Every third teacher-forced state with something in the box, fullest last."""
+    steps = [s for s in dataset_steps(scenes, geoms) if s.state.placed]
+    return sorted((s.state for s in steps[::3]), key=lambda st: len(st.placed))
+
+
+def footprints(geoms: dict) -> list[tuple]:
+    out = []
+    for g in geoms.values():
+        for face in g.faces:
+            raw = g.canonical_raw(face)
+            for yaw in YAWS:
+                lay = layout(g, raw, yaw)
+                if lay is not None:
+                    out.append((lay, footprint(g, raw, yaw)))
+    return out
+
+
+def test_height_maps_and_masks_match_the_hull_rasterisation(states: list[BoxState]) -> None:
+    assert len(states) > 50
+    for state in states[::4]:
+        heights, core = reference_maps(state.placed)
+        assert np.array_equal(state.heights, heights) and np.array_equal(state.core, core)
+        for obj in state.placed[-3:]:
+            for grow in (GROW, 0.0, -CORE_SHRINK):
+                assert np.array_equal(footprint_mask(obj, grow), reference_mask(obj, grow))
+
+
+def test_resting_grids_match_the_full_block_on_every_footprint(states: list[BoxState], geoms: dict) -> None:
+    feet = footprints(geoms)
+    assert len(feet) > 20
+    checked = 0
+    for n, state in enumerate(states[::3]):
+        for lay, (fx, fz, _) in feet[n % 3 :: 3]:
+            fast = state.resting.grid(lay.cx, lay.cz, fx, fz)
+            assert np.array_equal(fast, reference_grid(state.placed, lay.cx, lay.cz, fx, fz)), (len(state.placed), fx)
+            checked += 1
+    assert checked > 500
+    # level boxes set square to the walls (what lowest-spot packs) take the path without bands
+    g = geoms["003 cracker box"]
+    state = BoxState()
+    for i, yaw in enumerate((0.0, np.pi / 2, 0.0)):
+        state.add(place(g, [-0.08 + 0.08 * i, 0.0, 0.02 * i], np.round(face_rotation("+y", yaw), 12)))
+    assert not state.resting.slanted
+    for lay, (fx, fz, _) in feet:
+        fast = state.resting.grid(lay.cx, lay.cz, fx, fz)
+        assert np.array_equal(fast, reference_grid(state.placed, lay.cx, lay.cz, fx, fz))
+        assert np.array_equal(resting_grid(state.axes, lay.cx, lay.cz, fx, fz), fast)
+
+
+def test_a_state_grown_one_object_at_a_time_equals_one_built_at_once(states: list[BoxState]) -> None:
+    for state in states[-20:]:
+        fresh = BoxState(list(state.placed), state.heights.copy(), state.core.copy())  # nothing incremental
+        for grown, built in zip(state.axes, footprint_axes(state.placed), strict=True):
+            assert np.array_equal(grown, built)
+        whole = RestingAxes(footprint_axes(state.placed))
+        for name in (*RestingAxes._PER_BOX, "level"):
+            assert np.array_equal(getattr(state.resting, name), getattr(whole, name)), name
+        assert np.array_equal(state.nearest_sq, fresh.nearest_sq)
+        copy = state.copy()
+        assert copy.resting is state.resting and copy.placed is not state.placed
+        assert all(a is b for a, b in zip(copy.placed, state.placed, strict=True))
+        dx = (HALF_X[:, None] - np.array([p.centre[0] for p in state.placed])) ** 2
+        dz = (HALF_Z[:, None] - np.array([p.centre[2] for p in state.placed])) ** 2
+        nearest = dx[:, :1] + dz[:, 0]
+        for k in range(1, dx.shape[1]):
+            np.minimum(nearest, dx[:, k : k + 1] + dz[:, k], out=nearest)
+        assert np.array_equal(state.nearest_sq, nearest)
+
+
+def test_suggestions_on_a_grown_state_equal_those_on_one_built_at_once(scenes: list, states: list[BoxState]) -> None:
+    methods = fit_all(scenes)
+    for state in states[-6:]:
+        fresh = BoxState(list(state.placed), state.heights.copy(), state.core.copy())
+        for key in sorted(methods["learned"].geometries_)[::3]:
+            for name in ("learned", "learned-mode", "lowest-spot"):
+                a, b = methods[name].suggest(key, state.copy()), methods[name].suggest(key, fresh)
+                assert a.to_json() == b.to_json() and np.array_equal(a.position, b.position), (name, key)
