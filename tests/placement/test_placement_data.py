@@ -180,3 +180,19 @@ def test_vectorised_penetration_matches_the_pairwise_one() -> None:
         ]
         assert max_penetration(a, others) == pytest.approx(max(obb_penetration(a, b) for b in others), abs=1e-12)
     assert max_penetration(a, []) == 0.0
+
+
+def test_window_maxima_share_one_pass_over_the_walled_map() -> None:
+    """``candidates`` takes the surface and the ring round each window from one set of window maxima of the map
+    inside walls as high as the box: the same numbers as two separate passes, for every window size."""
+    from packseq.placement.candidates import _map, _widen, window
+
+    rng = np.random.default_rng(1)
+    for wx in range(1, NX + 1):
+        for wz in (1, 2, 3, int(rng.integers(4, NZ + 1))):
+            heights = rng.random((NX, NZ)) * 0.2
+            heights[rng.random((NX, NZ)) < 0.3] = 0.0
+            sat, padded = _map(heights)
+            inner = window(padded, wx, wz)
+            assert np.array_equal(inner[1 : NX - wx + 2, 1 : NZ - wz + 2], window(heights, wx, wz))
+            assert np.array_equal(_widen(_widen(inner, wx).T, wz).T, window(padded, wx + 2, wz + 2)), (wx, wz)

@@ -124,6 +124,15 @@ def layout(geom: ObjectGeometry, raw: str, yaw: float) -> Layout | None:
     return Layout(wx, wz, h, cx, cz, wall, face_rotation(raw, yaw), kx, kz)
 
 
+def _widen(runs: np.ndarray, w: int) -> np.ndarray:
+    """Maxima over runs of ``w + 2`` along axis 0 from those over runs of ``w``: two overlapping runs cover one
+    two longer (with the middle one too when ``w`` is 1)."""
+    out = np.maximum(runs[:-2], runs[2:])
+    if w == 1:
+        out = np.maximum(out, runs[1:-1])
+    return out
+
+
 def _map(heights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """What every footprint size shares of one height map: its summed-area table (:func:`window_mean`) and the
     map inside walls as high as the box."""
@@ -153,9 +162,10 @@ def candidates(
             if memo is not None:
                 memo["map"] = shared
         sat, padded = shared
-        surface = window(heights, wx, wz)
+        inner = window(padded, wx, wz)  # the map's windows, ringed by those overlapping the walls
+        surface = np.ascontiguousarray(inner[1 : NX - wx + 2, 1 : NZ - wz + 2])
         gap = surface - (sat[wx:, wz:] - sat[:-wx, wz:] - sat[wx:, :-wz] + sat[:-wx, :-wz]) / (wx * wz)
-        snug = np.minimum(np.maximum(window(padded, wx + 2, wz + 2) - surface, 0.0), 0.05)
+        snug = np.minimum(np.maximum(_widen(_widen(inner, wx).T, wz).T - surface, 0.0), 0.05)
         found = (surface, gap, snug)
         if memo is not None:
             memo[(wx, wz)] = found
