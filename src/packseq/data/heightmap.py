@@ -402,9 +402,9 @@ class RestingAxes:
 def resting_grid(
     axes: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], cx: np.ndarray, cz: np.ndarray, fx: float, fz: float
 ) -> np.ndarray:
-    """:func:`resting_bottoms` for every centre of the grid ``cx`` x ``cz``, ``(len(cx), len(cz))``: ``cx``
-    ascending, ``cz`` ascending by :data:`CELL_Z` (as window centres are). See :class:`RestingAxes`, which
-    ``BoxState.resting`` keeps per state."""
+    """:func:`resting_bottoms` for every centre of the grid ``cx`` x ``cz``, ``(len(cx), len(cz))``, where ``cx``
+    and ``cz`` are the window centres of a footprint (``placement.candidates.layout``: one cell apart, on the
+    half-cell grid). See :class:`RestingAxes`, which ``BoxState.resting`` keeps per state."""
     return RestingAxes(axes).grid(cx, cz, fx, fz)
 
 
