@@ -185,7 +185,7 @@ def test_vectorised_penetration_matches_the_pairwise_one() -> None:
 def test_window_maxima_share_one_pass_over_the_walled_map() -> None:
     """``candidates`` takes the surface and the ring round each window from one set of window maxima of the map
     inside walls as high as the box: the same numbers as two separate passes, for every window size."""
-    from packseq.placement.candidates import _map, _widen, window
+    from packseq.placement.candidates import _map, _widen, window, window_mean
 
     rng = np.random.default_rng(1)
     for wx in range(1, NX + 1):
@@ -196,3 +196,5 @@ def test_window_maxima_share_one_pass_over_the_walled_map() -> None:
             inner = window(padded, wx, wz)
             assert np.array_equal(inner[1 : NX - wx + 2, 1 : NZ - wz + 2], window(heights, wx, wz))
             assert np.array_equal(_widen(_widen(inner, wx).T, wz).T, window(padded, wx + 2, wz + 2)), (wx, wz)
+            mean = (sat[wx:, wz:] - sat[:-wx, wz:] - sat[wx:, :-wz] + sat[:-wx, :-wz]) / (wx * wz)
+            assert np.array_equal(mean, window_mean(heights, wx, wz))
