@@ -11,7 +11,7 @@ from typing import Any, Self
 import numpy as np
 
 from packseq.data.faces import ObjectGeometry, fit_geometries, footprint, geometry, quaternion, raw_face, yaw_of
-from packseq.data.heightmap import BoxState, Step, dataset_steps, place, resting_grid
+from packseq.data.heightmap import BoxState, Step, dataset_steps, place
 from packseq.errors import NotFittedError
 from packseq.placement.candidates import TOP_LIMIT_M, Candidates, Layout, candidates, layout, origin_of
 
@@ -112,9 +112,22 @@ class PlacementMethod:
         return self.geometries_[key]
 
     def faces_by_prior(self, key: str) -> list[str]:
-        g = self.geometry_of(key)
-        prior = self.face_prior_.get(key) or {f: 1.0 / len(g.faces) for f in g.faces}
-        return sorted(prior, key=lambda f: (-prior[f], g.faces.index(f)))
+        """The type's named faces, most common first (kept per type until ``face_prior_`` is replaced)."""
+        memo = self.__dict__.get("_by_prior")
+        if memo is not None and memo[0] is self.__dict__.get("face_prior_") and key in memo[1]:
+            return list(memo[1][key])
+        self._check()
+        if memo is None or memo[0] is not self.face_prior_:
+            memo = (self.face_prior_, {})
+            self.__dict__["_by_prior"] = memo
+        known: dict[str, tuple[str, ...]] = memo[1]
+        found = known.get(key)
+        if found is None:
+            g = self.geometry_of(key)
+            prior = self.face_prior_.get(key) or {f: 1.0 / len(g.faces) for f in g.faces}
+            found = tuple(sorted(prior, key=lambda f: (-prior[f], g.faces.index(f))))
+            known[key] = found
+        return list(found)
 
     def yaw_order(self, key: str, face: str) -> list[float]:
         p = self.yaw_prior_.get(f"{key}|{face}", [0.5, 0.5])
@@ -144,19 +157,31 @@ class PlacementMethod:
         self, key: str, face: str, yaw: float, state: BoxState, memo: dict | None = None
     ) -> Candidates | None:
         g = self.geometry_of(key)
-        return candidates(g, g.canonical_raw(face), yaw, getattr(state, self.surface), memo)
+        return candidates(g, g.canonical_raw(face), yaw, getattr(state, self.surface), self._windows(state))
+
+    def _windows(self, state: BoxState) -> dict:
+        """The window maxima of this method's map of ``state`` by footprint size, shared by every call on it
+        (the ``memo`` of :func:`~packseq.placement.candidates.candidates`)."""
+        found: dict = state.cached(f"windows:{self.surface}", lambda s: {})
+        return found
 
     def rest_grid(self, key: str, state: BoxState, raw: str, yaw: float) -> tuple[Layout, np.ndarray] | None:
         """The exact lowest bottom of every window of one face and yaw under the feasibility rule
         (``resting_grid``; computed once per box state and footprint), or ``None`` when it does not fit."""
-        g = self.geometry_of(key)
-        lay = layout(g, raw, yaw)
-        if lay is None:
-            return None
-        fx, fz, _ = footprint(g, raw, yaw)
-        grid: np.ndarray = state.cached(
-            f"rest:{fx:.6f}:{fz:.6f}:{lay.wx}:{lay.wz}", lambda s: resting_grid(s.axes, lay.cx, lay.cz, fx, fz)
-        )
+        keys = self.__dict__.get("_rest_keys")
+        if keys is None or keys[0] is not self.geometries_:
+            keys = self.__dict__["_rest_keys"] = (self.geometries_, {})
+        memo: dict[tuple[str, str, float], tuple[Layout, float, float, str]] = keys[1]
+        found = memo.get((key, raw, yaw))
+        if found is None:
+            g = self.geometry_of(key)
+            lay = layout(g, raw, yaw)
+            if lay is None:
+                return None
+            fx, fz, _ = footprint(g, raw, yaw)
+            found = memo[(key, raw, yaw)] = (lay, fx, fz, f"rest:{fx:.6f}:{fz:.6f}:{lay.wx}:{lay.wz}")
+        lay, fx, fz, name = found
+        grid: np.ndarray = state.cached(name, lambda s: s.resting.grid(lay.cx, lay.cz, fx, fz))
         return lay, grid
 
     def fits(self, key: str, state: BoxState, face: str) -> bool:
@@ -221,7 +246,7 @@ class PlacementMethod:
                     lowest = (top, raw, yaw, int(i), int(j))
         if lowest is None:
             raise ValueError(f"{key}: no face of its bounding box fits inside the box")
-        c = candidates(g, lowest[1], lowest[2], state.core)
+        c = candidates(g, lowest[1], lowest[2], state.core, state.cached("windows:core", lambda s: {}))
         assert c is not None
         return self.suggestion(key, state, c, lowest[3], lowest[4], lowest[0] <= TOP_LIMIT_M, lowest[0] - c.height)
 
