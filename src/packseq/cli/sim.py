@@ -161,13 +161,15 @@ def run_command(
     video: Path | None = typer.Option(
         None, "--video", help="Write a .gif or .mp4 of the episode.", callback=v.output_file()
     ),
-    seed: int = typer.Option(0, "--seed", help="Seed of random orders.", callback=v.integer(0)),
+    seed: int = typer.Option(
+        0, "--seed", help="Seed of random and sampled orders (mixed with the scene's name).", callback=v.integer(0)
+    ),
     as_json: bool = _JSON,
 ) -> None:
     """Pack one scene's objects: the person's order and poses (replay), or a method's order with a policy's poses."""
     from packseq.cli._output import console, print_json
     from packseq.sim.episode import PolicyPoses, RecordedPoses, load_poses, run_episode
-    from packseq.sim.runner import HEAVY_FIRST, HUMAN, order_for
+    from packseq.sim.runner import HEAVY_FIRST, HUMAN, check_method, order_for, scene_seed
 
     _sim()
     if video is not None and video.suffix.lower() not in (".gif", ".mp4"):
@@ -187,9 +189,7 @@ def run_command(
     if method_key not in (HUMAN, HEAVY_FIRST) or (placements == "auto" and (method_key != HUMAN or service)):
         the_model = _model(model)
     if method_key not in (HUMAN, HEAVY_FIRST):
-        from packseq.planning.options import get_method
-
-        get_method(method_key, sorted(getattr(the_model, "families", None) or {}))
+        method_key = check_method(method_key, sorted(getattr(the_model, "families", None) or {}))
     geometries = _geometries([s for s in ds if s.placements])
     policy, policy_name = (None, "recorded")
     if file_poses:
@@ -203,7 +203,7 @@ def run_command(
         geometries = {**geometries, **getattr(policy, "geometries_", {})}
         poses = PolicyPoses(policy, policy_name)
     if not file_poses and method_key != HUMAN:
-        objects = order_for(method_key, objects, the_model, seed=seed)
+        objects = order_for(method_key, objects, the_model, seed=scene_seed(seed, chosen.name))
     kept: list[Any] = []
     recorder: list[Any] = []
 
@@ -364,12 +364,21 @@ def replay_command(
 @sim_app.command("compare")
 def compare_command(
     dataset: Path = _DATASET,
-    methods: str = typer.Option(DEFAULT_METHODS, "--methods", help="Comma-separated orders to pack the scenes in."),
+    methods: str = typer.Option(
+        DEFAULT_METHODS,
+        "--methods",
+        help="Comma-separated orders to pack the scenes in: human, heavy-first, planning methods, METHOD-sample.",
+    ),
     placements: str = _PLACEMENTS,
     model: Path | None = _MODEL,
     scenes: str | None = typer.Option(None, "--scenes", help="Comma-separated scene names (default: every scene)."),
     jobs: int = _JOBS,
-    seed: int = typer.Option(0, "--seed", help="Seed of random orders and of the bootstrap.", callback=v.integer(0)),
+    seed: int = typer.Option(
+        0,
+        "--seed",
+        help="Seed of the bootstrap, and of random and sampled orders (each scene's mixed with its name).",
+        callback=v.integer(0),
+    ),
     figure: Path | None = typer.Option(
         None, "--figure", help="Write a figure of the table (PNG, SVG, PDF).", callback=v.output_file()
     ),
@@ -381,8 +390,7 @@ def compare_command(
     import time
 
     from packseq.cli._output import console, print_json
-    from packseq.planning.options import get_method
-    from packseq.sim.runner import HEAVY_FIRST, HUMAN, Job, compare_table, order_for
+    from packseq.sim.runner import Job, check_method, compare_table, order_for, scene_seed
 
     _sim()
     names = list(dict.fromkeys(m.strip().lower() for m in methods.split(",") if m.strip()))
@@ -396,14 +404,11 @@ def compare_command(
     skipped: dict[str, str] = {}
     usable = []
     for name in names:
-        if name in (HUMAN, HEAVY_FIRST):
-            usable.append(name)
-            continue
         try:
-            get_method(name, families)
-            usable.append(name)
+            usable.append(check_method(name, families))
         except InputError as exc:
             skipped[name] = str(exc)
+    usable = list(dict.fromkeys(usable))
     if not usable:
         raise InputError(f"--methods: none of {', '.join(names)} can be run ({'; '.join(skipped.values())})")
     policy, policy_name = _policy(placements, ds, the_model)
@@ -413,7 +418,7 @@ def compare_command(
         for s in chosen:
             objects = [p.object for p in s.placements]
             try:
-                order = order_for(name, objects, the_model, seed=seed)
+                order = order_for(name, objects, the_model, seed=scene_seed(seed, s.name))
             except InputError as exc:
                 skipped[name] = str(exc)
                 break
@@ -430,7 +435,9 @@ def compare_command(
         _figure(table, figure)
     doc = {
         "scenes": len(chosen),
+        "model": str(model) if model is not None else "packaged",
         "placements": policy_name,
+        "seed": seed,
         "jobs": jobs,
         "wall_s": round(wall, 2),
         "methods": table,

@@ -8,6 +8,7 @@ only its own episodes with it.
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -31,18 +32,25 @@ __all__ = [
     "HEAVY_FIRST",
     "HUMAN",
     "POLICIES",
+    "SAMPLE_SUFFIX",
     "Job",
+    "check_method",
     "compare_table",
     "fit_policy",
     "heavy_first",
     "order_for",
     "run_jobs",
+    "scene_seed",
+    "split_method",
 ]
 
 HUMAN = "human"
 """The person's own order (with the placement policy's poses in ``compare``, the recorded poses in ``replay``)."""
 HEAVY_FIRST = "heavy-first"
 """Heaviest first by the attribute file's mass (YCB masses), ties in the order given."""
+SAMPLE_SUFFIX = "-sample"
+"""``attributes-sample``: the method's order drawn from its next-object distribution (``PlanOptions.sample``),
+as the study's conditions and ``evaluate --turing`` name it."""
 POLICIES = ("auto", "learned", "lowest-spot", "centre", "type-mean")
 """Placement policies: ``auto`` is the model file's placement section when it has one, else ``lowest-spot``."""
 
@@ -85,15 +93,49 @@ def heavy_first(objects: Sequence[str]) -> list[str]:
     return sorted(objects, key=lambda k: -table[k].mass_g)
 
 
+def split_method(name: str) -> tuple[str, bool]:
+    """``attributes-sample`` -> (``attributes``, True); any other name -> (name, False).
+
+    ``sample`` alone is the chain's own sampling decoder, not a suffix."""
+    key = name.strip().lower()
+    if key.endswith(SAMPLE_SUFFIX) and len(key) > len(SAMPLE_SUFFIX):
+        return key[: -len(SAMPLE_SUFFIX)], True
+    return key, False
+
+
+def check_method(name: str, families: Sequence[str]) -> str:
+    """The method's canonical name (``human``, ``heavy-first``, a planning method, ``METHOD-sample``); unknown or
+    unsampleable names raise :class:`InputError` in one line."""
+    from packseq.planning.options import get_method
+
+    base, sample = split_method(name)
+    if base in (HUMAN, HEAVY_FIRST, "random") and sample:
+        what = "the person's order" if base == HUMAN else ("a fixed rule" if base == HEAVY_FIRST else "a uniform draw")
+        raise InputError(f"method {name!r}: {base} has no sampled variant ({what})")
+    if base in (HUMAN, HEAVY_FIRST):
+        return base
+    method = get_method(base, families).name
+    return method + (SAMPLE_SUFFIX if sample else "")
+
+
+def scene_seed(seed: int, scene: str) -> int:
+    """A seed of its own for each scene, from the run's seed and the scene's name: a scene's random and sampled
+    orders are the same in every run (and with any ``--scenes`` subset or ``--jobs``), and scenes differ."""
+    digest = hashlib.sha256(f"{seed}:{scene}".encode()).digest()
+    return int.from_bytes(digest[:8], "big") >> 1
+
+
 def order_for(method: str, objects: Sequence[str], model: Any, *, seed: int = 0) -> list[str]:
-    """The order ``method`` packs ``objects`` in: ``human`` keeps them, ``heavy-first``, or a planning method."""
-    if method == HUMAN:
+    """The order ``method`` packs ``objects`` in: ``human`` keeps them, ``heavy-first``, a planning method, or
+    ``METHOD-sample`` (drawn at the model's calibrated temperature, from ``seed``)."""
+    base, sample = split_method(method)
+    if base == HUMAN and not sample:
         return list(objects)
-    if method == HEAVY_FIRST:
+    if base == HEAVY_FIRST and not sample:
         return heavy_first(objects)
     from packseq.planning.planner import Planner
 
-    return list(Planner(model, method=method, seed=seed).plan(list(objects)).plan)
+    return list(Planner(model, method=base, seed=seed, sample=sample).plan(list(objects)).plan)
 
 
 def fit_policy(name: str, scenes: Sequence[Any], model: Any = None) -> tuple[Any, str]:
