@@ -210,9 +210,7 @@ def sweep_command(
     ),
     output: Path = OUTPUT,
     thresholds: str = typer.Option("0.005:0.1:0.005", "--range", metavar="START:STOP:STEP", help="Thresholds."),
-    chosen: float = typer.Option(
-        DEFAULT_MIN_SUPPORT, "--chosen", help="The threshold to mark.", callback=v.fraction()
-    ),
+    chosen: float = typer.Option(DEFAULT_MIN_SUPPORT, "--chosen", help="The threshold to mark.", callback=v.fraction()),
     no_self_loops: bool = typer.Option(False, "--no-self-loops", help="Drop A→A transitions, as train does."),
     dpi: int = DPI,
     as_json: bool = JSON,
@@ -433,14 +431,29 @@ def report_command(
     folds: int = typer.Option(
         5, "--folds", help="Participant-grouped folds for --evaluate.", callback=v.integer(2, MAX_FOLDS)
     ),
-    methods: str | None = typer.Option(None, "--methods", help="Comma-separated methods for --evaluate."),
+    methods: str | None = typer.Option(
+        None, "--methods", help="Comma-separated methods for --evaluate and --turing (METHOD-sample: --turing)."
+    ),
+    placements: bool = typer.Option(
+        False, "--placements/--no-placements", help="Add the placement CV table and figure (minutes on BoxED)."
+    ),
+    turing: bool = typer.Option(
+        False, "--turing/--no-turing", help="Add the Turing test table and figure (extra turing; about 2 min)."
+    ),
+    sim: int = typer.Option(
+        0,
+        "--sim",
+        help="Add N scenes packed in MuJoCo, replayed and in the model's order, rendered (extra sim).",
+        callback=v.integer(0, 50),
+    ),
     figures: str = typer.Option("png", "--figures", help="How figures are embedded: png (base64) or svg (inline)."),
     dpi: int = typer.Option(110, "--dpi", min=20, max=600, help="Resolution of the embedded PNG figures."),
     scene: str | None = typer.Option(None, "--scene", help="Also show this scene end to end, e.g. p10_s2."),
     skip_invalid: bool = SKIP,
     as_json: bool = JSON,
 ) -> None:
-    """One self-contained HTML page: dataset statistics, every figure, the chain, optionally the evaluation."""
+    """One self-contained HTML page: statistics, every figure, the chain; optionally the evaluation, placements,
+    the Turing test and rendered simulator episodes."""
     from packseq.cli._output import console, print_json
     from packseq.plots import style
     from packseq.report.html import build_report
@@ -450,6 +463,9 @@ def report_command(
     style.check_output(output)
     if figures not in ("png", "svg"):
         raise InputError(f"--figures {figures!r}: expected png or svg")
+    from packseq.cli import report_sections as extras
+
+    extras.check_extras(turing=turing, sim=sim)
     ds = _open(dataset, skip_invalid)
     if scene is not None:
         from packseq.cli.view import _find_scene
@@ -462,6 +478,9 @@ def report_command(
     evaluation = None
     if evaluate:
         evaluation = _evaluate(dataset, folds, methods, skip_invalid, not as_json)
+    turing_result = extras.turing_result(dataset, folds, methods, skip_invalid, not as_json) if turing else None
+    placement_result = extras.placements_result(dataset, folds, skip_invalid, not as_json) if placements else None
+    shots, sim_command = extras.sim_shots(ds, sim, model, scene, not as_json) if sim else (None, "")
     import shlex
 
     quoted = shlex.quote(str(dataset))
@@ -469,7 +488,7 @@ def report_command(
     evaluation_command = f"packseq evaluate {quoted} --folds {folds}" + (
         f" --methods {shlex.quote(methods)}" if methods else ""
     )
-    steps = 5 + (chain_model is not None) + (scene is not None)
+    steps = 5 + (chain_model is not None) + (scene is not None) + placements + turing
     with progress("drawing the figures", steps, not as_json) as bar:
         html, summary = build_report(
             ds,
@@ -482,6 +501,13 @@ def report_command(
             scene=scene,
             chain_command=f"packseq plot chain {chain_source} -o chain.svg",
             evaluation_command=evaluation_command,
+            placements=placement_result,
+            placements_command=f"packseq evaluate {quoted} --placements --folds {folds}",
+            turing=turing_result,
+            turing_command=f"packseq evaluate {quoted} --turing --folds {folds}"
+            + (f" --methods {shlex.quote(methods)}" if methods else ""),
+            sim=shots,
+            sim_command=sim_command,
             progress=None if bar is None else (lambda name: bar(1, f"drawing the figures: {name}")),
         )
     data = html.encode("utf-8")

@@ -15,7 +15,7 @@ import re
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from datetime import UTC, datetime
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -23,6 +23,9 @@ from packseq import __version__
 from packseq.evaluation.table import METRIC_LABELS, METRICS, format_cell
 from packseq.plots._objects import THESIS_OBJECTS, label
 from packseq.plots.style import OKABE_ITO
+
+if TYPE_CHECKING:
+    from packseq.sim.runner import Shot
 
 __all__ = ["build_report", "dataset_statistics", "object_rows"]
 
@@ -45,8 +48,8 @@ details pre {{ max-height: 30em; overflow: auto; background: #f7f7f7; padding: 0
 .scroll {{ overflow-x: auto; }}
 .chain svg {{ width: 100%; height: auto; }}
 td.best {{ font-weight: 600; background: #eef5fb; }}
+figure.shots img {{ max-width: 49%; margin-right: 1%; }}
 """
-
 
 
 def _esc(value: Any) -> str:
@@ -248,6 +251,12 @@ def build_report(
     scene: str | None = None,
     chain_command: str = "packseq plot chain MODEL -o chain.svg",
     evaluation_command: str = "packseq evaluate DATASET",
+    placements: Mapping[str, Any] | None = None,
+    placements_command: str = "packseq evaluate DATASET --placements",
+    turing: Any = None,
+    turing_command: str = "packseq evaluate DATASET --turing",
+    sim: Sequence[Shot] | str | None = None,
+    sim_command: str = "packseq sim run DATASET SCENE",
     progress: Callable[[str], None] | None = None,
 ) -> tuple[str, dict[str, Any]]:
     """The HTML page and a compact summary of what went in it.
@@ -256,10 +265,15 @@ def build_report(
     the page has no chain section. ``model_source`` says in the chain's caption where it comes from.
     ``evaluation`` is the JSON of :meth:`packseq.evaluation.Evaluation.to_json`. ``chain_command`` and
     ``evaluation_command`` are the commands the chain's caption and the evaluation's note name;
-    ``progress(figure)`` is called before each figure is drawn (the slow part).
+    ``placements`` (:func:`packseq.placement.evaluation.evaluate_placements`'s result), ``turing`` (a
+    :class:`packseq.evaluation.turing.TuringEvaluation`) and ``sim`` (:func:`packseq.sim.runner.shots`, or a
+    string saying why there are none) add their sections (:mod:`packseq.report.sections`); the ``*_command``
+    arguments are the commands their notes name. ``progress(figure)`` is called before each figure is drawn.
     The summary: ``figures`` (section names), ``dataset`` (:func:`dataset_statistics`), ``chain`` (counts of
-    states, transitions, layers, unreachable states and edges back up; ``None`` without orders) and
-    ``evaluation`` (the numbers given, or ``None``). The chain's edges are in the page, not in the summary.
+    states, transitions, layers, unreachable states and edges back up; ``None`` without orders),
+    ``evaluation`` (the numbers given, or ``None``), ``placements`` (each method's headline figures),
+    ``turing`` (each method's AUC) and ``sim`` (each episode's outcome, or why there is none); ``None`` for a
+    section not asked for. The chain's edges are in the page, not in the summary.
     """
     from packseq.errors import PackseqError
     from packseq.plots.chain import ChainDisplay, dot_available
@@ -406,6 +420,26 @@ def build_report(
 
     if evaluation is not None:
         sections.append(_evaluation_html(evaluation, evaluation_command))
+    extra: list[tuple[str, str]] = []
+    if placements is not None:
+        from packseq.report.sections import placements_section
+
+        step("placement-errors")
+        extra.append(("placements-evaluation", "placement evaluation"))
+        sections.append(
+            placements_section(placements, figure_format=figure_format, dpi=dpi, command=placements_command)
+        )
+    if turing is not None:
+        from packseq.report.sections import turing_section
+
+        step("turing")
+        extra.append(("turing", "turing"))
+        sections.append(turing_section(turing, figure_format=figure_format, dpi=dpi, command=turing_command))
+    if sim is not None:
+        from packseq.report.sections import sim_section
+
+        extra.append(("simulation", "simulation"))
+        sections.append(sim_section(sim, command=sim_command))
 
     stats_html = (
         '<section id="statistics"><h2>Dataset statistics</h2>'
@@ -419,6 +453,7 @@ def build_report(
         f'<a href="#{a}">{_esc(t)}</a>'
         for a, t in [("statistics", "statistics"), *((f, f) for f in figures)]
         + ([("evaluation", "evaluation")] if evaluation is not None else [])
+        + extra
     )
     when = datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC")
     page = (
@@ -444,8 +479,25 @@ def build_report(
             "back_edges": len(chain_summary["back_edges"]),
         },
         "evaluation": dict(evaluation) if evaluation is not None else None,
+        "placements": _placements_summary(placements),
+        "turing": None if turing is None else {m: _auc(turing.figures[m]) for m in turing.methods},
+        "sim": None if sim is None else (sim if isinstance(sim, str) else [shot.summary() for shot in sim]),
     }
     return page, summary
+
+
+def _placements_summary(result: Mapping[str, Any] | None) -> dict[str, Any] | None:
+    """Each placement method's median error (cm), face accuracy and feasible share: the headline figures."""
+    if result is None:
+        return None
+    keys = ("error_cm_median", "face", "feasible")
+    return {name: {k: (m.get(k) or {}).get("value") for k in keys} for name, m in (result.get("methods") or {}).items()}
+
+
+def _auc(figures: Mapping[str, Any]) -> float | None:
+    value = figures.get("auc", figures.get("auc_logistic"))
+    mean = getattr(value, "mean", None)
+    return None if mean is None or not np.isfinite(mean) else round(float(mean), 4)
 
 
 def _fit_width(svg: str) -> str:

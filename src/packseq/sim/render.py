@@ -15,7 +15,7 @@ import numpy as np
 from packseq._extras import require
 from packseq.errors import InputError
 
-__all__ = ["VIEWS", "Recorder", "render", "save_image", "save_video"]
+__all__ = ["VIEWS", "Recorder", "png_bytes", "render", "save_image", "save_video"]
 
 VIEWS = {
     "top": {"lookat": (0.0, 0.0, 0.08), "distance": 0.62, "elevation": -90.0, "azimuth": 90.0},
@@ -73,6 +73,16 @@ def save_image(sim: Any, path: Path, view: str = "perspective", *, width: int = 
     with atomic_output(Path(path)) as tmp:
         imageio.v2.imwrite(tmp, frame, format="png")
     return Path(path)
+
+
+def png_bytes(sim: Any, view: str = "perspective", *, width: int = 480, height: int = 360) -> bytes:
+    """One view as PNG bytes (for pages that embed their images, such as ``packseq report --sim``)."""
+    import io
+
+    imageio = require("sim", "imageio", feature="rendering a simulated box")
+    buffer = io.BytesIO()
+    imageio.v2.imwrite(buffer, render(sim, view, width=width, height=height), format="png")
+    return buffer.getvalue()
 
 
 class Recorder:

@@ -34,6 +34,7 @@ __all__ = [
     "POLICIES",
     "SAMPLE_SUFFIX",
     "Job",
+    "Shot",
     "check_method",
     "compare_table",
     "fit_policy",
@@ -41,6 +42,7 @@ __all__ = [
     "order_for",
     "run_jobs",
     "scene_seed",
+    "shots",
     "split_method",
 ]
 
@@ -294,4 +296,78 @@ def compare_table(
         row["errors"] = sum(not r.ok for r in rs)
         row["cpu_s"] = round(sum(r.cpu_time_s for r in rs), 2)
         out[method] = row
+    return out
+
+
+@dataclass
+class Shot:
+    """One rendered episode: what was packed, how it went, and its two views as PNG bytes."""
+
+    scene: str
+    method: str
+    poses: str
+    result: EpisodeResult
+    perspective: bytes = b""
+    top: bytes = b""
+
+    def summary(self) -> dict[str, Any]:
+        """The episode's headline figures (no images), for a report's JSON summary."""
+        r = self.result
+        return {
+            "scene": self.scene,
+            "method": self.method,
+            "poses": self.poses,
+            "success": r.success if r.ok else None,
+            "inside": sum(o.inside for o in r.objects),
+            "objects": len(r.objects),
+            "crushed": r.crushed,
+            "error": r.error,
+        }
+
+
+def shots(
+    scenes: Sequence[Any],
+    geometries: Mapping[str, ObjectGeometry],
+    *,
+    model: Any,
+    method: str,
+    policy: Any,
+    policy_name: str,
+    seed: int = 0,
+    width: int = 480,
+    height: int = 360,
+    progress: Callable[[str], None] | None = None,
+) -> list[Shot]:
+    """For each scene: its demonstration replayed (the person's order and recorded poses), then ``method``'s order
+    at ``policy``'s poses, each rendered at the end (perspective and top view). In this process: a handful of
+    episodes for a report, not a batch. A failed episode keeps its reason and has no images."""
+    from packseq.sim.episode import RecordedPoses
+    from packseq.sim.render import png_bytes
+
+    out: list[Shot] = []
+    for scene in scenes:
+        objects = [p.object for p in scene.placements]
+        runs: list[tuple[str, list[str], Any, str]] = [(HUMAN, objects, RecordedPoses(scene), "recorded")]
+        runs.append((method, order_for(method, objects, model, seed=scene_seed(seed, scene.name)), None, policy_name))
+        for name, order, poses, poses_name in runs:
+            if progress is not None:
+                progress(f"{scene.name} {name}")
+            kept: list[Any] = []
+            try:
+                result = run_episode(
+                    order,
+                    poses if poses is not None else PolicyPoses(policy, policy_name),
+                    geometries,
+                    name=scene.name,
+                    method=name,
+                    keep=kept,
+                )
+            except PackseqError as exc:
+                result = EpisodeResult(scene.name, name, error=str(exc))
+            result.participant = str(scene.participant)
+            shot = Shot(scene.name, name, poses_name, result)
+            if kept:
+                shot.perspective = png_bytes(kept[0], "perspective", width=width, height=height)
+                shot.top = png_bytes(kept[0], "top", width=width, height=height)
+            out.append(shot)
     return out
