@@ -94,6 +94,8 @@ sys.exit(main(%r))
         (("uvicorn",), ["serve", "--port", "0"], "serve"),
         (("matplotlib",), ["plot", "durations", ".", "-o", "x.png"], "plots"),
         (("statsmodels",), ["stats", "compare", "15/17", "8/16"], "study"),
+        (("mujoco",), ["report", ".", "-o", "x.html", "--sim", "1"], "sim"),
+        (("sklearn",), ["report", ".", "-o", "x.html", "--turing"], "turing"),
     ],
 )
 def test_a_missing_extra_is_one_line_naming_the_install(tmp_path: Path, blocked: tuple[str, ...], argv, extra) -> None:

@@ -160,6 +160,7 @@ ALLOWED: dict[tuple[str, str, str], str] = {
 VALID_BUT_SLOW = {
     ("plot sweep", "chosen", "0"): "threshold 0 is on the axis; drawing the sweep takes seconds",
     ("report", "min_support", "0"): "0 keeps every transition; the report draws every figure",
+    ("report", "sim", "0"): "0 = no simulation section (the default); the report draws every figure",
     ("plot levels", "per_level", "0"): "0 draws every state of each level (tests/plots/test_plots_levels.py)",
 }
 

@@ -72,7 +72,9 @@ def test_report_cli_page(cli_report: tuple[int, dict, str], synthetic: Path) -> 
 def test_report_json_is_a_compact_summary(cli_report: tuple[int, dict, str], synthetic: Path) -> None:
     """--json gives the output, its size, the dataset statistics, the chain's size and the evaluation's numbers."""
     _, doc, page = cli_report
-    assert set(doc) == {"output", "bytes", "figures", "dataset", "chain", "evaluation"}
+    assert set(doc) == {"output", "bytes", "figures", "dataset", "chain", "evaluation", "placements", "turing", "sim"}
+    assert doc["placements"] is None and doc["turing"] is None and doc["sim"] is None  # not asked for
+    assert not re.search(r'id="(placements-evaluation|turing|simulation)"', page)
     assert doc["bytes"] == len(page.encode("utf-8")) == Path(doc["output"]).stat().st_size
     chain = ChainDisplay.from_chain(MarkovChain.fit(Dataset.open(synthetic).orders(), min_support=0.032))
     assert doc["chain"] == {
