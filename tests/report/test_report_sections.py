@@ -126,3 +126,25 @@ def test_the_best_placement_cell_is_the_lowest_error_and_the_highest_share() -> 
     low = "3.00 [2.99, 3.01]"
     assert marked == [["100.0% [99.0%, 101.0%]"], [low, low, low, "90.0% [89.0%, 91.0%]", low]]
     assert "No per-object figure" in body
+
+
+@pytest.mark.realdata
+def test_shots_of_a_real_scene(boxed_root: Path) -> None:
+    """One BoxED scene replayed and packed in the packaged model's order, both rendered (a few seconds)."""
+    pytest.importorskip("mujoco")
+    from packseq.cli.report_sections import sim_shots
+    from packseq.data import Dataset
+
+    ds = Dataset.open(boxed_root, skip_invalid=True)
+    done, command = sim_shots(ds, 1, None, "p5_s1", show=False)
+    assert not isinstance(done, str), done
+    replay, planned = done
+    scene = next(s for s in ds if s.name == "p5_s1")
+    assert replay.poses == "recorded"
+    assert [o.object for o in replay.result.objects] == [p.object for p in scene.placements]
+    assert sorted(o.object for o in planned.result.objects) == sorted(p.object for p in scene.placements)
+    assert planned.method == "attributes" and planned.poses in ("lowest-spot", "model")
+    for shot in done:
+        assert_png_not_blank(shot.perspective, min_colours=50)
+        assert_png_not_blank(shot.top, min_colours=50)
+    assert command.startswith("packseq sim run ") and "--method attributes" in command
