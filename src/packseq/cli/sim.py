@@ -4,7 +4,7 @@ packseq sim run ../shared/boxed/Dataset p10_s1                       # replay on
 packseq sim run ../shared/boxed/Dataset p10_s1 --method beam-3 --image box.png --video box.gif
 packseq sim run ../shared/boxed/Dataset p10_s1 --service http://127.0.0.1:8000
 packseq sim replay ../shared/boxed/Dataset --jobs 2
-packseq sim compare ../shared/boxed/Dataset --methods human,beam-3,position,random,heavy-first --figure f.png
+packseq sim compare ../shared/boxed/Dataset --methods human,attributes,attributes-sample --model placed.json
 """
 
 from __future__ import annotations
