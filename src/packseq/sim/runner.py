@@ -8,6 +8,7 @@ only its own episodes with it.
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -31,18 +32,27 @@ __all__ = [
     "HEAVY_FIRST",
     "HUMAN",
     "POLICIES",
+    "SAMPLE_SUFFIX",
     "Job",
+    "Shot",
+    "check_method",
     "compare_table",
     "fit_policy",
     "heavy_first",
     "order_for",
     "run_jobs",
+    "scene_seed",
+    "shots",
+    "split_method",
 ]
 
 HUMAN = "human"
 """The person's own order (with the placement policy's poses in ``compare``, the recorded poses in ``replay``)."""
 HEAVY_FIRST = "heavy-first"
 """Heaviest first by the attribute file's mass (YCB masses), ties in the order given."""
+SAMPLE_SUFFIX = "-sample"
+"""``attributes-sample``: the method's order drawn from its next-object distribution (``PlanOptions.sample``),
+as the study's conditions and ``evaluate --turing`` name it."""
 POLICIES = ("auto", "learned", "lowest-spot", "centre", "type-mean")
 """Placement policies: ``auto`` is the model file's placement section when it has one, else ``lowest-spot``."""
 
@@ -85,15 +95,49 @@ def heavy_first(objects: Sequence[str]) -> list[str]:
     return sorted(objects, key=lambda k: -table[k].mass_g)
 
 
+def split_method(name: str) -> tuple[str, bool]:
+    """``attributes-sample`` -> (``attributes``, True); any other name -> (name, False).
+
+    ``sample`` alone is the chain's own sampling decoder, not a suffix."""
+    key = name.strip().lower()
+    if key.endswith(SAMPLE_SUFFIX) and len(key) > len(SAMPLE_SUFFIX):
+        return key[: -len(SAMPLE_SUFFIX)], True
+    return key, False
+
+
+def check_method(name: str, families: Sequence[str]) -> str:
+    """The method's canonical name (``human``, ``heavy-first``, a planning method, ``METHOD-sample``); unknown or
+    unsampleable names raise :class:`InputError` in one line."""
+    from packseq.planning.options import get_method
+
+    base, sample = split_method(name)
+    if base in (HUMAN, HEAVY_FIRST, "random") and sample:
+        what = "the person's order" if base == HUMAN else ("a fixed rule" if base == HEAVY_FIRST else "a uniform draw")
+        raise InputError(f"method {name!r}: {base} has no sampled variant ({what})")
+    if base in (HUMAN, HEAVY_FIRST):
+        return base
+    method = get_method(base, families).name
+    return method + (SAMPLE_SUFFIX if sample else "")
+
+
+def scene_seed(seed: int, scene: str) -> int:
+    """A seed of its own for each scene, from the run's seed and the scene's name: a scene's random and sampled
+    orders are the same in every run (and with any ``--scenes`` subset or ``--jobs``), and scenes differ."""
+    digest = hashlib.sha256(f"{seed}:{scene}".encode()).digest()
+    return int.from_bytes(digest[:8], "big") >> 1
+
+
 def order_for(method: str, objects: Sequence[str], model: Any, *, seed: int = 0) -> list[str]:
-    """The order ``method`` packs ``objects`` in: ``human`` keeps them, ``heavy-first``, or a planning method."""
-    if method == HUMAN:
+    """The order ``method`` packs ``objects`` in: ``human`` keeps them, ``heavy-first``, a planning method, or
+    ``METHOD-sample`` (drawn at the model's calibrated temperature, from ``seed``)."""
+    base, sample = split_method(method)
+    if base == HUMAN and not sample:
         return list(objects)
-    if method == HEAVY_FIRST:
+    if base == HEAVY_FIRST and not sample:
         return heavy_first(objects)
     from packseq.planning.planner import Planner
 
-    return list(Planner(model, method=method, seed=seed).plan(list(objects)).plan)
+    return list(Planner(model, method=base, seed=seed, sample=sample).plan(list(objects)).plan)
 
 
 def fit_policy(name: str, scenes: Sequence[Any], model: Any = None) -> tuple[Any, str]:
@@ -252,4 +296,78 @@ def compare_table(
         row["errors"] = sum(not r.ok for r in rs)
         row["cpu_s"] = round(sum(r.cpu_time_s for r in rs), 2)
         out[method] = row
+    return out
+
+
+@dataclass
+class Shot:
+    """One rendered episode: what was packed, how it went, and its two views as PNG bytes."""
+
+    scene: str
+    method: str
+    poses: str
+    result: EpisodeResult
+    perspective: bytes = b""
+    top: bytes = b""
+
+    def summary(self) -> dict[str, Any]:
+        """The episode's headline figures (no images), for a report's JSON summary."""
+        r = self.result
+        return {
+            "scene": self.scene,
+            "method": self.method,
+            "poses": self.poses,
+            "success": r.success if r.ok else None,
+            "inside": sum(o.inside for o in r.objects),
+            "objects": len(r.objects),
+            "crushed": r.crushed,
+            "error": r.error,
+        }
+
+
+def shots(
+    scenes: Sequence[Any],
+    geometries: Mapping[str, ObjectGeometry],
+    *,
+    model: Any,
+    method: str,
+    policy: Any,
+    policy_name: str,
+    seed: int = 0,
+    width: int = 480,
+    height: int = 360,
+    progress: Callable[[str], None] | None = None,
+) -> list[Shot]:
+    """For each scene: its demonstration replayed (the person's order and recorded poses), then ``method``'s order
+    at ``policy``'s poses, each rendered at the end (perspective and top view). In this process: a handful of
+    episodes for a report, not a batch. A failed episode keeps its reason and has no images."""
+    from packseq.sim.episode import RecordedPoses
+    from packseq.sim.render import png_bytes
+
+    out: list[Shot] = []
+    for scene in scenes:
+        objects = [p.object for p in scene.placements]
+        runs: list[tuple[str, list[str], Any, str]] = [(HUMAN, objects, RecordedPoses(scene), "recorded")]
+        runs.append((method, order_for(method, objects, model, seed=scene_seed(seed, scene.name)), None, policy_name))
+        for name, order, poses, poses_name in runs:
+            if progress is not None:
+                progress(f"{scene.name} {name}")
+            kept: list[Any] = []
+            try:
+                result = run_episode(
+                    order,
+                    poses if poses is not None else PolicyPoses(policy, policy_name),
+                    geometries,
+                    name=scene.name,
+                    method=name,
+                    keep=kept,
+                )
+            except PackseqError as exc:
+                result = EpisodeResult(scene.name, name, error=str(exc))
+            result.participant = str(scene.participant)
+            shot = Shot(scene.name, name, poses_name, result)
+            if kept:
+                shot.perspective = png_bytes(kept[0], "perspective", width=width, height=height)
+                shot.top = png_bytes(kept[0], "top", width=width, height=height)
+            out.append(shot)
     return out
