@@ -11,8 +11,11 @@ mesh axis each size belongs to is decided here, and said plainly:
   scene (``initial_objects.json``; every copy of an object starts in the same pose). It takes the object's
   height: index 1 of a DOPE size (DOPE lists y as the tall axis), index 2 of a judged size (written
   width, depth, height as the object naturally rests).
-* The other two sizes go to the other two mesh axes in the order listed (an assumption; it only matters for
-  the footprint of a box-shaped object lying down, and can be wrong by a 90 degree turn).
+* The other two sizes go to the other two mesh axes in the order listed, unless exchanging them at least halves
+  the fit's loss below (footprints through the walls): the order of the file is not the asset's axis order, and
+  a wrong guess turns the footprint by 90 degrees. On the shared copy the cracker box, sugar box and bread are
+  exchanged: e.g. the cracker box's mesh x spans at most 66 mm (origins of one orientation range over all but
+  66 mm of the box width), where the listed order gave it 158 mm.
 * The mesh origin (BoxED's place translation is the origin, not the centre) starts at the base of the upright
   axis when objects standing upright on the floor have their origin at under a quarter of their height
   (true of the YCB meshes, whose origin is on the bottom face), else at the centre of the bounding box; it is
@@ -209,7 +212,10 @@ def fit_geometries(scenes: Iterable[Any]) -> dict[str, ObjectGeometry]:
         g = geometry(key, upright=up, base_origin=base)
         items = poses.get(key, [])
         if len(items) >= MIN_ORIGIN_FIT:
-            g = _fit_centre(g, np.array([a for a, _ in items]), np.array([b for _, b in items]), HALF, minimize)
+            pos, rot = np.array([a for a, _ in items]), np.array([b for _, b in items])
+            fitted, loss = _fit_centre(g, pos, rot, HALF, minimize)
+            swapped, swapped_loss = _fit_centre(_swap_sideways(g), pos, rot, HALF, minimize)
+            g = swapped if swapped_loss < SWAP_GAIN * loss else fitted
         out[key] = g
     return out
 
@@ -217,8 +223,22 @@ def fit_geometries(scenes: Iterable[Any]) -> dict[str, ObjectGeometry]:
 MIN_ORIGIN_FIT = 10
 """Placements of a type needed to fit its mesh origin; fewer keep the base/centre rule."""
 
+SWAP_GAIN = 0.5
+"""The two sideways sizes are swapped when that at least halves the fit's loss (footprints through the walls)."""
 
-def _fit_centre(g: ObjectGeometry, pos: np.ndarray, rot: np.ndarray, half: np.ndarray, minimize: Any) -> ObjectGeometry:
+
+def _swap_sideways(g: ObjectGeometry) -> ObjectGeometry:
+    """``g`` with the sizes of its two sideways mesh axes exchanged (the file lists them in no fixed axis order)."""
+    a, b = (i for i in range(3) if i != g.upright_axis)
+    e = list(g.extents_m)
+    e[a], e[b] = e[b], e[a]
+    source = f"{g.size_source}; sideways sizes exchanged to fit the walls (fit_geometries)"
+    return ObjectGeometry(g.object, tuple(e), g.upright_axis, g.upright_sign, g.centre_local_m, source)  # type: ignore[arg-type]
+
+
+def _fit_centre(
+    g: ObjectGeometry, pos: np.ndarray, rot: np.ndarray, half: np.ndarray, minimize: Any
+) -> tuple[ObjectGeometry, float]:
     e = np.asarray(g.extents_m) / 2
     hup, hx, hz = np.abs(rot[:, 1, :]) @ e, np.abs(rot[:, 0, :]) @ e, np.abs(rot[:, 2, :]) @ e
 
@@ -231,7 +251,8 @@ def _fit_centre(g: ObjectGeometry, pos: np.ndarray, rot: np.ndarray, half: np.nd
 
     fit = minimize(loss, np.asarray(g.centre_local_m), method="Nelder-Mead", options={"xatol": 1e-4, "fatol": 1e-8})
     centre = tuple(round(float(v), 4) for v in fit.x)
-    return ObjectGeometry(g.object, g.extents_m, g.upright_axis, g.upright_sign, centre, g.size_source)  # type: ignore[arg-type]
+    fitted = ObjectGeometry(g.object, g.extents_m, g.upright_axis, g.upright_sign, centre, g.size_source)  # type: ignore[arg-type]
+    return fitted, float(fit.fun)
 
 
 # --- poses from a face and a yaw -------------------------------------------------------------------------

@@ -162,8 +162,9 @@ class Simulator:
         tree = int(self.model.body_treeid[self.bodies[i].body])
         self.model.tree_sleep_policy[tree] = mj.mjtSleepPolicy.mjSLEEP_ALLOWED
 
-    def _collides(self, i: int, position: np.ndarray, rotation: np.ndarray) -> bool:
-        """Whether body ``i`` at this pose overlaps anything (contacts on, everything else where it is)."""
+    def _collides(self, i: int, position: np.ndarray, rotation: np.ndarray, tolerance: float = 1e-4) -> bool:
+        """Whether body ``i`` at this pose overlaps anything by more than ``tolerance`` (m; contacts on,
+        everything else where it is)."""
         mj = _mujoco()
         self._set_pose(i, position, rotation)
         mj.mj_kinematics(self.model, self.data)
@@ -172,7 +173,7 @@ class Simulator:
         lo, hi = int(geoms[0]), int(geoms[-1])
         for c in range(self.data.ncon):
             con = self.data.contact[c]
-            if con.dist < -1e-4 and (lo <= con.geom1 <= hi or lo <= con.geom2 <= hi):
+            if con.dist < -tolerance and (lo <= con.geom1 <= hi or lo <= con.geom2 <= hi):
                 return True
         return False
 
@@ -224,6 +225,70 @@ class Simulator:
         finally:
             self.model.geom_contype[b.geoms], self.model.geom_conaffinity[b.geoms] = saved
 
+    def cleared_position(self, i: int, position: Any, rotation: np.ndarray) -> tuple[np.ndarray, str]:
+        """``position`` (a recorded release pose, height included) moved the least to overlap nothing.
+
+        BoxED records where a person let an object go, and the object then fell and settled in Unity; the
+        objects under it here are where they settled *in the simulation*. So the pose is kept where it overlaps
+        nothing by more than ``params.overlap_m`` (the object falls from its recorded height, as in VR; sizes
+        are uncertain by a few mm, and the contacts push a shallow overlap apart gently); else it moves by the
+        smallest ``slide + lift``: a slide at the recorded height (16 directions, radii in 5 mm steps up to
+        ``params.slide_m``, a centre inside the walls kept inside) followed by the lift straight up that clears
+        it (bisected to 0.2 mm, plus the release gap). Returns the position and ``kept``, ``lifted`` or ``slid``.
+        """
+        b = self.bodies[i]
+        saved = (self.model.geom_contype[b.geoms].copy(), self.model.geom_conaffinity[b.geoms].copy())
+        self.model.geom_contype[b.geoms] = b.contype
+        self.model.geom_conaffinity[b.geoms] = b.conaffinity
+        tol = self.params.overlap_m
+        try:
+            p0 = np.array(position, dtype=float)
+            if not self._collides(i, p0, rotation, tol):
+                return p0, "kept"
+            best = self._lift(i, p0, rotation, 1.0)
+            assert best is not None
+            best_p, best_cost = p0 + np.array([0.0, best + self.params.release_gap_m, 0.0]), best
+            hw, hl = BOX_WIDTH_M / 2, BOX_LENGTH_M / 2
+            c0 = place(b.obj.geometry, p0, rotation).centre
+            was_inside = abs(c0[0]) <= hw and abs(c0[2]) <= hl
+            for r in np.arange(SCAN_M, self.params.slide_m + 1e-9, SCAN_M):
+                if r >= best_cost:
+                    break
+                for a in np.linspace(0.0, 2 * math.pi, 16, endpoint=False):
+                    p = p0 + np.array([r * math.cos(a), 0.0, r * math.sin(a)])
+                    if was_inside:
+                        c = place(b.obj.geometry, p, rotation).centre
+                        if abs(c[0]) > hw or abs(c[2]) > hl:
+                            continue
+                    lift = self._lift(i, p, rotation, best_cost - r)
+                    if lift is not None and r + lift < best_cost:
+                        gap = self.params.release_gap_m if lift > 0 else 0.0
+                        best_p, best_cost = p + np.array([0.0, lift + gap, 0.0]), r + lift
+            moved = np.asarray(best_p - p0)
+            return best_p, ("slid" if float(np.hypot(moved[0], moved[2])) > 0 else "lifted")
+        finally:
+            self.model.geom_contype[b.geoms], self.model.geom_conaffinity[b.geoms] = saved
+
+    def _lift(self, i: int, p0: np.ndarray, rotation: np.ndarray, cap: float) -> float | None:
+        """The smallest upward move (m) that clears body ``i`` (contacts on) at ``p0``; None if more than ``cap``."""
+        tol = self.params.overlap_m
+        p = p0.copy()
+        if not self._collides(i, p, rotation, tol):
+            return 0.0
+        lo, hi = 0.0, min(SCAN_M, cap)
+        while True:
+            p[1] = p0[1] + hi
+            if not self._collides(i, p, rotation, tol):
+                break
+            if hi >= cap:
+                return None
+            lo, hi = hi, min(hi + SCAN_M, cap)
+        while hi - lo > 2e-4:
+            mid = (lo + hi) / 2
+            p[1] = p0[1] + mid
+            lo, hi = (mid, hi) if self._collides(i, p, rotation, tol) else (lo, mid)
+        return hi
+
     def snapped_position(self, i: int, position: Any, rotation: np.ndarray, radius: float) -> np.ndarray:
         """The resting position within ``radius`` (x, z) of ``position`` whose height is nearest ``position``'s.
 
@@ -249,11 +314,14 @@ class Simulator:
         assert best is not None
         return best
 
-    def release(self, i: int, position: Any, rotation: Any, *, rest: bool = True, snap_m: float = 0.0) -> bool:
+    def release(
+        self, i: int, position: Any, rotation: Any, *, rest: bool = True, snap_m: float = 0.0, recorded: bool = False
+    ) -> bool:
         """Let object ``i`` go at ``position``/``rotation`` (box frame; resting height if ``rest``); True if settled.
 
-        ``snap_m`` > 0 lets the release point move that far (x, z) towards the recorded height
-        (:meth:`snapped_position`).
+        ``recorded``: the position is a recorded release pose, height included, kept where it overlaps nothing
+        and else moved the least (:meth:`cleared_position`). ``snap_m`` > 0 lets a dropped release point move
+        that far (x, z) towards the recorded height (:meth:`snapped_position`).
         """
         mj = _mujoco()
         b = self.bodies[i]
@@ -262,6 +330,9 @@ class Simulator:
         r = nearest_rotation(rotation)
         if not rest:
             p = np.asarray(position, dtype=float)
+        elif recorded:
+            p, how = self.cleared_position(i, position, r)
+            b.sources["release"] = how
         elif snap_m > 0:
             p = self.snapped_position(i, position, r, snap_m)
         else:

@@ -179,7 +179,9 @@ def run_episode(
         state = sim.box_state()
         position, rotation = poses.pose(i, key, state)
         sim.bodies[i].sources["pose"] = poses.name
-        sim.release(i, position, rotation, snap_m=float(getattr(poses, "snap_m", 0.0)))
+        snap = float(getattr(poses, "snap_m", 0.0))
+        recorded = poses.name == "recorded" and snap <= 0 and sim.params.replay_release == "recorded"
+        sim.release(i, position, rotation, snap_m=snap, recorded=recorded)
     at_rest = sim.settle(sim.params.final_timeout_s)
     result = measure(sim, EpisodeResult(name, method or poses.name), at_rest)
     result.wall_time_s = time.perf_counter() - wall

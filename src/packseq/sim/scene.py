@@ -54,6 +54,14 @@ class SimParams:
     """Rolling friction (m) of round objects, so fruit comes to rest as real fruit does instead of rolling on."""
     release_gap_m: float = 0.003
     """Height above its resting height at which an object is let go."""
+    replay_release: str = "recorded"
+    """Replays: ``recorded`` releases an object at its recorded pose, height included, moved the least to
+    overlap nothing (``Simulator.cleared_position``); ``drop`` lowers it straight down from above everything
+    at its recorded x, z (the release of planned poses)."""
+    slide_m: float = 0.03
+    """Replays: how far (x, z) a recorded release pose may slide at its height to clear an overlap."""
+    overlap_m: float = 0.002
+    """Replays: overlap (m) a recorded release pose may keep (the sizes are uncertain by a few mm)."""
     settle_speed: float = 0.02
     """m/s: quasi-static when no point of any placed object's bounding box moves faster than this (the centre's
     speed plus the spin times half the diagonal)..."""
