@@ -77,3 +77,53 @@ def test_measures_of_a_full_episode_are_consistent() -> None:
     assert result.fill_ratio == pytest.approx(result.fill_height_m / BOX_HEIGHT_M)
     assert 0 < result.compactness < 1
     assert result.success == (result.at_rest and all(o.inside for o in result.objects))
+
+
+LYING = np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])  # on its broad face: mesh x along box x, mesh z down
+
+
+def test_a_recorded_release_pose_that_overlaps_nothing_is_kept_at_its_height() -> None:
+    g = _geoms("003 cracker box")
+    sim = make_simulator(["003 cracker box"], g)
+    pose = np.array([0.05, 0.08, 0.0])
+    sim.release(0, pose, LYING, recorded=True)
+    assert sim.bodies[0].sources["release"] == "kept"
+    assert np.allclose(sim.bodies[0].release_position, pose)  # let go in the air, as in VR ...
+    assert sim.placed_object(0).bottom == pytest.approx(0.0, abs=0.003)  # ... it falls to the floor
+
+
+def test_a_recorded_pose_overlapping_a_neighbour_sideways_slides_beside_it_rather_than_onto_it() -> None:
+    keys = ["003 cracker box", "003 cracker box"]
+    g = _geoms("003 cracker box")
+    e = g["003 cracker box"].extents_m
+    width, height = e[0], e[2]  # along box x, and up, when lying
+    rest = height / 2  # origin height lying on the floor (origin at the centre)
+    first = np.array([-width / 2 - 0.002, rest, 0.0])
+    overlapping = np.array([width / 2 - 0.012, rest, 0.0])  # 1.2 cm into the first box, sideways
+    for recorded, onto in ((True, False), (False, True)):
+        sim = make_simulator(keys, g)
+        sim.release(0, first, LYING, recorded=recorded)
+        sim.release(1, overlapping, LYING, recorded=recorded)
+        bottom = sim.placed_object(1).bottom
+        released = sim.bodies[1].release_position
+        assert released is not None
+        if onto:  # dropped straight down from above everything, it is let go on the first box (and tips off)
+            assert released[1] - rest > height - 0.005
+        else:
+            assert sim.bodies[1].sources["release"] == "slid"
+            assert bottom == pytest.approx(0.0, abs=0.004)
+            assert np.linalg.norm(sim.bodies[1].release_position - overlapping) < 0.02
+
+
+def test_a_recorded_pose_sunk_into_the_top_of_an_object_is_lifted_by_the_overlap() -> None:
+    keys = ["003 cracker box", "004 sugar box"]
+    g = _geoms(*keys)
+    sim = make_simulator(keys, g)
+    low = g["003 cracker box"].extents_m[2]
+    sim.release(0, [0.0, low / 2, 0.0], LYING, recorded=True)
+    sunk = np.array([0.0, low + g["004 sugar box"].extents_m[2] / 2 - 0.015, 0.0])  # 1.5 cm into its top
+    sim.release(1, sunk, LYING, recorded=True)
+    b = sim.bodies[1]
+    assert b.sources["release"] in ("lifted", "slid")
+    assert np.linalg.norm(b.release_position - sunk) < 0.016  # the smallest move, not a drop from far above
+    assert sim.placed_object(1).bottom == pytest.approx(sim.placed_object(0).top, abs=0.004)

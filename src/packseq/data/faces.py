@@ -11,11 +11,11 @@ mesh axis each size belongs to is decided here, and said plainly:
   scene (``initial_objects.json``; every copy of an object starts in the same pose). It takes the object's
   height: index 1 of a DOPE size (DOPE lists y as the tall axis), index 2 of a judged size (written
   width, depth, height as the object naturally rests).
-* The other two sizes go to the other two mesh axes in the order listed, unless exchanging them at least halves
-  the fit's loss below (footprints through the walls): the order of the file is not the asset's axis order, and
-  a wrong guess turns the footprint by 90 degrees. On the shared copy the cracker box, sugar box and bread are
-  exchanged: e.g. the cracker box's mesh x spans at most 66 mm (origins of one orientation range over all but
-  66 mm of the box width), where the listed order gave it 158 mm.
+* The other two sizes go to the other two mesh axes in the order listed, unless exchanging them lowers the
+  fit's loss below (footprints through the walls) by 30%: the order of the file is not the asset's axis order,
+  and a wrong guess turns the footprint by 90 degrees. On the shared copy the cracker box, sugar box, banana and
+  bread are exchanged: e.g. the cracker box's mesh x spans at most 66 mm (origins of one orientation range over
+  all but 66 mm of the box width), where the listed order gave it 158 mm.
 * The mesh origin (BoxED's place translation is the origin, not the centre) starts at the base of the upright
   axis when objects standing upright on the floor have their origin at under a quarter of their height
   (true of the YCB meshes, whose origin is on the bottom face), else at the centre of the bounding box; it is
@@ -223,8 +223,9 @@ def fit_geometries(scenes: Iterable[Any]) -> dict[str, ObjectGeometry]:
 MIN_ORIGIN_FIT = 10
 """Placements of a type needed to fit its mesh origin; fewer keep the base/centre rule."""
 
-SWAP_GAIN = 0.5
-"""The two sideways sizes are swapped when that at least halves the fit's loss (footprints through the walls)."""
+SWAP_GAIN = 0.7
+"""The two sideways sizes are exchanged when that lowers the fit's loss (footprints through the walls) by at least
+30%. On the shared copy the loss ratios are 0.09-0.54 for the four objects exchanged and 1.0 or more for all others."""
 
 
 def _swap_sideways(g: ObjectGeometry) -> ObjectGeometry:

@@ -232,7 +232,7 @@ class Simulator:
         objects under it here are where they settled *in the simulation*. So the pose is kept where it overlaps
         nothing by more than ``params.overlap_m`` (the object falls from its recorded height, as in VR; sizes
         are uncertain by a few mm, and the contacts push a shallow overlap apart gently); else it moves by the
-        smallest ``slide + lift``: a slide at the recorded height (16 directions, radii in 5 mm steps up to
+        smallest ``slide + lift``: a slide at the recorded height (8 directions, radii in 5 mm steps up to
         ``params.slide_m``, a centre inside the walls kept inside) followed by the lift straight up that clears
         it (bisected to 0.2 mm, plus the release gap). Returns the position and ``kept``, ``lifted`` or ``slid``.
         """
@@ -254,7 +254,7 @@ class Simulator:
             for r in np.arange(SCAN_M, self.params.slide_m + 1e-9, SCAN_M):
                 if r >= best_cost:
                     break
-                for a in np.linspace(0.0, 2 * math.pi, 16, endpoint=False):
+                for a in np.linspace(0.0, 2 * math.pi, 8, endpoint=False):
                     p = p0 + np.array([r * math.cos(a), 0.0, r * math.sin(a)])
                     if was_inside:
                         c = place(b.obj.geometry, p, rotation).centre
