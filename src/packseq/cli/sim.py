@@ -51,8 +51,8 @@ _PLACEMENTS = typer.Option(
 _SNAP = typer.Option(
     0.0,
     "--snap",
-    help="Replays: let a recorded release point move up to this far (m) to rest near its recorded "
-    "height (0 = drop straight down where recorded).",
+    help="Replays: drop each object straight down at its recorded x, z, moved up to this far (m) to rest "
+    "near its recorded height (0 = release at the recorded pose, moved the least to clear an overlap).",
     callback=v.number(0.0, 0.1),
 )
 _JSON = typer.Option(False, "--json", help="Print the results as JSON.")
