@@ -436,4 +436,3 @@ class Simulator:
 
     def parked(self) -> list[int]:
         return [i for i, b in enumerate(self.bodies) if not b.placed]
-
