@@ -62,3 +62,31 @@ def test_a_replay_and_a_planned_episode_give_consistent_measures(data: tuple[lis
     # recorded poses (docs/simulation.md, "Why the replay falls short")
     assert planned.mean_displacement_m < replay.mean_displacement_m
     assert sum(o.inside for o in planned.objects) >= sum(o.inside for o in replay.objects) - 1
+
+
+def test_recorded_releases_stay_near_the_recorded_poses_and_keep_the_objects_in(data: tuple[list, dict]) -> None:
+    """Replays release at the recorded pose, moved the least (docs/simulation.md): most objects are let go within
+    a few cm of where the person let go of them, and nearly all stay in the box. Dropped straight down from above
+    everything instead, a recorded pose overlapping a neighbour by a centimetre lands on top of it."""
+    from packseq.sim.scene import SimParams
+
+    scenes, geometries = data
+    chosen = scenes[:: max(1, len(scenes) // 6)][:6]
+    moves: dict[str, list[float]] = {"recorded": [], "drop": []}
+    inside: dict[str, list[bool]] = {"recorded": [], "drop": []}
+    for mode in moves:
+        for scene in chosen:
+            recorded = RecordedPoses(scene)
+            keep: list = []
+            result = run_episode(
+                recorded.objects, recorded, geometries, params=SimParams(replay_release=mode), keep=keep
+            )
+            sim = keep[0]
+            for i, (position, _) in enumerate(recorded.poses):
+                released = sim.bodies[i].release_position
+                assert released is not None
+                moves[mode].append(float(np.linalg.norm(released - position)))
+            inside[mode] += [o.inside for o in result.objects]
+    assert np.median(moves["recorded"]) < 0.02 < np.median(moves["drop"])
+    assert np.mean(inside["recorded"]) >= 0.9
+    assert np.mean(inside["recorded"]) >= np.mean(inside["drop"])

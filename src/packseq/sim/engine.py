@@ -330,11 +330,13 @@ class Simulator:
         r = nearest_rotation(rotation)
         if not rest:
             p = np.asarray(position, dtype=float)
+            b.sources["release"] = "as given"
         elif recorded:
             p, how = self.cleared_position(i, position, r)
             b.sources["release"] = how
         elif snap_m > 0:
             p = self.snapped_position(i, position, r, snap_m)
+            b.sources["release"] = "snapped"
         else:
             p = self.resting_position(i, position, r)
         self._set_pose(i, p, r)

@@ -39,6 +39,10 @@ class ObjectResult:
     crushed: bool
     source: str = ""
     """Where its pose came from (``recorded``, ``suggested``, the policy's name...)."""
+    release: str = "dropped"
+    """How its release point was found: ``dropped`` (lowered from above everything at the pose's x, z), ``snapped``
+    (``--snap``), ``as given``, or for a recorded pose ``kept``, ``slid`` or ``lifted``
+    (``Simulator.cleared_position``)."""
 
     def to_json(self) -> dict[str, Any]:
         out = asdict(self)
@@ -123,6 +127,7 @@ def measure(sim: Simulator, result: EpisodeResult, at_rest: bool = True) -> Epis
                 max_load_kg=b.max_load_kg,
                 crushed=b.max_load_kg > limit,
                 source=str(b.sources.get("pose", "")),
+                release=str(b.sources.get("release", "dropped")),
             )
         )
         shifts.append(shift)
