@@ -1,7 +1,9 @@
 """An episode: objects in a given order, each at the pose a *pose source* gives, then the measures.
 
-Pose sources (all in the box frame, mesh origin and object->box rotation; only x, z and the rotation are used:
-the height is always the resting height on the simulated box plus the release gap):
+Pose sources (all in the box frame, mesh origin and object->box rotation). A planned pose gives x, z and the
+rotation, and the height is the resting height on the simulated box plus the release gap; a recorded pose (a
+replay) is a release pose, height included, kept where it overlaps nothing and else moved the least
+(``Simulator.cleared_position``; ``SimParams.replay_release = "drop"`` treats it as a planned one):
 
 * :class:`PolicyPoses`: a ``packseq.placement`` method (the learned model, ``lowest-spot``, ...) asked on
   the height map of the box *as simulated* (so it sees where earlier objects really ended);
