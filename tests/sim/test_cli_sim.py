@@ -33,6 +33,7 @@ def test_run_replays_a_scene_and_reports_every_object(ds: Path, capsys: pytest.C
     doc = json.loads(out)
     assert [o["object"] for o in doc["objects"]] == [p.object for p in scene.placements]
     assert {o["source"] for o in doc["objects"]} == {"recorded"}
+    assert {o["release"] for o in doc["objects"]} <= {"kept", "slid", "lifted"}  # recorded poses: moved the least
     assert doc["success"] == (doc["at_rest"] and doc["inside"] == doc["n_objects"])
 
 
@@ -45,6 +46,7 @@ def test_run_with_a_method_plans_the_order_and_asks_the_policy(ds: Path, capsys:
     masses = [load_attributes()[o["object"]].mass_g for o in doc["objects"]]
     assert masses == sorted(masses, reverse=True)
     assert {o["source"] for o in doc["objects"]} == {"lowest-spot"}
+    assert {o["release"] for o in doc["objects"]} == {"dropped"}
 
 
 def test_compare_gives_a_row_per_method_and_skips_an_unknown_one_in_a_line(

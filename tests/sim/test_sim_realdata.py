@@ -66,8 +66,8 @@ def test_a_replay_and_a_planned_episode_give_consistent_measures(data: tuple[lis
 
 def test_recorded_releases_stay_near_the_recorded_poses_and_keep_the_objects_in(data: tuple[list, dict]) -> None:
     """Replays release at the recorded pose, moved the least (docs/simulation.md): most objects are let go within
-    a few cm of where the person let go of them (lifts included), and nearly all stay in the box. Dropped straight down from above
-    everything instead, a recorded pose overlapping a neighbour by a centimetre lands on top of it."""
+    a few cm of where the person let go of them (lifts included), and nearly all stay in the box. Dropped straight
+    down from above everything instead, a recorded pose overlapping a neighbour by a centimetre lands on it."""
     from packseq.sim.scene import SimParams
 
     scenes, geometries = data
