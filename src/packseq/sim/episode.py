@@ -1,7 +1,9 @@
 """An episode: objects in a given order, each at the pose a *pose source* gives, then the measures.
 
-Pose sources (all in the box frame, mesh origin and object->box rotation; only x, z and the rotation are used:
-the height is always the resting height on the simulated box plus the release gap):
+Pose sources (all in the box frame, mesh origin and object->box rotation). A planned pose gives x, z and the
+rotation, and the height is the resting height on the simulated box plus the release gap; a recorded pose (a
+replay) is a release pose, height included, kept where it overlaps nothing and else moved the least
+(``Simulator.cleared_position``; ``SimParams.replay_release = "drop"`` treats it as a planned one):
 
 * :class:`PolicyPoses`: a ``packseq.placement`` method (the learned model, ``lowest-spot``, ...) asked on
   the height map of the box *as simulated* (so it sees where earlier objects really ended);
@@ -179,7 +181,9 @@ def run_episode(
         state = sim.box_state()
         position, rotation = poses.pose(i, key, state)
         sim.bodies[i].sources["pose"] = poses.name
-        sim.release(i, position, rotation, snap_m=float(getattr(poses, "snap_m", 0.0)))
+        snap = float(getattr(poses, "snap_m", 0.0))
+        recorded = poses.name == "recorded" and snap <= 0 and sim.params.replay_release == "recorded"
+        sim.release(i, position, rotation, snap_m=snap, recorded=recorded)
     at_rest = sim.settle(sim.params.final_timeout_s)
     result = measure(sim, EpisodeResult(name, method or poses.name), at_rest)
     result.wall_time_s = time.perf_counter() - wall
