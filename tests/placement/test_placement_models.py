@@ -13,11 +13,11 @@ from packseq.cli.main import main
 from packseq.data import Dataset
 from packseq.data.boxframe import BOX_HEIGHT_M, BOX_LENGTH_M, BOX_ROTATION_WORLD, BOX_WIDTH_M
 from packseq.data.faces import face_rotation, geometry
-from packseq.data.heightmap import BoxState, PlacedObject, dataset_steps, place
+from packseq.data.heightmap import BoxState, PlacedObject, Step, dataset_steps, place
 from packseq.errors import ModelError, NotFittedError, UnknownObjectError
 from packseq.placement import CentreBaseline, LearnedPlacement, LowestSpotBaseline, TypeMeanBaseline, fit_all
 from packseq.placement.candidates import HEIGHT_MARGIN_M
-from packseq.placement.evaluation import feasible
+from packseq.placement.evaluation import feasible, pose_exists
 from tests.fixtures.factories import write_scene
 
 UP = BOX_ROTATION_WORLD @ face_rotation("+y", 0.0)
@@ -110,7 +110,7 @@ def test_learned_model_learns_the_corner(fitted: dict) -> None:
     assert np.linalg.norm(centre.centre[[0, 2]] - target[[0, 2]]) > 0.08  # the test could fail
 
 
-@pytest.mark.parametrize("name", ["learned", "learned-mode"])
+@pytest.mark.parametrize("name", ["learned", "learned-mean", "learned-mode"])
 def test_learned_suggestions_are_feasible_whenever_any_pose_is(fitted: dict, scenes: list, name: str) -> None:
     m = fitted[name]
     steps = dataset_steps(scenes, m.geometries_)
@@ -136,6 +136,20 @@ def test_mean_decision_sits_between_two_modes(tmp_path: Path) -> None:
     assert b.centre[2] < -0.03 and a.centre[2] < -0.03  # both on the side people used
 
 
+def test_median_decision_stays_with_the_majority(tmp_path: Path) -> None:
+    """Six people use one corner, two the opposite one: the mean decision is pulled towards the middle,
+    the default (median) decision stays near the majority's corner."""
+    for p in range(1, 9):
+        x = 0.7 if p % 4 == 0 else -0.7
+        write_scene(tmp_path, p, 1, order=["013 apple"], places=[([x, 0.0, -0.6], UP)])
+    model = LearnedPlacement().fit(list(Dataset.open(tmp_path)))
+    assert model.decision == "median" and model.name == "learned"
+    median = model.suggest("013 apple", BoxState())
+    mean = model.with_decision("mean").suggest("013 apple", BoxState())
+    assert median.centre[0] < mean.centre[0] - 0.01 and median.centre[0] < -0.085
+    assert median.feasible and mean.feasible
+
+
 def test_full_box_is_reported_not_hidden(fitted: dict) -> None:
     m = fitted["learned"]
     state = BoxState()
@@ -145,6 +159,12 @@ def test_full_box_is_reported_not_hidden(fitted: dict) -> None:
     s = m.suggest("003 cracker box", state)
     assert not s.feasible
     assert not feasible(place(m.geometry_of("003 cracker box"), s.position, s.rotation), state.placed)
+    scores = m.face_scores("003 cracker box", state)
+    assert s.face == max(scores, key=lambda f: scores[f])  # nothing fits: the face a person would most likely try
+    step = Step("full", 1, 0, "003 cracker box", s.position, s.rotation, state, np.zeros(3))
+    assert not pose_exists(m, step) and pose_exists(
+        m, Step("empty", 1, 0, "003 cracker box", s.position, s.rotation, BoxState(), np.zeros(3))
+    )
 
 
 def test_scores_equal_features_times_weights(fitted: dict, scenes: list) -> None:
@@ -195,7 +215,7 @@ def test_evaluate_placements_cli(corner_root: Path, capsys: pytest.CaptureFixtur
     code = main(["evaluate", str(corner_root), "--placements", "--folds", "3", "--json", "--report", str(report)])
     assert code == 0
     result = json.loads(capsys.readouterr().out)
-    assert set(result["methods"]) == {"centre", "type-mean", "lowest-spot", "learned", "learned-mode"}
+    assert set(result["methods"]) == {"centre", "type-mean", "lowest-spot", "learned", "learned-mean", "learned-mode"}
     assert result["targets"]["learned"]["best_baseline"] in {"centre", "type-mean", "lowest-spot"}
     learned = result["methods"]["learned"]
     assert learned["n"] == 36 and learned["feasible"]["value"] == 1.0

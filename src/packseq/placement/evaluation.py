@@ -21,10 +21,11 @@ from packseq.data.faces import fit_geometries, geometry, raw_face, yaw_differenc
 from packseq.data.heightmap import OVERLAP_M, PlacedObject, Step, dataset_steps, max_penetration, place
 from packseq.evaluation.bootstrap import bootstrap_indices
 from packseq.evaluation.splits import EvalScene, grouped_folds
-from packseq.placement.candidates import HEIGHT_MARGIN_M
+from packseq.placement.base import YAWS
+from packseq.placement.candidates import HEIGHT_MARGIN_M, TOP_LIMIT_M
 from packseq.placement.learned import fit_all
 
-__all__ = ["evaluate_placements", "feasible", "markdown", "per_object", "score_step", "summarise"]
+__all__ = ["evaluate_placements", "feasible", "markdown", "per_object", "pose_exists", "score_step", "summarise"]
 
 
 TOLERANCE_M = 0.001
@@ -38,6 +39,18 @@ def feasible(obj: PlacedObject, placed: Sequence[PlacedObject]) -> bool:
     )
     height = corners[:, 1].min() >= -TOLERANCE_M and corners[:, 1].max() <= BOX_HEIGHT_M + HEIGHT_MARGIN_M + TOLERANCE_M
     return bool(inside and height and max_penetration(obj, placed) <= OVERLAP_M)
+
+
+def pose_exists(method: Any, step: Step) -> bool:
+    """Whether any face and yaw of the shared search has a window that passes the rule exactly in the step's
+    box (the person's own recorded state): when none does, no method can suggest a feasible pose there."""
+    g = method.geometry_of(step.object)
+    for face in g.faces:
+        for yaw in YAWS:
+            found = method.rest_grid(step.object, step.state, g.canonical_raw(face), yaw)
+            if found is not None and float(found[1].min()) + found[0].height <= TOP_LIMIT_M:
+                return True
+    return False
 
 
 def _round(g: Any) -> bool:
@@ -86,8 +99,13 @@ def evaluate_placements(
         for key in {p.object for sc in test for p in sc.placements} - set(seen):
             seen[key] = geometry(key)  # a type no training person packed: sizes only, origin at the centre
         steps = dataset_steps(test, seen)
+        possible = [pose_exists(next(iter(methods.values())), st) for st in steps]
         for name, m in methods.items():
-            rows.setdefault(name, []).extend(score_step(m, st) for st in steps)
+            scored = [score_step(m, st) for st in steps]
+            for r, ok in zip(scored, possible, strict=True):
+                r["possible"] = float(ok)
+                r["feasible_if_possible"] = r["feasible"] if ok else math.nan
+            rows.setdefault(name, []).extend(scored)
         sessions.extend(st.participant for st in steps)
         objects.extend(st.object for st in steps)
         if progress is not None:
@@ -136,7 +154,9 @@ def summarise(
     out: dict[str, Any] = {}
     for name, items in rows.items():
         fig: dict[str, Any] = {}
-        for metric in ("error_cm", "error_xz_cm", "face", "yaw_deg", "feasible"):
+        for metric in ("error_cm", "error_xz_cm", "face", "yaw_deg", "feasible", "possible", "feasible_if_possible"):
+            if not items or metric not in items[0]:
+                continue
             v = np.array([r[metric] for r in items])
             ok = ~np.isnan(v)
             w = weights[:, ok]
@@ -160,6 +180,8 @@ def summarise(
                 ),
                 "face_accuracy_minus_mode": None if mode is None else round(out[name]["face"]["value"] - mode, 4),
                 "feasible": out[name]["feasible"]["value"],
+                "feasible_if_possible": out[name].get("feasible_if_possible", {}).get("value"),
+                "pose_exists": out[name].get("possible", {}).get("value"),
             }
             for name in out
             if name.startswith("learned")
@@ -179,8 +201,8 @@ def markdown(result: dict[str, Any]) -> str:
         f"95% intervals over {result['sessions']} participant sessions)",
         "",
         "| method | median error (cm) | mean error (cm) | median xz error (cm) | face accuracy | yaw error (deg) "
-        "| feasible |",
-        "|---|---|---|---|---|---|---|",
+        "| feasible | feasible where a pose exists |",
+        "|---|---|---|---|---|---|---|---|",
     ]
 
     def cell(d: dict[str, Any], pct: bool = False) -> str:
@@ -190,7 +212,8 @@ def markdown(result: dict[str, Any]) -> str:
     for name, m in result["methods"].items():
         lines.append(
             f"| {name} | {cell(m['error_cm_median'])} | {cell(m['error_cm'])} | {cell(m['error_xz_cm_median'])} "
-            f"| {cell(m['face'], True)} | {cell(m['yaw_deg'])} | {cell(m['feasible'], True)} |"
+            f"| {cell(m['face'], True)} | {cell(m['yaw_deg'])} | {cell(m['feasible'], True)} "
+            f"| {cell(m['feasible_if_possible'], True) if 'feasible_if_possible' in m else '-'} |"
         )
     for name, t in (result.get("targets") or {}).items():
         lines += [
@@ -198,6 +221,12 @@ def markdown(result: dict[str, Any]) -> str:
             f"{name} vs the best baseline ({t['best_baseline']}): median error "
             f"{100 * t['median_error_reduction']:.1f}% lower (target 25%); face accuracy "
             f"{100 * t['face_accuracy_minus_mode']:+.1f} points vs the per-type mode; {100 * t['feasible']:.1f}% "
-            "feasible (target 100%).",
+            "feasible (target 100%)"
+            + (
+                f"; {100 * t['feasible_if_possible']:.1f}% where any pose passes the rule "
+                f"({100 * t['pose_exists']:.1f}% of the steps)."
+                if t.get("feasible_if_possible") is not None
+                else "."
+            ),
         ]
     return "\n".join(lines) + "\n"

@@ -25,7 +25,7 @@ from packseq.errors import ModelError
 from packseq.placement.base import YAWS, PlacementMethod, Suggestion, yaw_bin
 from packseq.placement.candidates import HALF_X as GX
 from packseq.placement.candidates import HALF_Z as GZ
-from packseq.placement.candidates import Candidates, candidates
+from packseq.placement.candidates import TOP_LIMIT_M, Candidates, candidates
 
 __all__ = ["LearnedPlacement", "fit_all"]
 
@@ -43,10 +43,16 @@ FEATURES = (
     "to_last_dm",
     "to_nearest_dm",
 )
-DECISIONS = ("mode", "mean")
-"""How a pose is chosen from the scores: the most probable feasible window of the chosen face (``mode``), or the
+DECISIONS = ("mode", "mean", "median")
+"""How a pose is chosen from the scores: the most probable feasible window of the chosen face (``mode``), the
 feasible window nearest the expected bounding-box centre under the model (``mean``: the decision that minimises
-the expected squared distance to where a person would put it, among feasible poses)."""
+the expected squared distance to where a person would put it, among feasible poses), or the feasible window with
+the least expected distance (``median``: the Bayes decision for the distance itself, the error that is scored;
+a spatial median, which improbable far-away windows pull less than they pull the mean)."""
+DEFAULT_DECISION = "median"
+MEDIAN_STRIDE = 2
+"""The ``median`` decision integrates over every second window in x and z (a quarter of them): the model's
+distribution is broad, so it has to be covered, not truncated to its most probable windows."""
 NO_NEIGHBOUR_DM = 2.0
 """Distance feature (dm) of an empty box, about the mean distance between two points of the floor."""
 SCHEMA = "packseq-placement/1"
@@ -86,7 +92,7 @@ class LearnedPlacement(PlacementMethod):
         max_steps: int = 2000,
         stride: int = 2,
         seed: int = 0,
-        decision: str = "mean",
+        decision: str = DEFAULT_DECISION,
     ) -> None:
         super().__init__(face_alpha=face_alpha)
         if decision not in DECISIONS:
@@ -381,11 +387,33 @@ class LearnedPlacement(PlacementMethod):
                 if self.decision == "mean":
                     target = self.expected_centre(key, state, mine)
                     found = self.pick(key, state, [c for c, _ in mine], [np.zeros(0)] * len(mine), target)
+                elif self.decision == "median":
+                    found = self.pick(key, state, [c for c, _ in mine], self.expected_distance(key, state, mine))
                 else:
                     found = self.pick(key, state, [c for c, _ in mine], [-s for _, s in mine])
                 if found is not None:
                     return found
-        return self.search(key, state)
+        last = self.search(key, state)
+        if last.feasible:
+            return last
+        # No face, yaw and window passes the rule: the box as recorded is full. Say so (feasible=False) with the
+        # pose a person would most likely try, the most probable face at its lowest-standing window.
+        face = max(self.face_scores(key, state).items(), key=lambda kv: kv[1])[0]
+        raw = self.geometry_of(key).canonical_raw(face)
+        lowest: tuple[float, float, int, int] | None = None
+        for yaw in YAWS:
+            found_grid = self.rest_grid(key, state, raw, yaw)
+            if found_grid is not None:
+                n = int(np.argmin(found_grid[1]))
+                top = float(found_grid[1].flat[n]) + found_grid[0].height
+                if lowest is None or top < lowest[0]:
+                    i, j = np.unravel_index(n, found_grid[1].shape)
+                    lowest = (top, yaw, int(i), int(j))
+        if lowest is None:
+            return last
+        c = candidates(self.geometry_of(key), raw, lowest[1], state.core)
+        assert c is not None
+        return self.suggestion(key, state, c, lowest[2], lowest[3], False, lowest[0] - c.height)
 
     def expected_centre(self, key: str, state: BoxState, scored: list[tuple[Candidates, np.ndarray]]) -> np.ndarray:
         """The bounding-box centre a person would give the object, in expectation under the model: windows
@@ -400,6 +428,49 @@ class LearnedPlacement(PlacementMethod):
         out: np.ndarray = mean / total
         return out
 
+    def human_points(
+        self, key: str, state: BoxState, scored: list[tuple[Candidates, np.ndarray]]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The model's distribution of a person's bounding-box centre: every :data:`MEDIAN_STRIDE`-th window in x
+        and z (each standing for its neighbours), at the height :meth:`expected_bottom` gives, with its probability
+        (normalised)."""
+        top = max(float(s.max()) for _, s in scored)
+        pts, wts = [], []
+        k = MEDIAN_STRIDE
+        for c, s in scored:
+            y = (self.expected_bottom(key, state, c.surface) + c.height / 2)[::k, ::k]
+            x, z = np.meshgrid(c.cx[::k], c.cz[::k], indexing="ij")
+            pts.append(np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1))
+            wts.append(np.exp(s[::k, ::k] - top).ravel())
+        p, w = np.concatenate(pts), np.concatenate(wts)
+        return p, w / w.sum()
+
+    def expected_distance(
+        self, key: str, state: BoxState, scored: list[tuple[Candidates, np.ndarray]]
+    ) -> list[np.ndarray]:
+        """For every window of ``scored`` at its exact resting height, the expected distance (m) to a person's
+        bounding-box centre under the model (:meth:`human_points`); ``inf`` where the face does not fit."""
+        pts, w = self.human_points(key, state, scored)
+        out = []
+        for c, _ in scored:
+            rest = self.rest_grid(key, state, c.raw, c.yaw)
+            if rest is None:
+                out.append(np.full(c.surface.shape, np.inf))
+                continue
+            y = rest[1] + c.height / 2
+            ok = rest[1] + c.height <= TOP_LIMIT_M  # only windows that pass the rule can be chosen
+            cost = np.full(c.surface.shape, np.inf)
+            i, j = np.nonzero(ok)
+            if len(i):
+                d = (
+                    (c.cx[i, None] - pts[:, 0]) ** 2
+                    + (c.cz[j, None] - pts[:, 2]) ** 2
+                    + (y[i, j, None] - pts[:, 1]) ** 2
+                )
+                cost[i, j] = np.sqrt(d) @ w
+            out.append(cost)
+        return out
+
     def with_decision(self, decision: str) -> LearnedPlacement:
         """The same fitted model choosing poses by ``decision`` (no refit)."""
         self._check()
@@ -407,7 +478,7 @@ class LearnedPlacement(PlacementMethod):
         if decision not in DECISIONS:
             raise ValueError(f"decision must be one of {', '.join(DECISIONS)}, got {decision!r}")
         other.decision = decision
-        other.name = f"learned-{decision}" if decision != "mean" else "learned"
+        other.name = "learned" if decision == DEFAULT_DECISION else f"learned-{decision}"
         return other
 
     # --- serialisation --------------------------------------------------------------------------------
@@ -444,7 +515,9 @@ class LearnedPlacement(PlacementMethod):
         """Read :meth:`to_dict`'s output; a wrong schema, box size or field raises ModelError naming it."""
         if not isinstance(doc, Mapping) or doc.get("schema") != SCHEMA:
             got = doc.get("schema") if isinstance(doc, Mapping) else type(doc).__name__
-            raise ModelError(f"{origin}.schema: expected {SCHEMA!r}, got {got!r}")
+            raise ModelError(
+                f"{origin}.schema: expected {SCHEMA!r}, got {got!r} (retrain it with packseq train --placements)"
+            )
         try:
             box = [float(v) for v in doc["box_m"]]
             if not np.allclose(box, [BOX_WIDTH_M, BOX_HEIGHT_M, BOX_LENGTH_M], atol=1e-6):
@@ -490,5 +563,6 @@ def fit_all(scenes: Sequence[Any], geometries: Mapping[str, ObjectGeometry] | No
     fitted = {m.name: m.fit(scenes, geometries=geoms) for m in methods}
     learned = fitted["learned"]
     assert isinstance(learned, LearnedPlacement)
+    fitted["learned-mean"] = learned.with_decision("mean")
     fitted["learned-mode"] = learned.with_decision("mode")
     return fitted
