@@ -68,7 +68,8 @@ def evaluate_placements_command(
         print_json(result)
         return
     table = Table(title=f"placements: {folds}-fold participant-grouped CV, teacher-forced")
-    for col in ("method", "median err (cm)", "mean err (cm)", "face acc", "yaw err (deg)", "feasible"):
+    cols = ("method", "median err (cm)", "mean err (cm)", "face acc", "yaw err (deg)", "feasible", "where possible")
+    for col in cols:
         table.add_column(col, justify="left" if col == "method" else "right")
     for name, m in result["methods"].items():
         table.add_row(
@@ -78,6 +79,7 @@ def evaluate_placements_command(
             f"{m['face']['value']:.1%}",
             f"{m['yaw_deg']['value']:.1f}",
             f"{m['feasible']['value']:.1%}",
+            f"{m['feasible_if_possible']['value']:.1%}" if "feasible_if_possible" in m else "-",
         )
     console.print(table)
     console.print(f"95% intervals over {result['sessions']} participant sessions: --json or --report FILE.md")

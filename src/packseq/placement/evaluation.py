@@ -4,8 +4,10 @@ Each test step gets the person's own history (the box as they had filled it); ev
 other folds' people (geometry included) and suggests one pose. Per method: median and mean bounding-box centre
 error (cm), face accuracy, yaw error (degrees, modulo a half turn, where the same mesh axis is up) and the
 feasibility rate (footprint inside the walls, bottom at or above the floor and top within the box height plus
-the margin, at most 5 mm overlap with the placed objects' boxes). Yaw is not scored for near-cubic bounding boxes
-(fruit, balls), whose turn about the vertical is arbitrary. Intervals resample participant sessions.
+the margin, at most 5 mm overlap with the placed objects' boxes), also restricted to the steps where some pose
+passes that rule at all (:func:`pose_exists`: in some people's recorded boxes none does). Yaw is not scored
+for near-cubic bounding boxes (fruit, balls), whose turn about the vertical is arbitrary.
+Intervals resample participant sessions.
 """
 
 from __future__ import annotations

@@ -1,13 +1,15 @@
 """The learned placement model: a conditional logit over every pose the box allows, fitted to people's choices.
 
-For an object and a box state, every (face, yaw, footprint window) of the height map is a candidate with eight
+For an object and a box state, every (face, yaw, footprint window) of the height map is a candidate with eleven
 features: the type's face and yaw frequencies (log), the density of the type's human placements at the window
 (a Gaussian kernel density in box coordinates, mixed with 5% uniform), the height it rests at, the empty space
 under it, how snugly placed objects (or walls) surround it, its distance to the nearest wall and how far it
-would stand above the rim. The weights maximise the likelihood of the candidates people chose (the window
-nearest the person's bounding-box centre, their face and nearer yaw) on the training folds. A suggestion is
-the most probable candidate that passes the feasibility filter (inside the walls by construction, resting on
-the height map so it cannot overlap what is under it, top within the box height plus
+would stand above the rim, and its distance to the last and the nearest placed object. The weights maximise
+the likelihood of the candidates people chose (the window nearest the person's bounding-box centre, their face
+and nearer yaw) on the training folds. A suggestion is
+the candidate of the most probable fitting face with the least expected distance to a person's pose under the
+model (``decision="median"``; see :data:`DECISIONS`) among those that pass the feasibility filter (inside the
+walls by construction, resting on the height map so it cannot overlap what is under it, top within the box height plus
 :data:`~packseq.placement.candidates.HEIGHT_MARGIN_M`).
 """
 
