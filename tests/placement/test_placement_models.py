@@ -255,7 +255,7 @@ def test_train_placements_cli_writes_the_section(corner_root: Path, tmp_path: Pa
     result = json.loads(capsys.readouterr().out)
     assert result["placement"]["scenes"] == 12
     model = load_model(out)
-    assert model.placement is not None and model.placement.provenance_["source"] == str(corner_root)
+    assert model.placement is not None and model.placement.provenance_["source"] == corner_root.name
 
     args = ["plan", "apple", "cracker box", "sugar box", "--model", str(out), "--method", "greedy", "--placements"]
     assert main([*args, "--json"]) == 0

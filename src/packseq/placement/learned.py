@@ -243,19 +243,28 @@ class LearnedPlacement(PlacementMethod):
         return out
 
     def _build_density(self) -> None:
-        self.density_ = {}
+        """Forget the density grids; :meth:`_density` builds each type's on first use (a model file loads
+        without computing 24 kernel densities, and a session needs only its own objects')."""
+        self.density_: dict[str, np.ndarray] = {}
+
+    def _density(self, key: str) -> np.ndarray | None:
+        found = self.density_.get(key)
+        if found is not None or key not in self.points_:
+            return found
+        pts = self.points_[key]
+        n = len(pts)
+        sd = pts.std(axis=0) if n > 1 else np.array([BOX_WIDTH_M, BOX_LENGTH_M]) / 4
+        bw = np.maximum(sd * n ** (-1 / 6), 0.01)  # Scott's rule in 2-D, at least 1 cm
+        kx = np.exp(-0.5 * ((GX[:, None] - pts[None, :, 0]) / bw[0]) ** 2)
+        kz = np.exp(-0.5 * ((GZ[:, None] - pts[None, :, 1]) / bw[1]) ** 2)
+        dens = (kx @ kz.T) / (n * 2 * np.pi * bw[0] * bw[1])
         area_uniform = 1.0 / (BOX_WIDTH_M * BOX_LENGTH_M)
-        for key, pts in self.points_.items():
-            n = len(pts)
-            sd = pts.std(axis=0) if n > 1 else np.array([BOX_WIDTH_M, BOX_LENGTH_M]) / 4
-            bw = np.maximum(sd * n ** (-1 / 6), 0.01)  # Scott's rule in 2-D, at least 1 cm
-            kx = np.exp(-0.5 * ((GX[:, None] - pts[None, :, 0]) / bw[0]) ** 2)
-            kz = np.exp(-0.5 * ((GZ[:, None] - pts[None, :, 1]) / bw[1]) ** 2)
-            dens = (kx @ kz.T) / (n * 2 * np.pi * bw[0] * bw[1])
-            self.density_[key] = np.log((1 - self.uniform_mix) * dens + self.uniform_mix * area_uniform)
+        grid: np.ndarray = np.log((1 - self.uniform_mix) * dens + self.uniform_mix * area_uniform)
+        self.density_[key] = grid
+        return grid
 
     def _log_density(self, key: str, c: Candidates) -> np.ndarray:
-        grid = self.density_.get(key)
+        grid = self._density(key)
         if grid is None:
             return np.zeros(c.surface.shape)
         return grid[np.ix_(c.kx, c.kz)]

@@ -63,4 +63,4 @@ def train_placements(root: Any) -> Any:
     scenes = [s for s in Dataset.open(root) if s.placements]
     if not scenes:
         raise InputError(f"--placements: {root} has no scene with a placement")
-    return train_section(scenes, source=str(root))
+    return train_section(scenes, source=root.name)  # as the chain's provenance: no local path in the file
