@@ -13,14 +13,7 @@ from packseq.errors import PackseqError
 from packseq.server.errors import status_and_code
 from packseq.server.routes.study import create_router
 from packseq.study import StudyStore
-from tests.fixtures.study_support import make_dataset, make_model, make_study
-
-
-@pytest.fixture(scope="module")
-def data(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
-    root = tmp_path_factory.mktemp("api-data")
-    dataset = make_dataset(root / "Dataset")
-    return dataset, make_model(dataset, root / "model.json")
+from tests.fixtures.study_support import make_study
 
 
 @pytest.fixture

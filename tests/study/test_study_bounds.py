@@ -11,14 +11,7 @@ import pytest
 from packseq.cli.main import main
 from packseq.study.errors import StudyConfigError
 from packseq.study.store import MAX_LEASE_MINUTES
-from tests.fixtures.study_support import make_dataset, make_model, make_study
-
-
-@pytest.fixture(scope="module")
-def data(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
-    root = tmp_path_factory.mktemp("bounds")
-    dataset = make_dataset(root / "Dataset")
-    return dataset, make_model(dataset, root / "model.json")
+from tests.fixtures.study_support import make_study
 
 
 @pytest.mark.parametrize("minutes", [math.inf, 1e300, MAX_LEASE_MINUTES * 2, 0.0, -5.0, math.nan])

@@ -11,14 +11,7 @@ import pytest
 
 from packseq.cli.main import main
 from packseq.study import StudyStore
-from tests.fixtures.study_support import make_dataset, make_model
-
-
-@pytest.fixture(scope="module")
-def data(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
-    root = tmp_path_factory.mktemp("cli-data")
-    dataset = make_dataset(root / "Dataset")
-    return dataset, make_model(dataset, root / "model.json")
+from tests.fixtures.study_support import make_dataset
 
 
 def run(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:

@@ -12,11 +12,9 @@ import time
 from collections import Counter
 from pathlib import Path
 
-import pytest
-
 from packseq.study import StudyStore
 from packseq.study.errors import AlreadyAnsweredError
-from tests.fixtures.study_support import make_dataset, make_model, make_study
+from tests.fixtures.study_support import make_study
 
 # A writer that asks for trials and answers them as fast as it can, printing each trial id only after
 # StudyStore.answer returned (i.e. after COMMIT): the acknowledgement the test holds the store to.
@@ -34,13 +32,6 @@ while True:
     answer = store.answer(handed.trial_id, "human" if handed.trial_id % 2 else "computer", participant=who)
     print(answer.trial_id, flush=True)
 """
-
-
-@pytest.fixture(scope="module")
-def data(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
-    root = tmp_path_factory.mktemp("durability-data")
-    dataset = make_dataset(root / "Dataset")
-    return dataset, make_model(dataset, root / "model.json")
 
 
 def _env() -> dict[str, str]:

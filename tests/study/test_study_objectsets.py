@@ -21,14 +21,6 @@ from packseq.study.objectsets import (
     random_object_sets,
     volume_fraction,
 )
-from tests.fixtures.study_support import make_dataset, make_model
-
-
-@pytest.fixture(scope="module")
-def data(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
-    root = tmp_path_factory.mktemp("objectsets")
-    dataset = make_dataset(root / "Dataset")
-    return dataset, make_model(dataset, root / "model.json")
 
 
 def test_copy_limits_are_the_most_copies_on_one_table() -> None:

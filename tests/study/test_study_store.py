@@ -27,14 +27,7 @@ from packseq.study.errors import (
     UnknownTrialError,
 )
 from packseq.study.store import utc_now
-from tests.fixtures.study_support import make_dataset, make_model, make_study
-
-
-@pytest.fixture(scope="module")
-def data(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
-    root = tmp_path_factory.mktemp("study-data")
-    dataset = make_dataset(root / "Dataset")
-    return dataset, make_model(dataset, root / "model.json")
+from tests.fixtures.study_support import make_study
 
 
 @pytest.fixture
