@@ -45,7 +45,9 @@ def test_a_fixed_model_scores_like_training_on_its_data(
     for method in ("greedy", "beam-3"):  # the same chain, whether fitted here or loaded from the file
         assert fixed["methods"][method] == trained["methods"][method]
     code, out, err = run(capsys, "evaluate", str(test), "--model", str(model), "-M", "beam-3", "--no-progress")
-    assert code == 0 and "beam-3" in out and "fixed model" in out and "optimistic" in err
+    # the table's title wraps where the temporary folder's path (longer under pytest-xdist) ends a line
+    words = " ".join(out.split())
+    assert code == 0 and "beam-3" in words and "fixed model" in words and "optimistic" in err
 
 
 @pytest.mark.parametrize(
