@@ -90,15 +90,16 @@ def _episode(url: str) -> None:
     # the box state really follows the reported pose: the same object reported elsewhere changes the next pose
     other = _start(url)
     HTTP.post(f"{url}/v1/sessions/{other['id']}/placed", json={"object": first["object"]}).raise_for_status()
-    moved = [-p for p in nxt["position"][:1]] + nxt["position"][1:]
+    # 12 cm along the width towards (and past) the middle: the centre, not only the mesh origin, stays inside
+    shift = -0.12 if nxt["position"][0] > 0 else 0.12
+    moved = [nxt["position"][0] + shift] + nxt["position"][1:]
     r2 = HTTP.post(
         f"{url}/v1/sessions/{other['id']}/placed",
         json={"object": nxt["object"], "position": moved, "quaternion": nxt["quaternion"]},
     )
     assert r2.status_code == 200, r2.text
     assert r2.json()["next"][:1] == r.json()["next"][:1]
-    if moved != reported:
-        assert r2.json()["suggestion"] != third
+    assert r2.json()["suggestion"] != third
 
     # 3. bad poses: 422 naming the field, nothing written
     obj = r.json()["next"][0]
