@@ -45,6 +45,17 @@ def test_run_with_a_method_plans_the_order_and_asks_the_policy(ds: Path, capsys:
 
     masses = [load_attributes()[o["object"]].mass_g for o in doc["objects"]]
     assert masses == sorted(masses, reverse=True)
+    # --placements auto: the packaged default model carries a placement section, so its poses are used
+    assert {o["source"] for o in doc["objects"]} == {"model"}
+    assert {o["release"] for o in doc["objects"]} == {"dropped"}
+
+
+def test_run_with_a_named_heuristic_uses_it_for_every_pose(ds: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = _run(
+        capsys, "sim", "run", str(ds), "p1_s1", "--method", "heavy-first", "--placements", "lowest-spot", "--json"
+    )
+    assert code == 0, err
+    doc = json.loads(out)
     assert {o["source"] for o in doc["objects"]} == {"lowest-spot"}
     assert {o["release"] for o in doc["objects"]} == {"dropped"}
 
