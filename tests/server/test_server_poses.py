@@ -92,7 +92,7 @@ def _episode(url: str) -> None:
     HTTP.post(f"{url}/v1/sessions/{other['id']}/placed", json={"object": first["object"]}).raise_for_status()
     # 12 cm along the width towards (and past) the middle: the centre, not only the mesh origin, stays inside
     shift = -0.12 if nxt["position"][0] > 0 else 0.12
-    moved = [nxt["position"][0] + shift] + nxt["position"][1:]
+    moved = [nxt["position"][0] + shift, *nxt["position"][1:]]
     r2 = HTTP.post(
         f"{url}/v1/sessions/{other['id']}/placed",
         json={"object": nxt["object"], "position": moved, "quaternion": nxt["quaternion"]},
