@@ -1,6 +1,7 @@
 // One packing episode driven by packseq serve: start a session, highlight next[0], report each placement,
-// finish. Placements made before the session exists are queued; a session that expired while idle is
-// re-created with the same seed and the placements so far are replayed.
+// finish; optionally mark the service's suggested pose for next[0], or move the object there. Placements made
+// before the session exists are queued; a session that expired while idle is re-created with the same seed and
+// the placements so far are replayed.
 // Part of packseq (clients/unity/); docs/unity.md explains the set-up. Needs PackseqClient.cs.
 using System;
 using System.Collections;
@@ -32,11 +33,20 @@ namespace Packseq
         [Header("Highlight")]
         public Color highlightColor = new Color(1f, 0.85f, 0.2f, 1f);
 
+        [Header("Pose")]
+        [Tooltip("Move next[0] to the service's suggested pose and report it placed, so the episode packs itself (a demo, a robot); needs the box and a server whose model has a placement section")]
+        public bool moveToSuggestion = false;
+        [Tooltip("Seconds the highlight shows before moveToSuggestion moves the object")]
+        public float moveDelaySeconds = 0.5f;
+        [Tooltip("Optional marker (a ghost, an outline) put at the suggested pose of next[0], hidden while there is none; the participant still packs")]
+        public Transform suggestionMarker;
+
         public event Action<string[]> NextChanged;           // the new `next` after every answer
         public event Action<Suggestion> SuggestionChanged;   // where to put next[0], when the server suggests it
         public event Action Finished;
 
         public string SessionId { get { return sessionId; } }
+        public GameObject Highlighted { get { return highlighted; } }   // the scene object for next[0], or null
         public bool Busy { get { return starting || pumping; } }
 
         class Placement
@@ -52,6 +62,9 @@ namespace Packseq
         PackseqClient client;
         string sessionId;
         bool starting, pumping;
+        bool replaying;                                      // re-creating an expired session: its answers are old states
+        int shownCount;                                      // answers shown so far: a delayed move checks it is still current
+        bool warnedNoBox, warnedNoSuggestion;
         string[] episodeNames = new string[0];
         long? seed;
         int remainingCount;                                  // objects left after the last answer
@@ -74,6 +87,21 @@ namespace Packseq
             return (local.y - boxFloorY) / boxInnerHeight;
         }
 
+        // Where a suggestion is in the world. The service's box frame is the box's local frame (pivot at the centre
+        // of the floor, or boxFloorY says where the floor is; x along the width; scale 1) and its quaternion is
+        // [x, y, z, w] of the object-to-box rotation, so: the inverse of what sendPose sends.
+        public bool SuggestedPose(Suggestion suggestion, out Vector3 position, out Quaternion rotation)
+        {
+            position = Vector3.zero;
+            rotation = Quaternion.identity;
+            if (box == null || suggestion == null || !suggestion.IsSet) return false;
+            float[] p = suggestion.position, q = suggestion.quaternion;
+            if (q == null || q.Length != 4) return false;
+            position = box.TransformPoint(new Vector3(p[0], p[1] + boxFloorY, p[2]));
+            rotation = box.rotation * new Quaternion(q[0], q[1], q[2], q[3]);
+            return true;
+        }
+
         // 1. Start a session with the objects on the table (also: StartCoroutine(sequencer.StartEpisode(list))).
         public void Begin(List<GameObject> onTable) { StartCoroutine(StartEpisode(onTable)); }
 
@@ -89,6 +117,7 @@ namespace Packseq
             seed = null;
             pending.Clear();
             reported.Clear();
+            warnedNoBox = warnedNoSuggestion = false;
             keyOf.Clear();
             onTableByKey.Clear();
             episodeObjects = new List<GameObject>(onTable);
@@ -257,6 +286,13 @@ namespace Packseq
         // and seed, then every placement reported so far, so the new session is where the old one was.
         IEnumerator Recreate()
         {
+            replaying = true;                                // its answers are states already shown: nothing moves
+            yield return RecreateAndReplay();
+            replaying = false;
+        }
+
+        IEnumerator RecreateAndReplay()
+        {
             sessionId = null;
             yield return CreateSession();
             if (sessionId == null) yield break;
@@ -290,9 +326,67 @@ namespace Packseq
         void Show(string[] next, Suggestion suggestion)
         {
             next = next ?? new string[0];
+            shownCount++;
             Highlight(next);
+            if (suggestion != null && !suggestion.IsSet) suggestion = null;
+            if (suggestionMarker != null) Mark(suggestion);
             if (NextChanged != null) NextChanged(next);
-            if (SuggestionChanged != null && suggestion != null && suggestion.IsSet) SuggestionChanged(suggestion);
+            if (SuggestionChanged != null && suggestion != null) SuggestionChanged(suggestion);
+            if (moveToSuggestion && !replaying && highlighted != null)
+                StartCoroutine(MoveToSuggestion(highlighted, suggestion, shownCount));
+        }
+
+        void Mark(Suggestion suggestion)
+        {
+            Vector3 position;
+            Quaternion rotation;
+            bool shown = SuggestedPose(suggestion, out position, out rotation);
+            if (shown) suggestionMarker.SetPositionAndRotation(position, rotation);
+            suggestionMarker.gameObject.SetActive(shown);
+        }
+
+        // moveToSuggestion: once the highlight has shown for moveDelaySeconds, put the object at the suggested pose
+        // and report it, unless the episode moved on meanwhile (another answer, or the object reported by hand).
+        IEnumerator MoveToSuggestion(GameObject obj, Suggestion suggestion, int shownAt)
+        {
+            if (moveDelaySeconds > 0f) yield return new WaitForSeconds(moveDelaySeconds);
+            if (shownAt != shownCount || obj != highlighted || sessionId == null) yield break;
+            foreach (Placement p in pending) if (p.obj == obj) yield break;
+            if (box == null)
+            {
+                if (!warnedNoBox) Debug.LogWarning("packseq: moveToSuggestion needs the box (the pose is in its frame); nothing is moved");
+                warnedNoBox = true;
+                yield break;
+            }
+            Vector3 position;
+            Quaternion rotation;
+            string key;
+            if (!keyOf.TryGetValue(obj, out key) || suggestion == null || suggestion.@object != key
+                || !SuggestedPose(suggestion, out position, out rotation))
+            {
+                if (!warnedNoSuggestion) Debug.LogWarning("packseq: moveToSuggestion: the server suggests no pose for "
+                    + (key ?? obj.name) + " (does its model have a placement section? GET /v1/model); nothing is moved");
+                warnedNoSuggestion = true;
+                yield break;
+            }
+            // A rigidbody would fall or be pushed off the pose: stop it and make it kinematic (set isKinematic back
+            // to false to hand it to the physics again).
+            Rigidbody body = obj.GetComponent<Rigidbody>();
+            if (body != null)
+            {
+                if (!body.isKinematic)
+                {
+#if UNITY_6000_0_OR_NEWER
+                    body.linearVelocity = Vector3.zero;              // Unity 6 renamed velocity
+#else
+                    body.velocity = Vector3.zero;
+#endif
+                    body.angularVelocity = Vector3.zero;
+                }
+                body.isKinematic = true;
+            }
+            obj.transform.SetPositionAndRotation(position, rotation);
+            OnPlaced(obj);
         }
 
         // 2. Highlight what to pack now: one of the scene objects whose key is next[0]. Every renderer below the

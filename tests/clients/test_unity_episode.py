@@ -10,7 +10,9 @@ import subprocess
 from pathlib import Path
 
 import httpx
+import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from packseq.catalogue import resolve
 from packseq.planning.planner import Planner
@@ -106,3 +108,93 @@ def test_the_runtime_has_the_stubs_surface() -> None:
 
     stubs = members(sorted((ROOT / "clients" / "unity" / "stubs").glob("*.cs")))
     assert stubs <= members(RUNTIME), stubs - members(RUNTIME)
+
+
+# --- poses: moveToSuggestion and suggestionMarker, against the packaged default model (it has a placement section)
+
+
+@pytest.fixture(scope="module")
+def posed(tmp_path_factory: pytest.TempPathFactory):
+    tmp = tmp_path_factory.mktemp("posed")
+    exe, _ = _compile(tmp, *SCRIPTS, *RUNTIME, DRIVER, library=False)
+    mono = _tool("mono")
+    with ServerProcess() as server:
+        # the first suggestion of a fresh server loads the placement model: not inside the script's 5 s timeout
+        warm = httpx.post(f"{server.url}/v1/sessions", json={"objects": [_key(n) for n in TABLE]}, timeout=120)
+        assert warm.status_code == 201 and warm.json()["suggestion"] is not None, warm.text
+
+        def run(scenario: str) -> list[list[str]]:
+            done = subprocess.run([mono, str(exe), server.url, scenario], capture_output=True, text=True, timeout=180)
+            assert done.returncode == 0, done.stdout + done.stderr
+            return [line.split("\t") for line in done.stdout.splitlines()]
+
+        yield run
+
+
+def _floats(text: str) -> np.ndarray:
+    return np.array([float(v) for v in text.split(",")])
+
+
+def _same_rotation(a: np.ndarray, b: np.ndarray) -> bool:
+    return float((Rotation.from_quat(a).inv() * Rotation.from_quat(b)).magnitude()) < 1e-4
+
+
+def test_move_to_suggestion_puts_each_object_at_its_pose_in_a_moved_tilted_box(posed) -> None:
+    lines = posed("move")
+    assert not any(line[0] in ("error", "warning") for line in lines), lines
+    assert ["finished"] in lines
+    box = next(line for line in lines if line[0] == "box")
+    box_at, box_turn, floor_y = _floats(box[1]), Rotation.from_quat(_floats(box[2])), float(box[3])
+
+    def world(position: np.ndarray, quaternion: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The box frame is the box's local frame with its floor at local y = boxFloorY (docs/unity.md)."""
+        at = box_at + box_turn.apply(position + np.array([0.0, floor_y, 0.0]))
+        return at, (box_turn * Rotation.from_quat(quaternion)).as_quat()
+
+    suggested: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    firsts = [line[1].split(",")[0] for line in lines if line[0] == "next" and line[1]]
+    for line in (x for x in lines if x[0] == "suggestion"):
+        at, turn = world(_floats(line[2]), _floats(line[3]))
+        # the marker is at the suggested pose of next[0] before anyone hears of it
+        assert line[4] == "marker" and line[7] == "True", line
+        assert np.allclose(_floats(line[5]), at, atol=1e-5) and _same_rotation(_floats(line[6]), turn), line
+        suggested[line[1]] = (at, turn)
+    assert [x[1] for x in lines if x[0] == "suggestion"] == firsts  # one suggestion per next[0], in order
+    assert sorted(suggested) == sorted(_key(n) for n in TABLE)
+    assert ["marker_end", "False"] in lines  # nothing left to suggest: hidden
+
+    poses = [line for line in lines if line[0] == "pose"]
+    assert len(poses) == len(TABLE)
+    for _, name, position, quaternion, kinematic, velocity, spin in poses:
+        at, turn = suggested[_key(name)]
+        assert np.allclose(_floats(position), at, atol=1e-5), (name, position, at)
+        assert _same_rotation(_floats(quaternion), turn), (name, quaternion, turn)
+        # not where a frame mix-up would put it (the suggestion read as world coordinates)
+        assert np.linalg.norm(_floats(position) - at) < 1e-4 < np.linalg.norm(at - box_at)
+        assert kinematic == "True" and velocity == spin == "0,0,0", name  # stopped, and kept where it was put
+
+
+def _moved_nothing(lines: list[list[str]], warning: str) -> None:
+    """One warning for two answers (two chances to move), no object touched, the marker hidden."""
+    warnings = [line[1] for line in lines if line[0] == "warning"]
+    assert len(warnings) == 1 and warning in warnings[0], lines
+    assert not any(line[0] == "error" for line in lines), lines
+    assert len([line for line in lines if line[0] == "next"]) == 2
+    assert ["finished"] not in lines and ["marker_end", "False"] in lines
+    poses = [line for line in lines if line[0] == "pose"]
+    assert len(poses) == len(TABLE)
+    for line in poses:
+        assert line[2:] == ["0,0,0", "0,0,0,1", "False", "0,-1,0", "0.5,0,0"], line  # untouched
+
+
+def test_move_to_suggestion_without_a_box_warns_once_and_moves_nothing(posed) -> None:
+    lines = posed("movenobox")
+    assert len([line for line in lines if line[0] == "suggestion"]) == 2  # the server did suggest
+    _moved_nothing(lines, "needs the box")
+
+
+def test_move_to_suggestion_without_suggestions_warns_once_and_moves_nothing(episode) -> None:
+    run, _ = episode  # its model has no placement section
+    lines = run("move")
+    assert not any(line[0] == "suggestion" for line in lines)
+    _moved_nothing(lines, "suggests no pose for 003 cracker box")

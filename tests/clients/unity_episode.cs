@@ -1,7 +1,9 @@
 // Runs clients/unity/PackingSequencer.cs under Mono (with tests/clients/unity_runtime/ standing in for Unity)
 // against a real packseq serve, and prints what happened as "label<TAB>value" lines for
 // tests/clients/test_unity_episode.py. Scenarios: queue (a placement before the session exists), expiry (the
-// session expires mid-episode), nullheight (no box: heights sent as null).
+// session expires mid-episode), nullheight (no box: heights sent as null), move (moveToSuggestion and a marker,
+// with a box moved, tilted and its floor off the pivot: prints the suggestions and where everything ended),
+// movenobox (moveToSuggestion without a box; move against a server without suggestions is the same).
 using System;
 using System.Collections.Generic;
 using Packseq;
@@ -39,9 +41,10 @@ static class UnityEpisode
         var sequencer = new GameObject("sequencer").AddComponent<PackingSequencer>();
         sequencer.baseUrl = url;
         sequencer.method = "beam";
-        sequencer.box = scenario == "nullheight" ? null : box;
+        sequencer.box = scenario == "nullheight" || scenario == "movenobox" ? null : box;
         sequencer.NextChanged += next => Console.WriteLine("next\t" + string.Join(",", next) + "\ttinted\t" + Tinted());
         sequencer.Finished += () => { finished = true; Console.WriteLine("finished"); };
+        if (scenario == "move" || scenario == "movenobox") return Move(sequencer);
 
         sequencer.Begin(table);
         if (scenario == "queue") Place(sequencer, table[1]);             // before the session reply is read
@@ -65,6 +68,60 @@ static class UnityEpisode
             Runtime.Run(60);
         }
         return 0;
+    }
+
+    // The episode packs itself: every object is moved to its suggested pose and reported by the sequencer.
+    static int Move(PackingSequencer sequencer)
+    {
+        box.position = new Vector3(0.4f, 0.8f, -1.3f);
+        box.rotation = new Quaternion(0.1441268f, 0.72063399f, 0.2161902f, 0.64278761f);   // 100 deg about (0.2, 1, 0.3)
+        sequencer.boxFloorY = 0.02f;                                       // the floor 2 cm above the pivot
+        sequencer.moveToSuggestion = true;
+        sequencer.moveDelaySeconds = 0.05f;
+        sequencer.sendPose = true;
+        var marker = new GameObject("marker");
+        sequencer.suggestionMarker = marker.transform;
+        foreach (GameObject go in table)
+        {
+            Rigidbody body = go.AddComponent<Rigidbody>();
+            body.velocity = new Vector3(0f, -1f, 0f);                       // falling when it is picked up
+            body.angularVelocity = new Vector3(0.5f, 0f, 0f);
+        }
+        sequencer.SuggestionChanged += s => Console.WriteLine("suggestion\t" + s.@object + "\t" + Floats(s.position)
+            + "\t" + Floats(s.quaternion) + "\tmarker\t" + Pose(marker.transform) + "\t" + marker.activeSelf);
+        Console.WriteLine("box\t" + Pose(box) + "\t" + F(sequencer.boxFloorY));
+        sequencer.Begin(table);
+        Runtime.Run(60);
+        if (!finished)                                                     // nothing moved (no box, no suggestions)
+        {
+            sequencer.sendPose = false;                                    // the mug stays where it is, outside the box
+            sequencer.OnPlaced(table[2], 0.3f);                            // by hand: another answer, another try
+            Runtime.Run(30);
+        }
+        Console.WriteLine("marker_end\t" + marker.activeSelf);
+        foreach (GameObject go in table)
+        {
+            Rigidbody body = go.GetComponent<Rigidbody>();
+            Console.WriteLine("pose\t" + go.name + "\t" + Pose(go.transform) + "\t" + body.isKinematic + "\t"
+                + Floats(body.velocity) + "\t" + Floats(body.angularVelocity));
+        }
+        return 0;
+    }
+
+    static string F(float v) { return v.ToString("R", System.Globalization.CultureInfo.InvariantCulture); }
+
+    static string Floats(params float[] values)
+    {
+        var parts = new string[values.Length];
+        for (int i = 0; i < values.Length; i++) parts[i] = F(values[i]);
+        return string.Join(",", parts);
+    }
+
+    static string Floats(Vector3 v) { return Floats(v.x, v.y, v.z); }
+
+    static string Pose(Transform t)
+    {
+        return Floats(t.position) + "\t" + Floats(t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w);
     }
 
     // Puts an object into the box at the next test height and reports it.

@@ -48,6 +48,8 @@ namespace UnityEngine
     public sealed class GameObject : Object
     {
         public Transform transform { get { throw new NotImplementedException(); } }
+        public bool activeSelf { get { throw new NotImplementedException(); } }
+        public void SetActive(bool value) { }
         public T GetComponent<T>() { throw new NotImplementedException(); }
         public T GetComponentInChildren<T>() { throw new NotImplementedException(); }
         public T[] GetComponentsInChildren<T>() { throw new NotImplementedException(); }
@@ -58,6 +60,15 @@ namespace UnityEngine
         public Vector3 position { get; set; }
         public Quaternion rotation { get; set; }
         public Vector3 InverseTransformPoint(Vector3 position) { throw new NotImplementedException(); }
+        public Vector3 TransformPoint(Vector3 position) { throw new NotImplementedException(); }
+        public void SetPositionAndRotation(Vector3 position, Quaternion rotation) { }
+    }
+
+    public class Rigidbody : Component
+    {
+        public bool isKinematic { get; set; }
+        public Vector3 velocity { get; set; }
+        public Vector3 angularVelocity { get; set; }
     }
 
     public class Renderer : Component
@@ -76,6 +87,7 @@ namespace UnityEngine
     {
         public float x, y, z;
         public Vector3(float x, float y, float z) { this.x = x; this.y = y; this.z = z; }
+        public static Vector3 zero { get { return new Vector3(0f, 0f, 0f); } }
     }
 
     public struct Quaternion

@@ -113,10 +113,13 @@ namespace UnityEngine
         public GameObject(string name)
         {
             this.name = name;
+            activeSelf = true;
             transformComponent = AddComponent<Transform>();
         }
 
         public Transform transform { get { return transformComponent; } }
+        public bool activeSelf { get; private set; }
+        public void SetActive(bool value) { activeSelf = value; }
 
         public T AddComponent<T>() where T : Component, new()
         {
@@ -167,6 +170,26 @@ namespace UnityEngine
             var d = new Vector3(point.x - position.x, point.y - position.y, point.z - position.z);
             return Quaternion.Inverse(rotation).Rotate(d);
         }
+
+        public Vector3 TransformPoint(Vector3 point)          // scale 1
+        {
+            Vector3 r = rotation.Rotate(point);
+            return new Vector3(position.x + r.x, position.y + r.y, position.z + r.z);
+        }
+
+        public void SetPositionAndRotation(Vector3 position, Quaternion rotation)
+        {
+            this.position = position;
+            this.rotation = rotation;
+        }
+    }
+
+    // No physics here: a body keeps the velocity it was given, so a test can see that it was stopped.
+    public class Rigidbody : Component
+    {
+        public bool isKinematic { get; set; }
+        public Vector3 velocity { get; set; }
+        public Vector3 angularVelocity { get; set; }
     }
 
     public class Renderer : Component
@@ -198,6 +221,7 @@ namespace UnityEngine
     {
         public float x, y, z;
         public Vector3(float x, float y, float z) { this.x = x; this.y = y; this.z = z; }
+        public static Vector3 zero { get { return new Vector3(0f, 0f, 0f); } }
     }
 
     public struct Quaternion
