@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from packseq.data import Dataset
-from packseq.data.faces import face_rotation, fit_geometries, footprint
+from packseq.data.faces import face_rotation, fit_geometries, footprint, raw_face
 from packseq.data.heightmap import (
     _GX,
     _GZ,
@@ -37,6 +37,7 @@ from packseq.data.heightmap import (
 from packseq.placement import fit_all
 from packseq.placement.base import YAWS
 from packseq.placement.candidates import HALF_X, HALF_Z, layout
+from packseq.placement.learned import LearnedPlacement
 
 pytestmark = pytest.mark.realdata
 
@@ -174,8 +175,10 @@ def test_a_state_grown_one_object_at_a_time_equals_one_built_at_once(states: lis
         for name in (*RestingAxes._PER_BOX, "level"):
             assert np.array_equal(getattr(state.resting, name), getattr(whole, name)), name
         assert np.array_equal(state.nearest_sq, fresh.nearest_sq)
+        assert state.raw_faces == fresh.raw_faces == tuple(raw_face(p.rotation) for p in state.placed)
         copy = state.copy()
         assert copy.resting is state.resting and copy.placed is not state.placed
+        assert copy.__dict__["_raw_faces"] is state.raw_faces  # carried, not recomputed
         assert all(a is b for a, b in zip(copy.placed, state.placed, strict=True))
         dx = (HALF_X[:, None] - np.array([p.centre[0] for p in state.placed])) ** 2
         dz = (HALF_Z[:, None] - np.array([p.centre[2] for p in state.placed])) ** 2
@@ -193,3 +196,34 @@ def test_suggestions_on_a_grown_state_equal_those_on_one_built_at_once(scenes: l
             for name in ("learned", "learned-mode", "lowest-spot"):
                 a, b = methods[name].suggest(key, state.copy()), methods[name].suggest(key, fresh)
                 assert a.to_json() == b.to_json() and np.array_equal(a.position, b.position), (name, key)
+
+
+def reference_face_context(model: LearnedPlacement, state: BoxState) -> np.ndarray:
+    """The face model's context as it was computed before it was memoised (the raw face of every placed object
+    recomputed from its rotation)."""
+    off = [
+        model.geometries_[p.object].raw_face_name(raw_face(p.rotation)) != model.faces_by_prior(p.object)[0]
+        for p in state.placed
+        if p.object in model.geometries_
+    ]
+    share = float(np.mean(off)) if off else model.face_model_["mean_share"]
+    return np.array([share - model.face_model_["mean_share"], 10 * float(state.core.mean())])
+
+
+def test_the_face_context_equals_its_plain_computation(scenes: list, states: list[BoxState]) -> None:
+    model = LearnedPlacement(max_steps=50).fit(scenes)
+    assert model.face_model_["mean_share"] > 0
+    shares = set()
+    for state in [BoxState(), *states[::5]]:
+        got = model._compute_face_context(state.copy())
+        assert np.array_equal(got, reference_face_context(model, state))
+        shares.add(float(got[0]))
+    assert len(shares) > 3  # the context varies with the box
+    # a refit (new face priors) is not served the memo of the old fit
+    other = BoxState()
+    for p in states[-1].placed:
+        other.add(p)
+    before = model._compute_face_context(other)
+    model.face_prior_ = {k: {f: 1.0 - p for f, p in v.items()} for k, v in model.face_prior_.items()}  # new modes
+    after = model._compute_face_context(other)
+    assert np.array_equal(after, reference_face_context(model, other)) and after[0] != before[0]

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from packseq.data.boxframe import BOX_LENGTH_M, BOX_WIDTH_M, rotation_in_box, to_box_metres
-from packseq.data.faces import ObjectGeometry
+from packseq.data.faces import ObjectGeometry, raw_face
 
 __all__ = [
     "BoxState",
@@ -149,6 +149,7 @@ class BoxState:
         row = footprint_axes([obj])
         axes, rest = self.axes, self.resting
         nearest = self.nearest_sq if self.placed else None
+        faces = self.raw_faces
         self.placed.append(obj)
         mask = _mask(row, GROW)
         if mask.any():
@@ -161,6 +162,7 @@ class BoxState:
         self.__dict__["_resting"] = rest.joined(RestingAxes(row))
         own = _centre_sq(obj)
         self.__dict__["_nearest"] = (len(self.placed), own if nearest is None else np.minimum(nearest, own))
+        self.__dict__["_raw_faces"] = (*faces, raw_face(obj.rotation))
 
     def cached(self, name: str, build: Callable[[BoxState], Any]) -> Any:
         """``build(self)``, computed once per state: what every suggestion on this box shares (cleared by
@@ -185,6 +187,9 @@ class BoxState:
         nearest = self.__dict__.get("_nearest")
         if nearest is not None and nearest[0] == len(self.placed):
             out.__dict__["_nearest"] = nearest  # never written in place either
+        faces = self.__dict__.get("_raw_faces")
+        if faces is not None and len(faces) == len(self.placed):
+            out.__dict__["_raw_faces"] = faces  # a tuple
         return out
 
     @property
@@ -218,6 +223,15 @@ class BoxState:
                 np.minimum(grid, _centre_sq(p), out=grid)
             found = self.__dict__["_nearest"] = (len(self.placed), grid)
         return found[1]
+
+    @property
+    def raw_faces(self) -> tuple[str, ...]:
+        """The raw face (``faces.raw_face``) each placed object rests on, in order: what a face model reads of
+        the box, kept by :meth:`add` like :attr:`axes`."""
+        found: tuple[str, ...] | None = self.__dict__.get("_raw_faces")
+        if found is None or len(found) != len(self.placed):
+            found = self.__dict__["_raw_faces"] = tuple(raw_face(p.rotation) for p in self.placed)
+        return found
 
     @property
     def fill_height(self) -> float:

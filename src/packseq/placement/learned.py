@@ -185,12 +185,23 @@ class LearnedPlacement(PlacementMethod):
         """Context of the face decision: the share of the objects already in the box that the person put on a
         face other than their type's most common one (people who lay things down keep doing so), less the
         training mean, and the core map's mean fill height (dm)."""
-        off = [
-            self.geometries_[p.object].raw_face_name(raw_face(p.rotation)) != self.faces_by_prior(p.object)[0]
-            for p in state.placed
-            if p.object in self.geometries_
-        ]
-        share = float(np.mean(off)) if off else self.face_model_["mean_share"]
+        memo = self.__dict__.get("_off_mode")
+        if memo is None or memo[0] is not self.__dict__.get("face_prior_"):
+            memo = self.__dict__["_off_mode"] = (self.__dict__.get("face_prior_"), {})
+        known: dict[tuple[str, str], bool] = memo[1]  # (type, raw face) -> off its type's mode
+        off = 0
+        n = 0
+        for p, raw in zip(state.placed, state.raw_faces, strict=True):
+            flag = known.get((p.object, raw))
+            if flag is None:
+                if p.object not in self.geometries_:
+                    continue
+                flag = known[(p.object, raw)] = (
+                    self.geometries_[p.object].raw_face_name(raw) != self.faces_by_prior(p.object)[0]
+                )
+            off += flag
+            n += 1
+        share = off / n if n else self.face_model_["mean_share"]
         return np.array([share - self.face_model_["mean_share"], 10 * float(state.core.mean())])
 
     def _fit_faces(self, steps: Sequence[Step]) -> None:
