@@ -227,3 +227,37 @@ def test_the_face_context_equals_its_plain_computation(scenes: list, states: lis
     model.face_prior_ = {k: {f: 1.0 - p for f, p in v.items()} for k, v in model.face_prior_.items()}  # new modes
     after = model._compute_face_context(other)
     assert np.array_equal(after, reference_face_context(model, other)) and after[0] != before[0]
+
+
+def test_the_median_decision_computes_the_least_expected_distance_only_where_it_can_be(
+    scenes: list, states: list[BoxState]
+) -> None:
+    """The lower bound is never above the exact expected distance, and pruning by it leaves the least (value and
+    window) as the full computation has it, while computing a small share of the windows."""
+    model = LearnedPlacement(max_steps=200).fit(scenes)
+    kept = total = 0
+    for n, state in enumerate(states[::6]):
+        for key in sorted(model.geometries_)[n % 4 :: 4]:
+            face = next((f for f in model._faces(key) if model.fits(key, state, f)), None)
+            if face is None:
+                continue
+            mine = model.scores(key, state, [face])
+            full = model.expected_distance(key, state, mine)
+            least = model.expected_distance(key, state, mine, least_only=True)
+            pts, w = model.human_points(key, state, mine)
+            for (c, _), a, b in zip(mine, full, least, strict=True):
+                rest = model.rest_grid(key, state, c.raw, c.yaw)
+                assert rest is not None
+                i, j = np.nonzero(np.isfinite(a))
+                q = np.stack([c.cx[i], rest[1][i, j] + c.height / 2, c.cz[j]], axis=1)
+                exact = np.sqrt(((q[:, None, :] - pts[None]) ** 2).sum(axis=2)) @ w
+                assert np.allclose(a[i, j], exact, rtol=1e-12, atol=0)
+                assert (model._distance_bound(q, pts, w, mine) <= exact + 1e-12).all()
+                assert np.array_equal(b[np.isfinite(b)], a[np.isfinite(b)])
+                kept += int(np.isfinite(b).sum())
+                total += len(i)
+            lowest = min(float(a.min()) for a in full)
+            assert min(float(b.min()) for b in least) == lowest
+            firsts = [int(np.argmin(a)) if a.min() == lowest else -1 for a in full]
+            assert firsts == [int(np.argmin(b)) if b.min() == lowest else -1 for b in least]
+    assert total > 2000 and kept < total / 5

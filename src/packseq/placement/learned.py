@@ -55,6 +55,12 @@ DEFAULT_DECISION = "median"
 MEDIAN_STRIDE = 2
 """The ``median`` decision integrates over every second window in x and z (a quarter of them): the model's
 distribution is broad, so it has to be covered, not truncated to its most probable windows."""
+BOUND_BLOCK = 3
+"""The ``median`` decision's lower bound (:meth:`LearnedPlacement._distance_bound`) puts the points in blocks of
+3 x 3 (about 6 cm square): a few windows of a hundred or more are left to compute exactly."""
+BOUND_TOLERANCE_M = 1e-9
+"""Windows whose bound exceeds the exact expected distance of another by more than this (m, far above rounding)
+cannot be the least and are not computed."""
 NO_NEIGHBOUR_DM = 2.0
 """Distance feature (dm) of an empty box, about the mean distance between two points of the floor."""
 SCHEMA = "packseq-placement/1"
@@ -66,6 +72,16 @@ def _distance_grids(state: BoxState) -> tuple[np.ndarray, np.ndarray]:
     c = state.placed[-1].centre
     last = (GX[:, None] - c[0]) ** 2 + (GZ - c[2]) ** 2
     return 10 * np.sqrt(last), 10 * np.sqrt(state.nearest_sq)
+
+
+def _distances(q: np.ndarray, pts: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Expected distance from each of ``q`` (``(n, 3)``) to the points ``pts`` weighted by ``w``. Each row is
+    summed on its own (not by a matrix product, whose rounding may depend on how many rows it is given), so a
+    window's value does not depend on which others are computed with it: equal windows (the two yaws of a
+    square footprint) tie exactly and the first is chosen."""
+    d = (q[:, 0, None] - pts[:, 0]) ** 2 + (q[:, 2, None] - pts[:, 2]) ** 2 + (q[:, 1, None] - pts[:, 1]) ** 2
+    out: np.ndarray = (np.sqrt(d) * w).sum(axis=1)
+    return out
 
 
 class LearnedPlacement(PlacementMethod):
@@ -407,7 +423,8 @@ class LearnedPlacement(PlacementMethod):
                     target = self.expected_centre(key, state, mine)
                     found = self.pick(key, state, [c for c, _ in mine], [np.zeros(0)] * len(mine), target)
                 elif self.decision == "median":
-                    found = self.pick(key, state, [c for c, _ in mine], self.expected_distance(key, state, mine))
+                    costs = self.expected_distance(key, state, mine, least_only=True)
+                    found = self.pick(key, state, [c for c, _ in mine], costs)
                 else:
                     found = self.pick(key, state, [c for c, _ in mine], [-s for _, s in mine])
                 if found is not None:
@@ -465,30 +482,68 @@ class LearnedPlacement(PlacementMethod):
         return p, w / w.sum()
 
     def expected_distance(
-        self, key: str, state: BoxState, scored: list[tuple[Candidates, np.ndarray]]
+        self, key: str, state: BoxState, scored: list[tuple[Candidates, np.ndarray]], *, least_only: bool = False
     ) -> list[np.ndarray]:
         """For every window of ``scored`` at its exact resting height, the expected distance (m) to a person's
-        bounding-box centre under the model (:meth:`human_points`); ``inf`` where the face does not fit."""
+        bounding-box centre under the model (:meth:`human_points`); ``inf`` where the face does not fit.
+
+        With ``least_only`` it is computed only where a lower bound (:meth:`_distance_bound`) does not rule out
+        that it is the least, and is ``inf`` elsewhere: the least, and which window has it, are the same, for a
+        few percent of the work (the ``median`` decision needs no more)."""
         pts, w = self.human_points(key, state, scored)
-        out = []
+        out, windows, qs = [], [], []
         for c, _ in scored:
+            cost = np.full(c.surface.shape, np.inf)
+            out.append(cost)
             rest = self.rest_grid(key, state, c.raw, c.yaw)
             if rest is None:
-                out.append(np.full(c.surface.shape, np.inf))
                 continue
-            y = rest[1] + c.height / 2
             ok = rest[1] + c.height <= TOP_LIMIT_M  # only windows that pass the rule can be chosen
-            cost = np.full(c.surface.shape, np.inf)
             i, j = np.nonzero(ok)
             if len(i):
-                d = (
-                    (c.cx[i, None] - pts[:, 0]) ** 2
-                    + (c.cz[j, None] - pts[:, 2]) ** 2
-                    + (y[i, j, None] - pts[:, 1]) ** 2
-                )
-                cost[i, j] = np.sqrt(d) @ w
-            out.append(cost)
+                windows.append((cost, i, j))
+                qs.append(np.stack([c.cx[i], rest[1][i, j] + c.height / 2, c.cz[j]], axis=1))
+        if not qs:
+            return out
+        q = np.concatenate(qs)
+        if least_only:
+            bound = self._distance_bound(q, pts, w, scored)
+            first = int(np.argmin(bound))
+            best = float(_distances(q[first : first + 1], pts, w)[0])
+            keep = np.flatnonzero(bound <= best + BOUND_TOLERANCE_M)
+            values = np.full(len(q), np.inf)
+            values[keep] = _distances(q[keep], pts, w)
+        else:
+            values = _distances(q, pts, w)
+        at = 0
+        for cost, i, j in windows:
+            cost[i, j] = values[at : at + len(i)]
+            at += len(i)
         return out
+
+    def _distance_bound(
+        self, q: np.ndarray, pts: np.ndarray, w: np.ndarray, scored: list[tuple[Candidates, np.ndarray]]
+    ) -> np.ndarray:
+        """A lower bound of the expected distance from each of ``q`` (``(n, 3)``) to the points ``pts`` (weights
+        ``w``, laid out by :meth:`human_points`): the points in blocks of :data:`BOUND_BLOCK` x
+        :data:`BOUND_BLOCK` neighbours, each block's weight at its weighted mean. The distance is convex, so a
+        block's expected distance is at least its mean's (Jensen): the bound is never above the exact value, and
+        close to it away from the block a window sits in."""
+        k, b = MEDIAN_STRIDE, BOUND_BLOCK
+        weighted = w[:, None] * np.concatenate([np.ones((len(w), 1)), pts], axis=1)  # (P, 4): w, w x, w y, w z
+        blocks, at = [], 0
+        for c, _ in scored:
+            nx, nz = len(c.cx[::k]), len(c.cz[::k])
+            grid = weighted[at : at + nx * nz].reshape(nx, nz, 4)
+            at += nx * nz
+            summed = np.add.reduceat(np.add.reduceat(grid, np.arange(0, nx, b), axis=0), np.arange(0, nz, b), axis=1)
+            blocks.append(summed.reshape(-1, 4))
+        g = np.concatenate(blocks)
+        g = g[g[:, 0] > 0]  # blocks whose probability underflowed weigh nothing
+        mean = g[:, 1:] / g[:, :1]
+        d = (q[:, 0, None] - mean[:, 0]) ** 2 + (q[:, 2, None] - mean[:, 2]) ** 2 + (q[:, 1, None] - mean[:, 1]) ** 2
+        bound: np.ndarray = np.sqrt(d) @ g[:, 0]
+        return bound
 
     def with_decision(self, decision: str) -> LearnedPlacement:
         """The same fitted model choosing poses by ``decision`` (no refit)."""
