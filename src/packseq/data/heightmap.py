@@ -52,6 +52,7 @@ SINK_M = 0.004
 """How far :func:`resting_bottom` lets a new box sink into the top of one under it (under :data:`OVERLAP_M`)."""
 CORE_SHRINK = 0.5 * float(np.hypot(CELL_X, CELL_Z)) - OVERLAP_M
 """Footprints shrink by this before they mark the core map: cells a box covers by more than the allowed overlap."""
+_COLUMNS = np.arange(NZ, dtype=np.int8)
 _SIGNS = np.array([[i, j, k] for i in (-0.5, 0.5) for j in (-0.5, 0.5) for k in (-0.5, 0.5)])
 
 
@@ -401,14 +402,12 @@ class RestingAxes:
             hi = np.minimum(hi, np.ceil(np.minimum(np.minimum(high[0], high[1]), high[2])))
         else:
             lo = np.broadcast_to(lo, (mx, self.n))
-        lo = np.minimum(lo, mz)  # never below the first column: ``cols`` starts it
-        start_i = np.zeros((mx, self.n + 1), dtype=np.int64)  # and a last column for the floor
+        lo = np.maximum(np.minimum(lo, mz), 0.0)  # the run of columns [lo, hi) inside the row, in bytes (mz < 128)
+        start_i = np.zeros((mx, self.n + 1), dtype=np.int8)  # and a last column for the floor
         start_i[:, :-1] = lo
-        width_i = np.full((mx, self.n + 1), mz, dtype=np.int64)
+        width_i = np.full((mx, self.n + 1), mz, dtype=np.int8)
         width_i[:, :-1] = np.where(rows, np.maximum(np.minimum(hi, mz) - lo, 0.0), 0.0)
-        cover = (np.arange(mz)[None, :, None] - start_i[:, None, :]).view(np.uint64) < width_i.view(np.uint64)[
-            :, None, :
-        ]
+        cover = (_COLUMNS[None, :mz, None] - start_i[:, None, :]).view(np.uint8) < width_i.view(np.uint8)[:, None, :]
         out: np.ndarray = self.level[cover.argmax(axis=2)]
         return out
 
