@@ -447,7 +447,7 @@ class LearnedPlacement(PlacementMethod):
                     lowest = (top, yaw, int(i), int(j))
         if lowest is None:
             return last
-        c = candidates(self.geometry_of(key), raw, lowest[1], state.core)
+        c = candidates(self.geometry_of(key), raw, lowest[1], state.core, self._windows(state))
         assert c is not None
         return self.suggestion(key, state, c, lowest[2], lowest[3], False, lowest[0] - c.height)
 
@@ -471,14 +471,18 @@ class LearnedPlacement(PlacementMethod):
         and z (each standing for its neighbours), at the height :meth:`expected_bottom` gives, with its probability
         (normalised)."""
         top = max(float(s.max()) for _, s in scored)
-        pts, wts = [], []
         k = MEDIAN_STRIDE
-        for c, s in scored:
-            y = (self.expected_bottom(key, state, c.surface) + c.height / 2)[::k, ::k]
-            x, z = np.meshgrid(c.cx[::k], c.cz[::k], indexing="ij")
-            pts.append(np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1))
-            wts.append(np.exp(s[::k, ::k] - top).ravel())
-        p, w = np.concatenate(pts), np.concatenate(wts)
+        shapes = [(len(c.cx[::k]), len(c.cz[::k])) for c, _ in scored]
+        p = np.empty((sum(a * b for a, b in shapes), 3))
+        w = np.empty(len(p))
+        at = 0
+        for (c, s), (nx, nz) in zip(scored, shapes, strict=True):
+            part = p[at : at + nx * nz]
+            part[:, 0] = np.repeat(c.cx[::k], nz)
+            part[:, 1] = (self.expected_bottom(key, state, c.surface[::k, ::k]) + c.height / 2).ravel()
+            part[:, 2] = np.tile(c.cz[::k], nx)
+            w[at : at + nx * nz] = np.exp(s[::k, ::k] - top).ravel()
+            at += nx * nz
         return p, w / w.sum()
 
     def expected_distance(
