@@ -261,3 +261,17 @@ def test_the_median_decision_computes_the_least_expected_distance_only_where_it_
             firsts = [int(np.argmin(a)) if a.min() == lowest else -1 for a in full]
             assert firsts == [int(np.argmin(b)) if b.min() == lowest else -1 for b in least]
     assert total > 2000 and kept < total / 5
+
+
+def test_face_scores_kept_per_state_follow_the_fitted_face_model(scenes: list, states: list[BoxState]) -> None:
+    model = LearnedPlacement(max_steps=50).fit(scenes)
+    state = states[-1].copy()
+    key = "003 cracker box"
+    plain = model._face_scores(key, state)
+    kept = model.face_scores(key, state)
+    assert kept == plain and len(plain) > 1
+    kept["upright"] = 99.0  # the caller's copy, not the state's
+    assert model.face_scores(key, state) == plain
+    model.face_model_ = {**model.face_model_, "weights": [w + 1.0 for w in model.face_model_["weights"]]}  # a refit
+    after = model.face_scores(key, state)
+    assert after == model._face_scores(key, state) and after != plain

@@ -84,6 +84,12 @@ def _distances(q: np.ndarray, pts: np.ndarray, w: np.ndarray) -> np.ndarray:
     return out
 
 
+def _core_mean(state: BoxState) -> float:
+    """The box's mean fill height on the core map (m), once per state."""
+    found: float = state.cached("core_mean", lambda s: float(s.core.mean()))
+    return found
+
+
 class LearnedPlacement(PlacementMethod):
     """Conditional logit over candidate poses. Hyperparameters are keyword-only; fitted state ends in ``_``."""
 
@@ -218,7 +224,7 @@ class LearnedPlacement(PlacementMethod):
             off += flag
             n += 1
         share = off / n if n else self.face_model_["mean_share"]
-        return np.array([share - self.face_model_["mean_share"], 10 * float(state.core.mean())])
+        return np.array([share - self.face_model_["mean_share"], 10 * _core_mean(state)])
 
     def _fit_faces(self, steps: Sequence[Step]) -> None:
         """The face model: log prior of the face plus, for faces other than the type's mode, a linear term in
@@ -256,7 +262,15 @@ class LearnedPlacement(PlacementMethod):
         self.face_model_["weights"] = [round(float(v), 6) for v in fit.x]
 
     def face_scores(self, key: str, state: BoxState) -> dict[str, float]:
-        """Log-probability (unnormalised) of each named face of ``key`` in this box state."""
+        """Log-probability (unnormalised) of each named face of ``key`` in this box state (kept per state: a
+        suggestion asks more than once)."""
+        known: dict[str, tuple[Any, Any, dict[str, float]]] = state.cached(f"face_scores:{id(self)}", lambda s: {})
+        found = known.get(key)
+        if found is None or found[0] is not self.face_model_ or found[1] is not self.face_prior_:  # not refitted
+            found = known[key] = (self.face_model_, self.face_prior_, self._face_scores(key, state))
+        return dict(found[2])
+
+    def _face_scores(self, key: str, state: BoxState) -> dict[str, float]:
         faces = self.faces_by_prior(key)
         prior = self.face_prior_.get(key, {})
         lift = float(self._face_context(state) @ np.array(self.face_model_["weights"]))
@@ -265,7 +279,7 @@ class LearnedPlacement(PlacementMethod):
     def expected_bottom(self, key: str, state: BoxState, surface: np.ndarray) -> np.ndarray:
         """Where a person's object would have its bottom, over windows whose core surface is ``surface``."""
         h = self.height_model_
-        base = h["intercept"].get(key, h["default"]) + h["fill"] * float(state.core.mean())
+        base = h["intercept"].get(key, h["default"]) + h["fill"] * _core_mean(state)
         out: np.ndarray = np.maximum(base + h["surface"] * surface, 0.0)
         return out
 
