@@ -11,12 +11,12 @@ baseline, usually overfull, so most suggestions end in the exhaustive last-resor
 people's own boxes just before the last placement of the scenes with the most placements (22-23 objects in).
 Each is timed for an object of every type in turn. Times are per suggestion: ``cold`` on a fresh copy of the
 state (``BoxState.copy`` carries only what ``BoxState.add`` keeps up to date as objects go in: the height maps,
-the placed boxes' separating axes and the squared distance to the nearest centre; everything a suggestion
-derives from the state, the exact resting grid of each footprint, window maxima, distance fields and the face
-context, is built inside the timing), ``warm`` repeated on the same state (what several suggestions on one box
-cost). CPU time of this process is reported next to wall time (mean, p50, p95), since the machine may be
-shared. ``build`` times turning 24 poses into a state, ``add`` putting the 24th object into a 23-object state
-(what a service does once per placement, before the next cold suggestion).
+the placed boxes' separating axes, the squared distance to the nearest centre and the raw face each object rests
+on; everything a suggestion derives from the state, the exact resting grid of each footprint, window maxima,
+distance fields, the face context and face scores, is built inside the timing), ``warm`` repeated on the same
+state (what several suggestions on one box cost). CPU time of this process is reported next to wall time (mean,
+p50, p95), since the machine may be shared. ``build`` times turning 24 poses into a state, ``add`` putting the
+24th object into a 23-object state (what a service does once per placement, before the next cold suggestion).
 """
 
 from __future__ import annotations
