@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from packseq.data import Dataset
-from packseq.data.faces import face_rotation, fit_geometries, footprint
+from packseq.data.faces import face_rotation, fit_geometries, footprint, raw_face
 from packseq.data.heightmap import (
     _GX,
     _GZ,
@@ -37,6 +37,7 @@ from packseq.data.heightmap import (
 from packseq.placement import fit_all
 from packseq.placement.base import YAWS
 from packseq.placement.candidates import HALF_X, HALF_Z, layout
+from packseq.placement.learned import LearnedPlacement
 
 pytestmark = pytest.mark.realdata
 
@@ -174,8 +175,10 @@ def test_a_state_grown_one_object_at_a_time_equals_one_built_at_once(states: lis
         for name in (*RestingAxes._PER_BOX, "level"):
             assert np.array_equal(getattr(state.resting, name), getattr(whole, name)), name
         assert np.array_equal(state.nearest_sq, fresh.nearest_sq)
+        assert state.raw_faces == fresh.raw_faces == tuple(raw_face(p.rotation) for p in state.placed)
         copy = state.copy()
         assert copy.resting is state.resting and copy.placed is not state.placed
+        assert copy.__dict__["_raw_faces"] is state.raw_faces  # carried, not recomputed
         assert all(a is b for a, b in zip(copy.placed, state.placed, strict=True))
         dx = (HALF_X[:, None] - np.array([p.centre[0] for p in state.placed])) ** 2
         dz = (HALF_Z[:, None] - np.array([p.centre[2] for p in state.placed])) ** 2
@@ -193,3 +196,82 @@ def test_suggestions_on_a_grown_state_equal_those_on_one_built_at_once(scenes: l
             for name in ("learned", "learned-mode", "lowest-spot"):
                 a, b = methods[name].suggest(key, state.copy()), methods[name].suggest(key, fresh)
                 assert a.to_json() == b.to_json() and np.array_equal(a.position, b.position), (name, key)
+
+
+def reference_face_context(model: LearnedPlacement, state: BoxState) -> np.ndarray:
+    """The face model's context as it was computed before it was memoised (the raw face of every placed object
+    recomputed from its rotation)."""
+    off = [
+        model.geometries_[p.object].raw_face_name(raw_face(p.rotation)) != model.faces_by_prior(p.object)[0]
+        for p in state.placed
+        if p.object in model.geometries_
+    ]
+    share = float(np.mean(off)) if off else model.face_model_["mean_share"]
+    return np.array([share - model.face_model_["mean_share"], 10 * float(state.core.mean())])
+
+
+def test_the_face_context_equals_its_plain_computation(scenes: list, states: list[BoxState]) -> None:
+    model = LearnedPlacement(max_steps=50).fit(scenes)
+    assert model.face_model_["mean_share"] > 0
+    shares = set()
+    for state in [BoxState(), *states[::5]]:
+        got = model._compute_face_context(state.copy())
+        assert np.array_equal(got, reference_face_context(model, state))
+        shares.add(float(got[0]))
+    assert len(shares) > 3  # the context varies with the box
+    # a refit (new face priors) is not served the memo of the old fit
+    other = BoxState()
+    for p in states[-1].placed:
+        other.add(p)
+    before = model._compute_face_context(other)
+    model.face_prior_ = {k: {f: 1.0 - p for f, p in v.items()} for k, v in model.face_prior_.items()}  # new modes
+    after = model._compute_face_context(other)
+    assert np.array_equal(after, reference_face_context(model, other)) and after[0] != before[0]
+
+
+def test_the_median_decision_computes_the_least_expected_distance_only_where_it_can_be(
+    scenes: list, states: list[BoxState]
+) -> None:
+    """The lower bound is never above the exact expected distance, and pruning by it leaves the least (value and
+    window) as the full computation has it, while computing a small share of the windows."""
+    model = LearnedPlacement(max_steps=200).fit(scenes)
+    kept = total = 0
+    for n, state in enumerate(states[::6]):
+        for key in sorted(model.geometries_)[n % 4 :: 4]:
+            face = next((f for f in model._faces(key) if model.fits(key, state, f)), None)
+            if face is None:
+                continue
+            mine = model.scores(key, state, [face])
+            full = model.expected_distance(key, state, mine)
+            least = model.expected_distance(key, state, mine, least_only=True)
+            pts, w = model.human_points(key, state, mine)
+            for (c, _), a, b in zip(mine, full, least, strict=True):
+                rest = model.rest_grid(key, state, c.raw, c.yaw)
+                assert rest is not None
+                i, j = np.nonzero(np.isfinite(a))
+                q = np.stack([c.cx[i], rest[1][i, j] + c.height / 2, c.cz[j]], axis=1)
+                exact = np.sqrt(((q[:, None, :] - pts[None]) ** 2).sum(axis=2)) @ w
+                assert np.allclose(a[i, j], exact, rtol=1e-12, atol=0)
+                assert (model._distance_bound(q, pts, w, mine) <= exact + 1e-12).all()
+                assert np.array_equal(b[np.isfinite(b)], a[np.isfinite(b)])
+                kept += int(np.isfinite(b).sum())
+                total += len(i)
+            lowest = min(float(a.min()) for a in full)
+            assert min(float(b.min()) for b in least) == lowest
+            firsts = [int(np.argmin(a)) if a.min() == lowest else -1 for a in full]
+            assert firsts == [int(np.argmin(b)) if b.min() == lowest else -1 for b in least]
+    assert total > 2000 and kept < total / 5
+
+
+def test_face_scores_kept_per_state_follow_the_fitted_face_model(scenes: list, states: list[BoxState]) -> None:
+    model = LearnedPlacement(max_steps=50).fit(scenes)
+    state = states[-1].copy()
+    key = "003 cracker box"
+    plain = model._face_scores(key, state)
+    kept = model.face_scores(key, state)
+    assert kept == plain and len(plain) > 1
+    kept["upright"] = 99.0  # the caller's copy, not the state's
+    assert model.face_scores(key, state) == plain
+    model.face_model_ = {**model.face_model_, "weights": [w + 1.0 for w in model.face_model_["weights"]]}  # a refit
+    after = model.face_scores(key, state)
+    assert after == model._face_scores(key, state) and after != plain

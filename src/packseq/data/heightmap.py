@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from packseq.data.boxframe import BOX_LENGTH_M, BOX_WIDTH_M, rotation_in_box, to_box_metres
-from packseq.data.faces import ObjectGeometry
+from packseq.data.faces import ObjectGeometry, raw_face
 
 __all__ = [
     "BoxState",
@@ -52,6 +52,7 @@ SINK_M = 0.004
 """How far :func:`resting_bottom` lets a new box sink into the top of one under it (under :data:`OVERLAP_M`)."""
 CORE_SHRINK = 0.5 * float(np.hypot(CELL_X, CELL_Z)) - OVERLAP_M
 """Footprints shrink by this before they mark the core map: cells a box covers by more than the allowed overlap."""
+_COLUMNS = np.arange(NZ, dtype=np.int8)
 _SIGNS = np.array([[i, j, k] for i in (-0.5, 0.5) for j in (-0.5, 0.5) for k in (-0.5, 0.5)])
 
 
@@ -149,6 +150,7 @@ class BoxState:
         row = footprint_axes([obj])
         axes, rest = self.axes, self.resting
         nearest = self.nearest_sq if self.placed else None
+        faces = self.raw_faces
         self.placed.append(obj)
         mask = _mask(row, GROW)
         if mask.any():
@@ -161,6 +163,7 @@ class BoxState:
         self.__dict__["_resting"] = rest.joined(RestingAxes(row))
         own = _centre_sq(obj)
         self.__dict__["_nearest"] = (len(self.placed), own if nearest is None else np.minimum(nearest, own))
+        self.__dict__["_raw_faces"] = (*faces, raw_face(obj.rotation))
 
     def cached(self, name: str, build: Callable[[BoxState], Any]) -> Any:
         """``build(self)``, computed once per state: what every suggestion on this box shares (cleared by
@@ -185,6 +188,9 @@ class BoxState:
         nearest = self.__dict__.get("_nearest")
         if nearest is not None and nearest[0] == len(self.placed):
             out.__dict__["_nearest"] = nearest  # never written in place either
+        faces = self.__dict__.get("_raw_faces")
+        if faces is not None and len(faces) == len(self.placed):
+            out.__dict__["_raw_faces"] = faces  # a tuple
         return out
 
     @property
@@ -218,6 +224,15 @@ class BoxState:
                 np.minimum(grid, _centre_sq(p), out=grid)
             found = self.__dict__["_nearest"] = (len(self.placed), grid)
         return found[1]
+
+    @property
+    def raw_faces(self) -> tuple[str, ...]:
+        """The raw face (``faces.raw_face``) each placed object rests on, in order: what a face model reads of
+        the box, kept by :meth:`add` like :attr:`axes`."""
+        found: tuple[str, ...] | None = self.__dict__.get("_raw_faces")
+        if found is None or len(found) != len(self.placed):
+            found = self.__dict__["_raw_faces"] = tuple(raw_face(p.rotation) for p in self.placed)
+        return found
 
     @property
     def fill_height(self) -> float:
@@ -387,14 +402,12 @@ class RestingAxes:
             hi = np.minimum(hi, np.ceil(np.minimum(np.minimum(high[0], high[1]), high[2])))
         else:
             lo = np.broadcast_to(lo, (mx, self.n))
-        lo = np.minimum(lo, mz)  # never below the first column: ``cols`` starts it
-        start_i = np.zeros((mx, self.n + 1), dtype=np.int64)  # and a last column for the floor
+        lo = np.maximum(np.minimum(lo, mz), 0.0)  # the run of columns [lo, hi) inside the row, in bytes (mz < 128)
+        start_i = np.zeros((mx, self.n + 1), dtype=np.int8)  # and a last column for the floor
         start_i[:, :-1] = lo
-        width_i = np.full((mx, self.n + 1), mz, dtype=np.int64)
+        width_i = np.full((mx, self.n + 1), mz, dtype=np.int8)
         width_i[:, :-1] = np.where(rows, np.maximum(np.minimum(hi, mz) - lo, 0.0), 0.0)
-        cover = (np.arange(mz)[None, :, None] - start_i[:, None, :]).view(np.uint64) < width_i.view(np.uint64)[
-            :, None, :
-        ]
+        cover = (_COLUMNS[None, :mz, None] - start_i[:, None, :]).view(np.uint8) < width_i.view(np.uint8)[:, None, :]
         out: np.ndarray = self.level[cover.argmax(axis=2)]
         return out
 

@@ -55,6 +55,12 @@ DEFAULT_DECISION = "median"
 MEDIAN_STRIDE = 2
 """The ``median`` decision integrates over every second window in x and z (a quarter of them): the model's
 distribution is broad, so it has to be covered, not truncated to its most probable windows."""
+BOUND_BLOCK = 3
+"""The ``median`` decision's lower bound (:meth:`LearnedPlacement._distance_bound`) puts the points in blocks of
+3 x 3 (about 6 cm square): a few windows of a hundred or more are left to compute exactly."""
+BOUND_TOLERANCE_M = 1e-9
+"""Windows whose bound exceeds the exact expected distance of another by more than this (m, far above rounding)
+cannot be the least and are not computed."""
 NO_NEIGHBOUR_DM = 2.0
 """Distance feature (dm) of an empty box, about the mean distance between two points of the floor."""
 SCHEMA = "packseq-placement/1"
@@ -66,6 +72,22 @@ def _distance_grids(state: BoxState) -> tuple[np.ndarray, np.ndarray]:
     c = state.placed[-1].centre
     last = (GX[:, None] - c[0]) ** 2 + (GZ - c[2]) ** 2
     return 10 * np.sqrt(last), 10 * np.sqrt(state.nearest_sq)
+
+
+def _distances(q: np.ndarray, pts: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Expected distance from each of ``q`` (``(n, 3)``) to the points ``pts`` weighted by ``w``. Each row is
+    summed on its own (not by a matrix product, whose rounding may depend on how many rows it is given), so a
+    window's value does not depend on which others are computed with it: equal windows (the two yaws of a
+    square footprint) tie exactly and the first is chosen."""
+    d = (q[:, 0, None] - pts[:, 0]) ** 2 + (q[:, 2, None] - pts[:, 2]) ** 2 + (q[:, 1, None] - pts[:, 1]) ** 2
+    out: np.ndarray = (np.sqrt(d) * w).sum(axis=1)
+    return out
+
+
+def _core_mean(state: BoxState) -> float:
+    """The box's mean fill height on the core map (m), once per state."""
+    found: float = state.cached("core_mean", lambda s: float(s.core.mean()))
+    return found
 
 
 class LearnedPlacement(PlacementMethod):
@@ -185,13 +207,24 @@ class LearnedPlacement(PlacementMethod):
         """Context of the face decision: the share of the objects already in the box that the person put on a
         face other than their type's most common one (people who lay things down keep doing so), less the
         training mean, and the core map's mean fill height (dm)."""
-        off = [
-            self.geometries_[p.object].raw_face_name(raw_face(p.rotation)) != self.faces_by_prior(p.object)[0]
-            for p in state.placed
-            if p.object in self.geometries_
-        ]
-        share = float(np.mean(off)) if off else self.face_model_["mean_share"]
-        return np.array([share - self.face_model_["mean_share"], 10 * float(state.core.mean())])
+        memo = self.__dict__.get("_off_mode")
+        if memo is None or memo[0] is not self.__dict__.get("face_prior_"):
+            memo = self.__dict__["_off_mode"] = (self.__dict__.get("face_prior_"), {})
+        known: dict[tuple[str, str], bool] = memo[1]  # (type, raw face) -> off its type's mode
+        off = 0
+        n = 0
+        for p, raw in zip(state.placed, state.raw_faces, strict=True):
+            flag = known.get((p.object, raw))
+            if flag is None:
+                if p.object not in self.geometries_:
+                    continue
+                flag = known[(p.object, raw)] = (
+                    self.geometries_[p.object].raw_face_name(raw) != self.faces_by_prior(p.object)[0]
+                )
+            off += flag
+            n += 1
+        share = off / n if n else self.face_model_["mean_share"]
+        return np.array([share - self.face_model_["mean_share"], 10 * _core_mean(state)])
 
     def _fit_faces(self, steps: Sequence[Step]) -> None:
         """The face model: log prior of the face plus, for faces other than the type's mode, a linear term in
@@ -229,7 +262,15 @@ class LearnedPlacement(PlacementMethod):
         self.face_model_["weights"] = [round(float(v), 6) for v in fit.x]
 
     def face_scores(self, key: str, state: BoxState) -> dict[str, float]:
-        """Log-probability (unnormalised) of each named face of ``key`` in this box state."""
+        """Log-probability (unnormalised) of each named face of ``key`` in this box state (kept per state: a
+        suggestion asks more than once)."""
+        known: dict[str, tuple[Any, Any, dict[str, float]]] = state.cached(f"face_scores:{id(self)}", lambda s: {})
+        found = known.get(key)
+        if found is None or found[0] is not self.face_model_ or found[1] is not self.face_prior_:  # not refitted
+            found = known[key] = (self.face_model_, self.face_prior_, self._face_scores(key, state))
+        return dict(found[2])
+
+    def _face_scores(self, key: str, state: BoxState) -> dict[str, float]:
         faces = self.faces_by_prior(key)
         prior = self.face_prior_.get(key, {})
         lift = float(self._face_context(state) @ np.array(self.face_model_["weights"]))
@@ -238,7 +279,7 @@ class LearnedPlacement(PlacementMethod):
     def expected_bottom(self, key: str, state: BoxState, surface: np.ndarray) -> np.ndarray:
         """Where a person's object would have its bottom, over windows whose core surface is ``surface``."""
         h = self.height_model_
-        base = h["intercept"].get(key, h["default"]) + h["fill"] * float(state.core.mean())
+        base = h["intercept"].get(key, h["default"]) + h["fill"] * _core_mean(state)
         out: np.ndarray = np.maximum(base + h["surface"] * surface, 0.0)
         return out
 
@@ -396,7 +437,8 @@ class LearnedPlacement(PlacementMethod):
                     target = self.expected_centre(key, state, mine)
                     found = self.pick(key, state, [c for c, _ in mine], [np.zeros(0)] * len(mine), target)
                 elif self.decision == "median":
-                    found = self.pick(key, state, [c for c, _ in mine], self.expected_distance(key, state, mine))
+                    costs = self.expected_distance(key, state, mine, least_only=True)
+                    found = self.pick(key, state, [c for c, _ in mine], costs)
                 else:
                     found = self.pick(key, state, [c for c, _ in mine], [-s for _, s in mine])
                 if found is not None:
@@ -419,7 +461,7 @@ class LearnedPlacement(PlacementMethod):
                     lowest = (top, yaw, int(i), int(j))
         if lowest is None:
             return last
-        c = candidates(self.geometry_of(key), raw, lowest[1], state.core)
+        c = candidates(self.geometry_of(key), raw, lowest[1], state.core, self._windows(state))
         assert c is not None
         return self.suggestion(key, state, c, lowest[2], lowest[3], False, lowest[0] - c.height)
 
@@ -443,41 +485,83 @@ class LearnedPlacement(PlacementMethod):
         and z (each standing for its neighbours), at the height :meth:`expected_bottom` gives, with its probability
         (normalised)."""
         top = max(float(s.max()) for _, s in scored)
-        pts, wts = [], []
         k = MEDIAN_STRIDE
-        for c, s in scored:
-            y = (self.expected_bottom(key, state, c.surface) + c.height / 2)[::k, ::k]
-            x, z = np.meshgrid(c.cx[::k], c.cz[::k], indexing="ij")
-            pts.append(np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1))
-            wts.append(np.exp(s[::k, ::k] - top).ravel())
-        p, w = np.concatenate(pts), np.concatenate(wts)
+        shapes = [(len(c.cx[::k]), len(c.cz[::k])) for c, _ in scored]
+        p = np.empty((sum(a * b for a, b in shapes), 3))
+        w = np.empty(len(p))
+        at = 0
+        for (c, s), (nx, nz) in zip(scored, shapes, strict=True):
+            part = p[at : at + nx * nz]
+            part[:, 0] = np.repeat(c.cx[::k], nz)
+            part[:, 1] = (self.expected_bottom(key, state, c.surface[::k, ::k]) + c.height / 2).ravel()
+            part[:, 2] = np.tile(c.cz[::k], nx)
+            w[at : at + nx * nz] = np.exp(s[::k, ::k] - top).ravel()
+            at += nx * nz
         return p, w / w.sum()
 
     def expected_distance(
-        self, key: str, state: BoxState, scored: list[tuple[Candidates, np.ndarray]]
+        self, key: str, state: BoxState, scored: list[tuple[Candidates, np.ndarray]], *, least_only: bool = False
     ) -> list[np.ndarray]:
         """For every window of ``scored`` at its exact resting height, the expected distance (m) to a person's
-        bounding-box centre under the model (:meth:`human_points`); ``inf`` where the face does not fit."""
+        bounding-box centre under the model (:meth:`human_points`); ``inf`` where the face does not fit.
+
+        With ``least_only`` it is computed only where a lower bound (:meth:`_distance_bound`) does not rule out
+        that it is the least, and is ``inf`` elsewhere: the least, and which window has it, are the same, for a
+        few percent of the work (the ``median`` decision needs no more)."""
         pts, w = self.human_points(key, state, scored)
-        out = []
+        out, windows, qs = [], [], []
         for c, _ in scored:
+            cost = np.full(c.surface.shape, np.inf)
+            out.append(cost)
             rest = self.rest_grid(key, state, c.raw, c.yaw)
             if rest is None:
-                out.append(np.full(c.surface.shape, np.inf))
                 continue
-            y = rest[1] + c.height / 2
             ok = rest[1] + c.height <= TOP_LIMIT_M  # only windows that pass the rule can be chosen
-            cost = np.full(c.surface.shape, np.inf)
             i, j = np.nonzero(ok)
             if len(i):
-                d = (
-                    (c.cx[i, None] - pts[:, 0]) ** 2
-                    + (c.cz[j, None] - pts[:, 2]) ** 2
-                    + (y[i, j, None] - pts[:, 1]) ** 2
-                )
-                cost[i, j] = np.sqrt(d) @ w
-            out.append(cost)
+                windows.append((cost, i, j))
+                qs.append(np.stack([c.cx[i], rest[1][i, j] + c.height / 2, c.cz[j]], axis=1))
+        if not qs:
+            return out
+        q = np.concatenate(qs)
+        if least_only:
+            bound = self._distance_bound(q, pts, w, scored)
+            first = int(np.argmin(bound))
+            best = float(_distances(q[first : first + 1], pts, w)[0])
+            keep = np.flatnonzero(bound <= best + BOUND_TOLERANCE_M)
+            values = np.full(len(q), np.inf)
+            values[keep] = _distances(q[keep], pts, w)
+        else:
+            values = _distances(q, pts, w)
+        at = 0
+        for cost, i, j in windows:
+            cost[i, j] = values[at : at + len(i)]
+            at += len(i)
         return out
+
+    def _distance_bound(
+        self, q: np.ndarray, pts: np.ndarray, w: np.ndarray, scored: list[tuple[Candidates, np.ndarray]]
+    ) -> np.ndarray:
+        """A lower bound of the expected distance from each of ``q`` (``(n, 3)``) to the points ``pts`` (weights
+        ``w``, laid out by :meth:`human_points`): the points in blocks of :data:`BOUND_BLOCK` x
+        :data:`BOUND_BLOCK` neighbours, each block's weight at its weighted mean. The distance is convex, so a
+        block's expected distance is at least its mean's (Jensen): the bound is never above the exact value, and
+        close to it away from the block a window sits in."""
+        k, b = MEDIAN_STRIDE, BOUND_BLOCK
+        weighted = w[:, None] * np.concatenate([np.ones((len(w), 1)), pts], axis=1)  # (P, 4): w, w x, w y, w z
+        blocks, at = [], 0
+        for c, _ in scored:
+            nx, nz = len(c.cx[::k]), len(c.cz[::k])
+            grid = weighted[at : at + nx * nz].reshape(nx, nz, 4)
+            at += nx * nz
+            summed = np.add.reduceat(np.add.reduceat(grid, np.arange(0, nx, b), axis=0), np.arange(0, nz, b), axis=1)
+            blocks.append(summed.reshape(-1, 4))
+        g = np.concatenate(blocks)
+        g = g[g[:, 0] > 0]  # blocks whose probability underflowed weigh nothing
+        mean = g[:, 1:] / g[:, :1]
+        d = (q[:, 0, None] - mean[:, 0]) ** 2 + (q[:, 2, None] - mean[:, 2]) ** 2 + (q[:, 1, None] - mean[:, 1]) ** 2
+        bound: np.ndarray = np.sqrt(d) @ g[:, 0]
+        return bound
 
     def with_decision(self, decision: str) -> LearnedPlacement:
         """The same fitted model choosing poses by ``decision`` (no refit)."""
