@@ -12,12 +12,13 @@ import pytest
 from packseq.cli.main import main
 from packseq.data import Dataset
 from packseq.data.boxframe import BOX_HEIGHT_M, BOX_LENGTH_M, BOX_ROTATION_WORLD, BOX_WIDTH_M
-from packseq.data.faces import face_rotation, geometry
+from packseq.data.faces import face_rotation, geometry, raw_face
 from packseq.data.heightmap import BoxState, PlacedObject, Step, dataset_steps, place
 from packseq.errors import ModelError, NotFittedError, UnknownObjectError
 from packseq.placement import CentreBaseline, LearnedPlacement, LowestSpotBaseline, TypeMeanBaseline, fit_all
-from packseq.placement.candidates import HEIGHT_MARGIN_M
+from packseq.placement.candidates import HALF_X, HALF_Z, HEIGHT_MARGIN_M
 from packseq.placement.evaluation import feasible, pose_exists
+from packseq.placement.learned import _bandwidth
 from tests.fixtures.factories import write_scene
 
 UP = BOX_ROTATION_WORLD @ face_rotation("+y", 0.0)
@@ -282,3 +283,80 @@ def test_plan_placements_without_a_section_is_one_line(corner_root: Path, tmp_pa
 def test_evaluate_placements_refuses_order_options(corner_root: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["evaluate", str(corner_root), "--placements", "--methods", "beam"]) == 1
     assert "--methods does not apply to --placements" in capsys.readouterr().err
+
+
+def _edge_habit_root(root: Path) -> Path:
+    """Sugar box, then cracker box. Six people stand both upright; three lay both on their edge; four stand the
+    sugar box upright and lay the cracker box on its side. The cracker box's edge is rarer than its side."""
+    sugar, cracker = geometry("004 sugar box"), geometry("003 cracker box")
+
+    def world(g: object, face: str) -> list:
+        return (BOX_ROTATION_WORLD @ face_rotation(g.canonical_raw(face), 0.0)).tolist()  # type: ignore[attr-defined]
+
+    habits = [("upright", "upright")] * 6 + [("on its edge", "on its edge")] * 3 + [("upright", "on its side")] * 4
+    for p, (first, second) in enumerate(habits, start=1):
+        places = [([-0.5, 0.0, -0.5], world(sugar, first)), ([0.4, 0.0, 0.4], world(cracker, second))]
+        write_scene(root, p, 1, order=["004 sugar box", "003 cracker box"], places=places)
+    return root
+
+
+def test_face_model_follows_the_persons_habit_for_that_face(tmp_path: Path) -> None:
+    """Whoever laid the sugar box on its edge gets the cracker box on its edge too, though across people the
+    cracker box's side is more common than its edge; with the sugar box upright, no edge."""
+    scenes = list(Dataset.open(_edge_habit_root(tmp_path)))
+    sizes = {k: geometry(k) for k in ("004 sugar box", "003 cracker box")}  # the face names the scenes were written in
+    m = LearnedPlacement().fit(scenes, geometries=sizes)
+    by_person = {s.participant: s for s in dataset_steps(scenes, m.geometries_) if s.object == "003 cracker box"}
+    prior = m.face_prior_["003 cracker box"]
+    assert prior["on its side"] > prior["on its edge"]
+    edge, upright = by_person[7].state, by_person[1].state  # the sugar box on its edge / upright
+    assert m.suggest("003 cracker box", edge).face == "on its edge"
+    assert m.suggest("003 cracker box", upright).face != "on its edge"
+    assert m.face_model_["weights"][2] > 0
+    m.face_model_["weights"][2] = 0.0  # without the same-face share, the person's habit lifts the commoner side
+    assert m.suggest("003 cracker box", edge).face != "on its edge"
+
+
+def test_section_written_before_keeps_its_old_behaviour(fitted: dict, scenes: list) -> None:
+    """A section written before the same-face share, the chosen bandwidths and the height spread (two face
+    weights, no ``face_mean``, ``bandwidth`` or height ``sd``) scores faces as it did and uses Scott's rule."""
+    m = fitted["learned"]
+    doc = json.loads(json.dumps(m.to_dict()))
+    assert doc["bandwidth"] and "sd" in doc["height_model"]
+    del doc["face_model"]["face_mean"], doc["bandwidth"], doc["height_model"]["sd"]
+    doc["face_model"]["weights"] = [0.8, -0.1]
+    old = LearnedPlacement.from_dict(doc)
+    for step in dataset_steps(scenes, m.geometries_)[:6]:
+        faces = old.faces_by_prior(step.object)
+        prior = old.face_prior_[step.object]
+        placed = [old.geometries_[p.object].raw_face_name(raw_face(p.rotation)) for p in step.state.placed]
+        off = [f != old.faces_by_prior(p.object)[0] for f, p in zip(placed, step.state.placed, strict=True)]
+        share = float(np.mean(off)) if off else old.face_model_["mean_share"]
+        lift = 0.8 * (share - old.face_model_["mean_share"]) - 0.1 * 10 * float(step.state.core.mean())
+        expected = {f: np.log(prior[f]) + (lift if n else 0.0) for n, f in enumerate(faces)}
+        got = old.face_scores(step.object, step.state)
+        assert got.keys() == expected.keys() and all(abs(got[f] - expected[f]) < 1e-9 for f in faces)
+    pts = old.points_["013 apple"]
+    scott = np.maximum(pts.std(axis=0) * len(pts) ** (-1 / 6), 0.01)
+    kx = np.exp(-0.5 * ((HALF_X[:, None] - pts[None, :, 0]) / scott[0]) ** 2)
+    kz = np.exp(-0.5 * ((HALF_Z[:, None] - pts[None, :, 1]) / scott[1]) ** 2)
+    dens = (kx @ kz.T) / (len(pts) * 2 * np.pi * scott[0] * scott[1])
+    grid = old._density("013 apple")
+    assert grid is not None
+    assert np.allclose(grid, np.log(0.95 * dens + 0.05 / (BOX_WIDTH_M * BOX_LENGTH_M)))
+    assert "sd" not in old.height_model_ and not old.bandwidth_
+
+
+def test_density_bandwidth_is_chosen_for_people_not_seen() -> None:
+    """People put a type in one of two tight spots: the bandwidth that best predicts a left-out person is far
+    narrower than Scott's rule (right for one Gaussian, which smears the two spots into one); with one person
+    there is no one to leave out."""
+    rng = np.random.default_rng(1)
+    spots = np.array([[-0.1, -0.05], [0.1, 0.05]])
+    points = spots[rng.integers(0, 2, 60)] + rng.normal(0, 0.003, (60, 2))
+    people = np.repeat(np.arange(20), 3)
+    chosen = _bandwidth(points, people, 0.05)
+    assert chosen is not None
+    scott = points.std(axis=0) * len(points) ** (-1 / 6)
+    assert chosen[0] < 0.5 * scott[0] and chosen[1] < 0.5 * scott[1]
+    assert _bandwidth(points, np.zeros(60, dtype=int), 0.05) is None

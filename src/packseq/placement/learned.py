@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from packseq.data.boxframe import BOX_HEIGHT_M, BOX_LENGTH_M, BOX_WIDTH_M
-from packseq.data.faces import ObjectGeometry, raw_face
+from packseq.data.faces import FACE_NAMES, ObjectGeometry, raw_face
 from packseq.data.heightmap import BoxState, Step, place
 from packseq.errors import ModelError
 from packseq.placement.base import YAWS, PlacementMethod, Suggestion, yaw_bin
@@ -58,6 +58,36 @@ distribution is broad, so it has to be covered, not truncated to its most probab
 NO_NEIGHBOUR_DM = 2.0
 """Distance feature (dm) of an empty box, about the mean distance between two points of the floor."""
 SCHEMA = "packseq-placement/1"
+
+
+BANDWIDTH_SCALES = (0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 1.0, 1.2)
+"""Bandwidths tried for a type's density, as multiples of Scott's rule (:func:`_bandwidth`)."""
+MIN_BANDWIDTH_M = 0.005
+"""Least bandwidth: half a height-map cell, the grid the density is evaluated on."""
+
+
+def _bandwidth(points: np.ndarray, people: np.ndarray, mix: float) -> tuple[float, float] | None:
+    """The kernel bandwidth (x, z in m) of one type's density that best predicts where a person not seen puts
+    it: the multiple of Scott's rule in :data:`BANDWIDTH_SCALES` with the highest leave-one-participant-out
+    log-likelihood of the mixture the model uses. People set objects against the walls and into the corners,
+    so the density has ridges that Scott's rule (right for one Gaussian) smooths away. ``None`` when fewer than
+    two people placed the type (nothing to leave out)."""
+    if len(np.unique(people)) < 2:
+        return None
+    n = len(points)
+    scott = points.std(axis=0) * n ** (-1 / 6)
+    other = people[:, None] != people[None, :]
+    d2 = (points[:, None, :] - points[None, :, :]) ** 2
+    uniform = mix / (BOX_WIDTH_M * BOX_LENGTH_M)
+    best: tuple[float, tuple[float, float]] | None = None
+    for scale in BANDWIDTH_SCALES:
+        bw = np.maximum(scale * scott, MIN_BANDWIDTH_M)
+        k = np.exp(-0.5 * (d2 / bw**2).sum(axis=-1)) / (2 * np.pi * bw[0] * bw[1]) * other
+        ll = float(np.log((1 - mix) * k.sum(axis=1) / np.maximum(other.sum(axis=1), 1) + uniform).sum())
+        if best is None or ll > best[0]:
+            best = (ll, (float(bw[0]), float(bw[1])))
+    assert best is not None
+    return best[1]
 
 
 def _distance_grids(state: BoxState) -> tuple[np.ndarray, np.ndarray]:
@@ -109,12 +139,17 @@ class LearnedPlacement(PlacementMethod):
         from scipy.optimize import minimize
 
         points: dict[str, list[np.ndarray]] = {}
+        people: dict[str, list[int]] = {}
         for s in steps:
             c = place(self.geometries_[s.object], s.position, s.rotation).centre
             points.setdefault(s.object, []).append(
                 np.clip(c[[0, 2]], [-BOX_WIDTH_M / 2, -BOX_LENGTH_M / 2], [BOX_WIDTH_M / 2, BOX_LENGTH_M / 2])
             )
+            people.setdefault(s.object, []).append(s.participant)
         self.points_ = {k: np.array(v) for k, v in points.items()}
+        self.bandwidth_ = {
+            k: found for k, v in self.points_.items() if (found := _bandwidth(v, np.array(people[k]), self.uniform_mix))
+        }
         self._build_density()
         self._fit_heights(steps)
         self._fit_faces(steps)
@@ -170,70 +205,91 @@ class LearnedPlacement(PlacementMethod):
         x, y = np.array(rows), np.array(target)
         ridge = 1e-3 * np.eye(x.shape[1])
         coef = np.linalg.solve(x.T @ x + ridge, x.T @ y)
+        spread = float(np.std(np.maximum(x @ coef, 0.0) - y))
         self.height_model_ = {
             "intercept": {k: round(float(coef[index[k]]), 6) for k in keys},
             "default": round(float(np.mean(coef[: len(keys)])), 6),
             "fill": round(float(coef[-2]), 6),
             "surface": round(float(coef[-1]), 6),
+            "sd": round(spread, 6),
         }
 
-    def _face_context(self, state: BoxState) -> np.ndarray:
-        found: np.ndarray = state.cached(f"face_context:{id(self)}", self._compute_face_context)
+    def _face_context(self, state: BoxState) -> tuple[np.ndarray, dict[str, float]]:
+        found: tuple[np.ndarray, dict[str, float]] = state.cached(
+            f"face_context:{id(self)}", self._compute_face_context
+        )
         return found
 
-    def _compute_face_context(self, state: BoxState) -> np.ndarray:
+    def _compute_face_context(self, state: BoxState) -> tuple[np.ndarray, dict[str, float]]:
         """Context of the face decision: the share of the objects already in the box that the person put on a
         face other than their type's most common one (people who lay things down keep doing so), less the
-        training mean, and the core map's mean fill height (dm)."""
-        off = [
-            self.geometries_[p.object].raw_face_name(raw_face(p.rotation)) != self.faces_by_prior(p.object)[0]
+        training mean, and the core map's mean fill height (dm); and per face name, the share of those objects
+        resting on a face of that name, less its training mean (people who set things on their edge keep doing
+        so; empty for a section fitted before it, whose face model has no ``face_mean``)."""
+        names = [
+            (self.geometries_[p.object].raw_face_name(raw_face(p.rotation)), p.object)
             for p in state.placed
             if p.object in self.geometries_
         ]
-        share = float(np.mean(off)) if off else self.face_model_["mean_share"]
-        return np.array([share - self.face_model_["mean_share"], 10 * float(state.core.mean())])
+        mean = self.face_model_["mean_share"]
+        share = float(np.mean([n != self.faces_by_prior(k)[0] for n, k in names])) if names else mean
+        per_face = {
+            f: (sum(n == f for n, _ in names) / len(names) if names else m) - m
+            for f, m in self.face_model_.get("face_mean", {}).items()
+        }
+        return np.array([share - mean, 10 * float(state.core.mean())]), per_face
+
+    def _face_lift(self, face: str, context: tuple[np.ndarray, dict[str, float]]) -> float:
+        """The face model's term for a face other than the type's mode (:meth:`_compute_face_context`)."""
+        w = self.face_model_["weights"]
+        lift = float(context[0] @ np.array(w[:2]))
+        return lift + w[2] * context[1].get(face, 0.0) if len(w) > 2 else lift
 
     def _fit_faces(self, steps: Sequence[Step]) -> None:
         """The face model: log prior of the face plus, for faces other than the type's mode, a linear term in
-        :meth:`_face_context`; the weights maximise the likelihood of people's faces (zero weights give the
-        per-type mode, so the context has to earn its place)."""
+        :meth:`_face_context` (the context's two values and the share of placed objects on a face of the same
+        name); the weights maximise the likelihood of people's faces (zero weights give the per-type mode, so
+        the context has to earn its place)."""
         from scipy.optimize import minimize
 
-        off = [
-            self.geometries_[s.object].raw_face_name(raw_face(s.rotation)) != self.faces_by_prior(s.object)[0]
-            for s in steps
-        ]
-        self.face_model_ = {"mean_share": float(np.mean(off)) if off else 0.0, "weights": [0.0, 0.0]}
+        truths = [self.geometries_[s.object].raw_face_name(raw_face(s.rotation)) for s in steps]
+        off = [t != self.faces_by_prior(s.object)[0] for s, t in zip(steps, truths, strict=True)]
+        self.face_model_ = {
+            "mean_share": float(np.mean(off)) if off else 0.0,
+            "face_mean": {f: round(float(np.mean([t == f for t in truths])), 6) if truths else 0.0 for f in FACE_NAMES},
+            "weights": [0.0, 0.0, 0.0],
+        }
         blocks = []
-        for s in steps:
-            g = self.geometries_[s.object]
+        for s, truth in zip(steps, truths, strict=True):
             faces = self.faces_by_prior(s.object)
-            truth = g.raw_face_name(raw_face(s.rotation))
             prior = self.face_prior_.get(s.object, {})
             base = np.array([np.log(prior.get(f, 1.0 / len(faces))) for f in faces])
-            other = np.array([f != faces[0] for f in faces], dtype=float)
-            blocks.append((base, other, self._face_context(s.state), faces.index(truth)))
+            ctx, per_face = self._face_context(s.state)
+            x = np.array([[*ctx, per_face.get(f, 0.0)] if n else [0.0, 0.0, 0.0] for n, f in enumerate(faces)])
+            blocks.append((base, x, faces.index(truth)))
 
         def nll(w: np.ndarray) -> tuple[float, np.ndarray]:
             total, grad = self.l2 * float(w @ w) * len(blocks), 2 * self.l2 * w * len(blocks)
-            for base, other, ctx, chosen in blocks:
-                z = base + other * float(ctx @ w)
+            for base, x, chosen in blocks:
+                z = base + x @ w
                 m = z.max()
                 p = np.exp(z - m)
-                p /= p.sum()
-                total += float(m + np.log(np.exp(z - m).sum()) - z[chosen])
-                grad += (p @ other - other[chosen]) * ctx
+                total += float(m + np.log(p.sum()) - z[chosen])
+                grad += (p / p.sum()) @ x - x[chosen]
             return total / len(blocks), grad / len(blocks)
 
-        fit = minimize(nll, np.zeros(2), jac=True, method="L-BFGS-B")
+        fit = minimize(nll, np.zeros(3), jac=True, method="L-BFGS-B")
         self.face_model_["weights"] = [round(float(v), 6) for v in fit.x]
 
     def face_scores(self, key: str, state: BoxState) -> dict[str, float]:
         """Log-probability (unnormalised) of each named face of ``key`` in this box state."""
         faces = self.faces_by_prior(key)
         prior = self.face_prior_.get(key, {})
-        lift = float(self._face_context(state) @ np.array(self.face_model_["weights"]))
-        return {f: float(np.log(prior.get(f, 1.0 / len(faces)))) + (lift if n else 0.0) for n, f in enumerate(faces)}
+        context = self._face_context(state)
+        return {
+            f: float(np.log(prior.get(f, 1.0 / len(faces)))) + (self._face_lift(f, context) if n else 0.0)
+            for n, f in enumerate(faces)
+        }
 
     def expected_bottom(self, key: str, state: BoxState, surface: np.ndarray) -> np.ndarray:
         """Where a person's object would have its bottom, over windows whose core surface is ``surface``."""
@@ -253,8 +309,12 @@ class LearnedPlacement(PlacementMethod):
             return found
         pts = self.points_[key]
         n = len(pts)
-        sd = pts.std(axis=0) if n > 1 else np.array([BOX_WIDTH_M, BOX_LENGTH_M]) / 4
-        bw = np.maximum(sd * n ** (-1 / 6), 0.01)  # Scott's rule in 2-D, at least 1 cm
+        chosen = self.bandwidth_.get(key)
+        if chosen is not None:
+            bw = np.array(chosen)
+        else:  # a section fitted before the bandwidths were chosen, or too few people: Scott's rule, at least 1 cm
+            sd = pts.std(axis=0) if n > 1 else np.array([BOX_WIDTH_M, BOX_LENGTH_M]) / 4
+            bw = np.maximum(sd * n ** (-1 / 6), 0.01)
         kx = np.exp(-0.5 * ((GX[:, None] - pts[None, :, 0]) / bw[0]) ** 2)
         kz = np.exp(-0.5 * ((GZ[:, None] - pts[None, :, 1]) / bw[1]) ** 2)
         dens = (kx @ kz.T) / (n * 2 * np.pi * bw[0] * bw[1])
@@ -459,6 +519,7 @@ class LearnedPlacement(PlacementMethod):
         """For every window of ``scored`` at its exact resting height, the expected distance (m) to a person's
         bounding-box centre under the model (:meth:`human_points`); ``inf`` where the face does not fit."""
         pts, w = self.human_points(key, state, scored)
+        spread2 = self.height_model_.get("sd", 0.0) ** 2  # the person's height about the model's (0: a section before)
         out = []
         for c, _ in scored:
             rest = self.rest_grid(key, state, c.raw, c.yaw)
@@ -475,7 +536,7 @@ class LearnedPlacement(PlacementMethod):
                     + (c.cz[j, None] - pts[:, 2]) ** 2
                     + (y[i, j, None] - pts[:, 1]) ** 2
                 )
-                cost[i, j] = np.sqrt(d) @ w
+                cost[i, j] = np.sqrt(d + spread2) @ w
             out.append(cost)
         return out
 
@@ -511,6 +572,7 @@ class LearnedPlacement(PlacementMethod):
             "face_prior": self.face_prior_,
             "yaw_prior": self.yaw_prior_,
             "points": {k: np.round(v, 5).tolist() for k, v in self.points_.items()},
+            "bandwidth": {k: [round(float(b), 6) for b in v] for k, v in self.bandwidth_.items()},
             "mean_centre": {k: np.round(v, 5).tolist() for k, v in self.mean_centre_.items()},
             "box_m": [BOX_WIDTH_M, BOX_HEIGHT_M, BOX_LENGTH_M],
             "n_train": self.n_train_,
@@ -541,10 +603,13 @@ class LearnedPlacement(PlacementMethod):
             self.face_prior_ = {k: {f: float(p) for f, p in v.items()} for k, v in doc["face_prior"].items()}
             self.yaw_prior_ = {k: [float(p) for p in v] for k, v in doc["yaw_prior"].items()}
             self.points_ = {k: np.array(v, dtype=float).reshape(-1, 2) for k, v in doc["points"].items()}
+            self.bandwidth_ = {k: (float(v[0]), float(v[1])) for k, v in doc.get("bandwidth", {}).items()}
             self.mean_centre_ = {k: np.array(v, dtype=float) for k, v in doc["mean_centre"].items()}
             self.n_train_ = int(doc["n_train"])
             f = doc["face_model"]
             self.face_model_ = {"mean_share": float(f["mean_share"]), "weights": [float(v) for v in f["weights"]]}
+            if "face_mean" in f:  # absent in a section fitted before the same-face share: two weights, as then
+                self.face_model_["face_mean"] = {str(k): float(v) for k, v in f["face_mean"].items()}
             h = doc["height_model"]
             self.height_model_ = {
                 "intercept": {k: float(v) for k, v in h["intercept"].items()},
@@ -552,6 +617,8 @@ class LearnedPlacement(PlacementMethod):
                 "fill": float(h["fill"]),
                 "surface": float(h["surface"]),
             }
+            if "sd" in h:  # absent in a section fitted before: the person's height taken as exactly the model's
+                self.height_model_["sd"] = float(h["sd"])
         except ModelError:
             raise
         except (KeyError, TypeError, ValueError) as exc:
