@@ -12,11 +12,11 @@ import pytest
 from packseq.cli.main import main
 from packseq.data import Dataset
 from packseq.data.boxframe import BOX_HEIGHT_M, BOX_LENGTH_M, BOX_ROTATION_WORLD, BOX_WIDTH_M
-from packseq.data.faces import face_rotation, geometry, raw_face
+from packseq.data.faces import face_rotation, footprint, geometry, raw_face
 from packseq.data.heightmap import BoxState, PlacedObject, Step, dataset_steps, place
 from packseq.errors import ModelError, NotFittedError, UnknownObjectError
 from packseq.placement import CentreBaseline, LearnedPlacement, LowestSpotBaseline, TypeMeanBaseline, fit_all
-from packseq.placement.candidates import HALF_X, HALF_Z, HEIGHT_MARGIN_M
+from packseq.placement.candidates import HALF_X, HALF_Z, HEIGHT_MARGIN_M, layout
 from packseq.placement.evaluation import feasible, pose_exists
 from packseq.placement.learned import _bandwidth
 from tests.fixtures.factories import write_scene
@@ -345,6 +345,35 @@ def test_section_written_before_keeps_its_old_behaviour(fitted: dict, scenes: li
     assert grid is not None
     assert np.allclose(grid, np.log(0.95 * dens + 0.05 / (BOX_WIDTH_M * BOX_LENGTH_M)))
     assert "sd" not in old.height_model_ and not old.bandwidth_
+
+
+def test_section_without_the_corner_feature_scores_it_as_zero(fitted: dict, scenes: list) -> None:
+    """A section from before ``corner_dm`` (eleven features) loads with that weight 0; other lists are refused."""
+    m = fitted["learned"]
+    doc = json.loads(json.dumps(m.to_dict()))
+    assert doc["features"][-1] == "corner_dm"
+    doc["features"], doc["weights"] = doc["features"][:-1], doc["weights"][:-1]
+    old = LearnedPlacement.from_dict(doc)
+    assert old.weights_[-1] == 0.0 and np.array_equal(old.weights_[:-1], m.weights_[:-1])
+    step = dataset_steps(scenes, m.geometries_)[4]
+    slow = old._scored(step.object, step.state, old._faces(step.object))
+    for (_, _, _, f), (_, s) in zip(slow, old.scores(step.object, step.state), strict=True):
+        assert np.ptp(f[..., :-1] @ m.weights_[:-1] - s) < 1e-9  # the corner term is gone, nothing else changed
+    doc["features"] = doc["features"][:-1]
+    with pytest.raises(ModelError, match="features"):
+        LearnedPlacement.from_dict(doc)
+
+
+def test_corner_distance_is_zero_in_a_corner_and_largest_in_the_middle() -> None:
+    lay = layout(geometry("003 cracker box"), "+y", 0.0)
+    assert lay is not None
+    fx, _, _ = footprint(geometry("003 cracker box"), "+y", 0.0)
+    assert lay.corner[0, 0] < 0.01 and lay.corner[-1, -1] < 0.01  # the window's ceil-rounded footprint: within a cell
+    middle = lay.corner[len(lay.cx) // 2, len(lay.cz) // 2]
+    assert middle == lay.corner.max() and middle > 0.05
+    assert np.all(lay.corner >= lay.wall)
+    i = len(lay.cx) // 2
+    assert np.isclose(lay.corner[i, 0], BOX_WIDTH_M / 2 - abs(lay.cx[i]) - fx / 2)  # against an end wall: the side gap
 
 
 def test_density_bandwidth_is_chosen_for_people_not_seen() -> None:

@@ -50,6 +50,8 @@ class Candidates:
     kx: np.ndarray
     """Half-cell index of each window row's centre (see :data:`HALF_X`)."""
     kz: np.ndarray
+    corner: np.ndarray
+    """Distance from the footprint to the farther of its nearest side wall and nearest end wall, m: 0 in a corner."""
 
     @property
     def top(self) -> np.ndarray:
@@ -99,6 +101,7 @@ class Layout:
     kx: np.ndarray
     """Index of each window's centre x in :data:`HALF_X` (centres fall on half cells)."""
     kz: np.ndarray
+    corner: np.ndarray
 
 
 HALF_X = _HALF_X
@@ -115,13 +118,14 @@ def layout(geom: ObjectGeometry, raw: str, yaw: float) -> Layout | None:
         return None
     cx = -BOX_WIDTH_M / 2 + (np.arange(NX - wx + 1) + wx / 2) * CELL_X
     cz = -BOX_LENGTH_M / 2 + (np.arange(NZ - wz + 1) + wz / 2) * CELL_Z
-    wall = np.minimum(
-        (BOX_WIDTH_M / 2 - np.abs(cx) - fx / 2)[:, None], (BOX_LENGTH_M / 2 - np.abs(cz) - fz / 2)[None, :]
-    ).clip(min=0.0)
+    to_side = (BOX_WIDTH_M / 2 - np.abs(cx) - fx / 2)[:, None]
+    to_end = (BOX_LENGTH_M / 2 - np.abs(cz) - fz / 2)[None, :]
+    wall = np.minimum(to_side, to_end).clip(min=0.0)
+    corner = np.maximum(to_side, to_end).clip(min=0.0)
     kx, kz = 2 * np.arange(len(cx)) + wx, 2 * np.arange(len(cz)) + wz
-    for arr in (cx, cz, wall, kx, kz):
+    for arr in (cx, cz, wall, kx, kz, corner):
         arr.flags.writeable = False
-    return Layout(wx, wz, h, cx, cz, wall, face_rotation(raw, yaw), kx, kz)
+    return Layout(wx, wz, h, cx, cz, wall, face_rotation(raw, yaw), kx, kz, corner)
 
 
 def _widen(runs: np.ndarray, w: int) -> np.ndarray:
@@ -170,7 +174,9 @@ def candidates(
         if memo is not None:
             memo[(wx, wz)] = found
     surface, gap, snug = found
-    return Candidates(raw, yaw, lay.rotation, lay.height, surface, lay.cx, lay.cz, gap, snug, lay.wall, lay.kx, lay.kz)
+    return Candidates(
+        raw, yaw, lay.rotation, lay.height, surface, lay.cx, lay.cz, gap, snug, lay.wall, lay.kx, lay.kz, lay.corner
+    )
 
 
 def origin_of(geom: ObjectGeometry, rotation: np.ndarray, centre: np.ndarray) -> np.ndarray:

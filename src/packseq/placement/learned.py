@@ -1,10 +1,11 @@
 """The learned placement model: a conditional logit over every pose the box allows, fitted to people's choices.
 
-For an object and a box state, every (face, yaw, footprint window) of the height map is a candidate with eleven
+For an object and a box state, every (face, yaw, footprint window) of the height map is a candidate with twelve
 features: the type's face and yaw frequencies (log), the density of the type's human placements at the window
 (a Gaussian kernel density in box coordinates, mixed with 5% uniform), the height it rests at, the empty space
-under it, how snugly placed objects (or walls) surround it, its distance to the nearest wall and how far it
-would stand above the rim, and its distance to the last and the nearest placed object. The weights maximise
+under it, how snugly placed objects (or walls) surround it, its distance to the nearest wall and to the
+farther of the two nearest walls (0 in a corner), how far it would stand above the rim, and its distance to
+the last and the nearest placed object. The weights maximise
 the likelihood of the candidates people chose (the window nearest the person's bounding-box centre, their face
 and nearer yaw) on the training folds. A suggestion is
 the candidate of the most probable fitting face with the least expected distance to a person's pose under the
@@ -44,7 +45,10 @@ FEATURES = (
     "above_rim_dm",
     "to_last_dm",
     "to_nearest_dm",
+    "corner_dm",
 )
+ADDED_FEATURES = 1
+"""Features added at the end since the first sections (``corner_dm``): a section without them loads with weight 0."""
 DECISIONS = ("mode", "mean", "median")
 """How a pose is chosen from the scores: the most probable feasible window of the chosen face (``mode``), the
 feasible window nearest the expected bounding-box centre under the model (``mean``: the decision that minimises
@@ -370,6 +374,7 @@ class LearnedPlacement(PlacementMethod):
                     10 * np.maximum(c.top - BOX_HEIGHT_M, 0.0),
                     to_last,
                     to_nearest,
+                    10 * c.corner,
                 ],
                 axis=-1,
             )
@@ -425,6 +430,7 @@ class LearnedPlacement(PlacementMethod):
                         + w["log_yaw"] * np.log(self.yaw_prior_.get(f"{key}|{face}", [0.5, 0.5])[b])
                         + w["log_density"] * self._log_density(key, c)
                         + w["wall_dm"] * 10 * c.wall
+                        + w["corner_dm"] * 10 * c.corner
                     )
                     cache[(key, face, b)] = static
                 score = (
@@ -595,10 +601,13 @@ class LearnedPlacement(PlacementMethod):
                     f"{origin}.box_m: the section is for a box of {box} m; this packseq's box is "
                     f"{[BOX_WIDTH_M, BOX_HEIGHT_M, BOX_LENGTH_M]} m"
                 )
-            if list(doc["features"]) != list(FEATURES):
+            names, weights = list(doc["features"]), [float(w) for w in doc["weights"]]
+            if names == list(FEATURES[:-ADDED_FEATURES]) and len(weights) == len(names):
+                weights += [0.0] * ADDED_FEATURES  # a section from before the added features scores as it did
+            elif names != list(FEATURES):
                 raise ModelError(f"{origin}.features: expected {list(FEATURES)}, got {doc['features']!r}")
             self = cls(**doc["hyperparameters"])
-            self.weights_ = np.array([float(w) for w in doc["weights"]])
+            self.weights_ = np.array(weights)
             self.geometries_ = {k: ObjectGeometry.from_dict(k, g) for k, g in doc["geometries"].items()}
             self.face_prior_ = {k: {f: float(p) for f, p in v.items()} for k, v in doc["face_prior"].items()}
             self.yaw_prior_ = {k: [float(p) for p in v] for k, v in doc["yaw_prior"].items()}
