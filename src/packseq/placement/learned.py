@@ -190,7 +190,8 @@ class LearnedPlacement(PlacementMethod):
         """Least squares of the bottom height people gave an object on a per-type intercept, the box's mean fill
         height and the core-map surface under their footprint. People's recorded objects sink deep into each
         other (at their own spot the exact resting height is a median 10 cm above their object on the shared
-        copy), so the expected human pose is below any feasible one; :meth:`_ranked` aims at it."""
+        copy), so the expected human pose is below any feasible one; :meth:`_ranked` aims at it. ``sd`` is the
+        residual spread, the person's height about the model's (:meth:`expected_distance`)."""
         keys = sorted({s.object for s in steps})
         index = {k: n for n, k in enumerate(keys)}
         rows, target = [], []
@@ -523,7 +524,8 @@ class LearnedPlacement(PlacementMethod):
         self, key: str, state: BoxState, scored: list[tuple[Candidates, np.ndarray]]
     ) -> list[np.ndarray]:
         """For every window of ``scored`` at its exact resting height, the expected distance (m) to a person's
-        bounding-box centre under the model (:meth:`human_points`); ``inf`` where the face does not fit."""
+        bounding-box centre under the model (:meth:`human_points`); ``inf`` where the face does not fit. Each
+        distance is ``sqrt(d**2 + sd**2)``, its root mean square over the height model's residual spread ``sd``."""
         pts, w = self.human_points(key, state, scored)
         spread2 = self.height_model_.get("sd", 0.0) ** 2  # the person's height about the model's (0: a section before)
         out = []
