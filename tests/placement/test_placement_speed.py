@@ -198,16 +198,25 @@ def test_suggestions_on_a_grown_state_equal_those_on_one_built_at_once(scenes: l
                 assert a.to_json() == b.to_json() and np.array_equal(a.position, b.position), (name, key)
 
 
-def reference_face_context(model: LearnedPlacement, state: BoxState) -> np.ndarray:
+def reference_face_context(model: LearnedPlacement, state: BoxState) -> tuple[np.ndarray, dict[str, float]]:
     """The face model's context as it was computed before it was memoised (the raw face of every placed object
     recomputed from its rotation)."""
-    off = [
-        model.geometries_[p.object].raw_face_name(raw_face(p.rotation)) != model.faces_by_prior(p.object)[0]
+    names = [
+        (model.geometries_[p.object].raw_face_name(raw_face(p.rotation)), p.object)
         for p in state.placed
         if p.object in model.geometries_
     ]
-    share = float(np.mean(off)) if off else model.face_model_["mean_share"]
-    return np.array([share - model.face_model_["mean_share"], 10 * float(state.core.mean())])
+    mean = model.face_model_["mean_share"]
+    share = float(np.mean([n != model.faces_by_prior(k)[0] for n, k in names])) if names else mean
+    per_face = {
+        f: (sum(n == f for n, _ in names) / len(names) if names else m) - m
+        for f, m in model.face_model_.get("face_mean", {}).items()
+    }
+    return np.array([share - mean, 10 * float(state.core.mean())]), per_face
+
+
+def _same_context(a: tuple[np.ndarray, dict[str, float]], b: tuple[np.ndarray, dict[str, float]]) -> bool:
+    return bool(np.array_equal(a[0], b[0])) and a[1] == b[1]
 
 
 def test_the_face_context_equals_its_plain_computation(scenes: list, states: list[BoxState]) -> None:
@@ -216,8 +225,8 @@ def test_the_face_context_equals_its_plain_computation(scenes: list, states: lis
     shares = set()
     for state in [BoxState(), *states[::5]]:
         got = model._compute_face_context(state.copy())
-        assert np.array_equal(got, reference_face_context(model, state))
-        shares.add(float(got[0]))
+        assert _same_context(got, reference_face_context(model, state))
+        shares.add(float(got[0][0]))
     assert len(shares) > 3  # the context varies with the box
     # a refit (new face priors) is not served the memo of the old fit
     other = BoxState()
@@ -226,7 +235,7 @@ def test_the_face_context_equals_its_plain_computation(scenes: list, states: lis
     before = model._compute_face_context(other)
     model.face_prior_ = {k: {f: 1.0 - p for f, p in v.items()} for k, v in model.face_prior_.items()}  # new modes
     after = model._compute_face_context(other)
-    assert np.array_equal(after, reference_face_context(model, other)) and after[0] != before[0]
+    assert _same_context(after, reference_face_context(model, other)) and after[0][0] != before[0][0]
 
 
 def test_the_median_decision_computes_the_least_expected_distance_only_where_it_can_be(
@@ -250,9 +259,11 @@ def test_the_median_decision_computes_the_least_expected_distance_only_where_it_
                 assert rest is not None
                 i, j = np.nonzero(np.isfinite(a))
                 q = np.stack([c.cx[i], rest[1][i, j] + c.height / 2, c.cz[j]], axis=1)
-                exact = np.sqrt(((q[:, None, :] - pts[None]) ** 2).sum(axis=2)) @ w
+                spread2 = model.height_model_["sd"] ** 2  # the height model's residual spread, in every distance
+                assert spread2 > 0
+                exact = np.sqrt(((q[:, None, :] - pts[None]) ** 2).sum(axis=2) + spread2) @ w
                 assert np.allclose(a[i, j], exact, rtol=1e-12, atol=0)
-                assert (model._distance_bound(q, pts, w, mine) <= exact + 1e-12).all()
+                assert (model._distance_bound(q, pts, w, mine, spread2) <= exact + 1e-12).all()
                 assert np.array_equal(b[np.isfinite(b)], a[np.isfinite(b)])
                 kept += int(np.isfinite(b).sum())
                 total += len(i)

@@ -1,10 +1,11 @@
 """The learned placement model: a conditional logit over every pose the box allows, fitted to people's choices.
 
-For an object and a box state, every (face, yaw, footprint window) of the height map is a candidate with eleven
+For an object and a box state, every (face, yaw, footprint window) of the height map is a candidate with twelve
 features: the type's face and yaw frequencies (log), the density of the type's human placements at the window
 (a Gaussian kernel density in box coordinates, mixed with 5% uniform), the height it rests at, the empty space
-under it, how snugly placed objects (or walls) surround it, its distance to the nearest wall and how far it
-would stand above the rim, and its distance to the last and the nearest placed object. The weights maximise
+under it, how snugly placed objects (or walls) surround it, its distance to the nearest wall and to the
+farther of the two nearest walls (0 in a corner), how far it would stand above the rim, and its distance to
+the last and the nearest placed object. The weights maximise
 the likelihood of the candidates people chose (the window nearest the person's bounding-box centre, their face
 and nearer yaw) on the training folds. A suggestion is
 the candidate of the most probable fitting face with the least expected distance to a person's pose under the
@@ -21,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from packseq.data.boxframe import BOX_HEIGHT_M, BOX_LENGTH_M, BOX_WIDTH_M
-from packseq.data.faces import ObjectGeometry, raw_face
+from packseq.data.faces import FACE_NAMES, ObjectGeometry, raw_face
 from packseq.data.heightmap import BoxState, Step, place
 from packseq.errors import ModelError
 from packseq.placement.base import YAWS, PlacementMethod, Suggestion, yaw_bin
@@ -44,7 +45,10 @@ FEATURES = (
     "above_rim_dm",
     "to_last_dm",
     "to_nearest_dm",
+    "corner_dm",
 )
+ADDED_FEATURES = 1
+"""Features added at the end since the first sections (``corner_dm``): a section without them loads with weight 0."""
 DECISIONS = ("mode", "mean", "median")
 """How a pose is chosen from the scores: the most probable feasible window of the chosen face (``mode``), the
 feasible window nearest the expected bounding-box centre under the model (``mean``: the decision that minimises
@@ -66,6 +70,36 @@ NO_NEIGHBOUR_DM = 2.0
 SCHEMA = "packseq-placement/1"
 
 
+BANDWIDTH_SCALES = (0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 1.0, 1.2)
+"""Bandwidths tried for a type's density, as multiples of Scott's rule (:func:`_bandwidth`)."""
+MIN_BANDWIDTH_M = 0.005
+"""Least bandwidth: half a height-map cell, the grid the density is evaluated on."""
+
+
+def _bandwidth(points: np.ndarray, people: np.ndarray, mix: float) -> tuple[float, float] | None:
+    """The kernel bandwidth (x, z in m) of one type's density that best predicts where a person not seen puts
+    it: the multiple of Scott's rule in :data:`BANDWIDTH_SCALES` with the highest leave-one-participant-out
+    log-likelihood of the mixture the model uses. People set objects against the walls and into the corners,
+    so the density has ridges that Scott's rule (right for one Gaussian) smooths away. ``None`` when fewer than
+    two people placed the type (nothing to leave out)."""
+    if len(np.unique(people)) < 2:
+        return None
+    n = len(points)
+    scott = points.std(axis=0) * n ** (-1 / 6)
+    other = people[:, None] != people[None, :]
+    d2 = (points[:, None, :] - points[None, :, :]) ** 2
+    uniform = mix / (BOX_WIDTH_M * BOX_LENGTH_M)
+    best: tuple[float, tuple[float, float]] | None = None
+    for scale in BANDWIDTH_SCALES:
+        bw = np.maximum(scale * scott, MIN_BANDWIDTH_M)
+        k = np.exp(-0.5 * (d2 / bw**2).sum(axis=-1)) / (2 * np.pi * bw[0] * bw[1]) * other
+        ll = float(np.log((1 - mix) * k.sum(axis=1) / np.maximum(other.sum(axis=1), 1) + uniform).sum())
+        if best is None or ll > best[0]:
+            best = (ll, (float(bw[0]), float(bw[1])))
+    assert best is not None
+    return best[1]
+
+
 def _distance_grids(state: BoxState) -> tuple[np.ndarray, np.ndarray]:
     """Distance (dm) from every half-cell to the last placed object's centre and to the nearest one's (the
     state keeps the squared distance to the nearest, lowered one object at a time)."""
@@ -74,13 +108,14 @@ def _distance_grids(state: BoxState) -> tuple[np.ndarray, np.ndarray]:
     return 10 * np.sqrt(last), 10 * np.sqrt(state.nearest_sq)
 
 
-def _distances(q: np.ndarray, pts: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """Expected distance from each of ``q`` (``(n, 3)``) to the points ``pts`` weighted by ``w``. Each row is
+def _distances(q: np.ndarray, pts: np.ndarray, w: np.ndarray, spread2: float = 0.0) -> np.ndarray:
+    """Expected distance from each of ``q`` (``(n, 3)``) to the points ``pts`` weighted by ``w``, each distance
+    ``sqrt(d**2 + spread2)`` (:meth:`LearnedPlacement.expected_distance`). Each row is
     summed on its own (not by a matrix product, whose rounding may depend on how many rows it is given), so a
     window's value does not depend on which others are computed with it: equal windows (the two yaws of a
     square footprint) tie exactly and the first is chosen."""
     d = (q[:, 0, None] - pts[:, 0]) ** 2 + (q[:, 2, None] - pts[:, 2]) ** 2 + (q[:, 1, None] - pts[:, 1]) ** 2
-    out: np.ndarray = (np.sqrt(d) * w).sum(axis=1)
+    out: np.ndarray = (np.sqrt(d + spread2) * w).sum(axis=1)
     return out
 
 
@@ -131,12 +166,17 @@ class LearnedPlacement(PlacementMethod):
         from scipy.optimize import minimize
 
         points: dict[str, list[np.ndarray]] = {}
+        people: dict[str, list[int]] = {}
         for s in steps:
             c = place(self.geometries_[s.object], s.position, s.rotation).centre
             points.setdefault(s.object, []).append(
                 np.clip(c[[0, 2]], [-BOX_WIDTH_M / 2, -BOX_LENGTH_M / 2], [BOX_WIDTH_M / 2, BOX_LENGTH_M / 2])
             )
+            people.setdefault(s.object, []).append(s.participant)
         self.points_ = {k: np.array(v) for k, v in points.items()}
+        self.bandwidth_ = {
+            k: found for k, v in self.points_.items() if (found := _bandwidth(v, np.array(people[k]), self.uniform_mix))
+        }
         self._build_density()
         self._fit_heights(steps)
         self._fit_faces(steps)
@@ -173,7 +213,8 @@ class LearnedPlacement(PlacementMethod):
         """Least squares of the bottom height people gave an object on a per-type intercept, the box's mean fill
         height and the core-map surface under their footprint. People's recorded objects sink deep into each
         other (at their own spot the exact resting height is a median 10 cm above their object on the shared
-        copy), so the expected human pose is below any feasible one; :meth:`_ranked` aims at it."""
+        copy), so the expected human pose is below any feasible one; :meth:`_ranked` aims at it. ``sd`` is the
+        residual spread, the person's height about the model's (:meth:`expected_distance`)."""
         keys = sorted({s.object for s in steps})
         index = {k: n for n, k in enumerate(keys)}
         rows, target = [], []
@@ -192,73 +233,89 @@ class LearnedPlacement(PlacementMethod):
         x, y = np.array(rows), np.array(target)
         ridge = 1e-3 * np.eye(x.shape[1])
         coef = np.linalg.solve(x.T @ x + ridge, x.T @ y)
+        spread = float(np.std(np.maximum(x @ coef, 0.0) - y))
         self.height_model_ = {
             "intercept": {k: round(float(coef[index[k]]), 6) for k in keys},
             "default": round(float(np.mean(coef[: len(keys)])), 6),
             "fill": round(float(coef[-2]), 6),
             "surface": round(float(coef[-1]), 6),
+            "sd": round(spread, 6),
         }
 
-    def _face_context(self, state: BoxState) -> np.ndarray:
-        found: np.ndarray = state.cached(f"face_context:{id(self)}", self._compute_face_context)
+    def _face_context(self, state: BoxState) -> tuple[np.ndarray, dict[str, float]]:
+        found: tuple[np.ndarray, dict[str, float]] = state.cached(
+            f"face_context:{id(self)}", self._compute_face_context
+        )
         return found
 
-    def _compute_face_context(self, state: BoxState) -> np.ndarray:
+    def _compute_face_context(self, state: BoxState) -> tuple[np.ndarray, dict[str, float]]:
         """Context of the face decision: the share of the objects already in the box that the person put on a
         face other than their type's most common one (people who lay things down keep doing so), less the
-        training mean, and the core map's mean fill height (dm)."""
+        training mean, and the core map's mean fill height (dm); and per face name, the share of those objects
+        resting on a face of that name, less its training mean (people who set things on their edge keep doing
+        so; empty for a section fitted before it, whose face model has no ``face_mean``). Each placed object's
+        face name and off-mode flag are memoised per (type, raw face) and fit."""
         memo = self.__dict__.get("_off_mode")
         if memo is None or memo[0] is not self.__dict__.get("face_prior_"):
             memo = self.__dict__["_off_mode"] = (self.__dict__.get("face_prior_"), {})
-        known: dict[tuple[str, str], bool] = memo[1]  # (type, raw face) -> off its type's mode
+        known: dict[tuple[str, str], tuple[str, bool]] = memo[1]  # (type, raw face) -> (face name, off the mode)
+        names: list[str] = []
         off = 0
-        n = 0
         for p, raw in zip(state.placed, state.raw_faces, strict=True):
-            flag = known.get((p.object, raw))
-            if flag is None:
+            found = known.get((p.object, raw))
+            if found is None:
                 if p.object not in self.geometries_:
                     continue
-                flag = known[(p.object, raw)] = (
-                    self.geometries_[p.object].raw_face_name(raw) != self.faces_by_prior(p.object)[0]
-                )
-            off += flag
-            n += 1
-        share = off / n if n else self.face_model_["mean_share"]
-        return np.array([share - self.face_model_["mean_share"], 10 * _core_mean(state)])
+                name = self.geometries_[p.object].raw_face_name(raw)
+                found = known[(p.object, raw)] = (name, name != self.faces_by_prior(p.object)[0])
+            names.append(found[0])
+            off += found[1]
+        n = len(names)
+        mean = self.face_model_["mean_share"]
+        share = off / n if n else mean
+        per_face = {f: (names.count(f) / n if n else m) - m for f, m in self.face_model_.get("face_mean", {}).items()}
+        return np.array([share - mean, 10 * _core_mean(state)]), per_face
+
+    def _face_lift(self, face: str, context: tuple[np.ndarray, dict[str, float]]) -> float:
+        """The face model's term for a face other than the type's mode (:meth:`_compute_face_context`)."""
+        w = self.face_model_["weights"]
+        lift = float(context[0] @ np.array(w[:2]))
+        return lift + w[2] * context[1].get(face, 0.0) if len(w) > 2 else lift
 
     def _fit_faces(self, steps: Sequence[Step]) -> None:
         """The face model: log prior of the face plus, for faces other than the type's mode, a linear term in
-        :meth:`_face_context`; the weights maximise the likelihood of people's faces (zero weights give the
-        per-type mode, so the context has to earn its place)."""
+        :meth:`_face_context` (the context's two values and the share of placed objects on a face of the same
+        name); the weights maximise the likelihood of people's faces (zero weights give the per-type mode, so
+        the context has to earn its place)."""
         from scipy.optimize import minimize
 
-        off = [
-            self.geometries_[s.object].raw_face_name(raw_face(s.rotation)) != self.faces_by_prior(s.object)[0]
-            for s in steps
-        ]
-        self.face_model_ = {"mean_share": float(np.mean(off)) if off else 0.0, "weights": [0.0, 0.0]}
+        truths = [self.geometries_[s.object].raw_face_name(raw_face(s.rotation)) for s in steps]
+        off = [t != self.faces_by_prior(s.object)[0] for s, t in zip(steps, truths, strict=True)]
+        self.face_model_ = {
+            "mean_share": float(np.mean(off)) if off else 0.0,
+            "face_mean": {f: round(float(np.mean([t == f for t in truths])), 6) if truths else 0.0 for f in FACE_NAMES},
+            "weights": [0.0, 0.0, 0.0],
+        }
         blocks = []
-        for s in steps:
-            g = self.geometries_[s.object]
+        for s, truth in zip(steps, truths, strict=True):
             faces = self.faces_by_prior(s.object)
-            truth = g.raw_face_name(raw_face(s.rotation))
             prior = self.face_prior_.get(s.object, {})
             base = np.array([np.log(prior.get(f, 1.0 / len(faces))) for f in faces])
-            other = np.array([f != faces[0] for f in faces], dtype=float)
-            blocks.append((base, other, self._face_context(s.state), faces.index(truth)))
+            ctx, per_face = self._face_context(s.state)
+            x = np.array([[*ctx, per_face.get(f, 0.0)] if n else [0.0, 0.0, 0.0] for n, f in enumerate(faces)])
+            blocks.append((base, x, faces.index(truth)))
 
         def nll(w: np.ndarray) -> tuple[float, np.ndarray]:
             total, grad = self.l2 * float(w @ w) * len(blocks), 2 * self.l2 * w * len(blocks)
-            for base, other, ctx, chosen in blocks:
-                z = base + other * float(ctx @ w)
+            for base, x, chosen in blocks:
+                z = base + x @ w
                 m = z.max()
                 p = np.exp(z - m)
-                p /= p.sum()
-                total += float(m + np.log(np.exp(z - m).sum()) - z[chosen])
-                grad += (p @ other - other[chosen]) * ctx
+                total += float(m + np.log(p.sum()) - z[chosen])
+                grad += (p / p.sum()) @ x - x[chosen]
             return total / len(blocks), grad / len(blocks)
 
-        fit = minimize(nll, np.zeros(2), jac=True, method="L-BFGS-B")
+        fit = minimize(nll, np.zeros(3), jac=True, method="L-BFGS-B")
         self.face_model_["weights"] = [round(float(v), 6) for v in fit.x]
 
     def face_scores(self, key: str, state: BoxState) -> dict[str, float]:
@@ -273,8 +330,11 @@ class LearnedPlacement(PlacementMethod):
     def _face_scores(self, key: str, state: BoxState) -> dict[str, float]:
         faces = self.faces_by_prior(key)
         prior = self.face_prior_.get(key, {})
-        lift = float(self._face_context(state) @ np.array(self.face_model_["weights"]))
-        return {f: float(np.log(prior.get(f, 1.0 / len(faces)))) + (lift if n else 0.0) for n, f in enumerate(faces)}
+        context = self._face_context(state)
+        return {
+            f: float(np.log(prior.get(f, 1.0 / len(faces)))) + (self._face_lift(f, context) if n else 0.0)
+            for n, f in enumerate(faces)
+        }
 
     def expected_bottom(self, key: str, state: BoxState, surface: np.ndarray) -> np.ndarray:
         """Where a person's object would have its bottom, over windows whose core surface is ``surface``."""
@@ -294,8 +354,12 @@ class LearnedPlacement(PlacementMethod):
             return found
         pts = self.points_[key]
         n = len(pts)
-        sd = pts.std(axis=0) if n > 1 else np.array([BOX_WIDTH_M, BOX_LENGTH_M]) / 4
-        bw = np.maximum(sd * n ** (-1 / 6), 0.01)  # Scott's rule in 2-D, at least 1 cm
+        chosen = self.bandwidth_.get(key)
+        if chosen is not None:
+            bw = np.array(chosen)
+        else:  # a section fitted before the bandwidths were chosen, or too few people: Scott's rule, at least 1 cm
+            sd = pts.std(axis=0) if n > 1 else np.array([BOX_WIDTH_M, BOX_LENGTH_M]) / 4
+            bw = np.maximum(sd * n ** (-1 / 6), 0.01)
         kx = np.exp(-0.5 * ((GX[:, None] - pts[None, :, 0]) / bw[0]) ** 2)
         kz = np.exp(-0.5 * ((GZ[:, None] - pts[None, :, 1]) / bw[1]) ** 2)
         dens = (kx @ kz.T) / (n * 2 * np.pi * bw[0] * bw[1])
@@ -351,6 +415,7 @@ class LearnedPlacement(PlacementMethod):
                     10 * np.maximum(c.top - BOX_HEIGHT_M, 0.0),
                     to_last,
                     to_nearest,
+                    10 * c.corner,
                 ],
                 axis=-1,
             )
@@ -406,6 +471,7 @@ class LearnedPlacement(PlacementMethod):
                         + w["log_yaw"] * np.log(self.yaw_prior_.get(f"{key}|{face}", [0.5, 0.5])[b])
                         + w["log_density"] * self._log_density(key, c)
                         + w["wall_dm"] * 10 * c.wall
+                        + w["corner_dm"] * 10 * c.corner
                     )
                     cache[(key, face, b)] = static
                 score = (
@@ -503,12 +569,14 @@ class LearnedPlacement(PlacementMethod):
         self, key: str, state: BoxState, scored: list[tuple[Candidates, np.ndarray]], *, least_only: bool = False
     ) -> list[np.ndarray]:
         """For every window of ``scored`` at its exact resting height, the expected distance (m) to a person's
-        bounding-box centre under the model (:meth:`human_points`); ``inf`` where the face does not fit.
+        bounding-box centre under the model (:meth:`human_points`); ``inf`` where the face does not fit. Each
+        distance is ``sqrt(d**2 + sd**2)``, its root mean square over the height model's residual spread ``sd``.
 
         With ``least_only`` it is computed only where a lower bound (:meth:`_distance_bound`) does not rule out
         that it is the least, and is ``inf`` elsewhere: the least, and which window has it, are the same, for a
         few percent of the work (the ``median`` decision needs no more)."""
         pts, w = self.human_points(key, state, scored)
+        spread2 = self.height_model_.get("sd", 0.0) ** 2  # the person's height about the model's (0: a section before)
         out, windows, qs = [], [], []
         for c, _ in scored:
             cost = np.full(c.surface.shape, np.inf)
@@ -525,14 +593,14 @@ class LearnedPlacement(PlacementMethod):
             return out
         q = np.concatenate(qs)
         if least_only:
-            bound = self._distance_bound(q, pts, w, scored)
+            bound = self._distance_bound(q, pts, w, scored, spread2)
             first = int(np.argmin(bound))
-            best = float(_distances(q[first : first + 1], pts, w)[0])
+            best = float(_distances(q[first : first + 1], pts, w, spread2)[0])
             keep = np.flatnonzero(bound <= best + BOUND_TOLERANCE_M)
             values = np.full(len(q), np.inf)
-            values[keep] = _distances(q[keep], pts, w)
+            values[keep] = _distances(q[keep], pts, w, spread2)
         else:
-            values = _distances(q, pts, w)
+            values = _distances(q, pts, w, spread2)
         at = 0
         for cost, i, j in windows:
             cost[i, j] = values[at : at + len(i)]
@@ -540,13 +608,18 @@ class LearnedPlacement(PlacementMethod):
         return out
 
     def _distance_bound(
-        self, q: np.ndarray, pts: np.ndarray, w: np.ndarray, scored: list[tuple[Candidates, np.ndarray]]
+        self,
+        q: np.ndarray,
+        pts: np.ndarray,
+        w: np.ndarray,
+        scored: list[tuple[Candidates, np.ndarray]],
+        spread2: float = 0.0,
     ) -> np.ndarray:
         """A lower bound of the expected distance from each of ``q`` (``(n, 3)``) to the points ``pts`` (weights
         ``w``, laid out by :meth:`human_points`): the points in blocks of :data:`BOUND_BLOCK` x
         :data:`BOUND_BLOCK` neighbours, each block's weight at its weighted mean. The distance is convex, so a
-        block's expected distance is at least its mean's (Jensen): the bound is never above the exact value, and
-        close to it away from the block a window sits in."""
+        block's expected distance is at least its mean's (Jensen; ``sqrt(d**2 + spread2)`` is convex too): the bound
+        is never above the exact value, and close to it away from the block a window sits in."""
         k, b = MEDIAN_STRIDE, BOUND_BLOCK
         weighted = w[:, None] * np.concatenate([np.ones((len(w), 1)), pts], axis=1)  # (P, 4): w, w x, w y, w z
         blocks, at = [], 0
@@ -560,7 +633,7 @@ class LearnedPlacement(PlacementMethod):
         g = g[g[:, 0] > 0]  # blocks whose probability underflowed weigh nothing
         mean = g[:, 1:] / g[:, :1]
         d = (q[:, 0, None] - mean[:, 0]) ** 2 + (q[:, 2, None] - mean[:, 2]) ** 2 + (q[:, 1, None] - mean[:, 1]) ** 2
-        bound: np.ndarray = np.sqrt(d) @ g[:, 0]
+        bound: np.ndarray = np.sqrt(d + spread2) @ g[:, 0]
         return bound
 
     def with_decision(self, decision: str) -> LearnedPlacement:
@@ -595,6 +668,7 @@ class LearnedPlacement(PlacementMethod):
             "face_prior": self.face_prior_,
             "yaw_prior": self.yaw_prior_,
             "points": {k: np.round(v, 5).tolist() for k, v in self.points_.items()},
+            "bandwidth": {k: [round(float(b), 6) for b in v] for k, v in self.bandwidth_.items()},
             "mean_centre": {k: np.round(v, 5).tolist() for k, v in self.mean_centre_.items()},
             "box_m": [BOX_WIDTH_M, BOX_HEIGHT_M, BOX_LENGTH_M],
             "n_train": self.n_train_,
@@ -617,18 +691,24 @@ class LearnedPlacement(PlacementMethod):
                     f"{origin}.box_m: the section is for a box of {box} m; this packseq's box is "
                     f"{[BOX_WIDTH_M, BOX_HEIGHT_M, BOX_LENGTH_M]} m"
                 )
-            if list(doc["features"]) != list(FEATURES):
+            names, weights = list(doc["features"]), [float(w) for w in doc["weights"]]
+            if names == list(FEATURES[:-ADDED_FEATURES]) and len(weights) == len(names):
+                weights += [0.0] * ADDED_FEATURES  # a section from before the added features scores as it did
+            elif names != list(FEATURES):
                 raise ModelError(f"{origin}.features: expected {list(FEATURES)}, got {doc['features']!r}")
             self = cls(**doc["hyperparameters"])
-            self.weights_ = np.array([float(w) for w in doc["weights"]])
+            self.weights_ = np.array(weights)
             self.geometries_ = {k: ObjectGeometry.from_dict(k, g) for k, g in doc["geometries"].items()}
             self.face_prior_ = {k: {f: float(p) for f, p in v.items()} for k, v in doc["face_prior"].items()}
             self.yaw_prior_ = {k: [float(p) for p in v] for k, v in doc["yaw_prior"].items()}
             self.points_ = {k: np.array(v, dtype=float).reshape(-1, 2) for k, v in doc["points"].items()}
+            self.bandwidth_ = {k: (float(v[0]), float(v[1])) for k, v in doc.get("bandwidth", {}).items()}
             self.mean_centre_ = {k: np.array(v, dtype=float) for k, v in doc["mean_centre"].items()}
             self.n_train_ = int(doc["n_train"])
             f = doc["face_model"]
             self.face_model_ = {"mean_share": float(f["mean_share"]), "weights": [float(v) for v in f["weights"]]}
+            if "face_mean" in f:  # absent in a section fitted before the same-face share: two weights, as then
+                self.face_model_["face_mean"] = {str(k): float(v) for k, v in f["face_mean"].items()}
             h = doc["height_model"]
             self.height_model_ = {
                 "intercept": {k: float(v) for k, v in h["intercept"].items()},
@@ -636,6 +716,8 @@ class LearnedPlacement(PlacementMethod):
                 "fill": float(h["fill"]),
                 "surface": float(h["surface"]),
             }
+            if "sd" in h:  # absent in a section fitted before: the person's height taken as exactly the model's
+                self.height_model_["sd"] = float(h["sd"])
         except ModelError:
             raise
         except (KeyError, TypeError, ValueError) as exc:
