@@ -97,3 +97,52 @@ def test_a_wrong_token_is_a_failed_episode(server) -> None:
     policy = _policy()
     result = service_episode(server.url, OBJECTS, policy, policy.geometries_, token="wrong")
     assert not result.ok and "401" in (result.error or "")
+
+
+def test_a_pose_refused_as_outside_the_box_is_sent_as_a_height_and_later_poses_still_go(server, monkeypatch) -> None:
+    """One object really ends outside the box (released past the wall): the service refuses that pose
+    (``invalid_pose``); the episode reports it by height only and keeps sending the next objects' poses."""
+    import packseq.sim.service as svc
+    from packseq.data.boxframe import BOX_WIDTH_M
+
+    make = svc.make_simulator
+    moved: list[str] = []  # the second object the service names is released past the wall
+
+    def simulator(*args, **kw):
+        sim = make(*args, **kw)
+        release = sim.release
+        calls = []
+
+        def off_the_wall(i, position, rotation, **k):
+            calls.append(i)
+            if len(calls) == 2:
+                moved.append(sim.bodies[i].obj.key)
+                position = [BOX_WIDTH_M / 2 + 0.25, float(position[1]), float(position[2])]
+            return release(i, position, rotation, **k)
+
+        sim.release = off_the_wall
+        return sim
+
+    sent: list[tuple[str, bool, str | None]] = []
+    placed = svc._Session.placed
+
+    def spy(self, sid, obj, height, pose):
+        try:
+            out = placed(self, sid, obj, height, pose)
+        except Exception as exc:
+            sent.append((obj, pose is not None, getattr(exc, "code", None)))
+            raise
+        sent.append((obj, pose is not None, None))
+        return out
+
+    monkeypatch.setattr(svc, "make_simulator", simulator)
+    monkeypatch.setattr(svc._Session, "placed", spy)
+    policy = _policy()
+    result = service_episode(server.url, OBJECTS, policy, policy.geometries_, token=TOKEN, name="svc")
+    assert result.error is None, result.error
+    outside = moved[0]
+    assert result.extra["poses_refused"] == 1 and result.extra["pose_reports"] is True
+    assert (outside, True, "invalid_pose") in sent and (outside, False, None) in sent
+    after = sent[[o for o, *_ in sent].index(outside) + 2 :]
+    assert after and all(with_pose and code is None for _, with_pose, code in after)
+    assert not next(o for o in result.objects if o.object == outside).inside

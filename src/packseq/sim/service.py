@@ -4,8 +4,11 @@ It opens a session with the episode's objects, packs the object the service name
 response's ``suggestion`` (docs/CONTRACT: box frame, mesh origin, ``[x, y, z, w]``) when it has one for that
 object, else at the in-process placement policy's, and reports each placement with the height of the object's
 origin *measured in the simulation* (box-normalised, as BoxED's place translation), so the service's stack
-detection and re-planning run on real geometry. It also sends the measured ``position`` and ``quaternion``,
-until the service refuses them once (422: a service without pose reports), then only the height.
+detection and re-planning run on real geometry. It also sends the measured ``position`` and ``quaternion``:
+a service that does not know these fields (a 422 other than ``invalid_pose``, e.g. extra fields forbidden) is
+sent only heights for the rest of the episode; a pose the service refuses as ``invalid_pose`` (an object that
+ended outside the box) is reported for that placement by its height alone, later placements keep their poses,
+and ``extra["poses_refused"]`` counts such placements.
 
 A service that is down, refuses the token or answers an error ends the episode as a failed
 :class:`EpisodeResult` with the reason; nothing is raised.
@@ -78,8 +81,13 @@ class _Session:
         return state, data
 
 
+INVALID_POSE = "invalid_pose"
+"""The server's code (``packseq.server.errors``) for a pose the box cannot hold: this placement's, not the API's."""
+
+
 def _rejects_pose(exc: Exception) -> bool:
-    if getattr(exc, "status", None) != 422:
+    """Whether a 422 says the service does not take pose fields at all (not that this one pose is refused)."""
+    if getattr(exc, "status", None) != 422 or getattr(exc, "code", None) == INVALID_POSE:
         return False
     where = f"{getattr(exc, 'field', '')} {exc}"
     return "position" in where or "quaternion" in where or "extra" in where.lower()
@@ -105,7 +113,14 @@ def service_episode(
 
     wall, cpu = time.perf_counter(), time.process_time()
     result = EpisodeResult(name, method)
-    log: dict[str, Any] = {"service": url, "suggested": 0, "policy": 0, "pose_reports": True, "replanned": 0}
+    log: dict[str, Any] = {
+        "service": url,
+        "suggested": 0,
+        "policy": 0,
+        "pose_reports": True,
+        "replanned": 0,
+        "poses_refused": 0,
+    }
     result.extra = log
     try:
         sim = make_simulator(list(objects), geometries, meshes=meshes, params=params)
@@ -146,10 +161,14 @@ def service_episode(
             try:
                 state, raw = session.placed(state.id, obj, height, pose)
             except PackseqError as exc:
-                if pose is None or not _rejects_pose(exc):
+                refused = getattr(exc, "status", None) == 422 and getattr(exc, "code", None) == INVALID_POSE
+                if pose is None or not (refused or _rejects_pose(exc)):
                     raise
-                send_pose = False
-                log["pose_reports"] = False
+                if refused:  # this pose only (the object ended outside the box): later poses are still sent
+                    log["poses_refused"] += 1
+                else:  # a service without pose reports
+                    send_pose = False
+                    log["pose_reports"] = False
                 state, raw = session.placed(state.id, obj, height, None)
             log["replanned"] += bool(getattr(state, "replanned", False))
         with contextlib.suppress(PackseqError):
