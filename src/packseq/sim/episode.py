@@ -24,7 +24,7 @@ import numpy as np
 from packseq.data.boxframe import BOX_HEIGHT_M, BOX_LENGTH_M, BOX_WIDTH_M, rotation_in_box, to_box_metres
 from packseq.data.faces import ObjectGeometry
 from packseq.data.heightmap import BoxState, place
-from packseq.errors import InputError
+from packseq.errors import InputError, UnknownObjectError
 from packseq.sim.engine import Simulator, nearest_rotation
 from packseq.sim.measures import EpisodeResult, measure
 from packseq.sim.objects import build_objects
@@ -103,18 +103,29 @@ def _quat_matrix(q: Sequence[float], where: str) -> np.ndarray:
 
 
 def check_inside(key: str, position: np.ndarray, rotation: np.ndarray, geom: ObjectGeometry, where: str) -> None:
-    """Refuse a pose whose bounding-box centre is outside the box (x, z beyond the inner walls)."""
+    """Refuse a pose whose bounding-box centre is outside the box: x, z beyond the inner walls, or y under
+    the floor (1 cm slack) or above 3 box heights; the error names the coordinates that failed."""
     c = place(geom, position, rotation).centre
     hw, hl = BOX_WIDTH_M / 2, BOX_LENGTH_M / 2
-    if abs(c[0]) > hw or abs(c[2]) > hl or c[1] < -0.01 or c[1] > 3 * BOX_HEIGHT_M:
+    low, high = -0.01, 3 * BOX_HEIGHT_M
+    failed = [
+        axis
+        for axis, bad in (("x", abs(c[0]) > hw), ("y", not low <= c[1] <= high), ("z", abs(c[2]) > hl))
+        if bad
+    ]
+    if failed:
         raise InputError(
             f"{where}: {key} at {[round(float(v), 4) for v in position]} puts its centre at "
-            f"{[round(float(v), 4) for v in c]}, outside the box (|x| <= {hw:.4f}, |z| <= {hl:.4f} m, box frame)"
+            f"{[round(float(v), 4) for v in c]}, outside the box in {' and '.join(failed)} "
+            f"(|x| <= {hw:.4f}, {low:g} <= y <= {high:.4f}, |z| <= {hl:.4f} m, box frame)"
         )
 
 
 def load_poses(path: Path, geometries: Mapping[str, ObjectGeometry]) -> GivenPoses:
-    """A ``--placements`` file: a JSON list of ``{"object", "position": [x,y,z], "quaternion": [x,y,z,w]}``."""
+    """A ``--placements`` file: a JSON list of ``{"object", "position": [x,y,z], "quaternion": [x,y,z,w]}``.
+
+    The file defines the episode: its objects, in its order (not a scene's objects, not a method's order).
+    """
     from packseq.catalogue import resolve
     from packseq.data.faces import geometry
 
@@ -133,7 +144,12 @@ def load_poses(path: Path, geometries: Mapping[str, ObjectGeometry]) -> GivenPos
         where = f"--placements {path}: entry {i}"
         if not isinstance(item, dict) or not {"object", "position", "quaternion"} <= set(item):
             raise InputError(f"{where}: expected an object with 'object', 'position' and 'quaternion'")
-        key = resolve(str(item["object"]))
+        try:
+            key = resolve(str(item["object"]))
+        except UnknownObjectError as exc:  # named like the file's other errors: file and entry
+            exc.message = f"{where}: {exc.message}"
+            exc.args = (exc.message,)
+            raise exc from None
         p = np.asarray(item["position"], dtype=float) if isinstance(item["position"], list) else np.zeros(0)
         if p.shape != (3,) or not np.isfinite(p).all():
             raise InputError(f"{where}: position must be three finite numbers (box frame, m), got {item['position']!r}")
