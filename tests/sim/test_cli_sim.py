@@ -138,3 +138,118 @@ def test_a_pose_file_outside_the_box_is_one_line(ds: Path, capsys: pytest.Captur
     poses.write_text(json.dumps([{"object": "apple", "position": [1.0, 0.0, 0.0], "quaternion": [0, 0, 0, 1]}]))
     code, _, err = _run(capsys, "sim", "run", str(ds), "p1_s1", "--placements", str(poses))
     assert code == 1 and err.count("\n") == 1 and "outside the box" in err
+
+
+@pytest.fixture(scope="module")
+def broken_ds(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Two good scenes and one whose first placeRotation is not 3x3."""
+    from tests.fixtures.factories import write_scene
+
+    root = write_dataset(tmp_path_factory.mktemp("sim-broken") / "ds", participants=1, scenes_per_participant=2, seed=3)
+    write_scene(root, 2, 1, broken="bad_rotation")
+    return root
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["replay", "--no-progress"],
+        ["compare", "--methods", "human", "--no-progress"],
+        ["run", "p1_s1"],
+        ["run", "p1_s1", "--method", "heavy-first", "--placements", "learned"],
+    ],
+)
+def test_a_broken_scene_is_a_one_line_error_naming_the_file_and_field(
+    broken_ds: Path, capsys: pytest.CaptureFixture[str], argv: list[str]
+) -> None:
+    code, _, err = _run(capsys, "sim", argv[0], str(broken_ds), *argv[1:])
+    assert code == 1 and err.count("\n") == 1 and err.startswith("error:"), err
+    assert "p2_s1" in err and "PickPlace_dataset.json" in err and "placeRotation" in err, err
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["replay", "--no-progress"],
+        ["compare", "--methods", "human", "--no-progress"],
+        ["run", "p1_s1"],
+        ["run", "p1_s1", "--method", "heavy-first", "--placements", "learned"],
+    ],
+)
+def test_skip_invalid_skips_a_broken_scene_and_says_so(
+    broken_ds: Path, capsys: pytest.CaptureFixture[str], argv: list[str]
+) -> None:
+    code, out, err = _run(capsys, "sim", argv[0], str(broken_ds), *argv[1:], "--skip-invalid", "--json")
+    assert code == 0, err
+    doc = json.loads(out)
+    assert [s["scene"] for s in doc["skipped_scenes"]] == ["p2_s1"]
+    assert "placeRotation" in doc["skipped_scenes"][0]["reason"]
+    assert "skipped p2_s1:" in err
+    if argv[0] == "replay":
+        assert sorted(e["name"] for e in doc["episodes"]) == ["p1_s1", "p1_s2"]
+    if argv[0] == "compare":
+        assert doc["scenes"] == 2 and doc["skipped"] == {}  # the methods' key keeps its meaning
+
+
+def test_a_pose_file_defines_the_objects_so_a_method_with_it_is_refused(
+    ds: Path, capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    poses = tmp_path / "poses.json"
+    poses.write_text(json.dumps([{"object": "apple", "position": [0.0, 0.05, 0.0], "quaternion": [0, 0, 0, 1]}]))
+    code, _, err = _run(capsys, "sim", "run", str(ds), "p1_s1", "--placements", str(poses), "--method", "heavy-first")
+    assert code == 1 and err.count("\n") == 1 and "--method" in err and "defines the objects" in err, err
+    code, out, err = _run(capsys, "sim", "run", str(ds), "p1_s1", "--placements", str(poses), "--json")
+    assert code == 0, err
+    assert [o["object"] for o in json.loads(out)["objects"]] == ["013 apple"]  # the file's objects, not the scene's
+
+
+def test_an_unknown_object_in_a_pose_file_names_the_file_and_entry(
+    ds: Path, capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    poses = tmp_path / "poses.json"
+    entry = {"position": [0.0, 0.05, 0.0], "quaternion": [0, 0, 0, 1]}
+    poses.write_text(json.dumps([{"object": "apple", **entry}, {"object": "flux capacitor", **entry}]))
+    code, _, err = _run(capsys, "sim", "run", str(ds), "p1_s1", "--placements", str(poses))
+    assert code == 1 and err.count("\n") == 1, err
+    assert f"--placements {poses}: entry 1" in err and "flux capacitor" in err, err
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--snap", "0.02", "--method", "heavy-first"], "--snap applies to recorded poses only"),
+        (["--snap", "0.02", "--placements", "lowest-spot"], "--snap applies to recorded poses only"),
+        (["--image", "box.jpg"], "unknown output extension '.jpg'; expected one of .png"),
+        (["--image", "box"], "unknown output extension '(none)'"),
+    ],
+)
+def test_options_that_would_be_ignored_or_mislabelled_are_refused(
+    ds: Path, capsys: pytest.CaptureFixture[str], extra: list[str], message: str, tmp_path: Path, monkeypatch
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    code, _, err = _run(capsys, "sim", "run", str(ds), "p1_s1", *extra)
+    assert code == 1 and err.count("\n") == 1 and message in err, err
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_snap_replay_still_runs(ds: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = _run(capsys, "sim", "run", str(ds), "p1_s1", "--snap", "0.02", "--json")
+    assert code == 0, err
+    assert {o["source"] for o in json.loads(out)["objects"]} == {"recorded"}
+
+
+def test_compare_figure_writes_the_format_its_extension_names(
+    ds: Path, capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    argv = ["sim", "compare", str(ds), "--methods", "human", "--scenes", "p1_s1", "--no-progress"]
+    code, _, err = _run(capsys, *argv, "--figure", str(tmp_path / "table.bmp"))
+    assert code == 1 and err.count("\n") == 1 and "unknown output extension '.bmp'" in err, err
+    assert not (tmp_path / "table.bmp").exists()
+    code, _, err = _run(capsys, *argv, "--figure", str(tmp_path / "table.svg"), "--json")
+    assert code == 0, err
+    assert b"<svg" in (tmp_path / "table.svg").read_bytes()[:500]
+
+
+def test_the_image_help_names_the_top_file_it_writes(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = _run(capsys, "sim", "run", "--help")
+    assert code == 0 and "box-top.png" in " ".join(out.split())

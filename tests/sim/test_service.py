@@ -89,8 +89,13 @@ def test_a_service_that_is_down_is_a_failed_episode_not_a_traceback(tmp_path: Pa
     assert not result.ok and not result.success and url in (result.error or "")
     ds = write_dataset(tmp_path / "ds", participants=1, scenes_per_participant=1, seed=2)
     code = main(["sim", "run", str(ds), "p1_s1", "--service", url])
-    _, err = capsys.readouterr()
+    out, err = capsys.readouterr()
     assert code == 1 and err.count("\n") == 1 and err.startswith("error:") and "Traceback" not in err
+    assert out == ""  # no empty results table before the error line
+    code = main(["sim", "run", str(ds), "p1_s1", "--service", url, "--json"])
+    out, err = capsys.readouterr()
+    doc = json.loads(out)  # the failed episode is still recorded
+    assert code == 1 and err.count("\n") == 1 and url in doc["error"] and doc["success"] is False
 
 
 def test_a_wrong_token_is_a_failed_episode(server) -> None:

@@ -46,7 +46,8 @@ _PLACEMENTS = typer.Option(
     "auto",
     "--placements",
     help="Poses of planned orders: auto (the model's placement section, else lowest-spot), learned, lowest-spot, "
-    "centre, type-mean (fitted on DATASET); for sim run also a JSON file of {object, position, quaternion}.",
+    "centre, type-mean (fitted on DATASET); for sim run also a JSON file of {object, position, quaternion}, "
+    "which defines the objects and their order (no --method).",
 )
 _SNAP = typer.Option(
     0.0,
@@ -54,6 +55,11 @@ _SNAP = typer.Option(
     help="Replays: drop each object straight down at its recorded x, z, moved up to this far (m) to rest "
     "near its recorded height (0 = release at the recorded pose, moved the least to clear an overlap).",
     callback=v.number(0.0, 0.1),
+)
+_SKIP = typer.Option(
+    False,
+    "--skip-invalid",
+    help="Skip malformed scenes (each is named on stderr and under skipped_scenes in the JSON) instead of failing.",
 )
 _JSON = typer.Option(False, "--json", help="Print the results as JSON.")
 _PROGRESS = typer.Option(True, "--progress/--no-progress", help="Show a progress bar on a terminal.")
@@ -65,11 +71,34 @@ def _sim() -> None:
     _mujoco()
 
 
-def _open(dataset: Path) -> Any:
+def _open(dataset: Path, skip_invalid: bool) -> Any:
+    """The dataset: a broken scene is a one-line error, or with ``--skip-invalid`` skipped and named on stderr."""
     from packseq.data import Dataset
 
-    ds = Dataset.open(dataset, skip_invalid=True)
+    ds = Dataset.open(dataset, skip_invalid=skip_invalid)
+    for s in ds.skipped:
+        print(f"skipped {s.scene}: {s.reason}", file=sys.stderr)
     return ds
+
+
+def _skipped(ds: Any) -> list[dict[str, str]]:
+    """The JSON's ``skipped_scenes``: the entries of the root not loaded, as ``packseq data`` lists them."""
+    return [{"scene": s.scene, "reason": s.reason} for s in ds.skipped]
+
+
+IMAGE_SUFFIXES = (".png",)
+FIGURE_SUFFIXES = (".png", ".svg", ".pdf")
+
+
+def _check_suffix(option: str, path: Path | None, allowed: tuple[str, ...]) -> None:
+    """Refuse an extension whose format is not written (rather than PNG data under a .jpg name), as ``plot`` does."""
+    if path is None:
+        return
+    suffix = path.suffix.lower()
+    if suffix not in allowed:
+        raise InputError(
+            f"{option} {path}: unknown output extension {suffix or '(none)'!r}; expected one of {', '.join(allowed)}"
+        )
 
 
 def _scene(ds: Any, name: str) -> Any:
@@ -156,7 +185,10 @@ def run_command(
     service: str | None = typer.Option(None, "--service", help="Run the episode as a client of packseq serve at URL."),
     token: str | None = typer.Option(None, "--token", envvar="PACKSEQ_TOKEN", help="Bearer token for --service."),
     image: Path | None = typer.Option(
-        None, "--image", help="Write a top and a perspective PNG (PATH and PATH-top.png).", callback=v.output_file()
+        None,
+        "--image",
+        help="Write a perspective and a top PNG: PATH and PATH with -top before .png (box.png, box-top.png).",
+        callback=v.output_file(),
     ),
     video: Path | None = typer.Option(
         None, "--video", help="Write a .gif or .mp4 of the episode.", callback=v.output_file()
@@ -164,6 +196,7 @@ def run_command(
     seed: int = typer.Option(
         0, "--seed", help="Seed of random and sampled orders (mixed with the scene's name).", callback=v.integer(0)
     ),
+    skip_invalid: bool = _SKIP,
     as_json: bool = _JSON,
 ) -> None:
     """Pack one scene's objects: the person's order and poses (replay), or a method's order with a policy's poses."""
@@ -174,17 +207,29 @@ def run_command(
     _sim()
     if video is not None and video.suffix.lower() not in (".gif", ".mp4"):
         raise InputError(f"--video {video}: expected a .gif or .mp4 file name")
+    _check_suffix("--image", image, IMAGE_SUFFIXES)
     for option, path in (("--image", image), ("--video", video)):
         if path is not None and path.exists() and not path.is_file():
             raise InputError(f"{option} {path}: not a regular file; images are written to a file such as box.png")
-    ds = _open(dataset)
+    method_key = method.strip().lower()
+    file_poses = Path(placements).suffix.lower() == ".json" or Path(placements).is_file()
+    if file_poses and method_key != HUMAN:
+        raise InputError(
+            f"--method {method}: a --placements file defines the objects and their order; "
+            "give --method or a poses file, not both"
+        )
+    if file_poses and service is not None:
+        raise InputError("--placements FILE: the service orders the objects and gives poses; drop it with --service")
+    if snap > 0 and (method_key != HUMAN or placements != "auto" or service is not None):
+        raise InputError(
+            "--snap applies to recorded poses only (a replay: --method human, --placements auto, no --service)"
+        )
+    ds = _open(dataset, skip_invalid)
     chosen = _scene(ds, scene)
     if not chosen.placements:
         raise InputError(f"scene {chosen.name!r} has no placement to simulate")
     _check_meshes(meshes, [chosen])
-    method_key = method.strip().lower()
     objects = [p.object for p in chosen.placements]
-    file_poses = Path(placements).suffix.lower() == ".json" or Path(placements).is_file()
     the_model = None
     if method_key not in (HUMAN, HEAVY_FIRST) or (placements == "auto" and (method_key != HUMAN or service)):
         the_model = _model(model)
@@ -246,9 +291,10 @@ def run_command(
     written = _outputs(kept, recorder, image, video)
     result.extra["files"] = written
     if as_json:
-        print_json(result.to_json())
+        print_json({**result.to_json(), "skipped_scenes": _skipped(ds)})
     else:
-        console.print(_episode_table(result))
+        if result.error is None:  # a failed (service) episode: no empty table, only its one-line error below
+            console.print(_episode_table(result))
         for f in written:
             console.print(f"wrote {f}")
     if result.error is not None:
@@ -263,7 +309,7 @@ def _outputs(kept: list[Any], recorder: list[Any], image: Path | None, video: Pa
         from packseq.sim.render import save_image
 
         save_image(kept[0], image, "perspective")
-        top = image.with_name(f"{image.stem}-top{image.suffix or '.png'}")
+        top = image.with_name(f"{image.stem}-top{image.suffix}")
         save_image(kept[0], top, "top")
         written += [str(image), str(top)]
     if recorder and video is not None:
@@ -318,6 +364,7 @@ def replay_command(
     jobs: int = _JOBS,
     snap: float = _SNAP,
     meshes: Path | None = _MESHES,
+    skip_invalid: bool = _SKIP,
     as_json: bool = _JSON,
     show_progress: bool = _PROGRESS,
 ) -> None:
@@ -328,7 +375,7 @@ def replay_command(
     from packseq.sim.runner import Job, compare_table, recorded
 
     _sim()
-    ds = _open(dataset)
+    ds = _open(dataset, skip_invalid)
     chosen = _select(ds, scenes)
     _check_meshes(meshes, chosen)
     geometries = _geometries([s for s in ds if s.placements])
@@ -347,6 +394,7 @@ def replay_command(
         "wall_s": round(wall, 2),
         "summary": table.get("human", {}),
         "episodes": [r.to_json() for r in results],
+        "skipped_scenes": _skipped(ds),
     }
     if as_json:
         print_json(doc)
@@ -383,6 +431,7 @@ def compare_command(
         None, "--figure", help="Write a figure of the table (PNG, SVG, PDF).", callback=v.output_file()
     ),
     meshes: Path | None = _MESHES,
+    skip_invalid: bool = _SKIP,
     as_json: bool = _JSON,
     show_progress: bool = _PROGRESS,
 ) -> None:
@@ -396,7 +445,8 @@ def compare_command(
     names = list(dict.fromkeys(m.strip().lower() for m in methods.split(",") if m.strip()))
     if not names:
         raise InputError("--methods: expected comma-separated method names such as human,beam-3")
-    ds = _open(dataset)
+    _check_suffix("--figure", figure, FIGURE_SUFFIXES)
+    ds = _open(dataset, skip_invalid)
     chosen = _select(ds, scenes)
     _check_meshes(meshes, chosen)
     the_model = _model(model)
@@ -443,6 +493,7 @@ def compare_command(
         "methods": table,
         "skipped": skipped,
         "errors": errors,
+        "skipped_scenes": _skipped(ds),
     }
     if as_json:
         print_json(doc)
@@ -522,9 +573,8 @@ def _figure(table: dict[str, dict[str, Any]], path: Path) -> None:
         ax.bar(range(len(names)), means, yerr=[lo, hi], color="#4C72B0", capsize=3)
         ax.set_xticks(range(len(names)), names, rotation=45, ha="right", fontsize=8)
         ax.set_title(label, fontsize=9)
-    suffix = path.suffix.lower().lstrip(".") or "png"
     with atomic_output(path) as tmp:
-        fig.savefig(tmp, format=suffix if suffix in ("png", "svg", "pdf") else "png", dpi=120)
+        fig.savefig(tmp, format=path.suffix.lower().lstrip("."), dpi=120)
     plt.close(fig)
 
 
