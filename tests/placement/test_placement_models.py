@@ -391,3 +391,78 @@ def test_density_bandwidth_is_chosen_for_people_not_seen() -> None:
     scott = points.std(axis=0) * len(points) ** (-1 / 6)
     assert chosen[0] < 0.5 * scott[0] and chosen[1] < 0.5 * scott[1]
     assert _bandwidth(points, np.zeros(60, dtype=int), 0.05) is None
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (lambda d: d.pop("box_m"), r"^placement\.box_m: missing \(expected \[width, height, length\] in metres\)$"),
+        (
+            lambda d: d.update(height_model="tall"),
+            r"^placement\.height_model: expected an object with intercept, "
+            r"default, fill, surface \(sd optional\); got a string$",
+        ),
+        (
+            lambda d: d.update(weights="heavy"),
+            r"^placement\.weights: expected 12 numbers \(one per feature\); got a "
+            r"string$",
+        ),
+        (
+            lambda d: d["weights"].pop(),
+            r"^placement\.weights: expected 12 numbers \(one per feature\); got a list of "
+            r"11$",
+        ),
+        (lambda d: d["height_model"].pop("fill"), r"^placement\.height_model\.fill: missing \(expected a number\)$"),
+        (
+            lambda d: d["geometries"]["013 apple"].update(extents_m="big"),
+            r"^placement\.geometries\.013 apple\.extents_m: expected 3 sizes in metres; got a string$",
+        ),
+        (
+            lambda d: d["points"].update({"013 apple": [[0.1, "x"]]}),
+            r"^placement\.points\.013 apple\[0\]\[1\]: expected an \[x, z\] point; got a string$",
+        ),
+        (lambda d: d["hyperparameters"].update(speed=3), r"^placement\.hyperparameters\.speed: unknown setting"),
+        (
+            lambda d: d["hyperparameters"].update(stride="2"),
+            r"^placement\.hyperparameters\.stride: expected a whole number; got a string$",
+        ),
+        (
+            lambda d: d["face_model"].update(mean_share=None),
+            r"^placement\.face_model\.mean_share: expected a number; got null$",
+        ),
+        (
+            lambda d: d.update(face_prior=[]),
+            r"^placement\.face_prior: expected an object of face shares per object "
+            r"type; got a list$",
+        ),
+    ],
+)
+def test_malformed_section_names_the_field_and_what_was_expected(fitted: dict, change, message: str) -> None:
+    """Each wrong field is named with what belongs there, in words, not as Python's exception text."""
+    doc = json.loads(json.dumps(fitted["learned"].to_dict()))
+    assert len(doc["features"]) == 12
+    change(doc)
+    with pytest.raises(ModelError, match=message) as info:
+        LearnedPlacement.from_dict(doc)
+    assert "Error" not in str(info.value)
+    with pytest.raises(ModelError, match=r"^placement: expected an object \(the placement section\); got a string$"):
+        LearnedPlacement.from_dict("placement")  # type: ignore[arg-type]
+
+
+def test_malformed_section_in_a_model_file_is_one_line_naming_the_field(
+    fitted: dict, scenes: list, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from packseq.modelfile import model_to_dict, save_model
+    from packseq.training import train_model
+
+    model = train_model([s.order for s in scenes], families=[])
+    model.placement = fitted["learned"]
+    doc = json.loads(save_model(model, tmp_path / "m.json").read_text())
+    assert "placement" in model_to_dict(model)
+    del doc["placement"]["box_m"]
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(doc))
+    assert main(["plan", "013 apple", "--model", str(bad)]) != 0
+    err = capsys.readouterr().err.strip()
+    assert "placement.box_m: missing (expected [width, height, length] in metres)" in err
+    assert "KeyError" not in err and len(err.splitlines()) == 1

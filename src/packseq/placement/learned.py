@@ -678,50 +678,150 @@ class LearnedPlacement(PlacementMethod):
 
     @classmethod
     def from_dict(cls, doc: Mapping[str, Any], *, origin: str = "placement") -> LearnedPlacement:
-        """Read :meth:`to_dict`'s output; a wrong schema, box size or field raises ModelError naming it."""
-        if not isinstance(doc, Mapping) or doc.get("schema") != SCHEMA:
-            got = doc.get("schema") if isinstance(doc, Mapping) else type(doc).__name__
+        """Read :meth:`to_dict`'s output; a wrong schema, box size or field raises ModelError naming the field
+        and what was expected there (sections written before the added fields still load, as they scored)."""
+        from collections.abc import Callable
+
+        from packseq.placement.section import Fields, kind
+
+        r = Fields(origin)
+        if not isinstance(doc, Mapping):
+            raise ModelError(f"{origin}: expected an object (the placement section); got {kind(doc)}")
+        if doc.get("schema") != SCHEMA:
             raise ModelError(
-                f"{origin}.schema: expected {SCHEMA!r}, got {got!r} (retrain it with packseq train --placements)"
+                f"{origin}.schema: expected {SCHEMA!r}, got {doc.get('schema')!r} "
+                "(retrain it with packseq train --placements)"
             )
-        try:
-            box = [float(v) for v in doc["box_m"]]
-            if not np.allclose(box, [BOX_WIDTH_M, BOX_HEIGHT_M, BOX_LENGTH_M], atol=1e-6):
+        box_m = [BOX_WIDTH_M, BOX_HEIGHT_M, BOX_LENGTH_M]
+        box = r.numbers(
+            r.get(doc, "box_m", "[width, height, length] in metres"), "box_m", "[width, height, length] in metres", 3
+        )
+        if not np.allclose(box, box_m, atol=1e-6):
+            raise ModelError(f"{origin}.box_m: the section is for a box of {box} m; this packseq's box is {box_m} m")
+        names = r.get(doc, "features", f"the list of feature names {list(FEATURES)}")
+        if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+            raise r.error("features", f"the list of feature names {list(FEATURES)}", names)
+        old = names == list(FEATURES[:-ADDED_FEATURES])
+        if names != list(FEATURES) and not old:
+            raise ModelError(f"{origin}.features: expected {list(FEATURES)}, got {names!r}")
+        weights = r.numbers(
+            r.get(doc, "weights", "one number per feature"),
+            "weights",
+            f"{len(names)} numbers (one per feature)",
+            len(names),
+        )
+        if old:
+            weights += [0.0] * ADDED_FEATURES  # a section from before the added features scores as it did
+
+        hp = r.obj(
+            r.get(doc, "hyperparameters", "an object of the fitting settings", default={}),
+            "hyperparameters",
+            "an object of the fitting settings",
+        )
+        settings: dict[str, Any] = {}
+        for key, value in hp.items():
+            path = f"hyperparameters.{key}"
+            if key in ("face_alpha", "min_face_prior", "uniform_mix", "l2"):
+                settings[key] = r.number(value, path)
+            elif key in ("max_steps", "stride", "seed"):
+                settings[key] = r.integer(value, path)
+            elif key == "decision":
+                if value not in DECISIONS:
+                    raise ModelError(f"{origin}.{path}: expected one of {', '.join(DECISIONS)}, got {value!r}")
+                settings[key] = value
+            else:
                 raise ModelError(
-                    f"{origin}.box_m: the section is for a box of {box} m; this packseq's box is "
-                    f"{[BOX_WIDTH_M, BOX_HEIGHT_M, BOX_LENGTH_M]} m"
+                    f"{origin}.{path}: unknown setting (expected face_alpha, min_face_prior, uniform_mix, l2, "
+                    "max_steps, stride, seed or decision)"
                 )
-            names, weights = list(doc["features"]), [float(w) for w in doc["weights"]]
-            if names == list(FEATURES[:-ADDED_FEATURES]) and len(weights) == len(names):
-                weights += [0.0] * ADDED_FEATURES  # a section from before the added features scores as it did
-            elif names != list(FEATURES):
-                raise ModelError(f"{origin}.features: expected {list(FEATURES)}, got {doc['features']!r}")
-            self = cls(**doc["hyperparameters"])
-            self.weights_ = np.array(weights)
-            self.geometries_ = {k: ObjectGeometry.from_dict(k, g) for k, g in doc["geometries"].items()}
-            self.face_prior_ = {k: {f: float(p) for f, p in v.items()} for k, v in doc["face_prior"].items()}
-            self.yaw_prior_ = {k: [float(p) for p in v] for k, v in doc["yaw_prior"].items()}
-            self.points_ = {k: np.array(v, dtype=float).reshape(-1, 2) for k, v in doc["points"].items()}
-            self.bandwidth_ = {k: (float(v[0]), float(v[1])) for k, v in doc.get("bandwidth", {}).items()}
-            self.mean_centre_ = {k: np.array(v, dtype=float) for k, v in doc["mean_centre"].items()}
-            self.n_train_ = int(doc["n_train"])
-            f = doc["face_model"]
-            self.face_model_ = {"mean_share": float(f["mean_share"]), "weights": [float(v) for v in f["weights"]]}
-            if "face_mean" in f:  # absent in a section fitted before the same-face share: two weights, as then
-                self.face_model_["face_mean"] = {str(k): float(v) for k, v in f["face_mean"].items()}
-            h = doc["height_model"]
-            self.height_model_ = {
-                "intercept": {k: float(v) for k, v in h["intercept"].items()},
-                "default": float(h["default"]),
-                "fill": float(h["fill"]),
-                "surface": float(h["surface"]),
-            }
-            if "sd" in h:  # absent in a section fitted before: the person's height taken as exactly the model's
-                self.height_model_["sd"] = float(h["sd"])
-        except ModelError:
-            raise
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ModelError(f"{origin}: malformed placement section ({type(exc).__name__}: {exc})") from None
+        self = cls(**settings)
+        self.weights_ = np.array(weights)
+
+        def geometry(value: Any, path: str) -> ObjectGeometry:
+            want = "an object with extents_m, upright_axis, upright_sign, centre_local_m, size_source"
+            g = r.obj(value, path, want)
+            axis = r.integer(r.get(g, f"{path}.upright_axis", "0, 1 or 2"), f"{path}.upright_axis", "0, 1 or 2")
+            sign = r.integer(r.get(g, f"{path}.upright_sign", "1 or -1"), f"{path}.upright_sign", "1 or -1")
+            if axis not in (0, 1, 2) or sign not in (1, -1):
+                raise ModelError(f"{origin}.{path}: upright_axis must be 0, 1 or 2 and upright_sign 1 or -1")
+            source = r.get(g, f"{path}.size_source", "a string")
+            if not isinstance(source, str):
+                raise r.error(f"{path}.size_source", "a string", source)
+            return ObjectGeometry(
+                path.split(".", 1)[1],
+                tuple(
+                    r.numbers(
+                        r.get(g, f"{path}.extents_m", "3 sizes in metres"), f"{path}.extents_m", "3 sizes in metres", 3
+                    )
+                ),  # type: ignore[arg-type]
+                axis,
+                sign,
+                tuple(
+                    r.numbers(
+                        r.get(g, f"{path}.centre_local_m", "3 coordinates in metres"),
+                        f"{path}.centre_local_m",
+                        "3 coordinates in metres",
+                        3,
+                    )
+                ),  # type: ignore[arg-type]
+                source,
+            )
+
+        def points(value: Any, path: str) -> np.ndarray:
+            if not isinstance(value, list):
+                raise r.error(path, "a list of [x, z] points", value)
+            flat = [x for n, p in enumerate(value) for x in r.numbers(p, f"{path}[{n}]", "an [x, z] point", 2)]
+            return np.array(flat, dtype=float).reshape(-1, 2)
+
+        def section(key: str, want: str, item: Callable[[Any, str], Any], optional: bool = False) -> dict[str, Any]:
+            expected = f"an object of {want} per object type"
+            given = doc.get(key, {}) if optional else r.get(doc, key, expected)
+            return r.table(given, key, expected, item)
+
+        self.geometries_ = section("geometries", "bounding boxes", geometry)
+        self.face_prior_ = section(
+            "face_prior", "face shares", lambda v, p: r.table(v, p, "an object of face shares", r.number)
+        )
+        self.yaw_prior_ = section("yaw_prior", "yaw shares", lambda v, p: r.numbers(v, p, "a list of yaw shares"))
+        self.points_ = section("points", "point lists", points)
+        self.bandwidth_ = section(
+            "bandwidth", "[x, z] bandwidths", lambda v, p: tuple(r.numbers(v, p, "[x, z] in metres", 2)), True
+        )
+        self.mean_centre_ = section(
+            "mean_centre",
+            "mean centres",
+            lambda v, p: np.array(r.numbers(v, p, "[x, y, z] (box-normalised)", 3), dtype=float),
+        )
+        self.n_train_ = r.integer(r.get(doc, "n_train", "the number of training steps"), "n_train")
+
+        want = "an object with mean_share, weights (face_mean optional)"
+        f = r.obj(r.get(doc, "face_model", want), "face_model", want)
+        self.face_model_ = {
+            "mean_share": r.number(r.get(f, "face_model.mean_share", "a number"), "face_model.mean_share"),
+            "weights": r.numbers(
+                r.get(f, "face_model.weights", "a list of numbers"), "face_model.weights", "a list of numbers"
+            ),
+        }
+        if "face_mean" in f:  # absent in a section fitted before the same-face share: two weights, as then
+            self.face_model_["face_mean"] = r.table(
+                f["face_mean"], "face_model.face_mean", "an object of face shares", r.number
+            )
+        want = "an object with intercept, default, fill, surface (sd optional)"
+        h = r.obj(r.get(doc, "height_model", want), "height_model", want)
+        self.height_model_ = {
+            "intercept": r.table(
+                r.get(h, "height_model.intercept", "an object of heights per object type"),
+                "height_model.intercept",
+                "an object of heights per object type",
+                r.number,
+            ),
+            **{
+                k: r.number(r.get(h, f"height_model.{k}", "a number"), f"height_model.{k}")
+                for k in ("default", "fill", "surface")
+            },
+        }
+        if "sd" in h:  # absent in a section fitted before: the person's height taken as exactly the model's
+            self.height_model_["sd"] = r.number(h["sd"], "height_model.sd")
         self._build_density()
         self.__dict__.pop("_static", None)
         return self

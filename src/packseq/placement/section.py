@@ -8,12 +8,79 @@ file, and a section written for another box size is refused (see ``LearnedPlacem
 from __future__ import annotations
 
 import datetime as _dt
-from collections.abc import Sequence
-from typing import Any
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any, TypeVar
 
 from packseq.errors import ModelError
 
-__all__ = ["section_from_dict", "section_to_dict", "train_placements", "train_section"]
+__all__ = ["Fields", "kind", "section_from_dict", "section_to_dict", "train_placements", "train_section"]
+
+T = TypeVar("T")
+_MISSING: Any = object()
+
+
+_KINDS: dict[type, str] = {dict: "an object", list: "a list", str: "a string", bool: "true/false", type(None): "null"}
+
+
+def kind(value: Any) -> str:
+    """How a JSON value reads to a person ("a string", "a number", "an object"), for error messages."""
+    if isinstance(value, bool):
+        return "true/false"
+    if isinstance(value, (int, float)):
+        return "a number"
+    if isinstance(value, Mapping):
+        return "an object"
+    return _KINDS.get(type(value), type(value).__name__)
+
+
+class Fields:
+    """Reads a section's JSON field by field; a missing or wrong field raises ModelError naming its path (like
+    ``placement.box_m``) and what was expected there, never Python's own exception text."""
+
+    def __init__(self, origin: str) -> None:
+        self.origin = origin
+
+    def error(self, path: str, expected: str, value: Any = _MISSING) -> ModelError:
+        where = f"{self.origin}.{path}" if path else self.origin
+        if value is _MISSING:
+            return ModelError(f"{where}: missing (expected {expected})")
+        return ModelError(f"{where}: expected {expected}; got {kind(value)}")
+
+    def get(self, doc: Mapping[str, Any], path: str, expected: str, *, default: Any = _MISSING) -> Any:
+        """``doc``'s last key of ``path``; missing raises unless a ``default`` is given."""
+        key = path.rsplit(".", 1)[-1]
+        if key not in doc:
+            if default is _MISSING:
+                raise self.error(path, expected)
+            return default
+        return doc[key]
+
+    def obj(self, value: Any, path: str, expected: str) -> Mapping[str, Any]:
+        if not isinstance(value, Mapping):
+            raise self.error(path, expected, value)
+        return value
+
+    def number(self, value: Any, path: str, expected: str = "a number") -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.error(path, expected, value)
+        return float(value)
+
+    def integer(self, value: Any, path: str, expected: str = "a whole number") -> int:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or float(value) != int(value):
+            raise self.error(path, expected, value)
+        return int(value)
+
+    def numbers(self, value: Any, path: str, expected: str, length: int | None = None) -> list[float]:
+        """A list of numbers (of ``length`` if given)."""
+        if not isinstance(value, list) or (length is not None and len(value) != length):
+            if isinstance(value, list):
+                raise ModelError(f"{self.origin}.{path}: expected {expected}; got a list of {len(value)}")
+            raise self.error(path, expected, value)
+        return [self.number(v, f"{path}[{n}]", expected) for n, v in enumerate(value)]
+
+    def table(self, value: Any, path: str, expected: str, item: Callable[[Any, str], T]) -> dict[str, T]:
+        """An object of named entries, each read by ``item(value, its path)``."""
+        return {str(k): item(v, f"{path}.{k}") for k, v in self.obj(value, path, expected).items()}
 
 
 def train_section(scenes: Sequence[Any], *, source: str) -> Any:
