@@ -40,8 +40,16 @@ def placement_command(
         placement = load_model(model).placement
         if placement is None:
             raise InputError(f"--model: {model} has no placement section; train with `packseq train ... --placements`")
-    ds = _open(dataset, skip_invalid)
-    display = PlacementStepsDisplay.from_scene(list(ds), scene, placement)
+    scenes = list(_open(dataset, skip_invalid))
+    if placement is None:  # the fit takes seconds on BoxED: say what runs (stderr, on a terminal only)
+        from packseq.cli._output import err_console
+        from packseq.placement.learned import LearnedPlacement
+        from packseq.plots.placement import held_out_scenes
+
+        train = held_out_scenes(scenes, scene)
+        with err_console.status(f"fitting the placement model on the {len(train)} scenes of other participants ..."):
+            placement = LearnedPlacement().fit(train)
+    display = PlacementStepsDisplay.from_scene(scenes, scene, placement)
     summary = display.summary()
     rows = [
         ("steps", str(summary["steps"])),
@@ -69,15 +77,19 @@ def placement_errors_command(
 
     _check_output(output)
     if source.is_dir():
-        display = PlacementErrorsDisplay.from_dataset(_open(source, skip_invalid), folds=folds)
+        from packseq.cli._output import progress
+
+        scenes = _open(source, skip_invalid)
+        with progress("evaluating placements", folds, not as_json) as bar:  # as evaluate --placements
+            display = PlacementErrorsDisplay.from_dataset(scenes, folds=folds, progress=bar)
     else:
         try:
             doc = json.loads(source.read_text(encoding="utf-8"))
         except (UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise InputError(f"{source}: not the JSON of `packseq evaluate --placements --json` ({exc})") from None
-        if not isinstance(doc, dict):
-            raise InputError(f"{source}: expected a JSON object from `packseq evaluate --placements --json`")
-        display = PlacementErrorsDisplay.from_evaluation(doc.get("placements", doc))
+        nested = doc.get("placements") if isinstance(doc, dict) else None
+        evaluation = nested if isinstance(nested, dict) and "per_object" in nested else doc
+        display = PlacementErrorsDisplay.from_evaluation(evaluation, source=str(source))
     rows = [(m, f"{len(per)} object types") for m, per in display.errors_cm.items()]
     _finish(display, output, dpi, "placement-errors", as_json, rows)
 

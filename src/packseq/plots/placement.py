@@ -19,7 +19,7 @@ from packseq.plots import style
 from packseq.plots._display import Display, Frame
 from packseq.plots._objects import label
 
-__all__ = ["PlacementErrorsDisplay", "PlacementStepsDisplay"]
+__all__ = ["PlacementErrorsDisplay", "PlacementStepsDisplay", "held_out_scenes"]
 
 
 MAX_STEPS = 30
@@ -32,6 +32,26 @@ def _outline(corners: np.ndarray, a: int, b: int) -> np.ndarray:
 
     hull = _hull(np.asarray(corners)[:, [a, b]])
     return np.vstack([hull, hull[:1]])
+
+
+def _scene(dataset: Any, scene: str) -> Any:
+    names = [s.name for s in dataset]
+    if scene not in names:
+        raise InputError(f"scene {scene!r} is not in the dataset; scenes look like {', '.join(names[:3])}")
+    target = next(s for s in dataset if s.name == scene)
+    if not target.placements:
+        raise InputError(f"scene {scene!r} has no placement to plot")
+    return target
+
+
+def held_out_scenes(dataset: Any, scene: str) -> list[Any]:
+    """The scenes :meth:`PlacementStepsDisplay.from_scene` fits its default model on: every other participant's
+    (so the person is held out). Public so a caller can say how many while the fit runs."""
+    target = _scene(dataset, scene)
+    train = [s for s in dataset if s.participant != target.participant and s.placements]
+    if not train:
+        raise InputError(f"no scene of another participant than {target.participant} to fit the model on")
+    return train
 
 
 class PlacementStepsDisplay(Display):
@@ -73,17 +93,9 @@ class PlacementStepsDisplay(Display):
         from packseq.placement.evaluation import feasible as rule
         from packseq.placement.learned import LearnedPlacement
 
-        names = [s.name for s in dataset]
-        if scene not in names:
-            raise InputError(f"scene {scene!r} is not in the dataset; scenes look like {', '.join(names[:3])}")
-        target = next(s for s in dataset if s.name == scene)
-        if not target.placements:
-            raise InputError(f"scene {scene!r} has no placement to plot")
+        target = _scene(dataset, scene)
         if placement is None:
-            train = [s for s in dataset if s.participant != target.participant and s.placements]
-            if not train:
-                raise InputError(f"no scene of another participant than {target.participant} to fit the model on")
-            placement = LearnedPlacement().fit(train)
+            placement = LearnedPlacement().fit(held_out_scenes(dataset, scene))
         geoms = dict(getattr(placement, "geometries_", {}) or fit_geometries([target]))
         for p in target.placements:
             geoms.setdefault(p.object, geometry(p.object))
@@ -144,6 +156,55 @@ class PlacementStepsDisplay(Display):
         }
 
 
+EXPECTED = (
+    "expected the JSON of `packseq evaluate DATASET --placements --json`, "
+    "with per_object.METHOD.OBJECT.error_cm_median (cm)"
+)
+
+
+def _kind(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true/false"
+    if isinstance(value, (int, float)):
+        return "a number"
+    if isinstance(value, Mapping):
+        return "an object"
+    return {list: "a list", str: "a string", type(None): "null"}.get(type(value), type(value).__name__)
+
+
+def _per_object_errors(result: Any, source: str) -> dict[str, dict[str, float]]:
+    """``per_object.METHOD.OBJECT.error_cm_median`` of an evaluation, checked level by level."""
+    if not isinstance(result, Mapping):
+        raise InputError(f"{source}: {EXPECTED}; got {_kind(result)}")
+    if "per_object" not in result:
+        hint = ""
+        if {"out_of_frame", "objects"} <= set(result):
+            hint = " (this looks like `packseq data placements --json`)"
+        elif "methods" in result:
+            hint = " (an evaluation without per-object figures: evaluate again with this packseq)"
+        raise InputError(f"{source}: no per_object{hint}; {EXPECTED}")
+    per = result["per_object"]
+    if not isinstance(per, Mapping) or not per:
+        raise InputError(f"{source}: per_object is {'empty' if per == {} else _kind(per)}; {EXPECTED}")
+    out: dict[str, dict[str, float]] = {}
+    for method, objects in per.items():
+        if not isinstance(objects, Mapping):
+            raise InputError(
+                f"{source}: per_object.{method} is {_kind(objects)}, not an object of object types; {EXPECTED}"
+            )
+        out[str(method)] = {}
+        for obj, figures in objects.items():
+            where = f"per_object.{method}.{obj}"
+            if not isinstance(figures, Mapping) or "error_cm_median" not in figures:
+                what = "has no error_cm_median" if isinstance(figures, Mapping) else f"is {_kind(figures)}"
+                raise InputError(f"{source}: {where} {what}; {EXPECTED}")
+            value = figures["error_cm_median"]
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise InputError(f"{source}: {where}.error_cm_median is {_kind(value)}, not a number of cm")
+            out[str(method)][str(obj)] = float(value)
+    return out
+
+
 class PlacementErrorsDisplay(Display):
     """Data: ``errors_cm`` (method -> object -> median position error, cm) and ``objects`` (rows, in order)."""
 
@@ -157,18 +218,20 @@ class PlacementErrorsDisplay(Display):
         self.objects = list(objects) if objects is not None else found
 
     @classmethod
-    def from_evaluation(cls, result: Mapping[str, Any]) -> Any:
-        """From :func:`packseq.placement.evaluation.evaluate_placements` (or its JSON): its ``per_object``."""
-        per = result.get("per_object")
-        if not isinstance(per, Mapping):
-            raise InputError("the evaluation has no per_object errors (made by an older packseq); evaluate again")
-        return cls({m: {o: v["error_cm_median"] for o, v in objs.items()} for m, objs in per.items()})
+    def from_evaluation(cls, result: Mapping[str, Any], *, source: str = "the evaluation") -> Any:
+        """From :func:`packseq.placement.evaluation.evaluate_placements` (or its JSON): its ``per_object``.
+
+        Anything else (another command's JSON, a hand-edited file) fails with one line naming ``source`` and the
+        part that is not as ``evaluate --placements --json`` writes it."""
+        return cls(_per_object_errors(result, source))
 
     @classmethod
-    def from_dataset(cls, dataset: Any, *, folds: int = 5, seed: int = 0) -> Any:
+    def from_dataset(cls, dataset: Any, *, folds: int = 5, seed: int = 0, progress: Any = None) -> Any:
+        """Cross-validate every placement method here; ``progress(1)`` is called after each fold."""
         from packseq.placement.evaluation import evaluate_placements
 
-        return cls.from_evaluation(evaluate_placements(list(dataset), folds=folds, seed=seed, resamples=200))
+        result = evaluate_placements(list(dataset), folds=folds, seed=seed, resamples=200, progress=progress)
+        return cls.from_evaluation(result)
 
     def _draw(self, axes: np.ndarray, frame: Frame) -> None:
         ax = axes.flat[0]
@@ -176,14 +239,16 @@ class PlacementErrorsDisplay(Display):
         height = 0.8 / max(1, len(methods))
         colours = [style.PRIMARY, style.SECONDARY, style.ACCENT, style.MUTED, "#009e73", "#cc79a7"]
         y = np.arange(len(self.objects))
+        handles = []
         for n, m in enumerate(methods):
             values = [self.errors_cm[m].get(o, np.nan) for o in self.objects]
-            ax.barh(y + n * height - 0.4 + height / 2, values, height, label=m, color=colours[n % len(colours)])
+            bars = ax.barh(y + n * height - 0.4 + height / 2, values, height, label=m, color=colours[n % len(colours)])
+            handles.append(bars)
         ax.set_yticks(y)
         ax.set_yticklabels([label(o) for o in self.objects])
         ax.invert_yaxis()
         ax.set_xlabel("median position error (cm)")
-        ax.legend(loc="lower right")
+        frame.legend(handles, fallback=ax)  # under the panel, where it covers no bar (long bars reach the right edge)
         frame.title("Placement error per object type (participant-grouped CV)")
         frame.settle()
 
