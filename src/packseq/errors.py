@@ -16,7 +16,7 @@ Values from files and requests are quoted in messages with :func:`quote`, which 
 from __future__ import annotations
 
 import reprlib
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +29,7 @@ __all__ = [
     "SessionError",
     "StudyError",
     "UnknownObjectError",
+    "kind",
     "quote",
 ]
 
@@ -42,6 +43,17 @@ _REPR.maxlevel = 3
 _REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = _REPR.maxfrozenset = _REPR.maxdeque = 6
 _REPR.maxstring = _REPR.maxother = QUOTE_LIMIT
 _REPR.maxlong = 40
+
+
+def kind(value: Any) -> str:
+    """How a JSON value reads to a person ("a string", "a number", "an object"), for error messages."""
+    if isinstance(value, bool):
+        return "true/false"
+    if isinstance(value, (int, float)):
+        return "a number"
+    if isinstance(value, Mapping):
+        return "an object"
+    return {list: "a list", str: "a string", type(None): "null"}.get(type(value), type(value).__name__)
 
 
 def quote(value: Any, limit: int = QUOTE_LIMIT) -> str:

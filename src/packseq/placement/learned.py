@@ -24,7 +24,7 @@ import numpy as np
 from packseq.data.boxframe import BOX_HEIGHT_M, BOX_LENGTH_M, BOX_WIDTH_M
 from packseq.data.faces import FACE_NAMES, ObjectGeometry, raw_face
 from packseq.data.heightmap import BoxState, Step, place
-from packseq.errors import ModelError
+from packseq.errors import ModelError, kind
 from packseq.placement.base import YAWS, PlacementMethod, Suggestion, yaw_bin
 from packseq.placement.candidates import HALF_X as GX
 from packseq.placement.candidates import HALF_Z as GZ
@@ -682,7 +682,7 @@ class LearnedPlacement(PlacementMethod):
         and what was expected there (sections written before the added fields still load, as they scored)."""
         from collections.abc import Callable
 
-        from packseq.placement.section import Fields, kind
+        from packseq.placement.section import Fields
 
         r = Fields(origin)
         if not isinstance(doc, Mapping):

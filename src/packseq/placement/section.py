@@ -11,26 +11,12 @@ import datetime as _dt
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any, TypeVar
 
-from packseq.errors import ModelError
+from packseq.errors import ModelError, kind
 
-__all__ = ["Fields", "kind", "section_from_dict", "section_to_dict", "train_placements", "train_section"]
+__all__ = ["Fields", "section_from_dict", "section_to_dict", "train_placements", "train_section"]
 
 T = TypeVar("T")
 _MISSING: Any = object()
-
-
-_KINDS: dict[type, str] = {dict: "an object", list: "a list", str: "a string", bool: "true/false", type(None): "null"}
-
-
-def kind(value: Any) -> str:
-    """How a JSON value reads to a person ("a string", "a number", "an object"), for error messages."""
-    if isinstance(value, bool):
-        return "true/false"
-    if isinstance(value, (int, float)):
-        return "a number"
-    if isinstance(value, Mapping):
-        return "an object"
-    return _KINDS.get(type(value), type(value).__name__)
 
 
 class Fields:

@@ -14,7 +14,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from packseq.data.boxframe import BOX_HEIGHT_M, BOX_LENGTH_M, BOX_WIDTH_M
-from packseq.errors import InputError
+from packseq.errors import InputError, kind
 from packseq.plots import style
 from packseq.plots._display import Display, Frame
 from packseq.plots._objects import label
@@ -162,20 +162,10 @@ EXPECTED = (
 )
 
 
-def _kind(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true/false"
-    if isinstance(value, (int, float)):
-        return "a number"
-    if isinstance(value, Mapping):
-        return "an object"
-    return {list: "a list", str: "a string", type(None): "null"}.get(type(value), type(value).__name__)
-
-
 def _per_object_errors(result: Any, source: str) -> dict[str, dict[str, float]]:
     """``per_object.METHOD.OBJECT.error_cm_median`` of an evaluation, checked level by level."""
     if not isinstance(result, Mapping):
-        raise InputError(f"{source}: {EXPECTED}; got {_kind(result)}")
+        raise InputError(f"{source}: {EXPECTED}; got {kind(result)}")
     if "per_object" not in result:
         hint = ""
         if {"out_of_frame", "objects"} <= set(result):
@@ -185,22 +175,22 @@ def _per_object_errors(result: Any, source: str) -> dict[str, dict[str, float]]:
         raise InputError(f"{source}: no per_object{hint}; {EXPECTED}")
     per = result["per_object"]
     if not isinstance(per, Mapping) or not per:
-        raise InputError(f"{source}: per_object is {'empty' if per == {} else _kind(per)}; {EXPECTED}")
+        raise InputError(f"{source}: per_object is {'empty' if per == {} else kind(per)}; {EXPECTED}")
     out: dict[str, dict[str, float]] = {}
     for method, objects in per.items():
         if not isinstance(objects, Mapping):
             raise InputError(
-                f"{source}: per_object.{method} is {_kind(objects)}, not an object of object types; {EXPECTED}"
+                f"{source}: per_object.{method} is {kind(objects)}, not an object of object types; {EXPECTED}"
             )
         out[str(method)] = {}
         for obj, figures in objects.items():
             where = f"per_object.{method}.{obj}"
             if not isinstance(figures, Mapping) or "error_cm_median" not in figures:
-                what = "has no error_cm_median" if isinstance(figures, Mapping) else f"is {_kind(figures)}"
+                what = "has no error_cm_median" if isinstance(figures, Mapping) else f"is {kind(figures)}"
                 raise InputError(f"{source}: {where} {what}; {EXPECTED}")
             value = figures["error_cm_median"]
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise InputError(f"{source}: {where}.error_cm_median is {_kind(value)}, not a number of cm")
+                raise InputError(f"{source}: {where}.error_cm_median is {kind(value)}, not a number of cm")
             out[str(method)][str(obj)] = float(value)
     return out
 
