@@ -150,15 +150,16 @@ def broken_ds(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return root
 
 
-@pytest.mark.parametrize(
-    "argv",
-    [
-        ["replay", "--no-progress"],
-        ["compare", "--methods", "human", "--no-progress"],
-        ["run", "p1_s1"],
-        ["run", "p1_s1", "--method", "heavy-first", "--placements", "learned"],
-    ],
-)
+READS_EVERY_SCENE = [
+    ["replay", "--no-progress"],
+    ["compare", "--methods", "human", "--no-progress"],
+    ["run", "p1_s1"],
+    ["run", "p1_s1", "--method", "heavy-first", "--placements", "learned"],
+]
+"""sim commands that read the whole dataset folder, so a broken scene anywhere reaches them."""
+
+
+@pytest.mark.parametrize("argv", READS_EVERY_SCENE)
 def test_a_broken_scene_is_a_one_line_error_naming_the_file_and_field(
     broken_ds: Path, capsys: pytest.CaptureFixture[str], argv: list[str]
 ) -> None:
@@ -167,15 +168,7 @@ def test_a_broken_scene_is_a_one_line_error_naming_the_file_and_field(
     assert "p2_s1" in err and "PickPlace_dataset.json" in err and "placeRotation" in err, err
 
 
-@pytest.mark.parametrize(
-    "argv",
-    [
-        ["replay", "--no-progress"],
-        ["compare", "--methods", "human", "--no-progress"],
-        ["run", "p1_s1"],
-        ["run", "p1_s1", "--method", "heavy-first", "--placements", "learned"],
-    ],
-)
+@pytest.mark.parametrize("argv", READS_EVERY_SCENE)
 def test_skip_invalid_skips_a_broken_scene_and_says_so(
     broken_ds: Path, capsys: pytest.CaptureFixture[str], argv: list[str]
 ) -> None:
