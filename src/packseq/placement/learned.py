@@ -747,25 +747,9 @@ class LearnedPlacement(PlacementMethod):
             source = r.get(g, f"{path}.size_source", "a string")
             if not isinstance(source, str):
                 raise r.error(f"{path}.size_source", "a string", source)
-            return ObjectGeometry(
-                path.split(".", 1)[1],
-                tuple(
-                    r.numbers(
-                        r.get(g, f"{path}.extents_m", "3 sizes in metres"), f"{path}.extents_m", "3 sizes in metres", 3
-                    )
-                ),  # type: ignore[arg-type]
-                axis,
-                sign,
-                tuple(
-                    r.numbers(
-                        r.get(g, f"{path}.centre_local_m", "3 coordinates in metres"),
-                        f"{path}.centre_local_m",
-                        "3 coordinates in metres",
-                        3,
-                    )
-                ),  # type: ignore[arg-type]
-                source,
-            )
+            for field, want in (("extents_m", "3 sizes in metres"), ("centre_local_m", "3 coordinates in metres")):
+                r.numbers(r.get(g, f"{path}.{field}", want), f"{path}.{field}", want, 3)
+            return ObjectGeometry.from_dict(path.split(".", 1)[1], g)  # every field checked above
 
         def points(value: Any, path: str) -> np.ndarray:
             if not isinstance(value, list):
