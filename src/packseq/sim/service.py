@@ -85,9 +85,14 @@ INVALID_POSE = "invalid_pose"
 """The server's code (``packseq.server.errors``) for a pose the box cannot hold: this placement's, not the API's."""
 
 
+def _invalid_pose(exc: Exception) -> bool:
+    """Whether a 422 refuses this one pose (the box cannot hold it), not the pose fields."""
+    return getattr(exc, "status", None) == 422 and getattr(exc, "code", None) == INVALID_POSE
+
+
 def _rejects_pose(exc: Exception) -> bool:
     """Whether a 422 says the service does not take pose fields at all (not that this one pose is refused)."""
-    if getattr(exc, "status", None) != 422 or getattr(exc, "code", None) == INVALID_POSE:
+    if getattr(exc, "status", None) != 422 or _invalid_pose(exc):
         return False
     where = f"{getattr(exc, 'field', '')} {exc}"
     return "position" in where or "quaternion" in where or "extra" in where.lower()
@@ -161,7 +166,7 @@ def service_episode(
             try:
                 state, raw = session.placed(state.id, obj, height, pose)
             except PackseqError as exc:
-                refused = getattr(exc, "status", None) == 422 and getattr(exc, "code", None) == INVALID_POSE
+                refused = _invalid_pose(exc)
                 if pose is None or not (refused or _rejects_pose(exc)):
                     raise
                 if refused:  # this pose only (the object ended outside the box): later poses are still sent
